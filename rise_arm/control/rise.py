@@ -1,0 +1,227 @@
+r"""RISE feedback with adaptive feedforward on the desired regressor.
+
+The core knows nothing of robot models: a *reference* callable gives, at each time, the
+desired configuration and velocity and, for the adaptive mode, ``Y_d``, ``Ẏ_d`` and
+``Ÿ_d``; a *difference* callable gives the configuration error.
+
+References:
+    Patre, MacKunis, Makkar, Dixon, "Asymptotic Tracking for Systems With Structured
+    and Unstructured Uncertainties", IEEE TCST, 2008, eqs. (4), (5), (11)-(14), (24).
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._arrays import as_vector, check_state, read_only
+from ..errors import DimensionError, GainError
+
+__all__ = ["RiseGains", "RiseController", "sgn"]
+
+#: Half-width of the paper's dead band of sgn(e_2) (section V) [rad/s].
+PAPER_DEAD_BAND = 0.0005
+
+
+def sgn(x: np.ndarray, dead_band: float) -> np.ndarray:
+    """The paper's signum with a dead band: 1 above ``dead_band``, -1 at or below ``-dead_band``."""
+    return np.where(x > dead_band, 1.0, np.where(x <= -dead_band, -1.0, 0.0))
+
+
+def _gain(value, name: str) -> np.ndarray:
+    array = np.array(value, dtype=float)
+    if array.ndim > 1:
+        raise GainError(f"{name} has shape {array.shape}; expected a scalar or a per-joint vector")
+    if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
+        raise GainError(f"{name} must be positive and finite; got {array}")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True)
+class RiseGains:
+    """Gains of the RISE feedback (eq. 12), scalars or per-joint vectors.
+
+    Attributes:
+        k_s: Proportional-like gain of μ [N·m·s/rad].
+        beta: Gain of the integral of sgn(e_2) [N·m/s].
+        alpha_1: Filter gain of e_2 (eq. 5) [1/s]; (24) needs alpha_1 > 1/2.
+        alpha_2: Filter gain of r (eq. 6) [1/s]; (24) needs alpha_2 > 1.
+        dead_band: Half-width of the dead band of sgn(e_2) [rad/s].
+
+    Raises:
+        GainError: A gain is not positive, or alpha_1, alpha_2 break condition (24).
+    """
+
+    k_s: np.ndarray | float
+    beta: np.ndarray | float
+    alpha_1: np.ndarray | float
+    alpha_2: np.ndarray | float
+    dead_band: float = PAPER_DEAD_BAND
+
+    def __post_init__(self):
+        for name in ("k_s", "beta", "alpha_1", "alpha_2"):
+            object.__setattr__(self, name, _gain(getattr(self, name), name))
+        if np.any(self.alpha_1 <= 0.5):
+            raise GainError(f"alpha_1 = {self.alpha_1} breaks condition (24): every entry must exceed 1/2")
+        if np.any(self.alpha_2 <= 1.0):
+            raise GainError(f"alpha_2 = {self.alpha_2} breaks condition (24): every entry must exceed 1")
+        if not np.isfinite(self.dead_band) or self.dead_band < 0.0:
+            raise GainError(f"dead_band must be non-negative; got {self.dead_band}")
+
+    def for_joints(self, nv: int) -> "RiseGains":
+        """These gains with every entry broadcast to ``nv`` joints."""
+        values = {n: as_vector(getattr(self, n), nv, n) for n in ("k_s", "beta", "alpha_1", "alpha_2")}
+        return RiseGains(**values, dead_band=self.dead_band)
+
+    def __repr__(self) -> str:
+        def show(x):
+            return np.array2string(x, precision=4) if np.ndim(x) else f"{float(x):.6g}"
+
+        return (
+            f"RiseGains(k_s={show(self.k_s)}, beta={show(self.beta)}, alpha_1={show(self.alpha_1)}, "
+            f"alpha_2={show(self.alpha_2)}, dead_band={self.dead_band:g})"
+        )
+
+
+@dataclass
+class RiseController:
+    r"""The controller of eqs. (11), (12) and (14); RISE alone (experiment 1) without adaptation.
+
+    .. math::
+        \tau = Y_d\hat\theta + \mu,\qquad
+        \mu(t) = (k_s+1)e_2(t) - (k_s+1)e_2(0)
+                 + \int_0^t \big[(k_s+1)\alpha_2 e_2 + \beta\,\mathrm{sgn}(e_2)\big]\,d\sigma,
+
+        \hat\theta(t) = \hat\theta(0) + \Gamma\dot Y_d^T e_2\Big|_0^t
+                 - \Gamma\int_0^t \big[\ddot Y_d^T e_2 - \alpha_2\dot Y_d^T e_2\big]\,d\sigma
+
+    Integrals use the trapezoid rule over the instants the controller is called at.
+
+    Args:
+        gains: RISE gains.
+        reference: ``reference(t)`` returns an object with ``q_d``, ``v_d`` and, when
+            adaptive, ``Y_d``, ``Y_d_dot``, ``Y_d_ddot`` (see :class:`rise_arm.Reference`).
+        nv: Number of joints (velocity coordinates).
+        adaptive: Include the feedforward ``Y_d θ̂`` (eq. 11); False is τ = μ.
+        Gamma: Diagonal of the adaptation gain Γ, scalar or shape ``(p,)``.
+        theta_hat_0: Initial estimate θ̂(0), shape ``(p,)``; zero by default as in the paper.
+        n_params: Number of parameters p; needed when adaptive.
+        difference: ``difference(q, q_d)`` gives e_1 = q_d ⊖ q; ``q_d - q`` by default.
+
+    Example:
+        >>> tau = controller(t, q, v)   # measured q, v at time t
+
+    References:
+        Patre et al., IEEE TCST 2008, eqs. (4), (5), (11), (12), (14).
+    """
+
+    gains: RiseGains
+    reference: Callable
+    nv: int
+    adaptive: bool = True
+    Gamma: np.ndarray | float = 1.0
+    theta_hat_0: np.ndarray | None = None
+    n_params: int = 0
+    difference: Callable | None = None
+    _state: dict = field(default_factory=dict, init=False, repr=False)
+
+    def __post_init__(self):
+        self.gains = self.gains.for_joints(self.nv)
+        if self.adaptive:
+            if self.n_params <= 0:
+                raise GainError("an adaptive RiseController needs n_params > 0")
+            Gamma = np.array(self.Gamma, dtype=float)
+            if Gamma.ndim == 2:
+                if not np.allclose(Gamma, np.diag(np.diag(Gamma))):
+                    raise GainError("Gamma must be diagonal (section III)")
+                Gamma = np.diag(Gamma)
+            self.Gamma = read_only(as_vector(Gamma, self.n_params, "Gamma"))
+            if np.any(self.Gamma <= 0.0):
+                raise GainError(f"Gamma must be positive definite; got diagonal {self.Gamma}")
+            theta = np.zeros(self.n_params) if self.theta_hat_0 is None else self.theta_hat_0
+            self.theta_hat_0 = read_only(check_state(theta, self.n_params, "theta_hat_0").copy())
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history: the next call is t = 0 of eqs. (12) and (14)."""
+        self._state = {}
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
+
+        Raises:
+            DimensionError: ``v`` is not of shape ``(nv,)``, or ``q`` or ``v`` holds NaN.
+        """
+        v = check_state(v, self.nv, "v")
+        q = np.asarray(q, dtype=float)
+        if not np.all(np.isfinite(q)):
+            raise DimensionError(f"q has NaN or infinite entries: {q}")
+        g = self.gains
+        ref = self.reference(t)
+        e_1 = ref.q_d - q if self.difference is None else self.difference(q, ref.q_d)  # eq. (4)
+        e_2 = (ref.v_d - v) + g.alpha_1 * e_1  # eq. (5)
+        rise_rate = (g.k_s + 1.0) * g.alpha_2 * e_2 + g.beta * sgn(e_2, g.dead_band)
+        s = self._state
+        if not s:
+            s.update(t=t, e_2_0=e_2, rise_rate=rise_rate, rise_integral=np.zeros(self.nv))
+            if self.adaptive:
+                s.update(
+                    drive_0=ref.Y_d_dot.T @ e_2,
+                    law_rate=self._law_rate(ref, e_2),
+                    law_integral=np.zeros(self.n_params),
+                )
+        else:
+            half_dt = 0.5 * (t - s["t"])
+            s["rise_integral"] = s["rise_integral"] + half_dt * (rise_rate + s["rise_rate"])
+            s["rise_rate"] = rise_rate
+            if self.adaptive:
+                law_rate = self._law_rate(ref, e_2)
+                s["law_integral"] = s["law_integral"] + half_dt * (law_rate + s["law_rate"])
+                s["law_rate"] = law_rate
+            s["t"] = t
+        mu = (g.k_s + 1.0) * (e_2 - s["e_2_0"]) + s["rise_integral"]  # eq. (12)
+        s.update(e_1=e_1, e_2=e_2, mu=mu)
+        if not self.adaptive:
+            return mu
+        theta_hat = self.theta_hat_0 + self.Gamma * (  # eq. (14)
+            ref.Y_d_dot.T @ e_2 - s["drive_0"] - s["law_integral"]
+        )
+        feedforward = ref.Y_d @ theta_hat
+        s.update(theta_hat=theta_hat, feedforward=feedforward)
+        return feedforward + mu  # eq. (11)
+
+    def _law_rate(self, ref, e_2: np.ndarray) -> np.ndarray:
+        """Integrand of eq. (14): ``Ÿ_dᵀ e_2 - Ẏ_dᵀ (α_2 e_2)``."""
+        return ref.Y_d_ddot.T @ e_2 - ref.Y_d_dot.T @ (self.gains.alpha_2 * e_2)
+
+    def _get(self, key: str) -> np.ndarray | None:
+        value = self._state.get(key)
+        return None if value is None else read_only(value)
+
+    @property
+    def e_1(self) -> np.ndarray | None:
+        """Position error of the last call (eq. 4) [rad]."""
+        return self._get("e_1")
+
+    @property
+    def e_2(self) -> np.ndarray | None:
+        """Filtered error of the last call (eq. 5) [rad/s]."""
+        return self._get("e_2")
+
+    @property
+    def mu(self) -> np.ndarray | None:
+        """RISE feedback of the last call (eq. 12) [N·m]."""
+        return self._get("mu")
+
+    @property
+    def theta_hat(self) -> np.ndarray | None:
+        """Parameter estimate of the last call (eq. 14); None without adaptation."""
+        if not self.adaptive:
+            return None
+        return self._get("theta_hat") if self._state else self.theta_hat_0
+
+    @property
+    def feedforward(self) -> np.ndarray | None:
+        """Adaptive feedforward ``Y_d θ̂`` of the last call [N·m]; None without adaptation."""
+        return self._get("feedforward")

@@ -1,0 +1,1 @@
+"""Experiments built on the core: the paper's section V reproduction."""

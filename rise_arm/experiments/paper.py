@@ -1,0 +1,343 @@
+"""Section V of the paper in simulation: the one-link disc, RISE alone against RISE + adaptation.
+
+The disc (``robots/disc``), its true friction and the disturbance are documented in
+``robots/README.md``. Each run draws its disturbance and the friction load from its seed;
+experiment 1 (τ = μ) and experiment 2 (τ = Y_d θ̂ + μ) see the same draws for the same seed.
+
+References:
+    Patre et al., IEEE TCST 2008, section V, eqs. (26)-(29), Tables I and II.
+"""
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..control import RiseController, RiseGains
+from ..errors import ConfigError
+from ..friction import Friction, FrictionGuess
+from ..metrics import TTest, rms, t_test
+from ..plant import Plant, SmoothDisturbance
+from ..regressor import DesiredRegressor, Regressor
+from ..robot import load_robot
+from ..sensors import PAPER_COUNTS_PER_REV, Encoder
+from ..simulate import SimulationResult, simulate
+from ..trajectory import SoftStartSinusoid
+
+__all__ = ["PaperSetup", "PaperReport", "run_paper", "run_disc", "PAPER_TABLES", "EXPERIMENTS"]
+
+#: Experiment names: 1 is RISE alone, 2 RISE with the adaptive feedforward.
+EXPERIMENTS = ("rise", "rise_adaptive")
+
+#: The paper's Tables I and II: (RISE alone, RISE + adaptive) per row.
+PAPER_TABLES = {
+    "error": dict(
+        mean=(3.214e-2, 1.817e-2),
+        variance=(1.044e-5, 3.170e-7),
+        observations=(10, 10),
+        pooled_variance=5.378e-6,
+        df=18,
+        t=13.47,
+        p_one_tail=3.847e-11,
+        t_critical_one_tail=1.734,
+        p_two_tail=7.693e-11,
+        t_critical_two_tail=2.101,
+    ),
+    "torque": dict(
+        mean=(27.79, 22.90),
+        variance=(3.452, 1.474),
+        observations=(10, 10),
+        pooled_variance=2.463,
+        df=18,
+        t=3.971,
+        p_one_tail=8.208e-7,
+        t_critical_one_tail=1.734,
+        p_two_tail=1.642e-6,
+        t_critical_two_tail=2.101,
+    ),
+}
+PAPER_REDUCTION = {"error": 43.5, "torque": 17.6}
+
+
+@dataclass(frozen=True)
+class PaperSetup:
+    """Everything that defines the disc experiment.
+
+    Attributes:
+        gains: RISE gains, eq. (29).
+        Gamma: Diagonal adaptation gain for ``[J, γ1, γ4, γ6]``.
+        guess: Best guesses γ̄2, γ̄3, γ̄5 [s/rad].
+        amplitude: Amplitude of eq. (28) [deg].
+        omega: Frequency of eq. (28) [rad/s].
+        soft_start: Ramp constant of eq. (28) [1/s³].
+        duration: Length of each run [s].
+        dt: Control period [s].
+        counts_per_rev: Encoder resolution [counts/rev].
+        friction: True friction of the disc at its nominal load.
+        load_variation: Each run scales γ1 and γ4 (the pressed block's normal load) by a
+            factor drawn uniformly within ±this fraction.
+        disturbance_peak: Bound of τ_d [N·m].
+        substeps: Runge-Kutta steps per control period.
+    """
+
+    gains: RiseGains = field(
+        default_factory=lambda: RiseGains(k_s=100.0, beta=115.0, alpha_1=40.0, alpha_2=30.0)
+    )
+    Gamma: tuple = (10.0, 1.0, 1.0, 10.0)
+    guess: FrictionGuess = field(default_factory=lambda: FrictionGuess(50.0, 1.0, 50.0))
+    amplitude: float = 45.0
+    omega: float = 1.2
+    soft_start: float = 0.01
+    duration: float = 20.0
+    dt: float = 1e-3
+    counts_per_rev: float = PAPER_COUNTS_PER_REV
+    friction: Friction = field(default_factory=lambda: Friction([4.0], [40.0], [1.5], [18.0], [60.0], [10.0]))
+    load_variation: float = 0.1
+    disturbance_peak: float = 3.0
+    substeps: int = 2
+
+    def __post_init__(self):
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ConfigError(f"duration = {self.duration}; expected a positive number of seconds")
+        if not 0.0 <= self.load_variation < 1.0:
+            raise ConfigError(f"load_variation = {self.load_variation}; expected a fraction in [0, 1)")
+
+    @property
+    def trajectory(self) -> SoftStartSinusoid:
+        """The desired trajectory of eq. (28)."""
+        return SoftStartSinusoid(np.deg2rad([self.amplitude]), [self.omega], soft_start=self.soft_start)
+
+
+_DISC = {}
+
+
+def _disc(guess: FrictionGuess):
+    """The disc and its regressor, loaded once per process."""
+    key = (float(guess.gamma_2), float(guess.gamma_3), float(guess.gamma_5))
+    if key not in _DISC:
+        robot = load_robot("disc")
+        _DISC[key] = (robot, Regressor(robot, guess))
+    return _DISC[key]
+
+
+def true_friction(setup: PaperSetup, seed: int) -> Friction:
+    """The disc's friction in run ``seed``: the nominal load scaled by that run's draw."""
+    rng = np.random.default_rng([seed, 1])
+    load = 1.0 + setup.load_variation * rng.uniform(-1.0, 1.0)
+    f = setup.friction
+    return replace(f, gamma_1=f.gamma_1 * load, gamma_4=f.gamma_4 * load)
+
+
+def run_disc(setup: PaperSetup, adaptive: bool, seed: int) -> SimulationResult:
+    """One run of experiment 1 (``adaptive`` False) or 2 on the disc."""
+    robot, regressor = _disc(setup.guess)
+    friction = true_friction(setup, seed)
+    disturbance = SmoothDisturbance.random([setup.disturbance_peak], np.random.default_rng([seed, 2]))
+    plant = Plant(robot, friction=friction, disturbance=disturbance, substeps=setup.substeps)
+    trajectory = setup.trajectory
+    reference = DesiredRegressor(regressor, trajectory, setup.dt, with_regressor=adaptive)
+    controller = RiseController(
+        setup.gains,
+        reference,
+        nv=1,
+        adaptive=adaptive,
+        Gamma=np.array(setup.Gamma),
+        n_params=regressor.n_base,
+    )
+    theta = regressor.base_parameters(regressor.full_parameters(plant.model, friction))
+    meta = dict(
+        robot="disc",
+        controller=EXPERIMENTS[adaptive],
+        seed=seed,
+        theta_true=theta,
+        parameter_names=regressor.base_names,
+    )
+    encoder = Encoder(robot, setup.dt, setup.counts_per_rev)
+    return simulate(plant, controller, trajectory, setup.duration, setup.dt, encoder, meta=meta)
+
+
+def _summary(setup: PaperSetup, adaptive: bool, seed: int, keep: bool):
+    result = run_disc(setup, adaptive, seed)
+    figures = (float(np.rad2deg(rms(result.e_1[:, 0]))), float(rms(result.tau[:, 0])))
+    return adaptive, seed, result.success, result.message, figures, (result if keep else None)
+
+
+@dataclass(frozen=True)
+class PaperReport:
+    """What ``rise-arm paper`` measured.
+
+    Attributes:
+        setup: The experiment definition.
+        seeds: Seeds of the runs.
+        rms_error_deg: Per experiment, RMS tracking error of each run [deg].
+        rms_torque: Per experiment, RMS torque of each run [N·m].
+        t_test_error: Table I from these runs.
+        t_test_torque: Table II from these runs.
+        examples: Per experiment, the full log of the first run, for the figures.
+    """
+
+    setup: PaperSetup
+    seeds: tuple
+    rms_error_deg: dict
+    rms_torque: dict
+    t_test_error: TTest
+    t_test_torque: TTest
+    examples: dict
+
+    @property
+    def error_reduction_percent(self) -> float:
+        """Drop of the mean RMS error from experiment 1 to 2 [%]."""
+        return 100.0 * (
+            1.0 - np.mean(self.rms_error_deg["rise_adaptive"]) / np.mean(self.rms_error_deg["rise"])
+        )
+
+    @property
+    def torque_reduction_percent(self) -> float:
+        """Drop of the mean RMS torque from experiment 1 to 2 [%]."""
+        return 100.0 * (1.0 - np.mean(self.rms_torque["rise_adaptive"]) / np.mean(self.rms_torque["rise"]))
+
+    def as_dict(self) -> dict:
+        """The report as plain JSON-ready data."""
+        s = self.setup
+        return {
+            "runs": len(self.seeds),
+            "seeds": list(self.seeds),
+            "duration": s.duration,
+            "dt": s.dt,
+            "experiments": {
+                name: {"rms_error_deg": self.rms_error_deg[name], "rms_torque": self.rms_torque[name]}
+                for name in EXPERIMENTS
+            },
+            "error_reduction_percent": self.error_reduction_percent,
+            "torque_reduction_percent": self.torque_reduction_percent,
+            "t_test_error": self.t_test_error.as_dict(),
+            "t_test_torque": self.t_test_torque.as_dict(),
+            "paper": {"tables": PAPER_TABLES, "reduction_percent": PAPER_REDUCTION},
+        }
+
+
+def run_paper(
+    setup: PaperSetup | None = None, runs: int = 10, seed: int = 0, jobs: int | None = None, progress=None
+) -> PaperReport:
+    """Run both experiments ``runs`` times and compare them as the paper does.
+
+    Args:
+        setup: The experiment; the paper's gains and trajectory by default.
+        runs: Runs per experiment (the paper: 10).
+        seed: Seed of the first run; run ``i`` uses ``seed + i``.
+        jobs: Worker processes; all cores by default, 1 runs in this process.
+        progress: Called with no argument after each finished run.
+
+    Raises:
+        ConfigError: ``runs`` below 2 (a t-test needs two runs per group).
+    """
+    setup = setup or PaperSetup()
+    if int(runs) != runs or runs < 2:
+        raise ConfigError(f"runs = {runs}; expected a whole number of at least 2 (the t-test needs two)")
+    seeds = tuple(range(seed, seed + int(runs)))
+    tasks = [(setup, adaptive, s, s == seed) for s in seeds for adaptive in (False, True)]
+    jobs = jobs or os.cpu_count() or 1
+    outcomes = []
+    if jobs == 1:
+        for task in tasks:
+            outcomes.append(_summary(*task))
+            progress and progress()
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = [pool.submit(_summary, *task) for task in tasks]
+            for future in futures:
+                outcomes.append(future.result())
+                progress and progress()
+    for adaptive, s, success, message, _, _ in outcomes:
+        if not success:
+            raise ConfigError(f"experiment {EXPERIMENTS[adaptive]} with seed {s} {message}; check the gains")
+    errors = {name: [] for name in EXPERIMENTS}
+    torques = {name: [] for name in EXPERIMENTS}
+    examples = {}
+    for adaptive, s, _, _, (error, torque), result in sorted(outcomes, key=lambda o: (o[1], o[0])):
+        errors[EXPERIMENTS[adaptive]].append(error)
+        torques[EXPERIMENTS[adaptive]].append(torque)
+        if result is not None:
+            examples[EXPERIMENTS[adaptive]] = result
+    return PaperReport(
+        setup=setup,
+        seeds=seeds,
+        rms_error_deg=errors,
+        rms_torque=torques,
+        t_test_error=t_test(errors["rise"], errors["rise_adaptive"]),
+        t_test_torque=t_test(torques["rise"], torques["rise_adaptive"]),
+        examples=examples,
+    )
+
+
+_ROWS = (
+    ("Mean", "mean", True),
+    ("Variance", "variance", True),
+    ("Observations", "observations", True),
+    ("Pooled Variance", "pooled_variance", False),
+    ("Hypothesized Mean Difference", None, False),
+    ("df", "df", False),
+    ("t Stat", "t", False),
+    ("P(T<=t) one-tail", "p_one_tail", False),
+    ("t Critical one-tail", "t_critical_one_tail", False),
+    ("P(T<=t) two-tail", "p_two_tail", False),
+    ("t Critical two-tail", "t_critical_two_tail", False),
+)
+
+
+def _number(x) -> str:
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    return f"{x:.4g}" if 1e-2 <= abs(x) < 1e4 or x == 0 else f"{x:.4e}"
+
+
+def format_table(title: str, test: TTest, paper: dict) -> str:
+    """One of the paper's t-test tables, this run's figures beside the paper's."""
+    lines = [title, f"{'':30s}{'RISE (1)':>14s}{'RISE+adapt (2)':>16s}{'paper (1)':>14s}{'paper (2)':>14s}"]
+    for label, key, paired in _ROWS:
+        if key is None:
+            lines.append(f"{label:30s}{'0':>14s}{'':16s}{'0':>14s}")
+        elif paired:
+            ours = getattr(test, f"{key}_1"), getattr(test, f"{key}_2")
+            lines.append(
+                f"{label:30s}{_number(ours[0]):>14s}{_number(ours[1]):>16s}"
+                f"{_number(paper[key][0]):>14s}{_number(paper[key][1]):>14s}"
+            )
+        else:
+            lines.append(f"{label:30s}{_number(getattr(test, key)):>14s}{'':16s}{_number(paper[key]):>14s}")
+    return "\n".join(lines)
+
+
+def format_report(report: PaperReport) -> str:
+    """Tables I and II and the percentage changes, as printed by ``rise-arm paper``."""
+    s = report.setup
+    head = (
+        f"rise-arm paper: one-link disc, {len(report.seeds)} runs per experiment of {s.duration:g} s "
+        f"at {1 / s.dt:g} Hz (seeds {report.seeds[0]}-{report.seeds[-1]})"
+    )
+    error_change, torque_change = report.error_reduction_percent, report.torque_reduction_percent
+    summary = [
+        f"RMS error:  {np.mean(report.rms_error_deg['rise']):.4e} deg -> "
+        f"{np.mean(report.rms_error_deg['rise_adaptive']):.4e} deg: {-error_change:+.1f} % "
+        f"(paper: {-PAPER_REDUCTION['error']:+.1f} %)",
+        f"RMS torque: {np.mean(report.rms_torque['rise']):.3f} N·m -> "
+        f"{np.mean(report.rms_torque['rise_adaptive']):.3f} N·m: {-torque_change:+.1f} % "
+        f"(paper: {-PAPER_REDUCTION['torque']:+.1f} %)",
+    ]
+    return "\n\n".join(
+        [
+            head,
+            format_table(
+                "TABLE I. t-test: two samples assuming equal variances for RMS error [deg]",
+                report.t_test_error,
+                PAPER_TABLES["error"],
+            ),
+            format_table(
+                "TABLE II. t-test: two samples assuming equal variances for RMS torque [N·m]",
+                report.t_test_torque,
+                PAPER_TABLES["torque"],
+            ),
+            "\n".join(summary),
+        ]
+    )

@@ -1,0 +1,116 @@
+"""The friction model of eq. (2) and its regressor columns.
+
+References:
+    Patre, MacKunis, Makkar, Dixon, "Asymptotic Tracking for Systems With Structured
+    and Unstructured Uncertainties", IEEE TCST, 2008, eqs. (2), (8).
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._arrays import as_vector
+from .errors import ConfigError
+
+__all__ = ["Friction", "FrictionGuess", "FRICTION_PARAMETER_NAMES"]
+
+#: Names of the friction parameters that enter the regressor linearly, per joint.
+FRICTION_PARAMETER_NAMES = ("gamma_1", "gamma_4", "gamma_6")
+
+
+def _tanh_derivatives(gain: np.ndarray, v: np.ndarray, a: np.ndarray, j: np.ndarray):
+    """Return ``tanh(gain v)`` and its first two time derivatives along ``v(t)``."""
+    value = np.tanh(gain * v)
+    slope = gain * (1.0 - value**2)
+    first = slope * a
+    second = slope * j - 2.0 * gain * value * slope * a**2
+    return value, first, second
+
+
+@dataclass(frozen=True)
+class Friction:
+    r"""Joint friction of eq. (2), one set of coefficients per joint.
+
+    .. math::
+        f(\dot q) = \gamma_1(\tanh(\gamma_2\dot q) - \tanh(\gamma_3\dot q))
+                    + \gamma_4\tanh(\gamma_5\dot q) + \gamma_6\dot q
+
+    Attributes:
+        gamma_1: Stribeck amplitude [N·m].
+        gamma_2: Stribeck fast slope [s/rad].
+        gamma_3: Stribeck slow slope [s/rad].
+        gamma_4: Coulomb level [N·m].
+        gamma_5: Coulomb slope [s/rad].
+        gamma_6: Viscous coefficient [N·m·s/rad].
+
+    References:
+        Patre et al., IEEE TCST 2008, eq. (2).
+    """
+
+    gamma_1: np.ndarray
+    gamma_2: np.ndarray
+    gamma_3: np.ndarray
+    gamma_4: np.ndarray
+    gamma_5: np.ndarray
+    gamma_6: np.ndarray
+    nv: int = field(default=0)
+
+    def __post_init__(self):
+        n = self.nv or int(np.size(self.gamma_1))
+        object.__setattr__(self, "nv", n)
+        for name in ("gamma_1", "gamma_2", "gamma_3", "gamma_4", "gamma_5", "gamma_6"):
+            values = as_vector(getattr(self, name), n, f"friction {name}")
+            if np.any(values < 0.0):
+                raise ConfigError(f"friction {name} must be non-negative; got {values}")
+            values.setflags(write=False)
+            object.__setattr__(self, name, values)
+        # One tanh call over the three slopes per evaluation: the plant calls this per RK stage.
+        object.__setattr__(self, "_slopes", np.stack([self.gamma_2, self.gamma_3, self.gamma_5]))
+
+    def torque(self, v: np.ndarray) -> np.ndarray:
+        """Friction torque of eq. (2) [N·m] at joint velocity ``v`` [rad/s]."""
+        fast, slow, coulomb = np.tanh(self._slopes * v)
+        return self.gamma_1 * (fast - slow) + self.gamma_4 * coulomb + self.gamma_6 * v
+
+    def linear_parameters(self) -> np.ndarray:
+        """Return ``[gamma_1, gamma_4, gamma_6]`` per joint, joint-major, shape ``(3 nv,)``."""
+        return np.column_stack([self.gamma_1, self.gamma_4, self.gamma_6]).ravel()
+
+
+@dataclass(frozen=True)
+class FrictionGuess:
+    """Best guesses of the nonlinear friction slopes, used in the regressor of eq. (8).
+
+    Attributes:
+        gamma_2: Best guess of the Stribeck fast slope [s/rad].
+        gamma_3: Best guess of the Stribeck slow slope [s/rad].
+        gamma_5: Best guess of the Coulomb slope [s/rad].
+    """
+
+    gamma_2: np.ndarray | float = 50.0
+    gamma_3: np.ndarray | float = 1.0
+    gamma_5: np.ndarray | float = 50.0
+
+    def columns(self, v: np.ndarray, a=None, j=None, order: int = 0) -> np.ndarray:
+        """Friction regressor columns and their time derivatives along ``v(t)``.
+
+        For each joint the three columns multiply ``[gamma_1, gamma_4, gamma_6]``:
+        ``tanh(g2 v) - tanh(g3 v)``, ``tanh(g5 v)`` and ``v``, with the best guesses ``g``.
+
+        Args:
+            v: Joint velocity [rad/s], shape ``(..., nv)``.
+            a: Joint acceleration [rad/s²], same shape, for the derivatives.
+            j: Joint jerk [rad/s³], same shape, for the second derivative.
+            order: 0 returns the values, shape ``(..., nv, 3)``; 2 returns values and the
+                first two time derivatives, shape ``(3, ..., nv, 3)``.
+        """
+        v = np.asarray(v, dtype=float)
+        zeros = np.zeros_like(v)
+        a = zeros if a is None else np.asarray(a, dtype=float)
+        j = zeros if j is None else np.asarray(j, dtype=float)
+        fast = _tanh_derivatives(np.asarray(self.gamma_2, dtype=float), v, a, j)
+        slow = _tanh_derivatives(np.asarray(self.gamma_3, dtype=float), v, a, j)
+        coulomb = _tanh_derivatives(np.asarray(self.gamma_5, dtype=float), v, a, j)
+        viscous = (v, a, j)
+        out = np.stack([np.stack([f - s, c, w], axis=-1) for f, s, c, w in zip(fast, slow, coulomb, viscous)])
+        return out[0] if order == 0 else out

@@ -1,0 +1,89 @@
+"""Figures of merit of a run and the paper's equal-variance t-test (Tables I and II)."""
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import scipy.stats
+
+__all__ = ["rms", "TTest", "t_test"]
+
+
+def rms(x: np.ndarray, axis=0) -> np.ndarray:
+    """Root mean square along ``axis``."""
+    return np.sqrt(np.mean(np.square(x), axis=axis))
+
+
+@dataclass(frozen=True)
+class TTest:
+    """Two-sample t-test assuming equal variances, laid out as the paper's Tables I and II.
+
+    Attributes:
+        mean_1: Mean of sample 1.
+        mean_2: Mean of sample 2.
+        variance_1: Sample variance of sample 1 (n - 1 in the denominator).
+        variance_2: Sample variance of sample 2.
+        observations_1: Size of sample 1.
+        observations_2: Size of sample 2.
+        pooled_variance: Pooled variance.
+        df: Degrees of freedom.
+        t: t statistic for mean_1 - mean_2.
+        p_one_tail: p of the one-tailed test that mean_1 > mean_2.
+        t_critical_one_tail: One-tailed critical t at the significance level.
+        p_two_tail: p of the two-tailed test.
+        t_critical_two_tail: Two-tailed critical t at the significance level.
+        alpha: Significance level.
+    """
+
+    mean_1: float
+    mean_2: float
+    variance_1: float
+    variance_2: float
+    observations_1: int
+    observations_2: int
+    pooled_variance: float
+    df: int
+    t: float
+    p_one_tail: float
+    t_critical_one_tail: float
+    p_two_tail: float
+    t_critical_two_tail: float
+    alpha: float = 0.05
+
+    def as_dict(self) -> dict:
+        """Plain-float dictionary, for JSON."""
+        return {
+            k: (int(v) if isinstance(v, (int, np.integer)) else float(v)) for k, v in asdict(self).items()
+        }
+
+
+def t_test(sample_1, sample_2, alpha: float = 0.05) -> TTest:
+    """Equal-variance two-sample t-test of ``mean_1 > mean_2``, as in the paper's Tables I, II.
+
+    Args:
+        sample_1: Values of the first group (the paper's "Variable 1", RISE alone).
+        sample_2: Values of the second group (RISE with adaptation).
+        alpha: Significance level of the critical values.
+    """
+    a, b = np.asarray(sample_1, dtype=float), np.asarray(sample_2, dtype=float)
+    n_a, n_b = a.size, b.size
+    df = n_a + n_b - 2
+    var_a, var_b = np.var(a, ddof=1), np.var(b, ddof=1)
+    pooled = ((n_a - 1) * var_a + (n_b - 1) * var_b) / df
+    two = scipy.stats.ttest_ind(a, b, equal_var=True)
+    one = scipy.stats.ttest_ind(a, b, equal_var=True, alternative="greater")
+    return TTest(
+        mean_1=float(a.mean()),
+        mean_2=float(b.mean()),
+        variance_1=float(var_a),
+        variance_2=float(var_b),
+        observations_1=n_a,
+        observations_2=n_b,
+        pooled_variance=float(pooled),
+        df=df,
+        t=float(two.statistic),
+        p_one_tail=float(one.pvalue),
+        t_critical_one_tail=float(scipy.stats.t.ppf(1.0 - alpha, df)),
+        p_two_tail=float(two.pvalue),
+        t_critical_two_tail=float(scipy.stats.t.ppf(1.0 - alpha / 2.0, df)),
+        alpha=alpha,
+    )

@@ -1,0 +1,150 @@
+"""The simulated "true" arm: perturbed inertias, friction of eq. (2), a smooth disturbance.
+
+The plant integrates eq. (1), ``M(q)q̈ + V_m(q, q̇)q̇ + G(q) + f(q̇) + τ_d(t) = τ`` with the
+armature inside ``M``, by classical Runge-Kutta substeps between control samples while the
+torque is held (zero-order hold).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ConfigError
+from .friction import Friction
+from .robot import Robot
+
+__all__ = ["Plant", "SmoothDisturbance", "perturbed_model"]
+
+
+@dataclass(frozen=True)
+class SmoothDisturbance:
+    r"""A bounded disturbance with bounded derivatives (Property 3): a sum of sinusoids.
+
+    .. math::
+        \tau_{d,i}(t) = \sum_k a_{ik} \sin(\omega_{ik} t + \varphi_{ik})
+
+    Attributes:
+        amplitudes: ``a``, shape ``(nv, m)`` [N·m].
+        frequencies: ``ω``, shape ``(nv, m)`` [rad/s].
+        phases: ``φ``, shape ``(nv, m)`` [rad].
+    """
+
+    amplitudes: np.ndarray
+    frequencies: np.ndarray
+    phases: np.ndarray
+
+    @classmethod
+    def random(cls, peak, rng: np.random.Generator, terms: int = 3, band=(0.2, 3.0)) -> "SmoothDisturbance":
+        """A random disturbance whose peak per joint is at most ``peak`` [N·m].
+
+        Args:
+            peak: Bound on each joint's disturbance, shape ``(nv,)`` [N·m].
+            rng: Random generator; the same seed gives the same disturbance.
+            terms: Sinusoids per joint.
+            band: Range of their frequencies [rad/s].
+        """
+        peak = np.atleast_1d(np.asarray(peak, dtype=float))
+        weights = rng.uniform(0.5, 1.0, (peak.size, terms))
+        amplitudes = peak[:, None] * weights / weights.sum(axis=1, keepdims=True)
+        frequencies = rng.uniform(band[0], band[1], (peak.size, terms))
+        phases = rng.uniform(0.0, 2.0 * np.pi, (peak.size, terms))
+        return cls(amplitudes, frequencies, phases)
+
+    def __call__(self, t: float) -> np.ndarray:
+        """Disturbance torque τ_d(t) [N·m], shape ``(nv,)``."""
+        return np.einsum("ij,ij->i", self.amplitudes, np.sin(self.frequencies * t + self.phases))
+
+    def at(self, times: np.ndarray) -> np.ndarray:
+        """Disturbance at each of ``times`` [s], shape ``(len(times), nv)`` [N·m]."""
+        angles = self.frequencies * np.asarray(times)[:, None, None] + self.phases
+        return np.einsum("ij,tij->ti", self.amplitudes, np.sin(angles))
+
+
+def perturbed_model(model: pin.Model, mismatch: float, rng: np.random.Generator) -> pin.Model:
+    """A copy of ``model`` with each body's mass, centre of mass and rotational inertia scaled.
+
+    Each factor is ``1 + mismatch · u`` with ``u`` uniform in [-1, 1], drawn per body (three
+    for the centre of mass), so the inertias stay physically consistent.
+
+    Raises:
+        ConfigError: ``mismatch`` outside [0, 0.9].
+    """
+    if not 0.0 <= mismatch <= 0.9:
+        raise ConfigError(f"mismatch = {mismatch}; expected a fraction in [0, 0.9]")
+    true = model.copy()
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        scale_mass, scale_rotational = 1.0 + mismatch * rng.uniform(-1.0, 1.0, 2)
+        scale_lever = 1.0 + mismatch * rng.uniform(-1.0, 1.0, 3)
+        true.inertias[i] = pin.Inertia(
+            inertia.mass * scale_mass, inertia.lever * scale_lever, inertia.inertia * scale_rotational
+        )
+    return true
+
+
+class Plant:
+    """The true arm, integrated between control samples.
+
+    Args:
+        robot: The nominal robot (for configuration arithmetic).
+        model: The true model; ``robot.model`` when None.
+        friction: True friction of eq. (2); none when None.
+        disturbance: ``τ_d`` with ``at(times)`` giving it at many times [N·m]; none when None.
+        substeps: Runge-Kutta steps per control period.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        model: pin.Model | None = None,
+        friction: Friction | None = None,
+        disturbance: SmoothDisturbance | None = None,
+        substeps: int = 2,
+    ):
+        if int(substeps) < 1:
+            raise ConfigError(f"substeps = {substeps}; expected a whole number >= 1")
+        self.robot = robot
+        self.model = robot.model if model is None else model
+        self.data = self.model.createData()
+        self.friction = friction
+        self.disturbance = disturbance
+        self.substeps = int(substeps)
+        self._zero = np.zeros(robot.nv)
+
+    def external_torque(self, t: float, v: np.ndarray) -> np.ndarray:
+        """Friction plus disturbance, ``f(q̇) + τ_d(t)`` [N·m]."""
+        out = self._zero if self.friction is None else self.friction.torque(v)
+        return out if self.disturbance is None else out + self.disturbance(t)
+
+    def acceleration(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Joint acceleration [rad/s²] of eq. (1) under torque ``tau`` [N·m]."""
+        return pin.aba(self.model, self.data, q, v, tau - self.external_torque(t, v))
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float):
+        """State at ``t + dt`` from ``(q, v)`` at ``t``, holding ``tau`` constant.
+
+        Returns:
+            ``(q, v)`` at ``t + dt``.
+        """
+        h = dt / self.substeps
+        # The disturbance is known ahead: one call gives it at every stage time of the step.
+        stage_times = t + 0.5 * h * np.arange(2 * self.substeps + 1)
+        held = tau - (0.0 if self.disturbance is None else self.disturbance.at(stage_times))
+        integrate, model, data = self.robot.integrate, self.model, self.data
+
+        def acceleration(k, q, v):
+            friction = self._zero if self.friction is None else self.friction.torque(v)
+            return pin.aba(model, data, q, v, held[k] - friction)
+
+        for i in range(self.substeps):
+            a1 = acceleration(2 * i, q, v)
+            v2 = v + 0.5 * h * a1
+            a2 = acceleration(2 * i + 1, integrate(q, 0.5 * h * v), v2)
+            v3 = v + 0.5 * h * a2
+            a3 = acceleration(2 * i + 1, integrate(q, 0.5 * h * v2), v3)
+            v4 = v + h * a3
+            a4 = acceleration(2 * i + 2, integrate(q, h * v3), v4)
+            q = integrate(q, (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
+            v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        return q, v

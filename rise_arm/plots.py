@@ -1,0 +1,198 @@
+"""Matplotlib figures of simulation results. Functions return figures; nothing is shown."""
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .errors import OutputError
+from .simulate import SimulationResult
+
+__all__ = [
+    "plot_joint_series",
+    "plot_parameters",
+    "plot_rms_bars",
+    "save_figures",
+    "paper_figures",
+]
+
+
+def _grid(n: int, width: float = 8.0, height: float = 1.9):
+    cols = 1 if n <= 4 else 2
+    rows = int(np.ceil(n / cols))
+    fig = Figure(figsize=(width if cols == 1 else 11.0, max(2.8, height * rows + 0.8)), layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel()
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes[:n]
+
+
+def plot_joint_series(
+    results: list[SimulationResult],
+    quantity: str,
+    labels: list[str] | None = None,
+    title: str = "",
+    ylabel: str = "",
+    scale: float = 1.0,
+) -> Figure:
+    """One panel per joint of ``quantity`` (``"e_1"``, ``"tau"``, ``"mu"``, ...) over time.
+
+    Args:
+        results: Runs to overlay; they must share the joints.
+        quantity: Name of a ``(N, nv)`` field of :class:`SimulationResult`.
+        labels: Legend entry per run.
+        title: Figure title.
+        ylabel: Unit label of the y axes.
+        scale: Factor applied to the values (e.g. 180/π for degrees).
+    """
+    joints = results[0].meta.get("joint_names") or [f"joint {i}" for i in range(results[0].tau.shape[1])]
+    fig, axes = _grid(len(joints))
+    for r, result in enumerate(results):
+        values = getattr(result, quantity)
+        for i, ax in enumerate(axes):
+            ax.plot(result.t, scale * values[:, i], lw=0.8, label=None if labels is None else labels[r])
+    for i, ax in enumerate(axes):
+        ax.set_ylabel(ylabel)
+        ax.set_title(joints[i], fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    for ax in axes[-2:]:
+        ax.set_xlabel("time [s]")
+    if labels is not None:
+        axes[0].legend(fontsize=8, loc="upper right")
+    fig.suptitle(title)
+    return fig
+
+
+def plot_parameters(result: SimulationResult, title: str = "Parameter estimates", names=None) -> Figure:
+    """Estimates θ̂(t) of each base parameter, with its true value dashed where known."""
+    theta = result.theta_hat
+    truth = result.meta.get("theta_true")
+    names = names or result.meta.get("parameter_names") or [f"θ{i}" for i in range(theta.shape[1])]
+    fig, axes = _grid(len(names), height=1.5)
+    for i, ax in enumerate(axes):
+        ax.plot(result.t, theta[:, i], lw=1.0, label="estimate")
+        if truth is not None:
+            ax.axhline(truth[i], color="k", ls="--", lw=0.8, label="true")
+        ax.set_title(names[i], fontsize=8, loc="left")
+        ax.grid(alpha=0.3)
+    for ax in axes[-2:]:
+        ax.set_xlabel("time [s]")
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    return fig
+
+
+def plot_rms_bars(
+    groups: dict[str, dict[str, list[float]]], units: dict[str, str], title: str = ""
+) -> Figure:
+    """Bars of the mean over runs with the spread (one standard deviation), one panel a metric.
+
+    Args:
+        groups: metric name → (controller name → values over runs).
+        units: metric name → its unit label.
+        title: Figure title.
+    """
+    fig = Figure(figsize=(4.2 * len(groups), 3.6), layout="constrained")
+    axes = fig.subplots(1, len(groups), squeeze=False)[0]
+    for ax, (metric, by_name) in zip(axes, groups.items()):
+        names = list(by_name)
+        means = [np.mean(by_name[n]) for n in names]
+        spread = [np.std(by_name[n], ddof=1) if len(by_name[n]) > 1 else 0.0 for n in names]
+        ax.bar(names, means, yerr=spread, capsize=6, color=[f"C{i}" for i in range(len(names))])
+        ax.set_ylabel(f"{metric} [{units[metric]}]")
+        ax.grid(axis="y", alpha=0.3)
+        ax.tick_params(axis="x", labelrotation=20 if len(names) > 2 else 0)
+    fig.suptitle(title)
+    return fig
+
+
+def save_figures(figures: dict[str, Figure], out_dir: str | Path) -> list[Path]:
+    """Write ``name.png`` for each figure into ``out_dir``, all or none.
+
+    The files are written to a temporary folder beside ``out_dir`` and moved in only
+    once every one of them is complete.
+
+    Raises:
+        OutputError: ``out_dir`` cannot be created or written.
+    """
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=".rise_arm-", dir=out))
+    except OSError as error:
+        raise OutputError(f"cannot write figures to {out}: {error.strerror or error}") from None
+    try:
+        for name, fig in figures.items():
+            fig.savefig(staging / f"{name}.png", dpi=110)
+        paths = []
+        for name in figures:
+            target = out / f"{name}.png"
+            os.replace(staging / f"{name}.png", target)
+            paths.append(target)
+        return paths
+    except OSError as error:
+        raise OutputError(f"cannot write figures to {out}: {error.strerror or error}") from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+
+
+def paper_figures(report) -> dict[str, Figure]:
+    """Figures matching Figs. 2-9 of the paper from a :class:`~rise_arm.experiments.paper.PaperReport`."""
+    rise, adaptive = report.examples["rise"], report.examples["rise_adaptive"]
+    deg = 180.0 / np.pi
+    figures = {}
+
+    fig = Figure(figsize=(8, 3), layout="constrained")
+    ax = fig.subplots()
+    ax.plot(rise.t, deg * rise.q_d[:, 0], lw=1.0)
+    ax.set(xlabel="time [s]", ylabel="q_d [deg]", title="Fig. 2: desired trajectory, eq. (28)")
+    ax.grid(alpha=0.3)
+    figures["fig2_desired_trajectory"] = fig
+
+    def single(result, quantity, title, ylabel, scale=1.0):
+        fig = Figure(figsize=(8, 3), layout="constrained")
+        ax = fig.subplots()
+        ax.plot(result.t, scale * getattr(result, quantity)[:, 0], lw=0.6)
+        ax.set(xlabel="time [s]", ylabel=ylabel, title=title)
+        ax.grid(alpha=0.3)
+        return fig
+
+    figures["fig3_error_rise"] = single(rise, "e_1", "Fig. 3: tracking error, RISE alone", "e_1 [deg]", deg)
+    figures["fig4_torque_rise"] = single(rise, "tau", "Fig. 4: torque, RISE alone", "τ [N·m]")
+    figures["fig5_error_rise_adaptive"] = single(
+        adaptive, "e_1", "Fig. 5: tracking error, RISE + adaptive feedforward", "e_1 [deg]", deg
+    )
+    names = ["Ĵ [kg·m²]", "γ̂1 [N·m]", "γ̂4 [N·m]", "γ̂6 [N·m·s/rad]"]
+    fig = Figure(figsize=(8, 6), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    truth = adaptive.meta["theta_true"]
+    # The paper's panel order: (a) γ̂1, (b) γ̂4, (c) γ̂6, (d) Ĵ.
+    for ax, i, letter in zip(axes, (1, 2, 3, 0), "abcd"):
+        ax.plot(adaptive.t, adaptive.theta_hat[:, i], lw=1.0, label="estimate")
+        ax.axhline(truth[i], color="k", ls="--", lw=0.8, label="true (this run)")
+        ax.set_ylabel(names[i])
+        ax.set_title(f"({letter})", fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle("Fig. 6: parameter estimates, eq. (14)")
+    figures["fig6_parameter_estimates"] = fig
+    figures["fig7_torque_rise_adaptive"] = single(
+        adaptive, "tau", "Fig. 7: torque, RISE + adaptive feedforward", "τ [N·m]"
+    )
+    figures["fig8_rise_contribution"] = single(
+        adaptive, "mu", "Fig. 8: contribution of the RISE term μ, with adaptation", "μ [N·m]"
+    )
+    labels = {"rise": "(1) RISE", "rise_adaptive": "(2) RISE + adaptive"}
+    figures["fig9_rms"] = plot_rms_bars(
+        {
+            "RMS error": {labels[k]: v for k, v in report.rms_error_deg.items()},
+            "RMS torque": {labels[k]: v for k, v in report.rms_torque.items()},
+        },
+        {"RMS error": "deg", "RMS torque": "N·m"},
+        f"Fig. 9: RMS error and torque over {len(report.seeds)} runs (bars: ±1 std)",
+    )
+    return figures

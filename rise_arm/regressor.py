@@ -1,0 +1,261 @@
+r"""Joint-torque regressors, base parameters and the desired regressor of eq. (8).
+
+The full regressor of an arm stacks Pinocchio's joint-torque regressor (ten inertial
+parameters per body), one armature column per joint and the three friction columns of
+eq. (2) per joint, taken at best-guess slopes:
+
+.. math::
+    Y(q, \dot q, \ddot q)\,\theta = M(q)\ddot q + V_m(q, \dot q)\dot q + G(q)
+        + \mathrm{diag}(I_a)\ddot q + f(\dot q)
+
+QR with column pivoting over random samples keeps the independent columns, the base
+parameters, so that ``Y_b θ_b = Y θ`` with ``θ_b = θ_I + K θ_D``.
+
+References:
+    Patre et al., IEEE TCST 2008, eqs. (2), (8), (14).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+
+from ._arrays import read_only
+from .friction import FRICTION_PARAMETER_NAMES, Friction, FrictionGuess
+from .robot import Robot
+from .trajectory import Trajectory
+
+__all__ = ["Regressor", "DesiredRegressor", "Reference", "INERTIAL_PARAMETER_NAMES"]
+
+#: Order of Pinocchio's dynamic parameters of one body (inertia about the joint frame).
+INERTIAL_PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+# Columns whose sample norm is below this fraction of the largest norm are structurally zero.
+_RANK_TOLERANCE = 1e-9
+
+
+class Regressor:
+    """Full and base-parameter regressors of a robot.
+
+    Attributes:
+        robot: The robot whose dynamics are parametrised.
+        guess: Best-guess friction slopes for the friction columns (eq. 8).
+        names: Name of each full parameter.
+        independent: Indices of the full parameters kept as base parameters.
+        K: Map of the dropped parameters onto the kept ones, ``θ_b = θ_I + K θ_D``.
+    """
+
+    def __init__(self, robot: Robot, guess: FrictionGuess | None = None, samples: int = 60, seed: int = 0):
+        """Compute the base parameters from ``samples`` random states.
+
+        Args:
+            robot: Robot to parametrise.
+            guess: Best-guess friction slopes; the paper's (50, 1, 50) by default.
+            samples: Random states stacked for the rank decision.
+            seed: Seed of those states, so that the choice of base parameters is repeatable.
+        """
+        self.robot = robot
+        self.guess = guess or FrictionGuess()
+        self._model = robot.model
+        self._data = robot.model.createData()
+        nv, bodies = robot.nv, robot.model.njoints - 1
+        joints = robot.joint_names
+        bodies_names = list(robot.model.names)[1:]
+        self.names = tuple(
+            [f"{p}[{b}]" for b in bodies_names for p in INERTIAL_PARAMETER_NAMES]
+            + [f"armature[{j}]" for j in joints]
+            + [f"{p}[{j}]" for j in joints for p in FRICTION_PARAMETER_NAMES]
+        )
+        self.n_inertial = 10 * bodies
+        self.n_full = self.n_inertial + nv + 3 * nv
+
+        rng = np.random.default_rng(seed)
+        stacked = []
+        for _ in range(samples):
+            q = robot.integrate(pin.neutral(self._model), rng.uniform(-np.pi, np.pi, nv))
+            v, a = rng.uniform(-2.0, 2.0, nv), rng.uniform(-5.0, 5.0, nv)
+            stacked.append(self.full(q, v, a))
+        W = np.vstack(stacked)
+        norms = np.linalg.norm(W, axis=0)
+        scaled = W / np.where(norms > 0.0, norms, 1.0)
+        _, R, pivots = scipy.linalg.qr(scaled, mode="economic", pivoting=True)
+        diagonal = np.abs(np.diag(R))
+        rank = int(np.sum(diagonal > _RANK_TOLERANCE * diagonal[0]))
+        independent = np.sort(pivots[:rank])
+        dependent = np.setdiff1d(np.arange(self.n_full), independent)
+        K = np.linalg.lstsq(W[:, independent], W[:, dependent], rcond=None)[0]
+        K[np.abs(K) < 1e-10] = 0.0
+        self.independent = read_only(independent)
+        self.dependent = read_only(dependent)
+        self.K = read_only(K)
+        self.base_names = tuple(self._base_name(i, k) for i, k in zip(independent, K))
+
+    def _base_name(self, index: int, row: np.ndarray) -> str:
+        terms = [self.names[index]] + [
+            f"{c:+.4g}·{self.names[d]}" if abs(c - 1.0) > 1e-9 else f"+{self.names[d]}"
+            for c, d in zip(row, self.dependent)
+            if c != 0.0
+        ]
+        return " ".join(terms)
+
+    @property
+    def n_base(self) -> int:
+        """Number of base parameters."""
+        return self.independent.size
+
+    def full(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Full regressor ``Y(q, v, a)``, shape ``(nv, n_full)``."""
+        inertial = _joint_torque_regressor(self._model, self._data, q, v, a)
+        friction = self.guess.columns(v)
+        return np.hstack([inertial, np.diag(a), _block_diagonal(friction)])
+
+    def __call__(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Base regressor ``Y_b(q, v, a)``, shape ``(nv, n_base)``."""
+        return self.full(q, v, a)[:, self.independent]
+
+    def full_parameters(self, model: pin.Model, friction: Friction) -> np.ndarray:
+        """Full parameter vector of ``model`` (its inertias and armature) and ``friction``."""
+        inertial = [model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)]
+        return np.concatenate(inertial + [np.array(model.armature), friction.linear_parameters()])
+
+    def base_parameters(self, theta_full: np.ndarray) -> np.ndarray:
+        """Base parameters ``θ_b = θ_I + K θ_D`` of a full parameter vector."""
+        theta_full = np.asarray(theta_full, dtype=float)
+        return theta_full[self.independent] + self.K @ theta_full[self.dependent]
+
+    def column_kinds(self) -> np.ndarray:
+        """Kind of each base column: 0 inertial (Pinocchio), 1 armature, 2 friction."""
+        edges = [self.n_inertial, self.n_inertial + self.robot.nv]
+        return np.searchsorted(edges, self.independent, side="right")
+
+
+def _joint_torque_regressor(model, data, q, v, a) -> np.ndarray:
+    """Pinocchio's joint-torque regressor, shape ``(nv, 10 nbodies)`` also when nv = 1."""
+    return pin.computeJointTorqueRegressor(model, data, q, v, a).reshape(model.nv, -1)
+
+
+def _block_diagonal(per_joint: np.ndarray) -> np.ndarray:
+    """``(nv, 3)`` per-joint columns laid out as the ``(nv, 3 nv)`` joint-major block."""
+    nv, width = per_joint.shape
+    out = np.zeros((nv, nv * width))
+    for i in range(nv):
+        out[i, width * i : width * (i + 1)] = per_joint[i]
+    return out
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The desired motion and desired regressor at one instant.
+
+    Attributes:
+        q_d: Desired configuration, shape ``(nq,)``.
+        v_d: Desired velocity, shape ``(nv,)`` [rad/s].
+        a_d: Desired acceleration, shape ``(nv,)`` [rad/s²].
+        Y_d: Desired regressor of eq. (8), shape ``(nv, p)``; None without adaptation.
+        Y_d_dot: Its time derivative, shape ``(nv, p)`` [1/s].
+        Y_d_ddot: Its second time derivative, shape ``(nv, p)`` [1/s²].
+    """
+
+    q_d: np.ndarray
+    v_d: np.ndarray
+    a_d: np.ndarray
+    Y_d: np.ndarray | None = None
+    Y_d_dot: np.ndarray | None = None
+    Y_d_ddot: np.ndarray | None = None
+
+
+# Fourth-order central differences on five equally spaced samples.
+_FIRST = np.array([1.0, -8.0, 0.0, 8.0, -1.0]) / 12.0
+_SECOND = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
+_HALO = 2
+
+
+class DesiredRegressor:
+    r"""``q_d``, ``Y_d``, ``Ẏ_d`` and ``Ÿ_d`` along a trajectory, for eqs. (11) and (14).
+
+    ``Y_d`` depends on t only, so it is computed ahead on the fixed control grid, a block
+    of ``block`` instants at a time: one regressor evaluation per instant. The inertial
+    columns' derivatives come from fourth-order central differences over the grid; the
+    armature and friction columns' derivatives are exact. A time off the grid gets a
+    block of its own.
+
+    Args:
+        regressor: The robot's regressor.
+        trajectory: Desired joint offsets around ``robot.q_home``.
+        dt: Control period [s]; the spacing of the grid and of the differences.
+        with_regressor: False gives only ``q_d`` and ``v_d`` (RISE alone needs no regressor).
+        block: Instants computed at once; memory grows with it, time per instant does not.
+    """
+
+    def __init__(
+        self,
+        regressor: Regressor,
+        trajectory: Trajectory,
+        dt: float,
+        with_regressor: bool = True,
+        block: int = 250,
+    ):
+        self.regressor = regressor
+        self.robot = regressor.robot
+        self.trajectory = trajectory
+        self.dt = float(dt)
+        self.with_regressor = with_regressor
+        self.block = int(block)
+        kinds = regressor.column_kinds()
+        self._inertial = np.flatnonzero(kinds == 0)
+        self._inertial_columns = regressor.independent[self._inertial]
+        self._exact = np.flatnonzero(kinds > 0)
+        self._exact_columns = regressor.independent[self._exact] - regressor.n_inertial
+        self._first_step = None
+        self._references: list[Reference] = []
+
+    def __call__(self, t: float) -> Reference:
+        """Desired motion and regressor at time ``t`` [s]."""
+        step = round(t / self.dt)
+        if abs(t - step * self.dt) > 1e-9 * max(1.0, abs(t)):
+            return self._compute(t, 1)[0]
+        index = None if self._first_step is None else step - self._first_step
+        if index is None or not 0 <= index < len(self._references):
+            self._references = self._compute(step * self.dt, self.block)
+            self._first_step, index = step, 0
+        return self._references[index]
+
+    def _compute(self, t_start: float, count: int) -> list[Reference]:
+        """References at ``t_start + k dt`` for ``k < count``."""
+        times = t_start + self.dt * np.arange(-_HALO, count + _HALO)
+        d = self.trajectory.sample(times)
+        q = self.robot.configurations(d[:, 0])
+        inner = slice(_HALO, _HALO + count)
+        if not self.with_regressor:
+            return [Reference(q_k, d_k[1], d_k[2]) for q_k, d_k in zip(q[inner], d[inner])]
+        model, data = self.regressor._model, self.regressor._data
+        inertial = np.stack(
+            [
+                _joint_torque_regressor(model, data, q[i], d[i, 1], d[i, 2])[:, self._inertial_columns]
+                for i in range(len(times))
+            ]
+        )
+        windows = np.stack([inertial[k : k + count] for k in range(2 * _HALO + 1)])
+        Y = np.empty((count, 3, self.robot.nv, self.regressor.n_base))
+        Y[:, 0][..., self._inertial] = inertial[inner]
+        Y[:, 1][..., self._inertial] = np.tensordot(_FIRST, windows, axes=1) / self.dt
+        Y[:, 2][..., self._inertial] = np.tensordot(_SECOND, windows, axes=1) / self.dt**2
+        Y[..., self._exact] = self._exact_derivatives(d[inner])[..., self._exact_columns]
+        Y.setflags(write=False)
+        return [
+            Reference(q_k, d_k[1], d_k[2], Y_k[0], Y_k[1], Y_k[2])
+            for q_k, d_k, Y_k in zip(q[inner], d[inner], Y)
+        ]
+
+    def _exact_derivatives(self, d: np.ndarray) -> np.ndarray:
+        """Armature and friction columns and their two time derivatives, ``(N, 3, nv, 4 nv)``."""
+        N, nv = d.shape[0], d.shape[2]
+        out = np.zeros((N, 3, nv, 4 * nv))
+        joints = np.arange(nv)
+        friction = self.regressor.guess.columns(d[:, 1], d[:, 2], d[:, 3], order=2)  # (3, N, nv, 3)
+        for k in range(3):
+            out[:, k, joints, joints] = d[:, k + 2]
+            for c in range(3):
+                out[:, k, joints, nv + 3 * joints + c] = friction[k][..., c]
+        return out

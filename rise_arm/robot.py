@@ -1,0 +1,318 @@
+"""Loading and preparing fixed-base arm models with Pinocchio.
+
+A robot comes from one of three sources: a model shipped in ``robots/`` (``disc``), an
+example-robot-data name (``ur5``, ``panda``, ...) or a URDF file. The prepared model has a
+fixed base, its tool joints locked, and a home posture inside its limits.
+"""
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ._arrays import check_state
+from .errors import RobotError
+
+__all__ = ["Robot", "load_robot", "shipped_robots", "known_robots", "DEFAULT_LOCK_PATTERNS"]
+
+#: Joints whose name contains one of these are tool joints, locked unless asked otherwise.
+DEFAULT_LOCK_PATTERNS = ("finger", "gripper")
+
+# Fraction of a joint's range kept free between the home posture and either limit.
+_HOME_MARGIN = 0.15
+
+
+def shipped_robots() -> dict[str, Path]:
+    """Models shipped in ``robots/``: name → URDF path."""
+    root = Path(str(resources.files("rise_arm.robots")))
+    return {path.stem: path for path in sorted(root.glob("*/*.urdf"))}
+
+
+def known_robots() -> list[str]:
+    """Every robot name :func:`load_robot` accepts."""
+    import example_robot_data
+
+    return sorted(set(shipped_robots()) | set(example_robot_data.robots_loader.ROBOTS))
+
+
+@dataclass
+class Robot:
+    """A fixed-base arm ready for control and simulation.
+
+    Attributes:
+        name: Short name, used in titles and file names.
+        model: Pinocchio model with a fixed base and locked joints removed.
+        visual_model: Visual geometry, for Meshcat (may be None).
+        collision_model: Collision geometry (may be None).
+        q_home: Home configuration, shape ``(nq,)``; trajectories move around it.
+        locked_joints: Names of the joints fixed at their home value.
+        notices: What was changed on the way from the source model, for the user to read.
+        source: The URDF path or robot name the model came from.
+    """
+
+    name: str
+    model: pin.Model
+    visual_model: pin.GeometryModel | None
+    collision_model: pin.GeometryModel | None
+    q_home: np.ndarray
+    locked_joints: tuple[str, ...] = ()
+    notices: tuple[str, ...] = ()
+    source: str = ""
+    data: pin.Data = field(init=False, repr=False)
+    euclidean: bool = field(init=False)
+
+    def __post_init__(self):
+        self.data = self.model.createData()
+        # Revolute and prismatic joints only: configuration arithmetic is plain arithmetic.
+        self.euclidean = all(joint.nq == joint.nv for joint in self.model.joints[1:])
+        self.q_home = check_state(self.q_home, self.model.nq, "q_home").copy()
+        self.q_home.setflags(write=False)
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Name of the joint of each velocity coordinate, length ``nv``."""
+        names = [""] * self.nv
+        for joint_id in range(1, self.model.njoints):
+            joint = self.model.joints[joint_id]
+            for k in range(joint.nv):
+                names[joint.idx_v + k] = self.model.names[joint_id]
+        return names
+
+    @property
+    def bounded(self) -> np.ndarray:
+        """True for each velocity coordinate whose joint stores its angle directly (nq = nv)."""
+        mask = np.zeros(self.nv, dtype=bool)
+        for joint in self.model.joints[1:]:
+            if joint.nq == joint.nv:
+                mask[joint.idx_v : joint.idx_v + joint.nv] = True
+        return mask
+
+    def _per_velocity(self, values: np.ndarray, fill: float) -> np.ndarray:
+        out = np.full(self.nv, fill)
+        for joint in self.model.joints[1:]:
+            if joint.nq == joint.nv:
+                out[joint.idx_v : joint.idx_v + joint.nv] = values[joint.idx_q : joint.idx_q + joint.nq]
+        return out
+
+    def joint_angles(self, q: np.ndarray) -> np.ndarray:
+        """Angle of each bounded joint [rad]; 0 for joints without a stored angle."""
+        return self._per_velocity(np.asarray(q), 0.0)
+
+    @property
+    def lower_limit(self) -> np.ndarray:
+        """Lower position limit per velocity coordinate [rad]; -inf where there is none."""
+        lower = self._per_velocity(self.model.lowerPositionLimit, -np.inf)
+        return np.where(self._has_range(), lower, -np.inf)
+
+    @property
+    def upper_limit(self) -> np.ndarray:
+        """Upper position limit per velocity coordinate [rad]; +inf where there is none."""
+        upper = self._per_velocity(self.model.upperPositionLimit, np.inf)
+        return np.where(self._has_range(), upper, np.inf)
+
+    def _has_range(self) -> np.ndarray:
+        lower = self._per_velocity(self.model.lowerPositionLimit, -np.inf)
+        upper = self._per_velocity(self.model.upperPositionLimit, np.inf)
+        return self.bounded & np.isfinite(lower) & np.isfinite(upper) & (upper > lower)
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Velocity limit per joint [rad/s]; +inf where the model gives none (0 in URDF)."""
+        limit = np.array(self.model.velocityLimit, dtype=float)
+        return np.where(limit > 0.0, limit, np.inf)
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Effort limit per joint [N·m]; +inf where the model gives none (0 in URDF)."""
+        limit = np.array(self.model.effortLimit, dtype=float)
+        return np.where(limit > 0.0, limit, np.inf)
+
+    def difference(self, q: np.ndarray, q_target: np.ndarray) -> np.ndarray:
+        """Tangent vector from ``q`` to ``q_target`` (``q_target ⊖ q``), shape ``(nv,)``."""
+        if self.euclidean:
+            return q_target - q
+        return pin.difference(self.model, q, q_target)
+
+    def integrate(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """Configuration reached from ``q`` by the tangent step ``dq`` (``q ⊕ dq``)."""
+        if self.euclidean:
+            return q + dq
+        return pin.integrate(self.model, q, dq)
+
+    def configurations(self, offsets: np.ndarray) -> np.ndarray:
+        """Configurations ``q_home ⊕ δ`` for offsets of shape ``(N, nv)``, shape ``(N, nq)``."""
+        if self.euclidean:
+            return self.q_home + offsets
+        return np.array([pin.integrate(self.model, self.q_home, d) for d in offsets])
+
+    def check_configuration(self, q, name: str = "q") -> np.ndarray:
+        """Return ``q`` as an array after checking its shape ``(nq,)`` and finiteness."""
+        return check_state(q, self.nq, name)
+
+    def check_velocity(self, v, name: str = "v") -> np.ndarray:
+        """Return ``v`` as an array after checking its shape ``(nv,)`` and finiteness."""
+        return check_state(v, self.nv, name)
+
+
+def _mimic_joints(urdf: Path) -> list[str]:
+    try:
+        root = ET.parse(urdf).getroot()
+    except ET.ParseError as error:
+        raise RobotError(f"{urdf} is not valid URDF XML: {error}") from None
+    if root.tag != "robot":
+        raise RobotError(f"{urdf} is not a URDF file: its root element is <{root.tag}>, not <robot>")
+    return [joint.get("name", "?") for joint in root.iter("joint") if joint.find("mimic") is not None]
+
+
+def _build_from_urdf(urdf: Path, package_dirs: list[str]):
+    if not urdf.is_file():
+        raise RobotError(f"URDF file {urdf} does not exist")
+    mimic = _mimic_joints(urdf)
+    if mimic:
+        raise RobotError(
+            f"{urdf} has mimic joints ({', '.join(mimic)}), which rise_arm does not support; "
+            "remove the <mimic> tags or lock those joints in the URDF"
+        )
+    dirs = [str(urdf.parent)] + [str(d) for d in package_dirs]
+    try:
+        model = pin.buildModelFromUrdf(str(urdf))
+    except (RuntimeError, ValueError) as error:
+        raise RobotError(f"{urdf} could not be parsed by Pinocchio: {str(error).splitlines()[0]}") from None
+    try:
+        visual = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=dirs)
+        collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=dirs)
+    except (RuntimeError, ValueError):
+        visual = collision = None
+    return model, visual, collision
+
+
+def load_robot(
+    source: str | Path,
+    *,
+    package_dirs: list[str] | None = None,
+    lock: list[str] | None = None,
+    name: str | None = None,
+) -> Robot:
+    """Load an arm by name (shipped or example-robot-data) or from a URDF file.
+
+    Args:
+        source: A name from :func:`known_robots`, or a path to a ``.urdf`` file.
+        package_dirs: Folders searched for ``package://`` meshes of a URDF file.
+        lock: Joints to fix at their home value. None locks the tool joints
+            (names containing one of :data:`DEFAULT_LOCK_PATTERNS`); ``[]`` locks none.
+        name: Name to give the robot; defaults to the source's stem.
+
+    Raises:
+        RobotError: Unknown name, missing or malformed URDF, unknown joint to lock,
+            mimic joints, or no movable joint left.
+    """
+    notices = []
+    text = str(source)
+    shipped = shipped_robots()
+    if text.endswith(".urdf") or Path(text).suffix or "/" in text:
+        path = Path(text)
+        model, visual, collision = _build_from_urdf(path, package_dirs or [])
+        q0 = pin.neutral(model)
+        label = name or path.stem
+    elif text in shipped:
+        model, visual, collision = _build_from_urdf(shipped[text], package_dirs or [])
+        q0 = pin.neutral(model)
+        label = name or text
+    else:
+        import example_robot_data
+
+        if text not in example_robot_data.robots_loader.ROBOTS:
+            raise RobotError(f"{text!r} is not a known robot; known: {', '.join(known_robots())}")
+        try:
+            wrapper = example_robot_data.load(text)
+        except Exception as error:  # the loaders raise many kinds on broken installs
+            raise RobotError(f"example-robot-data could not load {text!r}: {error}") from None
+        model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
+        q0 = np.array(wrapper.q0, dtype=float)
+        label = name or text
+    return prepare_robot(model, visual, collision, q0, lock=lock, name=label, source=text, notices=notices)
+
+
+def prepare_robot(model, visual, collision, q0, *, lock=None, name="robot", source="", notices=()):
+    """Fix a floating root, lock joints and choose a home posture.
+
+    Args:
+        model: The Pinocchio model as loaded.
+        visual: Visual geometry model, or None.
+        collision: Collision geometry model, or None.
+        q0: Reference configuration of ``model`` (locked joints keep their value in it).
+        lock: Joint names to lock; None locks the tool joints.
+        name: Robot name.
+        source: Where the model came from.
+        notices: Notices gathered so far.
+
+    Raises:
+        RobotError: Unknown joint names, or no movable joint left.
+    """
+    notices = list(notices)
+    names = list(model.names)[1:]
+    to_lock = []
+    if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer":
+        to_lock.append(names[0])
+        notices.append(f"floating root joint {names[0]!r} fixed at its reference placement")
+    if lock is None:
+        tools = [n for n in names if any(p in n.lower() for p in DEFAULT_LOCK_PATTERNS)]
+        if tools:
+            notices.append(f"tool joints locked: {', '.join(tools)} (pass lock=[] to keep them)")
+        to_lock += tools
+    else:
+        unknown = [n for n in lock if n not in names]
+        if unknown:
+            raise RobotError(
+                f"cannot lock {', '.join(unknown)}: not joints of {name}; joints: {', '.join(names)}"
+            )
+        to_lock += [n for n in lock if n not in to_lock]
+    q0 = np.asarray(q0, dtype=float)
+    if to_lock:
+        full = model
+        ids = [full.getJointId(n) for n in to_lock]
+        if visual is not None and collision is not None:
+            model, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q0)
+        else:
+            model = pin.buildReducedModel(full, ids, q0)
+        q0 = _restrict_configuration(full, model, q0)
+    if model.nv == 0:
+        raise RobotError(f"{name} has no movable joints left (locked: {', '.join(to_lock) or 'none'})")
+    q_home = _home_posture(model, q0)
+    return Robot(name, model, visual, collision, q_home, tuple(to_lock), tuple(notices), source)
+
+
+def _restrict_configuration(full: pin.Model, reduced: pin.Model, q: np.ndarray) -> np.ndarray:
+    """The part of configuration ``q`` of ``full`` that belongs to the joints of ``reduced``."""
+    out = pin.neutral(reduced)
+    for joint_id in range(1, reduced.njoints):
+        joint = reduced.joints[joint_id]
+        source = full.joints[full.getJointId(reduced.names[joint_id])]
+        out[joint.idx_q : joint.idx_q + joint.nq] = q[source.idx_q : source.idx_q + source.nq]
+    return out
+
+
+def _home_posture(model: pin.Model, q0: np.ndarray) -> np.ndarray:
+    """``q0`` with each bounded joint moved inside its range by a margin, so trajectories fit."""
+    q = np.array(q0, dtype=float)
+    for joint in model.joints[1:]:
+        if joint.nq != joint.nv:
+            continue
+        for k in range(joint.nq):
+            i = joint.idx_q + k
+            lower, upper = model.lowerPositionLimit[i], model.upperPositionLimit[i]
+            if np.isfinite(lower) and np.isfinite(upper) and upper > lower:
+                margin = _HOME_MARGIN * (upper - lower)
+                q[i] = np.clip(q[i], lower + margin, upper - margin)
+    return q

@@ -1,0 +1,61 @@
+"""Joint sensing: encoder quantisation and backward-difference velocity at the control rate."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import ConfigError
+from .robot import Robot
+
+__all__ = ["Encoder", "PAPER_COUNTS_PER_REV"]
+
+#: Resolution of the paper's motor resolver (section V) [counts/rev].
+PAPER_COUNTS_PER_REV = 614_400
+
+
+@dataclass
+class Encoder:
+    """Quantised joint positions and velocities by backward difference, as in section V.
+
+    Args:
+        robot: The robot measured.
+        counts_per_rev: Encoder resolution [counts/rev]; None measures positions exactly.
+        dt: Sampling period [s], the step of the backward difference.
+        exact_velocity: Report the true velocity instead of the backward difference.
+    """
+
+    robot: Robot
+    dt: float
+    counts_per_rev: float | None = PAPER_COUNTS_PER_REV
+    exact_velocity: bool = False
+
+    def __post_init__(self):
+        if self.counts_per_rev is not None and not self.counts_per_rev > 0:
+            raise ConfigError(f"counts_per_rev = {self.counts_per_rev}; expected a positive number or none")
+        self._origin = pin.neutral(self.robot.model)
+        self._resolution = None if self.counts_per_rev is None else 2.0 * np.pi / self.counts_per_rev
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the previous sample; the next velocity is zero, as the states start at rest."""
+        self._previous = None
+
+    def quantise(self, q: np.ndarray) -> np.ndarray:
+        """Configuration as the encoders report it."""
+        if self._resolution is None:
+            return np.array(q, dtype=float)
+        angles = self.robot.difference(self._origin, q)
+        return self.robot.integrate(self._origin, np.round(angles / self._resolution) * self._resolution)
+
+    def measure(self, q: np.ndarray, v: np.ndarray):
+        """Measured ``(q, v)`` from the true state at this sample."""
+        q_measured = self.quantise(q)
+        if self.exact_velocity:
+            v_measured = np.array(v, dtype=float)
+        elif self._previous is None:
+            v_measured = np.zeros(self.robot.nv)
+        else:
+            v_measured = self.robot.difference(self._previous, q_measured) / self.dt
+        self._previous = q_measured
+        return q_measured, v_measured

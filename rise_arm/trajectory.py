@@ -1,0 +1,187 @@
+"""Desired joint trajectories with exact time derivatives through the fourth order.
+
+Eq. (14) needs the second time derivative of the desired regressor, which holds the
+desired acceleration, so every trajectory here returns ``q_d`` and its derivatives of
+orders 1 to 4. A trajectory gives joint *offsets* ``δ(t)`` of shape ``(nv,)``; a robot
+places them around its home posture (``q_d = q_home ⊕ δ``).
+"""
+
+from dataclasses import dataclass
+from math import comb
+
+import numpy as np
+
+from ._arrays import as_vector
+from .errors import TrajectoryError
+
+__all__ = ["Trajectory", "SoftStartSinusoid", "Waypoints", "check_limits"]
+
+ORDER = 4
+
+
+class Trajectory:
+    """Interface of a desired trajectory: offsets and derivatives at one or many times."""
+
+    nv: int
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """Offsets and their time derivatives of orders 1 to 4 at each of ``times`` [s].
+
+        Returns:
+            Array ``(N, 5, nv)``: along axis 1, ``δ [rad], δ̇ [rad/s], δ̈ [rad/s²], δ⃛, δ⁗``.
+        """
+        raise NotImplementedError
+
+    def derivatives(self, t: float) -> np.ndarray:
+        """Offsets and derivatives at the single time ``t`` [s], shape ``(5, nv)``."""
+        return self.sample(np.array([float(t)]))[0]
+
+
+@dataclass(frozen=True)
+class SoftStartSinusoid(Trajectory):
+    r"""The paper's soft-start sinusoid, one per joint.
+
+    .. math::
+        q_d(t) = A \sin(\omega t + \varphi)\,(1 - e^{-c t^3})
+
+    With ``A = 45°``, ``ω = 1.2 rad/s``, ``φ = 0`` and ``c = 0.01 s⁻³`` it is eq. (28).
+
+    Attributes:
+        amplitude: ``A`` per joint [rad].
+        omega: ``ω`` per joint [rad/s].
+        phase: ``φ`` per joint [rad].
+        soft_start: ``c`` [1/s³]; how slowly the amplitude ramps up from zero.
+
+    References:
+        Patre et al., IEEE TCST 2008, eq. (28).
+    """
+
+    amplitude: np.ndarray
+    omega: np.ndarray
+    phase: np.ndarray | float = 0.0
+    soft_start: float = 0.01
+
+    def __post_init__(self):
+        amplitude = np.atleast_1d(np.array(self.amplitude, dtype=float))
+        n = amplitude.size
+        object.__setattr__(self, "amplitude", as_vector(amplitude, n, "trajectory amplitude"))
+        object.__setattr__(self, "omega", as_vector(self.omega, n, "trajectory omega"))
+        object.__setattr__(self, "phase", as_vector(self.phase, n, "trajectory phase"))
+        if not np.isfinite(self.soft_start) or self.soft_start <= 0.0:
+            raise TrajectoryError(f"soft_start must be positive; got {self.soft_start}")
+
+    @property
+    def nv(self) -> int:
+        return self.amplitude.size
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        t = np.asarray(times, dtype=float)[:, None]
+        c = self.soft_start
+        # Derivatives of u = -c t³ and of g = exp(u) by Faà di Bruno's formula.
+        u1, u2, u3 = -3.0 * c * t**2, -6.0 * c * t, -6.0 * c
+        g = np.exp(-c * t**3)
+        ramp = [
+            1.0 - g,
+            -u1 * g,
+            -(u2 + u1**2) * g,
+            -(u3 + 3.0 * u1 * u2 + u1**3) * g,
+            -(4.0 * u1 * u3 + 3.0 * u2**2 + 6.0 * u1**2 * u2 + u1**4) * g,
+        ]
+        angle = self.omega * t + self.phase
+        wave = [self.amplitude * self.omega**k * np.sin(angle + k * np.pi / 2) for k in range(5)]
+        return np.stack(
+            [sum(comb(n, k) * wave[k] * ramp[n - k] for k in range(n + 1)) for n in range(5)], axis=1
+        )
+
+
+# Degree-9 smoothstep: σ(0) = 0, σ(1) = 1, derivatives 1 to 4 vanish at both ends.
+_SMOOTHSTEP = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
+_SMOOTHSTEP_DERIVATIVES = [_SMOOTHSTEP.deriv(k) for k in range(ORDER + 1)]
+
+
+@dataclass(frozen=True)
+class Waypoints(Trajectory):
+    """Rest-to-rest motion through waypoints, four times continuously differentiable.
+
+    Each segment follows a degree-9 smoothstep, so velocity, acceleration, jerk and snap
+    are zero at every waypoint. Before the first time the trajectory rests at the first
+    waypoint, after the last at the last one.
+
+    Attributes:
+        points: Waypoint offsets, shape ``(m, nv)`` [rad].
+        times: Arrival time of each waypoint, increasing, shape ``(m,)`` [s].
+    """
+
+    points: np.ndarray
+    times: np.ndarray
+
+    def __post_init__(self):
+        points = np.array(self.points, dtype=float)
+        times = np.array(self.times, dtype=float)
+        if points.ndim != 2 or points.shape[0] < 2:
+            raise TrajectoryError(f"waypoints have shape {points.shape}; expected (m >= 2, nv)")
+        if times.shape != (points.shape[0],):
+            raise TrajectoryError(f"waypoint times have shape {times.shape}; expected ({points.shape[0]},)")
+        if not (np.all(np.isfinite(points)) and np.all(np.isfinite(times))):
+            raise TrajectoryError("waypoints or their times hold NaN or infinite values")
+        if np.any(np.diff(times) <= 0.0):
+            raise TrajectoryError(f"waypoint times must increase strictly; got {times}")
+        object.__setattr__(self, "points", points)
+        object.__setattr__(self, "times", times)
+
+    @property
+    def nv(self) -> int:
+        return self.points.shape[1]
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        t = np.clip(np.asarray(times, dtype=float), self.times[0], self.times[-1])
+        segment = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
+        span = (self.times[segment + 1] - self.times[segment])[:, None]
+        tau = (t - self.times[segment])[:, None] / span
+        step = self.points[segment + 1] - self.points[segment]
+        out = np.stack([step * poly(tau) / span**k for k, poly in enumerate(_SMOOTHSTEP_DERIVATIVES)], axis=1)
+        out[:, 0] += self.points[segment]
+        return out
+
+
+def check_limits(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    velocity_limit: np.ndarray,
+    joint_names: list[str],
+    times: np.ndarray,
+) -> None:
+    """Raise if a sampled trajectory leaves the joint position or velocity limits.
+
+    Args:
+        positions: Joint angles along the trajectory, shape ``(N, nv)`` [rad].
+        velocities: Joint velocities, shape ``(N, nv)`` [rad/s].
+        lower: Lower position limits, ``-inf`` where none, shape ``(nv,)`` [rad].
+        upper: Upper position limits, ``+inf`` where none [rad].
+        velocity_limit: Velocity limits, ``+inf`` where none [rad/s].
+        joint_names: Name of each velocity coordinate.
+        times: Sample times [s].
+
+    Raises:
+        TrajectoryError: Naming the first joint that leaves its limits, and when.
+    """
+    checks = (
+        (positions < lower, positions, lower, "below its lower position limit", "rad"),
+        (positions > upper, positions, upper, "above its upper position limit", "rad"),
+        (
+            np.abs(velocities) > velocity_limit,
+            np.abs(velocities),
+            velocity_limit,
+            "beyond its velocity limit",
+            "rad/s",
+        ),
+    )
+    for violated, values, limits, what, unit in checks:
+        if np.any(violated):
+            k, i = np.argwhere(violated)[0]
+            raise TrajectoryError(
+                f"desired trajectory takes joint {joint_names[i]!r} {what} at t = {times[k]:.3f} s "
+                f"({values[k, i]:.4g} vs {limits[i]:.4g} {unit}); reduce the amplitude or speed"
+            )
