@@ -88,6 +88,226 @@ def _paper(args) -> int:
     return 0
 
 
+def _names(text: str) -> list[str]:
+    return [part.strip() for part in text.split(",") if part.strip()]
+
+
+def _add_robot_arguments(parser, required: bool = True) -> None:
+    source = parser.add_mutually_exclusive_group(required=required)
+    source.add_argument(
+        "--robot", help="a robot name: shipped (disc) or example-robot-data (ur5, panda, ...)"
+    )
+    source.add_argument("--urdf", help="a URDF file")
+    parser.add_argument(
+        "--package-dir",
+        action="append",
+        dest="package_dirs",
+        default=None,
+        metavar="DIR",
+        help="folder searched for package:// meshes (repeatable)",
+    )
+    parser.add_argument(
+        "--lock",
+        type=_names,
+        default=None,
+        metavar="A,B",
+        help="joints to lock at home (default: tool joints; '' locks none)",
+    )
+
+
+def _config_from_args(args) -> dict:
+    """The experiment configuration: the TOML file, then the options given on the command line."""
+    from .scenario import load_config
+
+    config = load_config(args.config) if getattr(args, "config", None) else {}
+    config = {
+        section: dict(values) if isinstance(values, dict) else values for section, values in config.items()
+    }
+
+    def put(section, key, value):
+        if value is not None:
+            config.setdefault(section, {})
+            if not isinstance(config[section], dict):
+                raise ConfigError(f"config section [{section}] must be a table of keys")
+            config[section][key] = value
+
+    if args.robot is not None or args.urdf is not None:
+        robot = config.setdefault("robot", {})
+        robot.pop("name", None)
+        robot.pop("urdf", None)
+    put("robot", "name", args.robot)
+    put("robot", "urdf", args.urdf)
+    put("robot", "package_dirs", args.package_dirs)
+    put("robot", "lock", args.lock)
+    for key in ("duration", "seed"):
+        put("run", key, getattr(args, key, None))
+    put("plant", "mismatch", getattr(args, "mismatch", None))
+    put("controller", "kind", getattr(args, "controller", None))
+    put("controller", "bandwidth", getattr(args, "bandwidth", None))
+    for key in ("k_s", "beta", "alpha_1", "alpha_2", "joint_scale"):
+        put("controller", key, getattr(args, key, None))
+    put("controller", "theta_hat_0", getattr(args, "theta0", None))
+    put("output", "out", getattr(args, "out", None))
+    if getattr(args, "json", False):
+        put("output", "json", True)
+    if "robot" not in config or not ({"name", "urdf"} & set(config["robot"])):
+        raise ConfigError("no robot given: use --robot NAME, --urdf PATH, or [robot] in --config")
+    return config
+
+
+def _track_table(summary: dict, scenario) -> str:
+    head = (
+        f"rise-arm track: {summary['robot']} ({summary['nv']} joints), {summary['controller']}, "
+        f"{summary['duration']:g} s at {1 / scenario.dt:g} Hz, seed {summary['seed']}, "
+        f"mismatch {100 * scenario.mismatch:g} %"
+    )
+    rows = [
+        head,
+        f"{'joint':24s}{'RMS e [rad]':>13s}{'final 25% [rad]':>17s}{'RMS τ [N·m]':>13s}"
+        f"{'peak |τ| [N·m]':>16s}{'limit [N·m]':>13s}",
+    ]
+    for i, name in enumerate(summary["joint_names"]):
+        limit = summary["effort_limit"][i]
+        flag = " EXCEEDED" if limit is not None and summary["max_abs_torque"][i] > limit else ""
+        rows.append(
+            f"{name[:23]:24s}{summary['rms_error'][i]:13.3e}{summary['rms_error_final'][i]:17.3e}"
+            f"{summary['rms_torque'][i]:13.4g}{summary['max_abs_torque'][i]:16.4g}"
+            f"{'-' if limit is None else f'{limit:g}':>13s}{flag}"
+        )
+    verdict = "yes" if summary["success"] else f"no ({summary['message']})"
+    rows.append(f"success: {verdict}")
+    return "\n".join(rows)
+
+
+def _track(args) -> int:
+    from .errors import SimulationError
+    from .plots import save_figures, track_figures
+    from .scenario import Scenario, summarise
+
+    config = _config_from_args(args)
+    scenario = Scenario.from_config(config)
+    output = scenario.config["output"]
+    steps = int(round(scenario.duration / scenario.dt))
+    from tqdm import tqdm
+
+    with tqdm(
+        total=steps,
+        desc=f"track {scenario.robot.name}",
+        unit="step",
+        unit_scale=True,
+        file=sys.stderr,
+        disable=bool(output["json"]) or None,
+        leave=False,
+    ) as bar:
+        result = scenario.run(progress=bar.update)
+    for notice in scenario.robot.notices:
+        print(f"note: {notice}", file=sys.stderr)
+    if not result.success:
+        raise SimulationError(
+            f"{scenario.robot.name} with {scenario.kind} {result.message}; lower the gains "
+            "(controller.bandwidth) or the trajectory's speed"
+        )
+    summary = summarise(result)
+    paths = save_figures(track_figures(result), output["out"]) if output["out"] else []
+    if output["json"]:
+        print(json.dumps(summary | {"figures": [str(p) for p in paths]}, indent=2))
+    else:
+        print(_track_table(summary, scenario))
+        if paths:
+            print(f"plots: {', '.join(str(p) for p in paths)}")
+    return 0 if summary["success"] else 3
+
+
+def _inspect(args) -> int:
+    from .scenario import Scenario
+
+    args.config = None
+    scenario = Scenario.from_config(_config_from_args(args))
+    robot, regressor = scenario.robot, scenario.regressor
+    residual = regressor.identity_residual()
+    conditions = scenario.conditions()
+    g = scenario.gains.for_joints(robot.nv)
+    joints = []
+    for i, name in enumerate(robot.joint_names):
+        joints.append(
+            {
+                "name": name,
+                "bounded": bool(robot.bounded[i]),
+                "lower": _finite(robot.lower_limit[i]),
+                "upper": _finite(robot.upper_limit[i]),
+                "velocity_limit": _finite(robot.velocity_limit[i]),
+                "effort_limit": _finite(robot.effort_limit[i]),
+                "damping": float(robot.model.damping[i]),
+                "friction": float(robot.model.friction[i]),
+                "armature": float(robot.model.armature[i]),
+                "k_s": float(g.k_s[i]),
+                "beta": float(g.beta[i]),
+                "alpha_1": float(g.alpha_1[i]),
+                "alpha_2": float(g.alpha_2[i]),
+                "joint_scale": float(scenario.joint_scale[i]),
+                "condition_24": bool(conditions.alpha_1_ok[i] and conditions.alpha_2_ok[i]),
+                "applied_beta": float(conditions.beta[i]),
+                "beta_bound": float(conditions.beta_bound[i]),
+                "condition_25": bool(conditions.beta_ok[i]),
+            }
+        )
+    info = {
+        "robot": robot.name,
+        "source": robot.source,
+        "nq": robot.nq,
+        "nv": robot.nv,
+        "locked_joints": list(robot.locked_joints),
+        "notices": list(robot.notices),
+        "n_full_params": regressor.n_full,
+        "n_base_params": regressor.n_base,
+        "identity_residual": residual,
+        "joints": joints,
+    }
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    lines = [
+        f"robot {robot.name} (from {robot.source}): nq {robot.nq}, nv {robot.nv}",
+        f"locked joints: {', '.join(robot.locked_joints) or 'none'}",
+        *[f"note: {n}" for n in robot.notices],
+        f"parameters: {regressor.n_full} full (10 per body, armature, 3 friction per joint), "
+        f"{regressor.n_base} base",
+        f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
+        "",
+        f"{'joint':24s}{'range [rad]':>18s}{'v max':>8s}{'τ max':>8s}{'damp':>7s}{'fric':>7s}{'armat':>8s}",
+    ]
+    for j in joints:
+        span = "continuous" if j["lower"] is None else f"[{j['lower']:.2f}, {j['upper']:.2f}]"
+        lines.append(
+            f"{j['name'][:23]:24s}{span:>18s}{_show(j['velocity_limit']):>8s}{_show(j['effort_limit']):>8s}"
+            f"{j['damping']:7.3g}{j['friction']:7.3g}{j['armature']:8.3g}"
+        )
+    lines += [
+        "",
+        f"default gains (bandwidth {scenario.config['controller']['bandwidth']:g} rad/s): "
+        f"k_s {g.k_s[0]:g}, β {g.beta[0]:g}, α1 {g.alpha_1[0]:g}, α2 {g.alpha_2[0]:g}, "
+        "μ scaled per joint by D",
+        "conditions: (24) α1 > 1/2, α2 > 1; (25) D β > ζ_Nd + ζ_Nd2/α2, with N_d of eq. (19) from the "
+        "default simulated truth",
+        f"{'joint':24s}{'D [kg·m²]':>11s}{'(24)':>7s}{'D β':>10s}{'bound':>10s}{'(25)':>7s}",
+    ]
+    for j in joints:
+        lines.append(
+            f"{j['name'][:23]:24s}{j['joint_scale']:11.4g}{'holds' if j['condition_24'] else 'fails':>7s}"
+            f"{j['applied_beta']:10.4g}{j['beta_bound']:10.4g}{'holds' if j['condition_25'] else 'fails':>7s}"
+        )
+    print("\n".join(lines))
+    return 0
+
+
+def _finite(x: float):
+    return float(x) if np.isfinite(x) else None
+
+
+def _show(x) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command's parser, with one sub-command per job."""
     parser = _Parser(
@@ -117,6 +337,61 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--alpha-2", dest="alpha_2", type=_number, help="α2 (default 30)")
     paper.add_argument("--gamma", type=_numbers, help="diagonal of Γ for J,γ1,γ4,γ6 (default 10,1,1,10)")
     paper.set_defaults(run=_paper)
+
+    from .scenario import CONTROLLERS
+
+    track = commands.add_parser(
+        "track",
+        help="track a trajectory on a simulated arm",
+        description="Simulate RISE (+ adaptive feedforward) tracking on an arm with perturbed inertias, "
+        "friction of eq. (2), a smooth disturbance and encoder sensing. Options override --config.",
+    )
+    _add_robot_arguments(track, required=False)
+    track.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
+    track.add_argument("--controller", choices=CONTROLLERS, default=None, help="default rise-adaptive")
+    track.add_argument("--duration", type=_number, default=None, help="simulated time [s] (default 20)")
+    track.add_argument("--seed", type=int, default=None, help="seed of the plant's draws (default 0)")
+    track.add_argument(
+        "--mismatch",
+        type=_number,
+        default=None,
+        help="inertial mismatch of the simulated arm, a fraction (default 0.2)",
+    )
+    track.add_argument(
+        "--bandwidth", type=_number, default=None, help="gain rule's bandwidth [rad/s] (default 150)"
+    )
+    track.add_argument(
+        "--k-s", dest="k_s", type=_numbers, default=None, help="k_s, one value or one per joint"
+    )
+    track.add_argument("--beta", type=_numbers, default=None, help="β, one value or one per joint")
+    track.add_argument("--alpha-1", dest="alpha_1", type=_numbers, default=None, help="α1, one or per joint")
+    track.add_argument("--alpha-2", dest="alpha_2", type=_numbers, default=None, help="α2, one or per joint")
+    track.add_argument(
+        "--joint-scale",
+        dest="joint_scale",
+        type=_numbers,
+        default=None,
+        help="D, the per-joint scale of μ [kg·m²]",
+    )
+    track.add_argument(
+        "--theta0",
+        choices=("nominal", "zero"),
+        default=None,
+        help="θ̂(0): the URDF's parameters (default) or zero as in the paper",
+    )
+    track.add_argument("--out", default=None, help="folder for the plots (default: no plots)")
+    track.add_argument("--json", action="store_true", default=None, help="print one JSON object")
+    track.set_defaults(run=_track)
+
+    inspect = commands.add_parser(
+        "inspect",
+        help="what rise_arm makes of a robot model",
+        description="Joints, limits, parameter counts, the regressor identity, default gains and "
+        "the conditions (24)-(25). Run it first on your own URDF.",
+    )
+    _add_robot_arguments(inspect)
+    inspect.add_argument("--json", action="store_true", help="print one JSON object")
+    inspect.set_defaults(run=_inspect)
     return parser
 
 

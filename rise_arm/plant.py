@@ -16,6 +16,9 @@ from .robot import Robot
 
 __all__ = ["Plant", "SmoothDisturbance", "perturbed_model"]
 
+# Largest λ h the Runge-Kutta steps take on friction's zero-crossing slope (stable to 2.78).
+_STABLE_STEP = 1.5
+
 
 @dataclass(frozen=True)
 class SmoothDisturbance:
@@ -91,7 +94,8 @@ class Plant:
         model: The true model; ``robot.model`` when None.
         friction: True friction of eq. (2); none when None.
         disturbance: ``τ_d`` with ``at(times)`` giving it at many times [N·m]; none when None.
-        substeps: Runge-Kutta steps per control period.
+        substeps: Runge-Kutta steps per control period; None chooses them from the stiffness
+            (see :meth:`stiffness`): at least 2, and enough that ``λ h <= 1.5``.
     """
 
     def __init__(
@@ -100,17 +104,29 @@ class Plant:
         model: pin.Model | None = None,
         friction: Friction | None = None,
         disturbance: SmoothDisturbance | None = None,
-        substeps: int = 2,
+        substeps: int | None = 2,
+        dt: float = 1e-3,
     ):
-        if int(substeps) < 1:
+        if substeps is not None and int(substeps) < 1:
             raise ConfigError(f"substeps = {substeps}; expected a whole number >= 1")
         self.robot = robot
         self.model = robot.model if model is None else model
         self.data = self.model.createData()
         self.friction = friction
         self.disturbance = disturbance
+        if substeps is None:
+            substeps = max(2, int(np.ceil(self.stiffness() * dt / _STABLE_STEP)))
         self.substeps = int(substeps)
         self._zero = np.zeros(robot.nv)
+
+    def stiffness(self) -> float:
+        """Fastest rate at which friction settles a joint's velocity, ``max f'(0) / M_ii`` [1/s]."""
+        if self.friction is None:
+            return 0.0
+        f = self.friction
+        slope = f.gamma_1 * np.abs(f.gamma_2 - f.gamma_3) + f.gamma_4 * f.gamma_5 + f.gamma_6
+        inertia = np.diag(pin.crba(self.model, self.model.createData(), self.robot.q_home))
+        return float(np.max(slope / inertia))
 
     def external_torque(self, t: float, v: np.ndarray) -> np.ndarray:
         """Friction plus disturbance, ``f(q̇) + τ_d(t)`` [N·m]."""

@@ -12,6 +12,8 @@ from .errors import OutputError
 from .simulate import SimulationResult
 
 __all__ = [
+    "track_figures",
+    "plot_parameter_convergence",
     "plot_joint_series",
     "plot_parameters",
     "plot_rms_bars",
@@ -195,4 +197,52 @@ def paper_figures(report) -> dict[str, Figure]:
         {"RMS error": "deg", "RMS torque": "N·m"},
         f"Fig. 9: RMS error and torque over {len(report.seeds)} runs (bars: ±1 std)",
     )
+    return figures
+
+
+def plot_parameter_convergence(result: SimulationResult, title: str = "Parameter estimates") -> Figure:
+    """θ̂ against the simulated arm's true base parameters: final values, and the error over time.
+
+    Left: each base parameter's final estimate against its true value (the diagonal is a
+    perfect estimate). Right: ``‖θ̂(t) − θ‖ / ‖θ‖``. The estimates need not converge to the
+    truth for tracking to be asymptotic; the figure shows how far they go.
+    """
+    theta, truth = result.theta_hat, np.asarray(result.meta["theta_true"])
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    start, final = theta[0], theta[-1]
+    span = [min(truth.min(), final.min(), start.min()), max(truth.max(), final.max(), start.max())]
+    left.plot(span, span, color="k", lw=0.8, ls="--", label="estimate = true")
+    left.scatter(truth, start, s=12, marker="x", color="C7", label="θ̂(0)")
+    left.scatter(truth, final, s=14, color="C0", label=f"θ̂({result.t[-1]:g} s)")
+    left.set(xlabel="true base parameter", ylabel="estimate", title=f"{truth.size} base parameters")
+    left.set_xscale("symlog", linthresh=1e-3)
+    left.set_yscale("symlog", linthresh=1e-3)
+    left.legend(fontsize=8)
+    left.grid(alpha=0.3)
+    error = np.linalg.norm(theta - truth, axis=1) / max(np.linalg.norm(truth), 1e-300)
+    right.plot(result.t, error, lw=1.0)
+    right.set(xlabel="time [s]", ylabel="‖θ̂ − θ‖ / ‖θ‖", title="relative parameter error")
+    right.grid(alpha=0.3)
+    fig.suptitle(title)
+    return fig
+
+
+def track_figures(result: SimulationResult) -> dict[str, Figure]:
+    """The figures ``rise-arm track`` saves: tracking error, torque, and parameter estimates."""
+    name = f"{result.meta.get('robot', '')}, {result.meta.get('controller', '')}"
+    figures = {
+        "tracking_error": plot_joint_series(
+            [result], "e_1", title=f"Tracking error e_1 ({name})", ylabel="[rad]"
+        ),
+        "torque": plot_joint_series([result], "tau", title=f"Joint torque ({name})", ylabel="[N·m]"),
+    }
+    effort = result.meta.get("effort_limit")
+    if effort is not None:
+        for ax, limit in zip(figures["torque"].axes, effort):
+            if np.isfinite(limit):
+                for sign in (-1.0, 1.0):
+                    ax.axhline(sign * limit, color="C3", lw=0.8, ls=":")
+    if result.theta_hat is not None:
+        figures["parameter_estimates"] = plot_parameter_convergence(result, f"Parameter estimates ({name})")
     return figures

@@ -124,6 +124,30 @@ class Regressor:
         theta_full = np.asarray(theta_full, dtype=float)
         return theta_full[self.independent] + self.K @ theta_full[self.dependent]
 
+    def identity_residual(self, friction: Friction | None = None, samples: int = 20, seed: int = 1) -> float:
+        """Largest relative gap between ``Y_b θ_b`` and ``rnea + f(v)`` at random states.
+
+        ``rnea`` includes the armature; ``f`` is eq. (2) with the regressor's best-guess
+        slopes (unit coefficients by default), for which the friction columns are exact.
+        """
+        nv = self.robot.nv
+        guess = self.guess
+        if friction is None:
+            ones = np.ones(nv)
+            friction = Friction(
+                ones, guess.gamma_2 * ones, guess.gamma_3 * ones, ones, guess.gamma_5 * ones, ones
+            )
+        theta = self.base_parameters(self.full_parameters(self._model, friction))
+        rng = np.random.default_rng(seed)
+        worst = 0.0
+        for _ in range(samples):
+            q = self.robot.integrate(pin.neutral(self._model), rng.uniform(-np.pi, np.pi, nv))
+            v, a = rng.uniform(-2.0, 2.0, nv), rng.uniform(-5.0, 5.0, nv)
+            expected = pin.rnea(self._model, self._data, q, v, a) + friction.torque(v)
+            gap = np.max(np.abs(self(q, v, a) @ theta - expected))
+            worst = max(worst, gap / max(np.max(np.abs(expected)), 1e-300))
+        return worst
+
     def column_kinds(self) -> np.ndarray:
         """Kind of each base column: 0 inertial (Pinocchio), 1 armature, 2 friction."""
         edges = [self.n_inertial, self.n_inertial + self.robot.nv]

@@ -23,6 +23,8 @@ DEFAULT_LOCK_PATTERNS = ("finger", "gripper")
 
 # Fraction of a joint's range kept free between the home posture and either limit.
 _HOME_MARGIN = 0.15
+#: Rotor inertia given per unit of effort limit to geared joints that declare none [kg·m²/(N·m)].
+ROTOR_INERTIA_PER_EFFORT = 1e-3
 
 
 def shipped_robots() -> dict[str, Path]:
@@ -203,6 +205,7 @@ def load_robot(
     package_dirs: list[str] | None = None,
     lock: list[str] | None = None,
     name: str | None = None,
+    armature="auto",
 ) -> Robot:
     """Load an arm by name (shipped or example-robot-data) or from a URDF file.
 
@@ -212,6 +215,9 @@ def load_robot(
         lock: Joints to fix at their home value. None locks the tool joints
             (names containing one of :data:`DEFAULT_LOCK_PATTERNS`); ``[]`` locks none.
         name: Name to give the robot; defaults to the source's stem.
+        armature: Rotor inertia of the joints [kg·m²]: ``"auto"`` keeps the model's and gives
+            geared joints that declare none a default (see :func:`default_armature`);
+            ``"model"`` keeps the model's as they are; a number or per-joint list sets them.
 
     Raises:
         RobotError: Unknown name, missing or malformed URDF, unknown joint to lock,
@@ -241,11 +247,15 @@ def load_robot(
         model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
         q0 = np.array(wrapper.q0, dtype=float)
         label = name or text
-    return prepare_robot(model, visual, collision, q0, lock=lock, name=label, source=text, notices=notices)
+    return prepare_robot(
+        model, visual, collision, q0, lock=lock, name=label, source=text, notices=notices, armature=armature
+    )
 
 
-def prepare_robot(model, visual, collision, q0, *, lock=None, name="robot", source="", notices=()):
-    """Fix a floating root, lock joints and choose a home posture.
+def prepare_robot(
+    model, visual, collision, q0, *, lock=None, name="robot", source="", notices=(), armature="auto"
+):
+    """Fix a floating root, lock joints, set rotor inertias and choose a home posture.
 
     Args:
         model: The Pinocchio model as loaded.
@@ -256,9 +266,10 @@ def prepare_robot(model, visual, collision, q0, *, lock=None, name="robot", sour
         name: Robot name.
         source: Where the model came from.
         notices: Notices gathered so far.
+        armature: ``"auto"``, ``"model"``, or rotor inertias [kg·m²]; see :func:`load_robot`.
 
     Raises:
-        RobotError: Unknown joint names, or no movable joint left.
+        RobotError: Unknown joint names, no movable joint left, or bad armature values.
     """
     notices = list(notices)
     names = list(model.names)[1:]
@@ -289,6 +300,7 @@ def prepare_robot(model, visual, collision, q0, *, lock=None, name="robot", sour
         q0 = _restrict_configuration(full, model, q0)
     if model.nv == 0:
         raise RobotError(f"{name} has no movable joints left (locked: {', '.join(to_lock) or 'none'})")
+    _set_armature(model, armature, notices)
     q_home = _home_posture(model, q0)
     return Robot(name, model, visual, collision, q_home, tuple(to_lock), tuple(notices), source)
 
@@ -316,3 +328,51 @@ def _home_posture(model: pin.Model, q0: np.ndarray) -> np.ndarray:
                 margin = _HOME_MARGIN * (upper - lower)
                 q[i] = np.clip(q[i], lower + margin, upper - margin)
     return q
+
+
+def default_armature(model: pin.Model) -> np.ndarray:
+    """Rotor inertia for joints that declare friction or damping but no armature [kg·m²].
+
+    URDF ``<dynamics>`` friction and damping describe a geared actuator, whose rotor inertia
+    seen at the joint dominates a light distal link; without it, a 1 N·m friction on a
+    1e-4 kg·m² link (xarm7's last joint) settles in microseconds, unlike any real joint.
+    Such joints get ``ROTOR_INERTIA_PER_EFFORT`` times their effort limit (0.02 kg·m² for a
+    20 N·m joint); others keep the model's value.
+    """
+    armature = np.array(model.armature, dtype=float)
+    effort = np.array(model.effortLimit, dtype=float)
+    geared = (np.array(model.friction) > 0) | (np.array(model.damping) > 0)
+    missing = geared & (armature == 0.0) & (effort > 0.0) & np.isfinite(effort)
+    armature[missing] = ROTOR_INERTIA_PER_EFFORT * effort[missing]
+    return armature
+
+
+def _set_armature(model: pin.Model, armature, notices: list) -> None:
+    if isinstance(armature, str):
+        if armature == "model":
+            return
+        if armature != "auto":
+            raise RobotError(f"armature = {armature!r}; expected 'auto', 'model' or rotor inertias [kg·m²]")
+        values = default_armature(model)
+        added = np.flatnonzero(values != np.array(model.armature))
+        if added.size:
+            joints = {
+                model.names[j]
+                for j in range(1, model.njoints)
+                for k in range(model.joints[j].nv)
+                if model.joints[j].idx_v + k in added
+            }
+            notices.append(
+                f"rotor inertia {ROTOR_INERTIA_PER_EFFORT:g} kg·m² per N·m of effort limit given to "
+                f"{', '.join(sorted(joints))} (friction or damping in the URDF, no armature; "
+                "armature='model' keeps none)"
+            )
+    else:
+        values = np.array(armature, dtype=float)
+        if values.ndim == 0:
+            values = np.full(model.nv, float(values))
+        if values.shape != (model.nv,) or not np.all(np.isfinite(values)) or np.any(values < 0):
+            raise RobotError(
+                f"armature = {armature!r}; expected 'auto', 'model', or {model.nv} values >= 0 [kg·m²]"
+            )
+    model.armature = values

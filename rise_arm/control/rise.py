@@ -108,6 +108,10 @@ class RiseController:
         theta_hat_0: Initial estimate θ̂(0), shape ``(p,)``; zero by default as in the paper.
         n_params: Number of parameters p; needed when adaptive.
         difference: ``difference(q, q_d)`` gives e_1 = q_d ⊖ q; ``q_d - q`` by default.
+        joint_scale: Positive per-joint factors ``D`` applied to μ, so that τ = Y_d θ̂ + D μ.
+            This is the paper's controller in the coordinates ``D^{1/2} q``, where the
+            theorem holds as stated; it lets one gain set serve joints whose inertias differ
+            by orders of magnitude. 1 (the paper) by default.
 
     Example:
         >>> tau = controller(t, q, v)   # measured q, v at time t
@@ -124,10 +128,12 @@ class RiseController:
     theta_hat_0: np.ndarray | None = None
     n_params: int = 0
     difference: Callable | None = None
+    joint_scale: np.ndarray | float = 1.0
     _state: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
         self.gains = self.gains.for_joints(self.nv)
+        self.joint_scale = read_only(as_vector(self.joint_scale, self.nv, "joint_scale", positive=True))
         if self.adaptive:
             if self.n_params <= 0:
                 raise GainError("an adaptive RiseController needs n_params > 0")
@@ -180,7 +186,7 @@ class RiseController:
                 s["law_integral"] = s["law_integral"] + half_dt * (law_rate + s["law_rate"])
                 s["law_rate"] = law_rate
             s["t"] = t
-        mu = (g.k_s + 1.0) * (e_2 - s["e_2_0"]) + s["rise_integral"]  # eq. (12)
+        mu = self.joint_scale * ((g.k_s + 1.0) * (e_2 - s["e_2_0"]) + s["rise_integral"])  # eq. (12)
         s.update(e_1=e_1, e_2=e_2, mu=mu)
         if not self.adaptive:
             return mu
@@ -211,7 +217,7 @@ class RiseController:
 
     @property
     def mu(self) -> np.ndarray | None:
-        """RISE feedback of the last call (eq. 12) [N·m]."""
+        """RISE feedback of the last call, ``D μ`` of eq. (12) [N·m]."""
         return self._get("mu")
 
     @property

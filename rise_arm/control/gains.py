@@ -1,0 +1,186 @@
+r"""Default gains from the model, and the paper's gain conditions (24)-(25) as they stand.
+
+Linearised about a joint of inertia :math:`m_i` with the applied feedback gain
+:math:`K_i = d_i(k_s + 1)`, the RISE term (12) closes the error loop
+
+.. math::
+    m_i s^3 + K_i (s + \alpha_1)(s + \alpha_2) = 0
+
+The default rule scales μ per joint (``RiseController.joint_scale``) by the joint's
+impedance at the bandwidth, :math:`d_i = m_i + b_i/\omega`, so that :math:`K_i/m_i = \omega` on every
+joint whatever its inertia (those of example-robot-data's arms span four orders of
+magnitude). :math:`b_i` is the model's viscous damping (URDF ``<dynamics damping>``) and
+:math:`m_i = \sqrt{M_{ii} / (M^{-1})_{ii}}` at the home posture, the geometric mean of the inertia
+the joint sees with the other joints held (:math:`M_{ii}`) and free (:math:`1/(M^{-1})_{ii}`):
+on strongly coupled arms the first alone puts some modes of :math:`M^{-1}D` 20 times faster
+than :math:`\omega` (double_pendulum), beyond what 1 kHz sampling carries, and the second alone
+makes others 10 times slower.
+
+.. math::
+    k_s = \omega - 1,\quad \beta = 1.15\,\omega,\quad
+    \alpha_1 = \omega / 3.75,\quad \alpha_2 = 0.75\,\alpha_1
+
+At the default :math:`\omega = 150` rad/s, :math:`\alpha_1 = 40`, :math:`\alpha_2 = 30` are the paper's
+(29), and the loop's poles are :math:`-24` and :math:`-63 \pm 59j` rad/s (damping ratio 0.73). The
+paper's own gains on its disc put :math:`K/m` at 40 rad/s, poles :math:`-20`, :math:`-10 \pm 48j`
+(damping ratio 0.2): the spikes at direction changes of its Fig. 3. With 1 kHz sampling
+and a backward-difference velocity, :math:`\omega` = 150 rad/s costs under 9° of phase.
+β keeps the paper's ratio to :math:`k_s + 1` (115 / 101).
+
+References:
+    Patre et al., IEEE TCST 2008, eqs. (12), (24), (25), (29).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+from .rise import RiseGains
+
+__all__ = [
+    "DEFAULT_BANDWIDTH",
+    "joint_inertias",
+    "effective_inertias",
+    "default_rise_gains",
+    "default_adaptation_gains",
+    "GainConditions",
+    "gain_conditions",
+]
+
+#: Velocity-loop bandwidth K_i / m_i of the default gains [rad/s].
+DEFAULT_BANDWIDTH = 150.0
+#: Paper's β / (k_s + 1) of eq. (29): 115 / 101.
+BETA_RATIO = 1.15
+#: Share of the adaptive feedback in the RISE feedback; see :func:`default_adaptation_gains`.
+DEFAULT_ADAPTATION = 0.3
+
+
+def joint_inertias(robot: Robot, q: np.ndarray | None = None) -> np.ndarray:
+    """Diagonal of the joint-space inertia ``M(q)`` with armature, at ``q`` (home by default) [kg·m²]."""
+    return np.diag(_mass_matrix(robot, q)).copy()
+
+
+def effective_inertias(robot: Robot, q: np.ndarray | None = None) -> np.ndarray:
+    """``sqrt(M_ii / (M⁻¹)_ii)`` per joint at ``q`` (home by default) [kg·m²]."""
+    M = _mass_matrix(robot, q)
+    return np.sqrt(np.diag(M) / np.diag(np.linalg.inv(M)))
+
+
+def _mass_matrix(robot: Robot, q: np.ndarray | None) -> np.ndarray:
+    M = pin.crba(robot.model, robot.model.createData(), robot.q_home if q is None else q)
+    return np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+
+
+def default_rise_gains(robot: Robot, bandwidth: float = DEFAULT_BANDWIDTH) -> tuple[RiseGains, np.ndarray]:
+    """RISE gains and per-joint scale ``D`` from the nominal model, by the rule of this module.
+
+    Args:
+        robot: The nominal robot.
+        bandwidth: Velocity-loop bandwidth ω [rad/s]; above 7.5 for (24) to hold.
+
+    Returns:
+        ``(gains, joint_scale)``.
+    """
+    alpha_1 = bandwidth / 3.75
+    gains = RiseGains(
+        k_s=bandwidth - 1.0, beta=BETA_RATIO * bandwidth, alpha_1=alpha_1, alpha_2=0.75 * alpha_1
+    )
+    return gains, effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
+
+
+def default_adaptation_gains(
+    Y_d: np.ndarray, Y_d_dot: np.ndarray, feedback_gain: np.ndarray, share: float = DEFAULT_ADAPTATION
+) -> np.ndarray:
+    r"""Diagonal Γ from the desired regressor, sized against the RISE feedback.
+
+    Through the law (13) the feedforward moves as :math:`Y_d\dot{\hat\theta} = Y_d\Gamma\dot Y_d^T r`:
+    a feedback on :math:`r` of gain :math:`G = Y_d\Gamma\dot Y_d^T`, of no definite sign, which the
+    analysis leaves to :math:`k_s` to dominate (it enters :math:`\tilde N` of eq. (18)). The rule
+
+    - gives every parameter the same share of that feedback,
+      :math:`\Gamma_{jj} \propto 1 / (\lVert Y_{d,j}\rVert\,\lVert \dot Y_{d,j}\rVert)` (RMS norms along
+      the trajectory), since a uniform Γ adapts parameters of very different scales at very
+      different rates and destabilises multi-joint arms;
+    - scales Γ so that the largest :math:`\lVert K^{-1/2} G K^{-1/2}\rVert_2` along the trajectory is
+      ``share``, with :math:`K` the RISE feedback gain :math:`D(k_s + 1)`.
+
+    On the paper's disc, Γ = diag(10, 1, 1, 10) with :math:`k_s = 100` puts ``share`` near 0.3.
+
+    Args:
+        Y_d: Samples of Y_d along the trajectory, shape ``(N, nv, p)``.
+        Y_d_dot: Samples of Ẏ_d at the same times, shape ``(N, nv, p)``.
+        feedback_gain: ``K = D (k_s + 1)`` per joint [N·m·s/rad].
+        share: Size of the adaptive feedback relative to the RISE feedback.
+    """
+    size = np.sqrt(np.mean(np.sum(np.square(Y_d), axis=1), axis=0))
+    rate = np.sqrt(np.mean(np.sum(np.square(Y_d_dot), axis=1), axis=0))
+    product = size * rate
+    shape = 1.0 / np.maximum(product, 1e-9 * max(float(np.max(product)), 1e-300))
+    weight = 1.0 / np.sqrt(np.asarray(feedback_gain, dtype=float))
+    G = np.einsum("i,nij,j,nkj,k->nik", weight, Y_d, shape, Y_d_dot, weight)
+    largest = max(float(np.max(np.linalg.norm(G, ord=2, axis=(1, 2)))), 1e-300)
+    return share * shape / largest
+
+
+@dataclass(frozen=True)
+class GainConditions:
+    """The paper's sufficient conditions for the chosen gains.
+
+    Attributes:
+        alpha_1_ok: (24) α1 > 1/2 per joint.
+        alpha_2_ok: (24) α2 > 1 per joint.
+        beta: Applied β per joint, ``d_i β`` [N·m/s].
+        beta_bound: ζ_Nd + ζ_Nd2 / α2 per joint from the simulated truth, or None when unknown.
+    """
+
+    alpha_1_ok: np.ndarray
+    alpha_2_ok: np.ndarray
+    beta: np.ndarray
+    beta_bound: np.ndarray | None
+
+    @property
+    def beta_ok(self) -> np.ndarray | None:
+        """(25) β > ζ_Nd + ζ_Nd2 / α2 per joint; None when the bound is unknown."""
+        return None if self.beta_bound is None else self.beta > self.beta_bound
+
+    def describe(self, joint_names: list[str]) -> list[str]:
+        """One line per joint: the conditions and whether they hold."""
+        lines = []
+        for i, name in enumerate(joint_names):
+            c25 = (
+                "unknown"
+                if self.beta_bound is None
+                else (
+                    f"β {self.beta[i]:.4g} {'>' if self.beta_ok[i] else '<='} {self.beta_bound[i]:.4g} "
+                    f"({'holds' if self.beta_ok[i] else 'fails'})"
+                )
+            )
+            ok24 = "holds" if self.alpha_1_ok[i] and self.alpha_2_ok[i] else "fails"
+            lines.append(f"{name}: (24) {ok24}; (25) {c25}")
+        return lines
+
+
+def gain_conditions(
+    gains: RiseGains, nv: int, joint_scale=1.0, N_d: np.ndarray | None = None, dt: float = 1e-3
+) -> GainConditions:
+    """Check (24) and, when samples of ``N_d`` of eq. (19) are given, (25).
+
+    With a joint scale ``D``, (25) in the scaled coordinates reads ``d_i β > ζ_i + ζ2_i / α2``
+    for the unscaled bounds, which is what is checked.
+
+    Args:
+        gains: The RISE gains.
+        nv: Number of joints.
+        joint_scale: The scale ``D`` applied to μ.
+        N_d: Samples of ``N_d = Ẇ_d + τ̇_d`` along the run, shape ``(N, nv)`` [N·m/s].
+        dt: Spacing of those samples [s], for ``Ṅ_d`` by finite differences.
+    """
+    g = gains.for_joints(nv)
+    bound = None
+    if N_d is not None:
+        zeta = np.max(np.abs(N_d), axis=0)
+        zeta_2 = np.max(np.abs(np.diff(N_d, axis=0)), axis=0) / dt
+        bound = zeta + zeta_2 / g.alpha_2
+    return GainConditions(g.alpha_1 > 0.5, g.alpha_2 > 1.0, np.asarray(joint_scale) * g.beta, bound)
