@@ -69,7 +69,7 @@ DEFAULTS = {
         "substeps": None,
     },
     "sensing": {"counts_per_rev": PAPER_COUNTS_PER_REV, "dt": 1e-3},
-    "run": {"duration": 20.0, "seed": 0},
+    "run": {"duration": 20.0, "seed": 0, "initial_offset": 0.0},
     "output": {"out": None, "json": False},
 }
 
@@ -129,8 +129,8 @@ def _vector(value, n: int, key: str, positive: bool = False, allow_zero: bool = 
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(f"{key} = {value!r}; expected a number or a list of {n} numbers") from None
-    if array.ndim == 0:
-        array = np.full(n, float(array))
+    if array.size == 1 and array.ndim <= 1:
+        array = np.full(n, float(array.ravel()[0]))
     if array.shape != (n,):
         raise ConfigError(f"{key} has {array.size} entries; expected 1 or {n} (one per joint)")
     if not np.all(np.isfinite(array)):
@@ -176,6 +176,7 @@ class Scenario:
     joint_scale: np.ndarray
     Gamma: np.ndarray
     theta_hat_0: np.ndarray
+    initial_offset: np.ndarray
     config: dict = field(default_factory=dict)
 
     @classmethod
@@ -203,6 +204,7 @@ class Scenario:
         dt = _number(sensing["dt"], "sensing.dt", 1e-5, 0.1)
         duration = _number(run["duration"], "run.duration", dt)
         seed = _number(run["seed"], "run.seed", 0, integer=True)
+        initial_offset = _vector(run["initial_offset"], nv, "run.initial_offset")
         counts = sensing["counts_per_rev"]
         if counts is not None and counts is not False:
             counts = _number(counts, "sensing.counts_per_rev", 1)
@@ -281,6 +283,7 @@ class Scenario:
             joint_scale=scale,
             Gamma=Gamma,
             theta_hat_0=theta_0,
+            initial_offset=initial_offset,
             config=c,
         )
 
@@ -335,8 +338,17 @@ class Scenario:
             effort_limit=self.robot.effort_limit,
         )
         encoder = Encoder(self.robot, self.dt, self.counts_per_rev)
+        plant = self.plant(seed)
         return simulate(
-            self.plant(seed), controller, self.trajectory, self.duration, self.dt, encoder, meta, progress
+            plant,
+            controller,
+            self.trajectory,
+            self.duration,
+            self.dt,
+            encoder,
+            meta,
+            progress,
+            self.initial_offset,
         )
 
     def conditions(self, seed: int | None = None) -> GainConditions:

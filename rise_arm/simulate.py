@@ -63,10 +63,12 @@ def simulate(
     encoder: Encoder | None = None,
     meta: dict | None = None,
     progress: Callable[[int], None] | None = None,
+    initial_offset: np.ndarray | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` along ``trajectory`` for ``duration`` seconds.
 
-    The arm starts at rest on the desired trajectory's start. At each sample the encoder
+    The arm starts at rest at the desired trajectory's start, moved by ``initial_offset``
+    when given. At each sample the encoder
     measures the true state, the controller returns a torque, and the plant integrates
     under that torque until the next sample (zero-order hold).
 
@@ -79,6 +81,7 @@ def simulate(
         encoder: Sensing; exact states when None.
         meta: Extra descriptions stored with the result.
         progress: Called with the number of steps done, now and then.
+        initial_offset: Initial position error ``q_d(0) ⊖ q(0)``, shape ``(nv,)`` [rad].
 
     Returns:
         The logged run. A divergence ends it early with ``success`` False.
@@ -111,7 +114,9 @@ def simulate(
         encoder.reset()
 
     q = robot.integrate(robot.q_home, offsets[0, 0])
-    v = offsets[0, 1].copy()
+    if initial_offset is not None:
+        q = robot.integrate(q, -np.asarray(initial_offset, dtype=float))
+    v = np.zeros(robot.nv)
     success, message, last = True, "completed", steps
     for k in range(steps):
         q_d = robot.integrate(robot.q_home, offsets[k, 0])

@@ -59,6 +59,9 @@ CONNECT_TIMEOUT = 3.0
 
 # Colours: the ghost and the desired trace share one, the actual trace another.
 GHOST_RGBA = (1.0, 0.5, 0.05, 0.35)
+# The ghost is drawn this much smaller: where it coincides with the arm it hides inside it
+# instead of flickering through it, and it shows where the arm is off its desired pose.
+_GHOST_SCALE = 0.98
 DESIRED_COLOR = 0xF07800
 ACTUAL_COLOR = 0x1060D0
 BACKGROUND_TOP = (0.97, 0.97, 0.98)
@@ -238,20 +241,22 @@ class _Scene:
             out[k] = pin.updateFramePlacement(self.model, self.data, self.frame_id).translation
         return out
 
-    def workspace_box(self, configurations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Corners [m] of a box around every geometry and frame at these configurations."""
+    def workspace_points(self, configurations: np.ndarray) -> np.ndarray:
+        """Points [m] bounding the arm at these configurations, shape ``(M, 3)``.
+
+        The corners of each geometry's box and every frame origin, in the world frame.
+        """
         geometry = self.arm.visual_model
         geometry_data = geometry.createData()
         boxes = []
         for g in geometry.geometryObjects:
-            shape = g.geometry
             try:
-                shape.computeLocalAABB()
-                local = shape.aabb_local
+                g.geometry.computeLocalAABB()
+                local = g.geometry.aabb_local
                 boxes.append((np.array(local.min_), np.array(local.max_)))
-            except (AttributeError, RuntimeError):
+            except (AttributeError, RuntimeError):  # a shape coal cannot bound: its origin only
                 boxes.append((np.zeros(3), np.zeros(3)))
-        corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float)
+        unit = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float)
         points = []
         for q in configurations:
             pin.forwardKinematics(self.model, self.data, q)
@@ -259,17 +264,19 @@ class _Scene:
             points.extend(placement.translation for placement in self.data.oMf)
             pin.updateGeometryPlacements(self.model, self.data, geometry, geometry_data)
             for placement, (low, high) in zip(geometry_data.oMg, boxes):
-                local = low + corners * (high - low)
-                points.extend(local @ placement.rotation.T + placement.translation)
-        points = np.array(points)
-        low, high = points.min(axis=0), points.max(axis=0)
-        # A little room around bare frames, whose geometry is unknown.
-        pad = 0.02 * max(np.linalg.norm(high - low), 0.1)
-        return low - pad, high + pad
+                corners = low + unit * (high - low)
+                points.extend(corners @ placement.rotation.T + placement.translation)
+        return np.array(points)
 
     def frame_camera(self, configurations: np.ndarray) -> None:
-        """Aim the default camera at the box swept by the arm so that it fills the view."""
-        low, high = self.workspace_box(configurations)
+        """Aim the default camera at the space the arm sweeps, so that it fills the view.
+
+        The camera looks from a fixed direction at the centre of the swept points' box and
+        backs off until every point is inside the 4:3 view. A floor grid sized to the
+        workspace lies under it.
+        """
+        points = self.workspace_points(configurations)
+        low, high = points.min(axis=0), points.max(axis=0)
         center = 0.5 * (low + high)
         size = high - low
         flat = size[2] < 0.5 * max(size[0], size[1])
@@ -280,21 +287,20 @@ class _Scene:
         right = np.cross([0.0, 0.0, 1.0], back)
         right /= np.linalg.norm(right)
         up = np.cross(back, right)
-        corners = np.array(
-            [[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1]) for z in (low[2], high[2])]
-        )
-        relative = corners - center
+        relative = points - center
         tan_v = np.tan(0.5 * _FOV_VERTICAL) * _FILL
         tan_h = tan_v * _ASPECT
         depth = relative @ back
+        # Distance at which each point sits on the edge of the view, horizontally or vertically.
         distance = np.max(
             np.maximum(depth + np.abs(relative @ right) / tan_h, depth + np.abs(relative @ up) / tan_v)
         )
+        distance = max(distance, 0.1)
         offset = distance * back
         # Meshcat's orbit controls turn about the world origin: move the scene, not the target.
         shift = pin.SE3(np.eye(3), -center).homogeneous
         self.vis[_ROOT].set_transform(shift)
-        self.vis["/Grid"].set_transform(shift)
+        self.vis["/Grid"].set_transform(shift @ _grid_placement(center, low[2], distance * np.cos(elevation)))
         self.vis["/Cameras/default"].set_transform(np.eye(4))
         # The camera lives in meshcat's y-up frame: (x, y, z) of the world is (x, z, -y) there.
         self.vis["/Cameras/default/rotated/<object>"].set_property(
@@ -347,6 +353,21 @@ class _Scene:
         return anim
 
 
+def _grid_placement(center: np.ndarray, lowest: float, horizontal_distance: float) -> np.ndarray:
+    """Transform of meshcat's 20 m grid (40 cells) that lays a round cell size under the arm.
+
+    The grid is centred under the workspace, at the world's z = 0 or under the lowest point,
+    and ends short of the camera: lines that pass behind it vanish in software renderers.
+    """
+    cell = 0.6 * horizontal_distance / 20.0
+    decade = 10.0 ** np.floor(np.log10(cell))
+    cell = max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= cell)
+    T = np.diag([cell / 0.5] * 3 + [1.0])
+    T[:2, 3] = np.round(center[:2] / cell) * cell
+    T[2, 3] = min(0.0, lowest)
+    return T
+
+
 def _arm_geometry(robot: Robot) -> pin.GeometryModel:
     for geometry in (robot.visual_model, robot.collision_model):
         if geometry is not None and geometry.ngeoms:
@@ -355,7 +376,10 @@ def _arm_geometry(robot: Robot) -> pin.GeometryModel:
 
 
 def _ghost_geometry(robot: Robot) -> pin.GeometryModel:
-    """The moving parts of the lightest geometry model, in the ghost's translucent colour."""
+    """The moving parts of the lightest geometry model, in the ghost's translucent colour.
+
+    Collision geometry is preferred: coarser, it keeps recorded pages small.
+    """
     ghost = pin.GeometryModel()
     for source in (robot.collision_model, robot.visual_model):
         if source is None:
@@ -367,24 +391,50 @@ def _ghost_geometry(robot: Robot) -> pin.GeometryModel:
             copy = g.copy()
             copy.overrideMaterial = True
             copy.meshColor = np.array(GHOST_RGBA)
-            if Path(copy.meshPath).suffix.lower() == ".dae":
+            if _is_triangle_mesh(copy.geometry):
                 # Drawn from the loaded triangles, which carry the mesh scale already.
                 copy.meshScale = np.ones(3)
+            else:
+                # Primitives are centred on their origin: scaling shrinks them in place.
+                copy.meshScale = np.asarray(copy.meshScale) * _GHOST_SCALE
             ghost.addGeometryObject(copy)
         break
     return ghost
 
 
+def _is_triangle_mesh(shape) -> bool:
+    import coal
+
+    return isinstance(shape, coal.BVHModelBase)
+
+
+def _scaled_mesh(shape):
+    """A meshcat triangle mesh of a coal mesh, scaled about its box centre by the ghost's factor."""
+    import meshcat.geometry as mg
+
+    vertices = np.array(shape.vertices(), dtype=float)
+    faces = np.array(
+        [[tri[0], tri[1], tri[2]] for tri in map(shape.tri_indices, range(shape.num_tris))], dtype=np.uint32
+    )
+    middle = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    vertices = middle + _GHOST_SCALE * (vertices - middle)
+    return mg.TriangularMeshGeometry(vertices.astype(np.float32), faces)
+
+
 def _ghost_visualizer_class():
     from pinocchio.visualize import MeshcatVisualizer
-    from pinocchio.visualize.meshcat_visualizer import loadMesh
 
     class GhostVisualizer(MeshcatVisualizer):
-        """Draws Collada meshes from their triangles: their own materials ignore the ghost's colour."""
+        """Draws meshes from their loaded triangles, a little shrunk.
+
+        Collada files keep their own materials, which would ignore the ghost's colour; many
+        STL files carry zero normals, which shade black (the browser computes them for bare
+        triangles); and a ghost that coincides with the arm would flicker through it.
+        """
 
         def loadMeshFromFile(self, geometry_object):
-            if Path(geometry_object.meshPath).suffix.lower() == ".dae":
-                return loadMesh(geometry_object.geometry)
+            if _is_triangle_mesh(geometry_object.geometry):
+                return _scaled_mesh(geometry_object.geometry)
             return super().loadMeshFromFile(geometry_object)
 
     return GhostVisualizer

@@ -1,0 +1,123 @@
+"""rise-arm track and inspect as a user runs them: tables, JSON, plots, config files, and bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rise_arm.cli import main
+
+EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_track_json_and_plots(capsys, tmp_path):
+    """track --json prints the promised keys and --out writes the three plots."""
+    code, out, err = run(capsys, "track", "--robot", "ur5", "--duration", "1", "--json", "--out", str(tmp_path))
+    assert code == 0, err
+    data = json.loads(out)
+    for key in ("robot", "nv", "n_base_params", "controller", "rms_error", "rms_error_final", "rms_torque",
+                "max_abs_torque", "effort_limit_exceeded", "success"):
+        assert key in data
+    assert data["robot"] == "ur5" and data["controller"] == "rise-adaptive" and data["success"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "parameter_estimates.png", "torque.png", "tracking_error.png"
+    ]
+
+
+def test_track_table_lists_every_joint(capsys):
+    """The table has one row per joint and a success line."""
+    code, out, _ = run(capsys, "track", "--robot", "panda", "--controller", "rise", "--duration", "1")
+    assert code == 0
+    assert all(f"panda_joint{i}" in out for i in range(1, 8)) and "success: yes" in out
+
+
+def test_cli_options_override_the_config(capsys, tmp_path):
+    """An option given on the command line wins over the same key in --config."""
+    config = tmp_path / "exp.toml"
+    config.write_text('[robot]\nname = "ur5"\n[controller]\nkind = "rise-adaptive"\n[run]\nduration = 1.0\n')
+    code, out, _ = run(capsys, "track", "--config", str(config), "--controller", "rise", "--json")
+    assert code == 0 and json.loads(out)["controller"] == "rise"
+
+
+@pytest.mark.parametrize("example", EXAMPLES, ids=lambda p: p.stem)
+def test_every_example_config_runs(capsys, example):
+    """Each experiment file in examples/ parses and runs (shortened to 0.5 s)."""
+    code, out, err = run(capsys, "track", "--config", str(example), "--duration", "0.5", "--json")
+    assert code == 0, err
+    assert json.loads(out)["success"]
+
+
+def test_inspect_reports_counts_identity_and_conditions(capsys):
+    """inspect --json reports parameter counts, the identity residual and conditions (24)-(25) per joint."""
+    code, out, _ = run(capsys, "inspect", "--robot", "kinova", "--json")
+    assert code == 0
+    data = json.loads(out)
+    assert (data["nq"], data["nv"]) == (9, 6)
+    assert data["n_base_params"] < data["n_full_params"] == 84
+    assert data["identity_residual"] < 1e-9
+    assert all(j["condition_24"] for j in data["joints"]) and "condition_25" in data["joints"][0]
+
+
+def test_inspect_table(capsys):
+    """inspect prints the joints, locked joints and gains as text."""
+    code, out, _ = run(capsys, "inspect", "--robot", "panda")
+    assert code == 0
+    assert "locked joints: panda_finger_joint1, panda_finger_joint2" in out and "(25)" in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["track", "--robot", "iiwa"], "'iiwa' is not a known robot; known:"),
+        (["track", "--urdf", "missing.urdf"], "missing.urdf does not exist"),
+        (["track", "--robot", "ur5", "--controller", "lqr"], "invalid choice: 'lqr'"),
+        (["track", "--robot", "ur5", "--alpha-1", "0.2"], r"condition \(24\)"),
+        (["track", "--robot", "ur5", "--k-s", "1,2"], "controller.k_s has 2 entries; expected 1 or 6"),
+        (["track", "--robot", "ur5", "--mismatch", "2"], "plant.mismatch"),
+        (["track", "--robot", "ur5", "--duration", "nan"], "not a finite number"),
+        (["track", "--duration", "1"], "no robot given"),
+        (["track", "--config", "nowhere.toml"], "config file nowhere.toml does not exist"),
+        (["track", "--robot", "ur5", "--bogus"], "unrecognized arguments: --bogus"),
+        (["inspect", "--robot", "ur5", "--lock", "elbow"], "cannot lock elbow"),
+    ],
+)
+def test_bad_input_is_one_line_and_nonzero(capsys, tmp_path, monkeypatch, argv, match):
+    """Bad input: one line on stderr naming the problem, a non-zero exit, no output folder."""
+    import re
+
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(argv + ["--out", "plots"] if argv[0] == "track" and "--bogus" not in argv else argv)
+    except SystemExit as exit:
+        code = exit.code
+    out, err = capsys.readouterr()
+    assert code != 0
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and re.search(match, lines[0]), err
+    assert "Traceback" not in err and not (tmp_path / "plots").exists()
+
+
+def test_bad_config_file_names_the_key(capsys, tmp_path):
+    """A config with an unknown key is refused naming it."""
+    config = tmp_path / "bad.toml"
+    config.write_text('[robot]\nname = "ur5"\n[plant]\nfriction = {gamma_9 = 1}\n')
+    code, _, err = run(capsys, "track", "--config", str(config))
+    assert code == 1 and "plant.friction.gamma_9" in err
+    config.write_text("[robot\n")
+    code, _, err = run(capsys, "track", "--config", str(config))
+    assert code == 1 and "not valid TOML" in err
+
+
+def test_console_script_exits_nonzero_without_traceback():
+    """The installed rise-arm command turns an error into one line and exit status 1."""
+    done = subprocess.run([sys.executable, "-m", "rise_arm.cli", "track", "--robot", "nope"],
+                          capture_output=True, text=True)
+    assert done.returncode == 1 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr

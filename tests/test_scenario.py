@@ -1,0 +1,157 @@
+"""Scenarios: configuration checks, model-derived defaults, and short tracking runs on every robot."""
+
+import numpy as np
+import pytest
+
+from rise_arm import ConfigError, GainError, RobotError, TrajectoryError
+from rise_arm.control.gains import DEFAULT_BANDWIDTH, effective_inertias
+from rise_arm.scenario import CONTROLLERS, Scenario, summarise
+
+ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
+#: A short run that starts 5 mrad off the trajectory, so that convergence shows in 3 s.
+SHORT = {"run": {"duration": 3.0, "initial_offset": 0.005}}
+
+
+def config(robot: str, **sections) -> dict:
+    out = {"robot": {"name": robot}}
+    for section, values in sections.items():
+        out[section] = values
+    return out
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = Scenario.from_config(config(name, **SHORT))
+        return cache[name]
+
+    return get
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("kind", ["rise", "rise-adaptive"])
+def test_short_run_converges_within_limits(scenarios, robot, kind):
+    """From a 5 mrad offset every joint's final-window RMS error drops below its first window's, within effort."""
+    result = scenarios(robot).run(kind)
+    summary = summarise(result)
+    assert summary["success"], summary["message"]
+    assert not summary["effort_limit_exceeded"]
+    assert np.all(np.array(summary["rms_error_final"]) < np.array(summary["rms_error_first"]))
+    assert max(summary["rms_error_final"]) < 1e-3
+
+
+@pytest.mark.parametrize("robot", ["ur5", "kinova"])
+def test_same_seed_same_run(scenarios, robot):
+    """A scenario run twice with the same seed is identical to the bit; another seed differs."""
+    scenario = scenarios(robot)
+    a, b, c = scenario.run(seed=3), scenario.run(seed=3), scenario.run(seed=4)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+    assert not np.array_equal(a.tau, c.tau)
+
+
+def test_summary_has_the_track_json_keys(scenarios):
+    """summarise() carries the keys rise-arm track --json promises, per joint where they are lists."""
+    summary = summarise(scenarios("ur5").run("rise-adaptive"))
+    for key in ("robot", "nv", "n_base_params", "controller", "rms_error", "rms_error_final", "rms_torque",
+                "max_abs_torque", "effort_limit_exceeded", "success"):
+        assert key in summary
+    assert summary["nv"] == 6 and len(summary["rms_error_final"]) == 6
+    assert summary["n_base_params"] == scenarios("ur5").regressor.n_base
+
+
+def test_default_gains_follow_the_rule(scenarios):
+    """k_s = ω - 1, β = 1.15 ω, α1 = ω/3.75, α2 = 0.75 α1, D = effective inertia + damping / ω."""
+    scenario = scenarios("xarm7")
+    g = scenario.gains
+    w = DEFAULT_BANDWIDTH
+    np.testing.assert_allclose([g.k_s, g.beta, g.alpha_1, g.alpha_2], [w - 1, 1.15 * w, w / 3.75, 0.75 * w / 3.75])
+    robot = scenario.robot
+    np.testing.assert_allclose(scenario.joint_scale, effective_inertias(robot) + robot.model.damping / w)
+
+
+def test_conditions_24_hold_and_25_is_reported(scenarios):
+    """Condition (24) holds for the defaults; (25) is computed per joint from the simulated truth."""
+    conditions = scenarios("ur5").conditions()
+    assert conditions.alpha_1_ok.all() and conditions.alpha_2_ok.all()
+    assert conditions.beta_bound.shape == (6,) and np.all(conditions.beta_bound > 0)
+    assert len(conditions.describe(scenarios("ur5").robot.joint_names)) == 6
+
+
+def test_theta_hat_0_nominal_is_the_urdf_parameters(scenarios):
+    """θ̂(0) = 'nominal' is the nominal model's base parameters; the simulated truth differs by the mismatch."""
+    scenario = scenarios("panda")
+    truth = scenario.true_base_parameters()
+    assert not np.allclose(scenario.theta_hat_0, truth)
+    zero = Scenario.from_config(config("panda", controller={"theta_hat_0": "zero"}, **SHORT))
+    assert np.all(zero.theta_hat_0 == 0.0)
+
+
+def test_gains_override_per_joint():
+    """A per-joint list overrides the rule on each joint."""
+    scenario = Scenario.from_config(config("ur5", controller={"k_s": [50, 60, 70, 80, 90, 100]}, **SHORT))
+    np.testing.assert_allclose(scenario.gains.k_s, [50, 60, 70, 80, 90, 100])
+
+
+def test_waypoints_trajectory_runs():
+    """A waypoint trajectory from the config is followed."""
+    points = [[0.0] * 6, [0.2, -0.1, 0.2, 0.1, -0.2, 0.3], [0.0] * 6]
+    scenario = Scenario.from_config(
+        config("ur5", trajectory={"kind": "waypoints", "points": points, "times": [0.0, 1.5, 3.0]},
+               run={"duration": 3.0})
+    )
+    summary = summarise(scenario.run("rise"))
+    assert summary["success"] and max(summary["rms_error"]) < 1e-3
+
+
+@pytest.mark.parametrize(
+    ("sections", "error", "match"),
+    [
+        ({"controllr": {}}, ConfigError, r"unknown config section \[controllr\]"),
+        ({"controller": {"kp": 1}}, ConfigError, "unknown config key controller.kp"),
+        ({"controller": {"kind": "lqr"}}, ConfigError, "controller.kind = 'lqr'; known: " + ", ".join(CONTROLLERS)),
+        ({"controller": {"alpha_1": 0.4}}, GainError, r"condition \(24\)"),
+        ({"controller": {"k_s": [1, 2]}}, ConfigError, "controller.k_s has 2 entries; expected 1 or 6"),
+        ({"controller": {"theta_hat_0": "best"}}, ConfigError, "controller.theta_hat_0"),
+        ({"controller": {"Gamma": -1.0}}, ConfigError, "controller.Gamma"),
+        ({"trajectory": {"amplitude": [0.1] * 5}}, ConfigError, "trajectory.amplitude has 5 entries"),
+        ({"trajectory": {"kind": "spline"}}, ConfigError, "trajectory.kind = 'spline'"),
+        ({"trajectory": {"kind": "waypoints"}}, ConfigError, "needs trajectory.points"),
+        ({"plant": {"mismatch": 1.5}}, ConfigError, r"plant.mismatch = 1.5; expected a finite number in \[0.0, 0.9\]"),
+        ({"plant": {"friction": {"gamma_9": 1}}}, ConfigError, "plant.friction.gamma_9"),
+        ({"run": {"duration": "long"}}, ConfigError, "run.duration = 'long'; expected a number"),
+        ({"run": {"duration": float("nan")}}, ConfigError, "run.duration"),
+        ({"sensing": {"dt": 0.5}}, ConfigError, "sensing.dt"),
+        ({"robot": {"name": "ur5", "urdf": "x.urdf"}}, ConfigError, "exactly one of robot.name or robot.urdf"),
+        ({"robot": {"name": "iiwa"}}, RobotError, "not a known robot"),
+    ],
+)
+def test_bad_config_names_the_key(sections, error, match):
+    """Each bad configuration value is an error that names its key and what is expected."""
+    base = config("ur5", run={"duration": 1.0})
+    base.update(sections)
+    with pytest.raises(error, match=match):
+        Scenario.from_config(base)
+
+
+def test_trajectory_beyond_limits_names_the_joint():
+    """A trajectory that leaves a position limit names the joint and the time."""
+    with pytest.raises(TrajectoryError, match=r"joint 'panda_joint2' below its lower position limit at t = 4.08"):
+        Scenario.from_config(config("panda", trajectory={"amplitude": 2.0}, run={"duration": 20.0}))
+
+
+def test_trajectory_beyond_velocity_limit():
+    """A trajectory faster than a joint's velocity limit names the joint."""
+    with pytest.raises(TrajectoryError, match="beyond its velocity limit"):
+        Scenario.from_config(config("kinova", trajectory={"amplitude": 0.5, "omega": 3.0}, run={"duration": 20.0}))
+
+
+def test_nan_state_is_refused_by_the_controller(scenarios):
+    """A NaN in the measured state is a one-line DimensionError, not a silent NaN torque."""
+    controller = scenarios("ur5").controller()
+    with pytest.raises(ValueError, match="NaN"):
+        controller(0.0, np.full(6, np.nan), np.zeros(6))
+    with pytest.raises(ValueError, match=r"v has shape \(5,\); expected \(6,\)"):
+        controller(0.0, np.zeros(6), np.zeros(5))
