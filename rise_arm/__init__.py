@@ -15,6 +15,7 @@ from .friction import Friction, FrictionGuess
 from .plant import Plant, SmoothDisturbance, perturbed_model
 from .regressor import DesiredRegressor, Reference, Regressor
 from .robot import Robot, known_robots, load_robot
+from .scenario import Scenario, load_config, summarise
 from .sensors import Encoder
 from .simulate import SimulationResult, simulate
 from .trajectory import SoftStartSinusoid, Trajectory, Waypoints
@@ -38,6 +39,7 @@ __all__ = [
     "RiseGains",
     "Robot",
     "RobotError",
+    "Scenario",
     "SimulationError",
     "SimulationResult",
     "SmoothDisturbance",
@@ -46,8 +48,10 @@ __all__ = [
     "TrajectoryError",
     "Waypoints",
     "known_robots",
+    "load_config",
     "load_robot",
     "perturbed_model",
     "simulate",
+    "summarise",
     "__version__",
 ]
