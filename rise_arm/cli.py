@@ -29,6 +29,16 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} is negative; seeds are whole numbers >= 0")
+    return value
+
+
 def _number(text: str) -> float:
     try:
         value = float(text)
@@ -323,7 +333,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     paper.add_argument("--runs", type=_positive_int, default=10, help="runs per experiment (default 10)")
     paper.add_argument("--duration", type=_number, default=20.0, help="length of each run [s] (default 20)")
-    paper.add_argument("--seed", type=int, default=0, help="seed of the first run (default 0)")
+    paper.add_argument("--seed", type=_seed, default=0, help="seed of the first run (default 0)")
     paper.add_argument(
         "--jobs", type=_positive_int, default=None, help="worker processes (default: all cores)"
     )
@@ -350,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     track.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
     track.add_argument("--controller", choices=CONTROLLERS, default=None, help="default rise-adaptive")
     track.add_argument("--duration", type=_number, default=None, help="simulated time [s] (default 20)")
-    track.add_argument("--seed", type=int, default=None, help="seed of the plant's draws (default 0)")
+    track.add_argument("--seed", type=_seed, default=None, help="seed of the plant's draws (default 0)")
     track.add_argument(
         "--mismatch",
         type=_number,

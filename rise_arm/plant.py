@@ -146,7 +146,9 @@ class Plant:
         h = dt / self.substeps
         # The disturbance is known ahead: one call gives it at every stage time of the step.
         stage_times = t + 0.5 * h * np.arange(2 * self.substeps + 1)
-        held = tau - (0.0 if self.disturbance is None else self.disturbance.at(stage_times))
+        held = np.broadcast_to(tau, (stage_times.size, self.robot.nv))
+        if self.disturbance is not None:
+            held = held - self.disturbance.at(stage_times)
         integrate, model, data = self.robot.integrate, self.model, self.data
 
         def acceleration(k, q, v):

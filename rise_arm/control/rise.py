@@ -165,6 +165,8 @@ class RiseController:
             raise DimensionError(f"q has NaN or infinite entries: {q}")
         g = self.gains
         ref = self.reference(t)
+        if q.shape != np.shape(ref.q_d):
+            raise DimensionError(f"q has shape {q.shape}; expected {np.shape(ref.q_d)}")
         e_1 = ref.q_d - q if self.difference is None else self.difference(q, ref.q_d)  # eq. (4)
         e_2 = (ref.v_d - v) + g.alpha_1 * e_1  # eq. (5)
         rise_rate = (g.k_s + 1.0) * g.alpha_2 * e_2 + g.beta * sgn(e_2, g.dead_band)
@@ -189,7 +191,7 @@ class RiseController:
         mu = self.joint_scale * ((g.k_s + 1.0) * (e_2 - s["e_2_0"]) + s["rise_integral"])  # eq. (12)
         s.update(e_1=e_1, e_2=e_2, mu=mu)
         if not self.adaptive:
-            return mu
+            return mu.copy()
         theta_hat = self.theta_hat_0 + self.Gamma * (  # eq. (14)
             ref.Y_d_dot.T @ e_2 - s["drive_0"] - s["law_integral"]
         )

@@ -235,6 +235,8 @@ def run_paper(
     setup = setup or PaperSetup()
     if int(runs) != runs or runs < 2:
         raise ConfigError(f"runs = {runs}; expected a whole number of at least 2 (the t-test needs two)")
+    if int(seed) != seed or seed < 0:
+        raise ConfigError(f"seed = {seed}; expected a whole number >= 0")
     seeds = tuple(range(seed, seed + int(runs)))
     tasks = [(setup, adaptive, s, s == seed) for s in seeds for adaptive in (False, True)]
     jobs = jobs or os.cpu_count() or 1
