@@ -16,8 +16,9 @@ from .robot import Robot
 
 __all__ = ["Plant", "SmoothDisturbance", "perturbed_model"]
 
-# Largest λ h the Runge-Kutta steps take on friction's zero-crossing slope (stable to 2.78).
-_STABLE_STEP = 1.5
+# Largest λ h the Runge-Kutta steps take on friction's zero-crossing slope: stable to 2.78,
+# and within 3e-4 of the exact decay per step at 0.5.
+_STABLE_STEP = 0.5
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ class Plant:
         friction: True friction of eq. (2); none when None.
         disturbance: ``τ_d`` with ``at(times)`` giving it at many times [N·m]; none when None.
         substeps: Runge-Kutta steps per control period; None chooses them from the stiffness
-            (see :meth:`stiffness`): at least 2, and enough that ``λ h <= 1.5``.
+            (see :meth:`stiffness`): enough that ``λ h <= 0.5``, at least one.
     """
 
     def __init__(
@@ -115,7 +116,7 @@ class Plant:
         self.friction = friction
         self.disturbance = disturbance
         if substeps is None:
-            substeps = max(2, int(np.ceil(self.stiffness() * dt / _STABLE_STEP)))
+            substeps = max(1, int(np.ceil(self.stiffness() * dt / _STABLE_STEP)))
         self.substeps = int(substeps)
         self._zero = np.zeros(robot.nv)
 
@@ -146,9 +147,10 @@ class Plant:
         h = dt / self.substeps
         # The disturbance is known ahead: one call gives it at every stage time of the step.
         stage_times = t + 0.5 * h * np.arange(2 * self.substeps + 1)
-        held = np.broadcast_to(tau, (stage_times.size, self.robot.nv))
+        held = np.empty((stage_times.size, self.robot.nv))
+        held[:] = tau
         if self.disturbance is not None:
-            held = held - self.disturbance.at(stage_times)
+            held -= self.disturbance.at(stage_times)
         integrate, model, data = self.robot.integrate, self.model, self.data
 
         def acceleration(k, q, v):

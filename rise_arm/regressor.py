@@ -15,7 +15,7 @@ References:
     Patre et al., IEEE TCST 2008, eqs. (2), (8), (14).
 """
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -134,9 +134,7 @@ class Regressor:
         guess = self.guess
         if friction is None:
             ones = np.ones(nv)
-            friction = Friction(
-                ones, guess.gamma_2 * ones, guess.gamma_3 * ones, ones, guess.gamma_5 * ones, ones
-            )
+            friction = Friction(ones, guess.gamma_2 * ones, guess.gamma_3 * ones, ones, guess.gamma_5 * ones, ones)
         theta = self.base_parameters(self.full_parameters(self._model, friction))
         rng = np.random.default_rng(seed)
         worst = 0.0
@@ -168,8 +166,7 @@ def _block_diagonal(per_joint: np.ndarray) -> np.ndarray:
     return out
 
 
-@dataclass(frozen=True)
-class Reference:
+class Reference(NamedTuple):
     """The desired motion and desired regressor at one instant.
 
     Attributes:
@@ -189,27 +186,31 @@ class Reference:
     Y_d_ddot: np.ndarray | None = None
 
 
-# Fourth-order central differences on five equally spaced samples.
-_FIRST = np.array([1.0, -8.0, 0.0, 8.0, -1.0]) / 12.0
-_SECOND = np.array([-1.0, 16.0, -30.0, 16.0, -1.0]) / 12.0
+# Fourth-order central differences on five equally spaced samples: value, first and second derivative.
+_STENCIL = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [1.0, -8.0, 0.0, 8.0, -1.0], [-1.0, 16.0, -30.0, 16.0, -1.0]]) / [
+    [1.0],
+    [12.0],
+    [12.0],
+]
 _HALO = 2
 
 
 class DesiredRegressor:
     r"""``q_d``, ``Y_d``, ``Ẏ_d`` and ``Ÿ_d`` along a trajectory, for eqs. (11) and (14).
 
-    ``Y_d`` depends on t only, so it is computed ahead on the fixed control grid, a block
-    of ``block`` instants at a time: one regressor evaluation per instant. The inertial
-    columns' derivatives come from fourth-order central differences over the grid; the
-    armature and friction columns' derivatives are exact. A time off the grid gets a
-    block of its own.
+    ``Y_d`` depends on t only and the trajectory is known ahead, so on the fixed control
+    grid each call costs one new evaluation of Pinocchio's regressor, two steps ahead: the
+    inertial columns' derivatives are fourth-order central differences over a sliding
+    window of five grid samples. The armature and friction columns and their derivatives
+    are exact, and computed with the trajectory a block of ``block`` steps at a time, which
+    is cheap and vectorised. A time off the grid, or a jump on it, rebuilds the window.
 
     Args:
         regressor: The robot's regressor.
         trajectory: Desired joint offsets around ``robot.q_home``.
         dt: Control period [s]; the spacing of the grid and of the differences.
-        with_regressor: False gives only ``q_d`` and ``v_d`` (RISE alone needs no regressor).
-        block: Instants computed at once; memory grows with it, time per instant does not.
+        with_regressor: False gives only ``q_d``, ``v_d``, ``a_d`` (RISE alone needs no regressor).
+        block: Steps of trajectory and exact columns computed at once.
     """
 
     def __init__(
@@ -225,55 +226,75 @@ class DesiredRegressor:
         self.trajectory = trajectory
         self.dt = float(dt)
         self.with_regressor = with_regressor
-        self.block = int(block)
+        self.block = max(1, int(block))
         kinds = regressor.column_kinds()
-        self._inertial = np.flatnonzero(kinds == 0)
-        self._inertial_columns = regressor.independent[self._inertial]
-        self._exact = np.flatnonzero(kinds > 0)
-        self._exact_columns = regressor.independent[self._exact] - regressor.n_inertial
-        self._first_step = None
-        self._references: list[Reference] = []
+        # Base columns are sorted: Pinocchio's inertial ones first, then armature and friction.
+        self._n_inertial = int(np.sum(kinds == 0))
+        self._inertial_columns = regressor.independent[: self._n_inertial]
+        self._exact_columns = regressor.independent[self._n_inertial :] - regressor.n_inertial
+        self._model, self._data = regressor._model, regressor._model.createData()
+        # Ring buffer of the inertial columns at five grid steps; _STENCIL rotated to its layout.
+        self._window = np.zeros((5, self.robot.nv * self._n_inertial))
+        scaled = _STENCIL / [[1.0], [self.dt], [self.dt**2]]
+        self._stencils = np.stack([np.roll(scaled, shift, axis=1) for shift in range(5)])
+        self._newest = None  # grid step of the newest window sample, and its slot
+        self._slot = 0
+        self._block_start = None
+        self._block = None
 
     def __call__(self, t: float) -> Reference:
         """Desired motion and regressor at time ``t`` [s]."""
         step = round(t / self.dt)
         if abs(t - step * self.dt) > 1e-9 * max(1.0, abs(t)):
-            return self._compute(t, 1)[0]
-        index = None if self._first_step is None else step - self._first_step
-        if index is None or not 0 <= index < len(self._references):
-            self._references = self._compute(step * self.dt, self.block)
-            self._first_step, index = step, 0
-        return self._references[index]
+            return self._off_grid(t)
+        index = None if self._block_start is None else step - self._block_start
+        if index is None or not 0 <= index < self.block:
+            self._block = self._samples(step * self.dt + self.dt * np.arange(-_HALO, self.block + _HALO))
+            self._block_start, index = step, 0
+        d, q, exact = self._block
+        i = index + _HALO
+        if not self.with_regressor:
+            return Reference(q[i], d[i, 1], d[i, 2])
+        if self._newest == step + 1:
+            self._slot = (self._slot + 1) % 5
+            self._inertial(q[i + 2], d[i + 2], self._window[self._slot])
+        elif self._newest != step + 2:
+            for k in range(5):
+                self._inertial(q[i + k - 2], d[i + k - 2], self._window[k])
+            self._slot = 4
+        self._newest = step + 2
+        return self._reference(q[i], d[i], self._stencils[(self._slot + 1) % 5] @ self._window, exact[index])
 
-    def _compute(self, t_start: float, count: int) -> list[Reference]:
-        """References at ``t_start + k dt`` for ``k < count``."""
-        times = t_start + self.dt * np.arange(-_HALO, count + _HALO)
+    def _inertial(self, q: np.ndarray, d: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Write the inertial base columns of Y(q, v, a) into ``out``, shape ``(nv · n_inertial,)``."""
+        Y = _joint_torque_regressor(self._model, self._data, q, d[1], d[2])
+        np.take(Y, self._inertial_columns, axis=1, out=out.reshape(Y.shape[0], -1))
+        return out
+
+    def _samples(self, times: np.ndarray):
+        """Trajectory, configurations and exact columns at ``times``; the columns without the halo."""
         d = self.trajectory.sample(times)
         q = self.robot.configurations(d[:, 0])
-        inner = slice(_HALO, _HALO + count)
-        if not self.with_regressor:
-            return [Reference(q_k, d_k[1], d_k[2]) for q_k, d_k in zip(q[inner], d[inner])]
-        model, data = self.regressor._model, self.regressor._data
-        inertial = np.stack(
-            [
-                _joint_torque_regressor(model, data, q[i], d[i, 1], d[i, 2])[:, self._inertial_columns]
-                for i in range(len(times))
-            ]
-        )
-        windows = np.stack([inertial[k : k + count] for k in range(2 * _HALO + 1)])
-        Y = np.empty((count, 3, self.robot.nv, self.regressor.n_base))
-        Y[:, 0][..., self._inertial] = inertial[inner]
-        Y[:, 1][..., self._inertial] = np.tensordot(_FIRST, windows, axes=1) / self.dt
-        Y[:, 2][..., self._inertial] = np.tensordot(_SECOND, windows, axes=1) / self.dt**2
-        Y[..., self._exact] = self._exact_derivatives(d[inner])[..., self._exact_columns]
+        exact = self._exact_derivatives(d[_HALO:-_HALO]) if self.with_regressor else None
+        return d, q, exact
+
+    def _reference(self, q, d, inertial: np.ndarray, exact: np.ndarray) -> Reference:
+        nv = self.robot.nv
+        Y = np.empty((3, nv, self.regressor.n_base))
+        Y[:, :, : self._n_inertial] = inertial.reshape(3, nv, -1)
+        Y[:, :, self._n_inertial :] = exact
         Y.setflags(write=False)
-        return [
-            Reference(q_k, d_k[1], d_k[2], Y_k[0], Y_k[1], Y_k[2])
-            for q_k, d_k, Y_k in zip(q[inner], d[inner], Y)
-        ]
+        return Reference(q, d[1], d[2], Y[0], Y[1], Y[2])
+
+    def _off_grid(self, t: float) -> Reference:
+        d, q, exact = self._samples(t + self.dt * np.arange(-_HALO, 1 + _HALO))
+        if not self.with_regressor:
+            return Reference(q[_HALO], d[_HALO, 1], d[_HALO, 2])
+        window = np.stack([self._inertial(q[k], d[k], np.empty(self._window.shape[1])) for k in range(5)])
+        return self._reference(q[_HALO], d[_HALO], self._stencils[0] @ window, exact[0])
 
     def _exact_derivatives(self, d: np.ndarray) -> np.ndarray:
-        """Armature and friction columns and their two time derivatives, ``(N, 3, nv, 4 nv)``."""
+        """Armature and friction base columns and their two time derivatives, ``(N, 3, nv, n_exact)``."""
         N, nv = d.shape[0], d.shape[2]
         out = np.zeros((N, 3, nv, 4 * nv))
         joints = np.arange(nv)
@@ -282,4 +303,4 @@ class DesiredRegressor:
             out[:, k, joints, joints] = d[:, k + 2]
             for c in range(3):
                 out[:, k, joints, nv + 3 * joints + c] = friction[k][..., c]
-        return out
+        return out[..., self._exact_columns]

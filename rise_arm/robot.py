@@ -206,6 +206,7 @@ def load_robot(
     lock: list[str] | None = None,
     name: str | None = None,
     armature="auto",
+    home=None,
 ) -> Robot:
     """Load an arm by name (shipped or example-robot-data) or from a URDF file.
 
@@ -218,6 +219,8 @@ def load_robot(
         armature: Rotor inertia of the joints [kg·m²]: ``"auto"`` keeps the model's and gives
             geared joints that declare none a default (see :func:`default_armature`);
             ``"model"`` keeps the model's as they are; a number or per-joint list sets them.
+        home: Home configuration of the prepared robot, shape ``(nq,)``; the model's
+            reference posture (or neutral) by default. Kept inside the limits by a margin.
 
     Raises:
         RobotError: Unknown name, missing or malformed URDF, unknown joint to lock,
@@ -248,12 +251,13 @@ def load_robot(
         q0 = np.array(wrapper.q0, dtype=float)
         label = name or text
     return prepare_robot(
-        model, visual, collision, q0, lock=lock, name=label, source=text, notices=notices, armature=armature
+        model, visual, collision, q0, lock=lock, name=label, source=text, notices=notices, armature=armature,
+        home=home,
     )
 
 
 def prepare_robot(
-    model, visual, collision, q0, *, lock=None, name="robot", source="", notices=(), armature="auto"
+    model, visual, collision, q0, *, lock=None, name="robot", source="", notices=(), armature="auto", home=None
 ):
     """Fix a floating root, lock joints, set rotor inertias and choose a home posture.
 
@@ -267,6 +271,7 @@ def prepare_robot(
         source: Where the model came from.
         notices: Notices gathered so far.
         armature: ``"auto"``, ``"model"``, or rotor inertias [kg·m²]; see :func:`load_robot`.
+        home: Home configuration of the prepared model, or None for ``q0``'s.
 
     Raises:
         RobotError: Unknown joint names, no movable joint left, or bad armature values.
@@ -301,6 +306,10 @@ def prepare_robot(
     if model.nv == 0:
         raise RobotError(f"{name} has no movable joints left (locked: {', '.join(to_lock) or 'none'})")
     _set_armature(model, armature, notices)
+    if home is not None:
+        q0 = np.array(home, dtype=float)
+        if q0.shape != (model.nq,) or not np.all(np.isfinite(q0)):
+            raise RobotError(f"home has shape {q0.shape}; expected {model.nq} finite values (nq of {name})")
     q_home = _home_posture(model, q0)
     return Robot(name, model, visual, collision, q_home, tuple(to_lock), tuple(notices), source)
 

@@ -132,7 +132,8 @@ def simulate(
         if k + 1 == steps:
             break
         q, v = plant.step(t[k], q, v, tau, dt)
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(q))) or np.max(np.abs(v)) > DIVERGENCE_VELOCITY:
+        # One comparison catches NaN (it compares False) and a runaway alike.
+        if not (np.abs(v).max() < DIVERGENCE_VELOCITY and np.isfinite(q.sum())):
             worst = int(np.nanargmax(np.where(np.isfinite(v), np.abs(v), np.inf)))
             success = False
             message = (

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._arrays import as_vector, check_state, read_only
-from ..errors import DimensionError, GainError
+from ..errors import GainError
 
 __all__ = ["RiseGains", "RiseController", "sgn"]
 
@@ -129,7 +129,7 @@ class RiseController:
     n_params: int = 0
     difference: Callable | None = None
     joint_scale: np.ndarray | float = 1.0
-    _state: dict = field(default_factory=dict, init=False, repr=False)
+    _last: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
         self.gains = self.gains.for_joints(self.nv)
@@ -147,64 +147,57 @@ class RiseController:
                 raise GainError(f"Gamma must be positive definite; got diagonal {self.Gamma}")
             theta = np.zeros(self.n_params) if self.theta_hat_0 is None else self.theta_hat_0
             self.theta_hat_0 = read_only(check_state(theta, self.n_params, "theta_hat_0").copy())
+        g = self.gains
+        # Per-step constants of eqs. (12) and (14), computed once: the call runs in the control loop.
+        self._K = read_only(g.k_s + 1.0)
+        self._K_alpha_2 = read_only((g.k_s + 1.0) * g.alpha_2)
         self.reset()
 
     def reset(self) -> None:
         """Forget the history: the next call is t = 0 of eqs. (12) and (14)."""
-        self._state = {}
+        self._t = None
+        self._last = {}
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
 
         Raises:
-            DimensionError: ``v`` is not of shape ``(nv,)``, or ``q`` or ``v`` holds NaN.
+            DimensionError: ``q`` or ``v`` has the wrong shape, or holds NaN or infinite values.
         """
-        v = check_state(v, self.nv, "v")
-        q = np.asarray(q, dtype=float)
-        if not np.all(np.isfinite(q)):
-            raise DimensionError(f"q has NaN or infinite entries: {q}")
-        g = self.gains
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         ref = self.reference(t)
-        if q.shape != np.shape(ref.q_d):
-            raise DimensionError(f"q has shape {q.shape}; expected {np.shape(ref.q_d)}")
+        if q.shape != ref.q_d.shape or v.shape != (self.nv,) or not np.isfinite(q.sum() + v.sum()):
+            check_state(v, self.nv, "v")
+            check_state(q, ref.q_d.size, "q")
+        g = self.gains
         e_1 = ref.q_d - q if self.difference is None else self.difference(q, ref.q_d)  # eq. (4)
         e_2 = (ref.v_d - v) + g.alpha_1 * e_1  # eq. (5)
-        rise_rate = (g.k_s + 1.0) * g.alpha_2 * e_2 + g.beta * sgn(e_2, g.dead_band)
-        s = self._state
-        if not s:
-            s.update(t=t, e_2_0=e_2, rise_rate=rise_rate, rise_integral=np.zeros(self.nv))
+        rise_rate = self._K_alpha_2 * e_2 + g.beta * sgn(e_2, g.dead_band)
+        if self.adaptive:
+            drive = ref.Y_d_dot.T @ e_2
+            law_rate = ref.Y_d_ddot.T @ e_2 - ref.Y_d_dot.T @ (g.alpha_2 * e_2)  # integrand of eq. (14)
+        if self._t is None:
+            self._e_2_0, self._rise_integral = e_2, np.zeros(self.nv)
             if self.adaptive:
-                s.update(
-                    drive_0=ref.Y_d_dot.T @ e_2,
-                    law_rate=self._law_rate(ref, e_2),
-                    law_integral=np.zeros(self.n_params),
-                )
+                self._drive_0, self._law_integral = drive, np.zeros(self.n_params)
         else:
-            half_dt = 0.5 * (t - s["t"])
-            s["rise_integral"] = s["rise_integral"] + half_dt * (rise_rate + s["rise_rate"])
-            s["rise_rate"] = rise_rate
+            half_dt = 0.5 * (t - self._t)  # trapezoid rule
+            self._rise_integral = self._rise_integral + half_dt * (rise_rate + self._rise_rate)
             if self.adaptive:
-                law_rate = self._law_rate(ref, e_2)
-                s["law_integral"] = s["law_integral"] + half_dt * (law_rate + s["law_rate"])
-                s["law_rate"] = law_rate
-            s["t"] = t
-        mu = self.joint_scale * ((g.k_s + 1.0) * (e_2 - s["e_2_0"]) + s["rise_integral"])  # eq. (12)
-        s.update(e_1=e_1, e_2=e_2, mu=mu)
+                self._law_integral = self._law_integral + half_dt * (law_rate + self._law_rate)
+        self._t, self._rise_rate = t, rise_rate
+        mu = self.joint_scale * (self._K * (e_2 - self._e_2_0) + self._rise_integral)  # eq. (12)
+        self._last = {"e_1": e_1, "e_2": e_2, "mu": mu}
         if not self.adaptive:
             return mu.copy()
-        theta_hat = self.theta_hat_0 + self.Gamma * (  # eq. (14)
-            ref.Y_d_dot.T @ e_2 - s["drive_0"] - s["law_integral"]
-        )
+        self._law_rate = law_rate
+        theta_hat = self.theta_hat_0 + self.Gamma * (drive - self._drive_0 - self._law_integral)  # eq. (14)
         feedforward = ref.Y_d @ theta_hat
-        s.update(theta_hat=theta_hat, feedforward=feedforward)
+        self._last.update(theta_hat=theta_hat, feedforward=feedforward)
         return feedforward + mu  # eq. (11)
 
-    def _law_rate(self, ref, e_2: np.ndarray) -> np.ndarray:
-        """Integrand of eq. (14): ``Ÿ_dᵀ e_2 - Ẏ_dᵀ (α_2 e_2)``."""
-        return ref.Y_d_ddot.T @ e_2 - ref.Y_d_dot.T @ (self.gains.alpha_2 * e_2)
-
     def _get(self, key: str) -> np.ndarray | None:
-        value = self._state.get(key)
+        value = self._last.get(key)
         return None if value is None else read_only(value)
 
     @property
@@ -227,7 +220,7 @@ class RiseController:
         """Parameter estimate of the last call (eq. 14); None without adaptation."""
         if not self.adaptive:
             return None
-        return self._get("theta_hat") if self._state else self.theta_hat_0
+        return self._get("theta_hat") if self._last else self.theta_hat_0
 
     @property
     def feedforward(self) -> np.ndarray | None:
