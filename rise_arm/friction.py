@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._arrays import as_vector
+from ._kernels import friction_torque
 from .errors import ConfigError
 
 __all__ = ["Friction", "FrictionGuess", "FRICTION_PARAMETER_NAMES"]
@@ -64,13 +65,19 @@ class Friction:
                 raise ConfigError(f"friction {name} must be non-negative; got {values}")
             values.setflags(write=False)
             object.__setattr__(self, name, values)
-        # One tanh call over the three slopes per evaluation: the plant calls this per RK stage.
-        object.__setattr__(self, "_slopes", np.stack([self.gamma_2, self.gamma_3, self.gamma_5]))
 
     def torque(self, v: np.ndarray) -> np.ndarray:
-        """Friction torque of eq. (2) [N·m] at joint velocity ``v`` [rad/s]."""
-        fast, slow, coulomb = np.tanh(self._slopes * v)
-        return self.gamma_1 * (fast - slow) + self.gamma_4 * coulomb + self.gamma_6 * v
+        """Friction torque of eq. (2) [N·m] at joint velocity ``v`` [rad/s], shape ``(..., nv)``."""
+        v = np.asarray(v, dtype=float)
+        flat = np.ascontiguousarray(v.reshape(-1, self.nv))
+        out = np.empty_like(flat)
+        friction_torque(flat, *self.coefficients, out)
+        return out.reshape(v.shape)
+
+    @property
+    def coefficients(self) -> tuple:
+        """``(gamma_1, ..., gamma_6)``, each of shape ``(nv,)``."""
+        return (self.gamma_1, self.gamma_2, self.gamma_3, self.gamma_4, self.gamma_5, self.gamma_6)
 
     def linear_parameters(self) -> np.ndarray:
         """Return ``[gamma_1, gamma_4, gamma_6]`` per joint, joint-major, shape ``(3 nv,)``."""

@@ -10,12 +10,15 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ._kernels import driven_torque, rk4_combine, rk4_stage
 from .errors import ConfigError
 from .friction import Friction
 from .robot import Robot
 
 __all__ = ["Plant", "SmoothDisturbance", "perturbed_model"]
 
+# Control steps of disturbance computed at once.
+_DISTURBANCE_BLOCK = 250
 # Largest λ h the Runge-Kutta steps take on friction's zero-crossing slope: stable to 2.78,
 # and within 3e-4 of the exact decay per step at 0.5.
 _STABLE_STEP = 0.5
@@ -119,6 +122,8 @@ class Plant:
             substeps = max(1, int(np.ceil(self.stiffness() * dt / _STABLE_STEP)))
         self.substeps = int(substeps)
         self._zero = np.zeros(robot.nv)
+        self._no_friction = (self._zero,) * 6
+        self._disturbance_block = (0, 0.0, None)
 
     def stiffness(self) -> float:
         """Fastest rate at which friction settles a joint's velocity, ``max f'(0) / M_ii`` [1/s]."""
@@ -138,6 +143,24 @@ class Plant:
         """Joint acceleration [rad/s²] of eq. (1) under torque ``tau`` [N·m]."""
         return pin.aba(self.model, self.data, q, v, tau - self.external_torque(t, v))
 
+    def _disturbance_at_stages(self, t: float, dt: float) -> np.ndarray:
+        """τ_d at the Runge-Kutta stage times of the step from ``t``, shape ``(2 substeps + 1, nv)``.
+
+        τ_d is known ahead, so on the control grid it is computed for a block of steps at once.
+        """
+        stages = 2 * self.substeps
+        if self.disturbance is None:
+            return np.zeros((stages + 1, self.robot.nv))
+        step = round(t / dt)
+        if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)):
+            return self.disturbance.at(t + (dt / stages) * np.arange(stages + 1))
+        start, block_dt, block = self._disturbance_block
+        if block is None or block_dt != dt or not start <= step < start + _DISTURBANCE_BLOCK:
+            times = (step + np.arange(_DISTURBANCE_BLOCK * stages + 1) / stages) * dt
+            self._disturbance_block = start, block_dt, block = step, dt, self.disturbance.at(times)
+        i = (step - start) * stages
+        return block[i : i + stages + 1]
+
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float):
         """State at ``t + dt`` from ``(q, v)`` at ``t``, holding ``tau`` constant.
 
@@ -145,26 +168,17 @@ class Plant:
             ``(q, v)`` at ``t + dt``.
         """
         h = dt / self.substeps
-        # The disturbance is known ahead: one call gives it at every stage time of the step.
-        stage_times = t + 0.5 * h * np.arange(2 * self.substeps + 1)
-        held = np.empty((stage_times.size, self.robot.nv))
-        held[:] = tau
-        if self.disturbance is not None:
-            held -= self.disturbance.at(stage_times)
+        held = tau - self._disturbance_at_stages(t, dt)  # the torque less τ_d at each stage time
         integrate, model, data = self.robot.integrate, self.model, self.data
-
-        def acceleration(k, q, v):
-            friction = self._zero if self.friction is None else self.friction.torque(v)
-            return pin.aba(model, data, q, v, held[k] - friction)
-
+        friction = self._no_friction if self.friction is None else self.friction.coefficients
         for i in range(self.substeps):
-            a1 = acceleration(2 * i, q, v)
-            v2 = v + 0.5 * h * a1
-            a2 = acceleration(2 * i + 1, integrate(q, 0.5 * h * v), v2)
-            v3 = v + 0.5 * h * a2
-            a3 = acceleration(2 * i + 1, integrate(q, 0.5 * h * v2), v3)
-            v4 = v + h * a3
-            a4 = acceleration(2 * i + 2, integrate(q, h * v3), v4)
-            q = integrate(q, (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
-            v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            a1 = pin.aba(model, data, q, v, driven_torque(held[2 * i], v, *friction))
+            v2 = rk4_stage(v, a1, 0.5 * h)
+            a2 = pin.aba(model, data, integrate(q, 0.5 * h * v), v2, driven_torque(held[2 * i + 1], v2, *friction))
+            v3 = rk4_stage(v, a2, 0.5 * h)
+            a3 = pin.aba(model, data, integrate(q, 0.5 * h * v2), v3, driven_torque(held[2 * i + 1], v3, *friction))
+            v4 = rk4_stage(v, a3, h)
+            a4 = pin.aba(model, data, integrate(q, h * v3), v4, driven_torque(held[2 * i + 2], v4, *friction))
+            dq, v = rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h)
+            q = integrate(q, dq)
         return q, v

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._arrays import as_vector, check_state, read_only
+from .._kernels import rise_update
 from ..errors import GainError
 
 __all__ = ["RiseGains", "RiseController", "sgn"]
@@ -151,12 +152,16 @@ class RiseController:
         # Per-step constants of eqs. (12) and (14), computed once: the call runs in the control loop.
         self._K = read_only(g.k_s + 1.0)
         self._K_alpha_2 = read_only((g.k_s + 1.0) * g.alpha_2)
+        self._no_regressor = np.zeros((self.nv, 0))
         self.reset()
 
     def reset(self) -> None:
         """Forget the history: the next call is t = 0 of eqs. (12) and (14)."""
+        p = self.n_params if self.adaptive else 0
         self._t = None
         self._last = {}
+        self._rise_state = np.zeros((3, self.nv))  # e_2(0), last integrand, integral of eq. (12)
+        self._law_state = np.zeros((3, p))  # Ẏ_dᵀ e_2(0), last integrand, integral of eq. (14)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
@@ -171,28 +176,26 @@ class RiseController:
             check_state(q, ref.q_d.size, "q")
         g = self.gains
         e_1 = ref.q_d - q if self.difference is None else self.difference(q, ref.q_d)  # eq. (4)
-        e_2 = (ref.v_d - v) + g.alpha_1 * e_1  # eq. (5)
-        rise_rate = self._K_alpha_2 * e_2 + g.beta * sgn(e_2, g.dead_band)
+        first = self._t is None
+        half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
+        self._t = t
+        e_2, mu = np.empty(self.nv), np.empty(self.nv)
         if self.adaptive:
-            drive = ref.Y_d_dot.T @ e_2
-            law_rate = ref.Y_d_ddot.T @ e_2 - ref.Y_d_dot.T @ (g.alpha_2 * e_2)  # integrand of eq. (14)
-        if self._t is None:
-            self._e_2_0, self._rise_integral = e_2, np.zeros(self.nv)
-            if self.adaptive:
-                self._drive_0, self._law_integral = drive, np.zeros(self.n_params)
+            Y, Y_dot, Y_ddot = ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot
+            theta_hat, feedforward = np.empty(self.n_params), np.empty(self.nv)
         else:
-            half_dt = 0.5 * (t - self._t)  # trapezoid rule
-            self._rise_integral = self._rise_integral + half_dt * (rise_rate + self._rise_rate)
-            if self.adaptive:
-                self._law_integral = self._law_integral + half_dt * (law_rate + self._law_rate)
-        self._t, self._rise_rate = t, rise_rate
-        mu = self.joint_scale * (self._K * (e_2 - self._e_2_0) + self._rise_integral)  # eq. (12)
+            Y = Y_dot = Y_ddot = self._no_regressor
+            theta_hat, feedforward = np.empty(0), np.zeros(self.nv)
+        rise, law = self._rise_state, self._law_state
+        rise_update(  # eqs. (5), (12), (14), (11)
+            e_1, ref.v_d, v, g.alpha_1, g.alpha_2, self._K, self._K_alpha_2, g.beta, g.dead_band,
+            self.joint_scale, half_dt, first, rise[0], rise[1], rise[2], e_2, mu,
+            Y, Y_dot, Y_ddot, self.Gamma if self.adaptive else theta_hat,
+            self.theta_hat_0 if self.adaptive else theta_hat, law[0], law[1], law[2], theta_hat, feedforward,
+        )  # fmt: skip
         self._last = {"e_1": e_1, "e_2": e_2, "mu": mu}
         if not self.adaptive:
             return mu.copy()
-        self._law_rate = law_rate
-        theta_hat = self.theta_hat_0 + self.Gamma * (drive - self._drive_0 - self._law_integral)  # eq. (14)
-        feedforward = ref.Y_d @ theta_hat
         self._last.update(theta_hat=theta_hat, feedforward=feedforward)
         return feedforward + mu  # eq. (11)
 
