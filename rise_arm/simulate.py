@@ -13,6 +13,7 @@ from .trajectory import Trajectory
 
 __all__ = ["SimulationResult", "simulate", "DIVERGENCE_VELOCITY"]
 
+_BLOCK = 1000
 #: A joint faster than this [rad/s] means the closed loop has diverged.
 DIVERGENCE_VELOCITY = 1e3
 
@@ -93,13 +94,13 @@ def simulate(
     robot = plant.robot
     steps = int(round(duration / dt)) + 1
     t = np.arange(steps) * dt
-    offsets = trajectory.sample(t)
     adaptive = getattr(controller, "adaptive", False)
     has_mu = hasattr(controller, "mu")
     log = {
         "q": np.empty((steps, robot.nq)),
         "v": np.empty((steps, robot.nv)),
         "q_d": np.empty((steps, robot.nq)),
+        "v_d": np.empty((steps, robot.nv)),
         "e_1": np.empty((steps, robot.nv)),
         "tau": np.empty((steps, robot.nv)),
     }
@@ -113,13 +114,16 @@ def simulate(
     if encoder is not None:
         encoder.reset()
 
-    q = robot.integrate(robot.q_home, offsets[0, 0])
+    q = robot.integrate(robot.q_home, trajectory.derivatives(0.0)[0])
     if initial_offset is not None:
         q = robot.integrate(q, -np.asarray(initial_offset, dtype=float))
     v = np.zeros(robot.nv)
     success, message, last = True, "completed", steps
     for k in range(steps):
-        q_d = robot.integrate(robot.q_home, offsets[k, 0])
+        if k % _BLOCK == 0:  # the trajectory a block at a time, so memory does not grow with duration
+            offsets = trajectory.sample(t[k : k + _BLOCK])
+        q_d = robot.integrate(robot.q_home, offsets[k % _BLOCK, 0])
+        log["v_d"][k] = offsets[k % _BLOCK, 1]
         q_m, v_m = (q, v) if encoder is None else encoder.measure(q, v)
         tau = controller(t[k], q_m, v_m)
         log["q"][k], log["v"][k], log["q_d"][k], log["tau"][k] = q, v, q_d, tau
@@ -150,7 +154,7 @@ def simulate(
         q=arrays["q"],
         v=arrays["v"],
         q_d=arrays["q_d"],
-        v_d=read_only(offsets[:last, 1].copy()),
+        v_d=arrays["v_d"],
         e_1=arrays["e_1"],
         tau=arrays["tau"],
         mu=arrays.get("mu"),
