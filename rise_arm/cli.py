@@ -68,9 +68,7 @@ def _paper(args) -> int:
 
     setup = PaperSetup()
     gains = setup.gains
-    overrides = {
-        k: getattr(args, k) for k in ("k_s", "beta", "alpha_1", "alpha_2") if getattr(args, k) is not None
-    }
+    overrides = {k: getattr(args, k) for k in ("k_s", "beta", "alpha_1", "alpha_2") if getattr(args, k) is not None}
     if overrides:
         values = {k: getattr(gains, k) for k in ("k_s", "beta", "alpha_1", "alpha_2")} | overrides
         gains = RiseGains(**values, dead_band=gains.dead_band)
@@ -90,11 +88,7 @@ def _paper(args) -> int:
         print(json.dumps(out, indent=2))
     else:
         print(format_report(report))
-        print(
-            f"\nwall time {elapsed:.1f} s; figures in {args.out}/"
-            if paths
-            else f"\nwall time {elapsed:.1f} s"
-        )
+        print(f"\nwall time {elapsed:.1f} s; figures in {args.out}/" if paths else f"\nwall time {elapsed:.1f} s")
     return 0
 
 
@@ -104,9 +98,7 @@ def _names(text: str) -> list[str]:
 
 def _add_robot_arguments(parser, required: bool = True) -> None:
     source = parser.add_mutually_exclusive_group(required=required)
-    source.add_argument(
-        "--robot", help="a robot name: shipped (disc) or example-robot-data (ur5, panda, ...)"
-    )
+    source.add_argument("--robot", help="a robot name: shipped (disc) or example-robot-data (ur5, panda, ...)")
     source.add_argument("--urdf", help="a URDF file")
     parser.add_argument(
         "--package-dir",
@@ -130,9 +122,7 @@ def _config_from_args(args) -> dict:
     from .scenario import load_config
 
     config = load_config(args.config) if getattr(args, "config", None) else {}
-    config = {
-        section: dict(values) if isinstance(values, dict) else values for section, values in config.items()
-    }
+    config = {section: dict(values) if isinstance(values, dict) else values for section, values in config.items()}
 
     def put(section, key, value):
         if value is not None:
@@ -280,8 +270,7 @@ def _inspect(args) -> int:
         f"robot {robot.name} (from {robot.source}): nq {robot.nq}, nv {robot.nv}",
         f"locked joints: {', '.join(robot.locked_joints) or 'none'}",
         *[f"note: {n}" for n in robot.notices],
-        f"parameters: {regressor.n_full} full (10 per body, armature, 3 friction per joint), "
-        f"{regressor.n_base} base",
+        f"parameters: {regressor.n_full} full (10 per body, armature, 3 friction per joint), {regressor.n_base} base",
         f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
         "",
         f"{'joint':24s}{'range [rad]':>18s}{'v max':>8s}{'τ max':>8s}{'damp':>7s}{'fric':>7s}{'armat':>8s}",
@@ -310,6 +299,34 @@ def _inspect(args) -> int:
     return 0
 
 
+def _compare(args) -> int:
+    from .experiments.compare import format_report, resolve_controllers, run_compare
+    from .plots import compare_figures, save_figures
+
+    config = _config_from_args(args)
+    kinds = resolve_controllers(args.controllers)
+    output = config.get("output", {})
+    if not isinstance(output, dict):
+        raise ConfigError("config section [output] must be a table of keys")
+    out, as_json = output.get("out"), bool(output.get("json", False))
+    start = time.perf_counter()
+    with _progress(len(kinds) * args.runs, "compare", as_json) as bar:
+        report = run_compare(config, kinds, runs=args.runs, jobs=args.jobs, progress=bar.update)
+    elapsed = time.perf_counter() - start
+    for notice in report.notices:
+        print(f"note: {notice}", file=sys.stderr)
+    paths = save_figures(compare_figures(report), out) if out else []
+    if as_json:
+        extra = {"wall_time_s": elapsed, "figures": [str(p) for p in paths]}
+        print(json.dumps(report.as_dict() | extra, indent=2))
+    else:
+        print(format_report(report))
+        if paths:
+            print(f"\nplots: {', '.join(str(p) for p in paths)}")
+        print(f"wall time {elapsed:.1f} s")
+    return 0
+
+
 def _finite(x: float):
     return float(x) if np.isfinite(x) else None
 
@@ -318,11 +335,20 @@ def _show(x) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
+def _bench(args) -> int:
+    from . import bench
+    from .robot import known_robots
+
+    robots = args.robots or list(bench.DEFAULT_ROBOTS)
+    unknown = [r for r in robots if r not in known_robots()]
+    if unknown:
+        raise ConfigError(f"unknown robots {', '.join(unknown)}; known: {', '.join(known_robots())}")
+    return bench.run(robots, args.out, args.json, memory=not args.no_memory, paper=not args.no_paper)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command's parser, with one sub-command per job."""
-    parser = _Parser(
-        prog="rise-arm", description=__doc__.strip() + " RISE + adaptive tracking for URDF arms."
-    )
+    parser = _Parser(prog="rise-arm", description=__doc__.strip() + " RISE + adaptive tracking for URDF arms.")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     paper = commands.add_parser(
@@ -334,12 +360,8 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--runs", type=_positive_int, default=10, help="runs per experiment (default 10)")
     paper.add_argument("--duration", type=_number, default=20.0, help="length of each run [s] (default 20)")
     paper.add_argument("--seed", type=_seed, default=0, help="seed of the first run (default 0)")
-    paper.add_argument(
-        "--jobs", type=_positive_int, default=None, help="worker processes (default: all cores)"
-    )
-    paper.add_argument(
-        "--out", default="rise_arm_paper", help="folder for the figures (default rise_arm_paper)"
-    )
+    paper.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: all cores)")
+    paper.add_argument("--out", default="rise_arm_paper", help="folder for the figures (default rise_arm_paper)")
     paper.add_argument("--json", action="store_true", help="print one JSON object instead of the tables")
     paper.add_argument("--k-s", dest="k_s", type=_number, help="k_s (default 100)")
     paper.add_argument("--beta", type=_number, help="β (default 115)")
@@ -367,12 +389,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="inertial mismatch of the simulated arm, a fraction (default 0.2)",
     )
-    track.add_argument(
-        "--bandwidth", type=_number, default=None, help="gain rule's bandwidth [rad/s] (default 150)"
-    )
-    track.add_argument(
-        "--k-s", dest="k_s", type=_numbers, default=None, help="k_s, one value or one per joint"
-    )
+    track.add_argument("--bandwidth", type=_number, default=None, help="gain rule's bandwidth [rad/s] (default 150)")
+    track.add_argument("--k-s", dest="k_s", type=_numbers, default=None, help="k_s, one value or one per joint")
     track.add_argument("--beta", type=_numbers, default=None, help="β, one value or one per joint")
     track.add_argument("--alpha-1", dest="alpha_1", type=_numbers, default=None, help="α1, one or per joint")
     track.add_argument("--alpha-2", dest="alpha_2", type=_numbers, default=None, help="α2, one or per joint")
@@ -402,6 +420,57 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot_arguments(inspect)
     inspect.add_argument("--json", action="store_true", help="print one JSON object")
     inspect.set_defaults(run=_inspect)
+
+    bench = commands.add_parser(
+        "bench",
+        help="speed and memory against Pinocchio's own cost",
+        description="Median µs of a rise-adaptive control step and of a simulated step, each with its "
+        "Pinocchio floor (regressor and aba calls) measured in the same run; realtime factor of track; "
+        "peak memory of panda runs; wall time of the default rise-arm paper.",
+    )
+    bench.add_argument(
+        "--robots",
+        type=_names,
+        default=None,
+        metavar="A,B",
+        help="robots to measure (default disc,double_pendulum,ur5,panda,talos_arm,baxter)",
+    )
+    bench.add_argument("--out", default=None, help="folder for the cost-against-joints plot")
+    bench.add_argument("--json", action="store_true", help="print one JSON object")
+    bench.add_argument("--no-memory", action="store_true", help="skip the memory runs")
+    bench.add_argument("--no-paper", action="store_true", help="skip timing rise-arm paper")
+    bench.set_defaults(run=_bench)
+
+    compare = commands.add_parser(
+        "compare",
+        help="run several controllers on the same simulated arm and compare them",
+        description="Run the baselines (pd, computed-torque, slotine-li) and RISE, alone and with the "
+        "adaptive feedforward, on the same arm, trajectory, simulated truth and disturbance over several "
+        "seeds; print mean ± std figures and one-tailed t-tests of rise-adaptive against each. "
+        "Options override --config.",
+    )
+    _add_robot_arguments(compare, required=False)
+    compare.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
+    compare.add_argument(
+        "--controllers",
+        type=_names,
+        default=None,
+        metavar="A,B",
+        help=f"controllers to run (default all: {','.join(CONTROLLERS)})",
+    )
+    compare.add_argument("--runs", type=_positive_int, default=3, help="runs (seeds) per controller (default 3)")
+    compare.add_argument("--duration", type=_number, default=None, help="simulated time [s] (default 20)")
+    compare.add_argument("--seed", type=_seed, default=None, help="seed of the first run (default 0)")
+    compare.add_argument(
+        "--mismatch",
+        type=_number,
+        default=None,
+        help="inertial mismatch of the simulated arm, a fraction (default 0.2)",
+    )
+    compare.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: all cores)")
+    compare.add_argument("--out", default=None, help="folder for the plots (default: no plots)")
+    compare.add_argument("--json", action="store_true", default=None, help="print one JSON object")
+    compare.set_defaults(run=_compare)
     return parser
 
 

@@ -246,3 +246,113 @@ def track_figures(result: SimulationResult) -> dict[str, Figure]:
     if result.theta_hat is not None:
         figures["parameter_estimates"] = plot_parameter_convergence(result, f"Parameter estimates ({name})")
     return figures
+
+
+def plot_compare_metrics(report, title: str = "") -> Figure:
+    """Bars of each figure of merit of a comparison, mean over runs with ±1 standard deviation.
+
+    Args:
+        report: A :class:`~rise_arm.experiments.compare.CompareReport`.
+        title: Figure title; the robot and run count by default.
+
+    Errors share a log axis (they span decades between controllers); torques are linear.
+    Diverged runs are left out and counted under the bar.
+    """
+    from .experiments.compare import METRICS
+
+    names = list(report.controllers)
+    colors = {name: f"C{i}" for i, name in enumerate(names)}
+    fig = Figure(figsize=(11.0, 7.0), layout="constrained")
+    axes = fig.subplots(2, 2).ravel()
+    for ax, (metric, (label, unit)) in zip(axes, METRICS.items()):
+        values = [report.values(n, metric) for n in names]
+        means = np.array([np.mean(v) if v.size else np.nan for v in values])
+        spread = np.array([np.std(v, ddof=1) if v.size > 1 else 0.0 for v in values])
+        x = np.arange(len(names))
+        log = metric.startswith("rms_error")
+        low = np.minimum(spread, 0.9 * means) if log else spread  # a log axis cannot show mean − std <= 0
+        ax.bar(x, means, yerr=[low, spread], capsize=5, color=[colors[n] for n in names], alpha=0.85)
+        for i, mean in enumerate(means):
+            if np.isfinite(mean):
+                ax.annotate(
+                    f"{mean:.2e}" if log else f"{mean:.3g}",
+                    (x[i], mean + spread[i]),
+                    textcoords="offset points",
+                    xytext=(0, 3),
+                    ha="center",
+                    fontsize=8,
+                )
+        if log:
+            ax.set_yscale("log")
+        ticks = [n + (f"\n{report.diverged(n)} diverged" if report.diverged(n) else "") for n in names]
+        ax.set_xticks(x, ticks)
+        ax.tick_params(axis="x", labelsize=8)
+        ax.set_ylabel(f"{label} [{unit}]" if unit != "1" else label)
+        ax.set_title(label, fontsize=10, loc="left")
+        ax.grid(axis="y", alpha=0.3, which="both")
+        if metric == "peak_torque":
+            ax.axhline(1.0, color="C3", lw=0.8, ls=":", label="effort limit")
+            ax.legend(fontsize=8, loc="upper left")
+        ax.margins(y=0.15)
+    n = len(report.seeds)
+    fig.suptitle(
+        title
+        or f"{report.robot}: {n} run{'s' if n > 1 else ''} of {report.duration:g} s per controller "
+        "(bars: mean, whiskers: ±1 std)"
+    )
+    return fig
+
+
+def _running_rms(x: np.ndarray, width: int) -> np.ndarray:
+    """RMS of ``x`` over a centred window of ``width`` samples (shorter at the ends)."""
+    squares = np.concatenate([[0.0], np.cumsum(np.square(x))])
+    index = np.arange(x.size)
+    lo = np.clip(index - width // 2, 0, x.size)
+    hi = np.clip(index + width // 2 + 1, 0, x.size)
+    return np.sqrt((squares[hi] - squares[lo]) / (hi - lo))
+
+
+def plot_error_norms(results: dict, title: str = "", window: float | None = None) -> Figure:
+    """Tracking-error norm ``‖e_1(t)‖`` of one run per controller, overlaid on a log axis.
+
+    Args:
+        results: Label → :class:`SimulationResult`.
+        title: Figure title.
+        window: Width of the running RMS that smooths each curve [s]; 1 % of the longest run
+            (at least 50 samples) by default. The raw norm dips to zero at every sign change
+            of a one-joint error, which a log axis turns into a comb.
+    """
+    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    ax = fig.subplots()
+    longest = max(float(r.t[-1]) for r in results.values())
+    span = window if window is not None else 0.01 * longest
+    for i, (label, result) in enumerate(results.items()):
+        norm = np.linalg.norm(result.e_1, axis=1)
+        width = max(int(round(span / result.dt)), 50)
+        ax.plot(result.t, np.maximum(_running_rms(norm, width), 1e-300), lw=1.1, color=f"C{i}", label=label)
+        if not result.success:
+            ax.plot(result.t[-1], _running_rms(norm, width)[-1], "x", color=f"C{i}", ms=8)
+    ax.set_yscale("log")
+    ax.set(
+        xlabel="time [s]",
+        ylabel="‖e_1‖ [rad], running RMS",
+        title=title or f"Tracking-error norm, running RMS over {span:g} s",
+    )
+    ax.grid(alpha=0.3, which="both")
+    fig.legend(fontsize=9, ncol=min(len(results), 5), loc="outside lower center")
+    return fig
+
+
+def compare_figures(report) -> dict[str, Figure]:
+    """The figures ``rise-arm compare`` saves: the metrics' bars and the error norms of the first seed."""
+    seed = report.seeds[0]
+    results = {kind: report.examples[kind] for kind in report.controllers if kind in report.examples}
+    return {
+        "compare_metrics": plot_compare_metrics(report),
+        "compare_error_norm": plot_error_norms(
+            results, title=f"{report.robot}: tracking-error norm ‖e_1(t)‖, seed {seed} (running RMS)"
+        ),
+    }
+
+
+__all__ += ["plot_compare_metrics", "plot_error_norms", "compare_figures"]

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pinocchio as pin
 
-from .control import RiseController, RiseGains
+from .control import PAPER_DEAD_BAND, RiseGains
 from .control.gains import (
     DEFAULT_ADAPTATION,
     DEFAULT_BANDWIDTH,
@@ -21,6 +21,7 @@ from .control.gains import (
     gain_conditions,
     joint_inertias,
 )
+from .control.registry import build_controller
 from .errors import ConfigError, RiseArmError
 from .friction import Friction, FrictionGuess
 from .metrics import rms
@@ -33,12 +34,12 @@ from .trajectory import SoftStartSinusoid, Trajectory, Waypoints, check_limits
 
 __all__ = ["Scenario", "CONTROLLERS", "DEFAULTS", "load_config", "summarise"]
 
-#: Controllers a scenario can run.
-CONTROLLERS = ("rise", "rise-adaptive")
+#: Controllers a scenario can run: the baselines, then RISE alone and RISE + adaptation.
+CONTROLLERS = ("pd", "computed-torque", "slotine-li", "rise", "rise-adaptive")
 
 #: The configuration keys, by section, with their defaults (None: derived from the model).
 DEFAULTS = {
-    "robot": {"name": None, "urdf": None, "package_dirs": [], "lock": None, "armature": "auto"},
+    "robot": {"name": None, "urdf": None, "package_dirs": [], "lock": None, "armature": "auto", "home": None},
     "trajectory": {
         "kind": "sinusoid",
         "amplitude": None,
@@ -56,11 +57,15 @@ DEFAULTS = {
         "alpha_1": None,
         "alpha_2": None,
         "joint_scale": None,
-        "dead_band": 0.0005,
+        "dead_band": None,
         "Gamma": None,
         "adaptation": DEFAULT_ADAPTATION,
         "theta_hat_0": "nominal",
         "gamma_bar": [50.0, 1.0, 50.0],
+        # The baselines' gain tables, [controller.pd] ...; see rise_arm.control.registry.
+        "pd": None,
+        "computed-torque": None,
+        "slotine-li": None,
     },
     "plant": {
         "mismatch": 0.2,
@@ -234,7 +239,11 @@ class Scenario:
             if ctrl[k] is not None
         }
         values = {k: getattr(gains, k) for k in ("k_s", "beta", "alpha_1", "alpha_2")} | overrides
-        gains = RiseGains(**values, dead_band=_number(ctrl["dead_band"], "controller.dead_band", 0.0))
+        dead_band = ctrl["dead_band"]
+        if dead_band is None:
+            # One encoder count per period: below it, sgn(e_2) follows quantisation noise alone.
+            dead_band = PAPER_DEAD_BAND if counts is None else 2.0 * np.pi / counts / dt
+        gains = RiseGains(**values, dead_band=_number(dead_band, "controller.dead_band", 0.0))
         if ctrl["joint_scale"] is not None:
             scale = _vector(
                 ctrl["joint_scale"], nv, "controller.joint_scale", positive=True, allow_zero=False
@@ -305,23 +314,13 @@ class Scenario:
         )
 
     def controller(self, kind: str | None = None):
-        """A fresh controller of ``kind`` (the scenario's by default) for this arm and trajectory."""
-        kind = kind or self.kind
-        if kind not in CONTROLLERS:
-            raise ConfigError(f"{kind!r} is not a known controller; known: {', '.join(CONTROLLERS)}")
-        adaptive = kind == "rise-adaptive"
-        reference = DesiredRegressor(self.regressor, self.trajectory, self.dt, with_regressor=adaptive)
-        return RiseController(
-            self.gains,
-            reference,
-            nv=self.robot.nv,
-            adaptive=adaptive,
-            Gamma=self.Gamma,
-            theta_hat_0=self.theta_hat_0,
-            n_params=self.regressor.n_base,
-            difference=None if self.robot.euclidean else self.robot.difference,
-            joint_scale=self.joint_scale,
-        )
+        """A fresh controller of ``kind`` (the scenario's by default) for this arm and trajectory.
+
+        Raises:
+            ConfigError: ``kind`` is unknown, or ``[controller]`` holds a bad gain or a gain table
+                of another controller (see :mod:`rise_arm.control.registry`).
+        """
+        return build_controller(self, kind or self.kind)
 
     def run(self, kind: str | None = None, seed: int | None = None, progress=None) -> SimulationResult:
         """Simulate controller ``kind`` on the arm of run ``seed``."""
@@ -388,7 +387,7 @@ def _robot_from(section: dict) -> Robot:
     source = urdf if urdf is not None else name
     if not isinstance(source, str):
         raise ConfigError(f"robot {'urdf' if urdf is not None else 'name'} = {source!r}; expected a string")
-    return load_robot(source, package_dirs=dirs, lock=lock, armature=section["armature"])
+    return load_robot(source, package_dirs=dirs, lock=lock, armature=section["armature"], home=section["home"])
 
 
 def _urdf_friction(robot: Robot) -> Friction:

@@ -25,7 +25,8 @@ At the default :math:`\omega = 150` rad/s, :math:`\alpha_1 = 40`, :math:`\alpha_
 paper's own gains on its disc put :math:`K/m` at 40 rad/s, poles :math:`-20`, :math:`-10 \pm 48j`
 (damping ratio 0.2): the spikes at direction changes of its Fig. 3. With 1 kHz sampling
 and a backward-difference velocity, :math:`\omega` = 150 rad/s costs under 9° of phase.
-β keeps the paper's ratio to :math:`k_s + 1` (115 / 101).
+β keeps the paper's ratio to :math:`k_s + 1` (115 / 101). The dead band of sgn(e_2) is set
+by the scenario from the sensing: one encoder count per period.
 
 References:
     Patre et al., IEEE TCST 2008, eqs. (12), (24), (25), (29).

@@ -1,0 +1,228 @@
+"""Speed and memory of a control step and of a simulated second, against Pinocchio's own cost.
+
+The floor of a control step is one joint-torque regressor evaluation (the desired regressor
+needs one per step); the floor of a simulated step adds the forward-dynamics calls the
+integrator makes. Everything above is Python overhead. Both are measured in the same process
+and run as the figures they are compared with, since these machines are shared and noisy.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["DEFAULT_ROBOTS", "bench_robot", "bench_memory", "bench_paper", "format_table"]
+
+#: Robots of the benchmark: the disc, arms from 2 to 7 joints, and baxter's 19.
+DEFAULT_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "talos_arm", "baxter")
+#: Robots benchmarked with every joint, tool joints included, and a home posture they can hold:
+#: baxter's neutral posture holds its arms out, beyond the shoulders' 50 N·m.
+_ROBOT_SETTINGS = {
+    "baxter": {
+        "lock": [],
+        "home": [0.0, 0.0, 1.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.01, -0.01, 0.0, 1.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.01, -0.01],
+    }
+}
+
+
+def _scenario(name: str, duration: float):
+    from .scenario import Scenario
+
+    robot = {"name": name} | _ROBOT_SETTINGS.get(name, {})
+    return Scenario.from_config({"robot": robot, "run": {"duration": duration}})
+
+
+def _median_us(call, repeat: int) -> float:
+    times = np.empty(repeat)
+    for i in range(repeat):
+        start = time.perf_counter_ns()
+        call()
+        times[i] = time.perf_counter_ns() - start
+    return float(np.median(times) / 1e3)
+
+
+def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict:
+    """Control-step and simulation figures of one robot, with their Pinocchio floors.
+
+    Args:
+        name: Robot name.
+        sim_duration: Simulated time of the realtime-factor run [s].
+        steps: Control steps timed one by one.
+    """
+    scenario = _scenario(name, sim_duration)
+    robot = scenario.robot
+    model, data = robot.model, robot.model.createData()
+    rng = np.random.default_rng(0)
+    q = robot.integrate(robot.q_home, rng.uniform(-0.1, 0.1, robot.nv))
+    v, a = rng.uniform(-0.5, 0.5, robot.nv), rng.uniform(-1.0, 1.0, robot.nv)
+    regressor_us = _median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a), steps)
+    aba_us = _median_us(lambda: pin.aba(model, data, q, v, a), steps)
+
+    controller = scenario.controller("rise-adaptive")
+    controller(0.0, robot.q_home, np.zeros(robot.nv))  # load the compiled kernels before timing
+    controller.reset()
+    times = np.arange(steps) * scenario.dt
+    offsets = scenario.trajectory.sample(times)
+    states = [robot.integrate(robot.q_home, d) for d in offsets[:, 0]]
+    per_step = np.empty(steps)
+    for k in range(steps):
+        start = time.perf_counter_ns()
+        controller(times[k], states[k], offsets[k, 1])
+        per_step[k] = time.perf_counter_ns() - start
+    controller_us = float(np.median(per_step) / 1e3)
+
+    plant = scenario.plant()
+    start = time.perf_counter()
+    result = scenario.run()
+    wall = time.perf_counter() - start
+    sim_steps = len(result.t)
+    sim_step_us = 1e6 * wall / sim_steps
+    aba_per_step = 4 * plant.substeps
+    sim_floor_us = regressor_us + aba_per_step * aba_us
+    return {
+        "nv": robot.nv,
+        "n_base_params": scenario.regressor.n_base,
+        "substeps": plant.substeps,
+        "controller_step_us": controller_us,
+        "controller_step_mean_us": float(np.mean(per_step) / 1e3),
+        "controller_floor_us": regressor_us,
+        "controller_ratio": controller_us / regressor_us,
+        "aba_us": aba_us,
+        "aba_per_step": aba_per_step,
+        "realtime_factor": float(result.t[-1] / wall),
+        "sim_step_us": sim_step_us,
+        "sim_floor_us": sim_floor_us,
+        "sim_ratio": sim_step_us / sim_floor_us,
+        "success": bool(result.success),
+    }
+
+
+_MEMORY_SCRIPT = """
+import resource, sys
+from rise_arm.bench import _scenario
+scenario = _scenario(sys.argv[1], float(sys.argv[2]))
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+result = scenario.run()
+log = sum(a.nbytes for a in (result.t, result.q, result.v, result.q_d, result.v_d, result.e_1, result.tau,
+                             result.mu, result.feedforward, result.theta_hat) if a is not None)
+print(before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, log)
+"""
+
+
+def bench_memory(name: str = "panda", durations=(20.0, 60.0)) -> dict:
+    """Peak resident memory of runs of each duration, each in a fresh process [MB].
+
+    Returns:
+        Per duration: the peak, what the run added to the peak after setup, and the log's own size.
+    """
+    out = {}
+    for duration in durations:
+        done = subprocess.run(
+            [sys.executable, "-c", _MEMORY_SCRIPT, name, str(duration)], capture_output=True, text=True, check=True
+        )
+        before, peak, log = (int(x) for x in done.stdout.split())
+        out[f"{duration:g}"] = {"peak_mb": peak / 1024, "run_mb": (peak - before) / 1024, "log_mb": log / 2**20}
+    return out
+
+
+def bench_paper() -> float:
+    """Wall time of the default ``rise-arm paper`` [s], in a fresh process."""
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        subprocess.run(
+            [sys.executable, "-m", "rise_arm.cli", "paper", "--out", folder, "--json"], check=True, capture_output=True
+        )
+        return time.perf_counter() - start
+
+
+def format_table(results: dict) -> str:
+    """The per-robot table ``rise-arm bench`` prints."""
+    lines = [
+        f"{'robot':16s}{'nv':>4s}{'ctrl µs':>9s}{'floor':>8s}{'ratio':>7s}{'sim µs':>9s}{'floor':>8s}{'ratio':>7s}"
+        f"{'aba/step':>9s}{'× real time':>13s}",
+    ]
+    for name, r in results.items():
+        lines.append(
+            f"{name:16s}{r['nv']:4d}{r['controller_step_us']:9.1f}{r['controller_floor_us']:8.1f}"
+            f"{r['controller_ratio']:7.1f}{r['sim_step_us']:9.1f}{r['sim_floor_us']:8.1f}{r['sim_ratio']:7.1f}"
+            f"{r['aba_per_step']:9d}{r['realtime_factor']:13.1f}"
+        )
+    return "\n".join(lines)
+
+
+def plot_scaling(results: dict):
+    """Controller-step and simulation-step µs against nv, with their Pinocchio floors."""
+    from matplotlib.figure import Figure
+
+    names = sorted(results, key=lambda n: results[n]["nv"])
+    nv = [results[n]["nv"] for n in names]
+    fig = Figure(figsize=(7.5, 4.2), layout="constrained")
+    ax = fig.subplots()
+    series = [
+        ("controller_step_us", "control step", "C0", "-"),
+        ("controller_floor_us", "regressor (floor)", "C0", ":"),
+        ("sim_step_us", "simulated step", "C1", "-"),
+        ("sim_floor_us", "regressor + aba calls (floor)", "C1", ":"),
+    ]
+    for key, label, color, style in series:
+        ax.plot(nv, [results[n][key] for n in names], marker="o", color=color, ls=style, label=label)
+    for n, x in zip(names, nv):
+        ax.annotate(n, (x, results[n]["sim_step_us"]), textcoords="offset points", xytext=(3, 5), fontsize=7)
+    ax.set(
+        xlabel="nv (joints)",
+        ylabel="µs per 1 ms step",
+        yscale="log",
+        title=f"Cost per step against joint count ({os.cpu_count()} cores)",
+    )
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def machine() -> str:
+    """One line describing the machine the figures come from."""
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{cpu}, {os.cpu_count()} cores, Python {sys.version.split()[0]}, Pinocchio {pin.__version__}"
+
+
+def run(robots, out: str | None, as_json: bool, memory: bool = True, paper: bool = True) -> int:
+    """The ``rise-arm bench`` command."""
+    from .plots import save_figures
+
+    results = {name: bench_robot(name) for name in robots}
+    report = {"machine": machine(), "robots": results}
+    if memory:
+        report["memory_panda"] = bench_memory()
+    if paper:
+        report["paper_wall_s"] = bench_paper()
+    if out:
+        report["figures"] = [str(p) for p in save_figures({"bench_scaling": plot_scaling(results)}, out)]
+    if as_json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"machine: {report['machine']}")
+    print(format_table(results))
+    if memory:
+        for duration, m in report["memory_panda"].items():
+            print(
+                f"panda {duration} s run: peak {m['peak_mb']:.0f} MB, added by the run {m['run_mb']:.0f} MB, "
+                f"log {m['log_mb']:.1f} MB"
+            )
+    if paper:
+        print(f"default rise-arm paper: {report['paper_wall_s']:.1f} s wall")
+    if out:
+        print(f"plot: {report['figures'][0]}")
+    return 0

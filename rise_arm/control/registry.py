@@ -1,0 +1,214 @@
+"""The controllers a :class:`~rise_arm.scenario.Scenario` builds by name, and their gain tables.
+
+RISE's gains are the keys of ``[controller]``; each baseline's live in a table of its own,
+named as the controller::
+
+    [controller.pd]
+    Kp = 2000.0                 # N·m/rad, one value or one per joint
+    [controller.computed-torque]
+    Kd = [150.0, 120.0]         # 1/s, per unit inertia
+    friction = "none"           # or "nominal" (default): the URDF's friction, fed forward
+    [controller.slotine-li]
+    Lambda = 50.0               # 1/s
+    adaptation = 3.0            # 1/s, largest rate of the default Γ rule; or give Gamma itself
+
+Missing gains take the baselines' default rules, derived from the RISE gains in use (see
+:mod:`rise_arm.control.pd`), so retuning RISE retunes the baselines with it. A table for a
+controller that is not run is an error, as a gain for the wrong controller is a mistake.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..regressor import DesiredRegressor
+from .computed_torque import ComputedTorqueController, default_computed_torque_gains
+from .pd import PDController, default_pd_gains
+from .rise import RiseController
+from .slotine_li import SlotineLiController, default_slotine_li_gains, inertia_columns
+
+__all__ = ["GAIN_TABLES", "build_controller", "check_gain_tables", "config_for", "known_controllers"]
+
+#: The gain table of each baseline in ``[controller]``, with its keys.
+GAIN_TABLES = {
+    "pd": ("Kp", "Kd"),
+    "computed-torque": ("Kp", "Kd", "friction"),
+    "slotine-li": ("K_D", "Lambda", "Gamma", "adaptation"),
+}
+
+# Instants of the desired trajectory sampled for the default adaptation gain, and of those for ∂M/∂θ.
+_SAMPLES = 400
+_INERTIA_SAMPLES = 40
+
+
+def _vector(value, n: int, key: str) -> np.ndarray:
+    """A positive gain given as a number or ``n`` numbers; ConfigError naming ``key`` otherwise."""
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{key} = {value!r}; expected a number or a list of {n} numbers") from None
+    if array.ndim == 0:
+        array = np.full(n, float(array))
+    if array.shape != (n,):
+        raise ConfigError(f"{key} has {array.size} entries; expected 1 or {n}")
+    if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
+        raise ConfigError(f"{key} = {value!r}; expected positive finite values")
+    return array
+
+
+def _reference(scenario, with_regressor: bool = False) -> DesiredRegressor:
+    return DesiredRegressor(scenario.regressor, scenario.trajectory, scenario.dt, with_regressor=with_regressor)
+
+
+def _rise(scenario, table: dict, adaptive: bool) -> RiseController:
+    return RiseController(
+        scenario.gains,
+        _reference(scenario, with_regressor=adaptive),
+        nv=scenario.robot.nv,
+        adaptive=adaptive,
+        Gamma=scenario.Gamma,
+        theta_hat_0=scenario.theta_hat_0,
+        n_params=scenario.regressor.n_base,
+        difference=None if scenario.robot.euclidean else scenario.robot.difference,
+        joint_scale=scenario.joint_scale,
+    )
+
+
+def _overrides(table: dict, keys, n: int, kind: str) -> dict:
+    return {k: _vector(table[k], n, f"controller.{kind}.{k}") for k in keys if k in table}
+
+
+def _pd(scenario, table: dict) -> PDController:
+    nv = scenario.robot.nv
+    gains = default_pd_gains(scenario.gains, scenario.joint_scale, nv)
+    gains = replace(gains, **_overrides(table, ("Kp", "Kd"), nv, "pd"))
+    return PDController(gains, _reference(scenario), scenario.robot)
+
+
+def _computed_torque(scenario, table: dict) -> ComputedTorqueController:
+    from ..scenario import _urdf_friction  # the friction θ̂(0) = "nominal" holds, the same knowledge
+
+    nv = scenario.robot.nv
+    gains = default_computed_torque_gains(scenario.gains, nv)
+    gains = replace(gains, **_overrides(table, ("Kp", "Kd"), nv, "computed-torque"))
+    friction = table.get("friction", "nominal")
+    if friction not in ("nominal", "none"):
+        raise ConfigError(f"controller.computed-torque.friction = {friction!r}; expected 'nominal' or 'none'")
+    friction = _urdf_friction(scenario.robot) if friction == "nominal" else None
+    return ComputedTorqueController(gains, _reference(scenario), scenario.robot, friction)
+
+
+def _trajectory_regressor(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """``Y(q_d, q̇_d, q̇_d, q̈_d) = Y_d`` at instants of the run, ``(N, nv, p)``, and ``∂M/∂θ_b`` at some."""
+    steps = np.unique(np.round(np.linspace(0.0, scenario.duration, _SAMPLES) / scenario.dt))
+    d = scenario.trajectory.sample(steps * scenario.dt)
+    q = scenario.robot.configurations(d[:, 0])
+    Y = np.stack([scenario.regressor(q_k, d_k[1], d_k[2]) for q_k, d_k in zip(q, d)])
+    inertia = np.stack([inertia_columns(scenario.regressor, q_k) for q_k in q[:: _SAMPLES // _INERTIA_SAMPLES]])
+    return Y, inertia
+
+
+def _velocity_noise(scenario) -> float:
+    """Standard deviation of the backward-difference velocity of the scenario's encoder [rad/s].
+
+    Two independent quantisation errors, uniform over a count ``δ``, over one period:
+    ``σ = δ / (√6 dt)``; 0 with exact positions.
+    """
+    if scenario.counts_per_rev is None:
+        return 0.0
+    return 2.0 * np.pi / scenario.counts_per_rev / (np.sqrt(6.0) * scenario.dt)
+
+
+def _slotine_li(scenario, table: dict) -> SlotineLiController:
+    nv, p = scenario.robot.nv, scenario.regressor.n_base
+    given = _overrides(table, ("K_D", "Lambda"), nv, "slotine-li")
+    rate = table.get("adaptation")
+    if "Gamma" in table:
+        if rate is not None:
+            raise ConfigError(
+                "controller.slotine-li.adaptation sizes the default Gamma; give it or Gamma, not both"
+            )
+        given["Gamma"] = _vector(table["Gamma"], p, "controller.slotine-li.Gamma")
+    elif rate is not None:
+        rate = float(_vector(rate, 1, "controller.slotine-li.adaptation")[0])
+    Y, inertia = _trajectory_regressor(scenario)
+    gains = default_slotine_li_gains(
+        scenario.gains,
+        scenario.joint_scale,
+        Y,
+        rate=rate,
+        K_D=given.get("K_D"),
+        Lambda=given.get("Lambda"),
+        inertia=inertia,
+        sigma=_velocity_noise(scenario),
+        duration=scenario.duration,
+    )
+    gains = replace(gains, **given)
+    return SlotineLiController(gains, _reference(scenario), scenario.regressor, scenario.theta_hat_0)
+
+
+_BUILDERS = {
+    "pd": _pd,
+    "computed-torque": _computed_torque,
+    "slotine-li": _slotine_li,
+    "rise": lambda scenario, table: _rise(scenario, table, adaptive=False),
+    "rise-adaptive": lambda scenario, table: _rise(scenario, table, adaptive=True),
+}
+
+
+def known_controllers() -> tuple[str, ...]:
+    """Names of the controllers :func:`build_controller` knows, baselines first."""
+    return tuple(_BUILDERS)
+
+
+def check_gain_tables(section: dict, kinds) -> None:
+    """Check the baselines' tables of a ``[controller]`` section against the controllers run.
+
+    Args:
+        section: The ``[controller]`` section of a configuration.
+        kinds: The controllers the experiment runs.
+
+    Raises:
+        ConfigError: A table is not a table, has an unknown key, or belongs to a controller
+            not in ``kinds`` (the message names the key).
+    """
+    for name, keys in GAIN_TABLES.items():
+        table = section.get(name)
+        if table is None:
+            continue
+        if not isinstance(table, dict):
+            raise ConfigError(f"controller.{name} must be a table of gains; keys: {', '.join(keys)}")
+        for key in table:
+            if key not in keys:
+                raise ConfigError(f"unknown config key controller.{name}.{key}; known: {', '.join(keys)}")
+        if table and name not in kinds:
+            key = next(iter(table))
+            raise ConfigError(
+                f"controller.{name}.{key} is a gain of {name}, which this run does not use "
+                f"(running {', '.join(kinds)}); remove it or run {name}"
+            )
+
+
+def config_for(config: dict, kind: str) -> dict:
+    """A merged configuration with the gain tables of controllers other than ``kind`` removed."""
+    section = {k: v for k, v in config["controller"].items() if k not in GAIN_TABLES or k == kind}
+    return config | {"controller": section | {"kind": kind}}
+
+
+def build_controller(scenario, kind: str):
+    """A fresh controller ``kind`` for the scenario's arm and trajectory.
+
+    Args:
+        scenario: The :class:`~rise_arm.scenario.Scenario`.
+        kind: One of :func:`known_controllers`.
+
+    Raises:
+        ConfigError: ``kind`` is unknown, or a gain in the configuration is bad or belongs to
+            another controller.
+    """
+    if kind not in _BUILDERS:
+        raise ConfigError(f"{kind!r} is not a known controller; known: {', '.join(_BUILDERS)}")
+    section = scenario.config.get("controller", {})
+    check_gain_tables(section, (kind,))
+    return _BUILDERS[kind](scenario, section.get(kind) or {})

@@ -1,0 +1,384 @@
+r"""Slotine–Li adaptive control on rise_arm's base parameters.
+
+.. math::
+    s = \dot e + \Lambda e,\qquad \dot q_r = \dot q_d + \Lambda e,\qquad \ddot q_r = \ddot q_d + \Lambda\dot e,
+
+    \tau = Y(q, \dot q, \dot q_r, \ddot q_r)\,\hat\theta + K_D s,\qquad \dot{\hat\theta} = \Gamma Y^T s
+
+with :math:`e = q_d \ominus q` and the regressor of :class:`SlotineLiRegressor`,
+:math:`Y\theta = M(q)\ddot q_r + C(q, \dot q)\dot q_r + G(q) + \mathrm{diag}(I_a)\ddot q_r + \hat f(\dot q_r)`,
+on the base parameters of :class:`rise_arm.Regressor`. With :math:`V = \tfrac12 s^T M s +
+\tfrac12\tilde\theta^T\Gamma^{-1}\tilde\theta` and :math:`\dot M - 2C` skew-symmetric,
+:math:`\dot V = -s^T K_D s - s^T[f(\dot q_r) - f(\dot q)]`, and the bracket is dissipative for a
+friction that grows with speed because :math:`s = \dot q_r - \dot q`: that is why the friction
+columns are taken at :math:`\dot q_r` (which is also free of the measured velocity's noise).
+
+Default gains (:func:`default_slotine_li_gains`), the rule of :mod:`rise_arm.control.pd`:
+:math:`K_D = K = D(k_s + 1)` and :math:`\Lambda = \alpha_1 + \alpha_2`, so that the feedback
+:math:`K_D s = K\dot e + K(\alpha_1 + \alpha_2)e` has the RISE loop's damping and stiffness; the
+nominal error poles are :math:`-\omega` and :math:`-\Lambda` (−150 and −70 rad/s by default).
+
+Γ (:func:`default_slotine_li_adaptation`) gives every parameter the same share and adapts as
+fast as RISE's default rule does, :math:`0.3\,\alpha_2 \approx 9` 1/s (its Γ is a feedback of 0.3 K
+on :math:`r \approx \dot e_2 + \alpha_2 e_2`, an integral of rate :math:`0.3\,\alpha_2` on :math:`e_2`), unless the
+sensing noise would drive the estimates (:func:`noise_drift`): :math:`\ddot q_r = \ddot q_d + \Lambda\dot e`
+and :math:`s` carry the same velocity-measurement noise :math:`n` (backward differences of encoder
+counts), so :math:`\mathrm{E}[Y_j^T s]` holds a bias :math:`\sigma_n^2\sum_i\Lambda_i(\partial M/\partial\theta_j)_{ii}`
+that pushes the inertia estimates up whatever the tracking error; the feedforward applies them
+to the noisy :math:`\Lambda\dot e`, adding damping until the sampled loop breaks. Γ is scaled down
+until that drift, over the run, adds at most :data:`DRIFT_SHARE` (once :math:`K_D`) of damping. The
+estimate is a worst case that leaves out the tracking error's pull back towards the truth; seen
+here with the default sensing: on the disc 9 1/s diverges within 2 s and the limit (0.2 1/s over
+20 s) keeps it; on ur5 and panda it cuts 9 1/s to about 1.5 1/s where 9 1/s would have run
+stably with about a quarter less error. The bias is structural: RISE's feedforward uses :math:`Y_d`,
+which holds no measurement.
+
+References:
+    J.-J. E. Slotine, W. Li, "On the adaptive control of robot manipulators", IJRR 6(3), 1987.
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .._arrays import as_vector, check_state, read_only
+from ..errors import DimensionError, GainError, RobotError
+from ..regressor import Regressor
+from ._validate import positive_gain, show
+from .gains import DEFAULT_ADAPTATION
+from .rise import RiseGains
+
+__all__ = [
+    "SlotineLiRegressor",
+    "SlotineLiGains",
+    "SlotineLiController",
+    "default_slotine_li_gains",
+    "default_slotine_li_adaptation",
+    "inertia_columns",
+    "noise_drift",
+]
+
+
+# Relative RMS column norm below which a parameter counts as unexcited by the trajectory.
+_UNEXCITED = 0.1
+#: Share of the RISE feedback given to RISE's adaptive loop by its default rule (gains.py).
+RISE_ADAPTATION_SHARE = DEFAULT_ADAPTATION
+#: Largest damping, relative to K_D, that noise-driven drift of θ̂ may add over a run.
+DRIFT_SHARE = 1.0
+
+
+class SlotineLiRegressor:
+    r"""The regressor :math:`Y(q, \dot q, \dot q_r, \ddot q_r)` of Slotine–Li, built from Pinocchio.
+
+    Pinocchio's joint-torque regressor :math:`Y_\pi(q, x, a)` gives, for the inertial
+    parameters π, :math:`Y_\pi(q, x, a)\,\pi = M(q)a + h(q, x) + G(q)` with
+    :math:`h(q, x) = C(q, x)x` quadratic in :math:`x`. ``pin.computeCoriolisMatrix`` returns
+    the Christoffel-symbol :math:`C`, :math:`C_{ij} = \sum_k \Gamma_{ijk}x_k` with
+    :math:`\Gamma_{ijk} = \tfrac12(\partial_k M_{ij} + \partial_j M_{ik} - \partial_i M_{jk})` symmetric in
+    :math:`j, k`: so :math:`C(q, x)y = C(q, y)x` is the symmetric bilinear form of the quadratic
+    :math:`h`, which polarisation recovers exactly, :math:`C(q, x)y = \tfrac14[h(q, x + y) - h(q, x - y)]`.
+    In the difference the gravity cancels and at :math:`a = 0` the inertia term vanishes, hence
+
+    .. math::
+        Y_\pi(q, \dot q, \dot q_r, \ddot q_r) = Y_\pi(q, 0, \ddot q_r)
+            + \tfrac14\big[Y_\pi(q, \dot q + \dot q_r, 0) - Y_\pi(q, \dot q - \dot q_r, 0)\big]
+
+    column by column, since each column is the same expression for a unit parameter: three
+    regressor evaluations, no finite difference, exact to rounding. At :math:`\dot q_r = \dot q` it
+    is :math:`Y_\pi(q, \dot q, \ddot q_r)`, Pinocchio's own. The armature columns are
+    :math:`\mathrm{diag}(\ddot q_r)`; the friction columns are those of eq. (8) at :math:`\dot q_r`.
+
+    The full regressor keeps the column dependencies :math:`Y_D = Y_I K` that define the base
+    parameters (the inertial and armature part is a linear combination of full-regressor
+    evaluations, and the friction columns do not mix with the others), so
+    ``Y_b = Y[:, regressor.independent]`` multiplies the same base parameters θ_b.
+
+    Args:
+        regressor: The robot's regressor; its base parameters and friction guesses are used.
+
+    Raises:
+        RobotError: The base parameters mix friction with inertial columns (then no base
+            regressor of this form exists).
+    """
+
+    def __init__(self, regressor: Regressor):
+        self.regressor = regressor
+        self.robot = regressor.robot
+        self._model = regressor.robot.model
+        self._data = self._model.createData()
+        self._zero = np.zeros(self.robot.nv)
+        first_friction = regressor.n_inertial + self.robot.nv
+        kept = regressor.independent >= first_friction
+        dropped = regressor.dependent >= first_friction
+        mixed = regressor.K[np.ix_(kept, ~dropped)], regressor.K[np.ix_(~kept, dropped)]
+        if any(np.any(block != 0.0) for block in mixed):
+            raise RobotError(
+                f"{self.robot.name}: its base parameters combine friction and inertial parameters; "
+                "the Slotine–Li regressor needs them apart"
+            )
+
+    def _inertial(self, q, x, a) -> np.ndarray:
+        return pin.computeJointTorqueRegressor(self._model, self._data, q, x, a).reshape(self.robot.nv, -1)
+
+    def full(self, q: np.ndarray, v: np.ndarray, v_r: np.ndarray, a_r: np.ndarray) -> np.ndarray:
+        """Full regressor ``Y(q, v, v_r, a_r)``, shape ``(nv, n_full)``."""
+        zero = self._zero
+        inertial = self._inertial(q, zero, a_r) + 0.25 * (
+            self._inertial(q, v + v_r, zero) - self._inertial(q, v - v_r, zero)
+        )
+        friction = self.regressor.guess.columns(v_r)
+        nv = self.robot.nv
+        blocks = np.zeros((nv, 3 * nv))
+        for i in range(nv):
+            blocks[i, 3 * i : 3 * i + 3] = friction[i]
+        return np.hstack([inertial, np.diag(a_r), blocks])
+
+    def __call__(self, q: np.ndarray, v: np.ndarray, v_r: np.ndarray, a_r: np.ndarray) -> np.ndarray:
+        """Base regressor ``Y_b(q, v, v_r, a_r)``, shape ``(nv, n_base)``."""
+        return self.full(q, v, v_r, a_r)[:, self.regressor.independent]
+
+
+@dataclass(frozen=True)
+class SlotineLiGains:
+    """Gains of the Slotine–Li law.
+
+    Attributes:
+        K_D: Feedback on s, scalar or per joint [N·m·s/rad].
+        Lambda: Error filter Λ, scalar or per joint [1/s].
+        Gamma: Diagonal of the adaptation gain Γ, scalar or one per base parameter.
+
+    Raises:
+        GainError: A gain is not positive and finite, or has more than one dimension.
+    """
+
+    K_D: np.ndarray | float
+    Lambda: np.ndarray | float
+    Gamma: np.ndarray | float
+
+    def __post_init__(self):
+        object.__setattr__(self, "K_D", positive_gain(self.K_D, "K_D"))
+        object.__setattr__(self, "Lambda", positive_gain(self.Lambda, "Lambda"))
+        object.__setattr__(self, "Gamma", positive_gain(self.Gamma, "Gamma", "per-parameter"))
+
+    def for_joints(self, nv: int, n_params: int) -> "SlotineLiGains":
+        """These gains broadcast to ``nv`` joints and ``n_params`` parameters.
+
+        Raises:
+            GainError: A vector gain has the wrong number of entries.
+        """
+        try:
+            return SlotineLiGains(
+                as_vector(self.K_D, nv, "K_D"),
+                as_vector(self.Lambda, nv, "Lambda"),
+                as_vector(self.Gamma, n_params, "Gamma (one entry per base parameter)"),
+            )
+        except DimensionError as error:
+            raise GainError(str(error)) from None
+
+    def __repr__(self) -> str:
+        return f"SlotineLiGains(K_D={show(self.K_D)}, Lambda={show(self.Lambda)}, Gamma={show(self.Gamma)})"
+
+
+def default_slotine_li_adaptation(Y: np.ndarray, feedback_gain: np.ndarray, rate: float) -> np.ndarray:
+    r"""Diagonal Γ from regressor samples, the adaptive loop sized against the feedback.
+
+    Through :math:`\dot{\hat\theta} = \Gamma Y^T s` the feedforward moves as :math:`Y\dot{\hat\theta} =
+    Y\Gamma Y^T s`: an integral feedback on s of gain :math:`G = Y\Gamma Y^T`. The rule, like
+    :func:`rise_arm.control.gains.default_adaptation_gains` for RISE,
+
+    - gives every parameter the same share, :math:`\Gamma_{jj} \propto 1/\lVert Y_j\rVert^2` (RMS norm
+      along the trajectory), since a uniform Γ adapts parameters of very different scales at
+      very different rates; a column whose RMS norm is below a tenth of the median counts as
+      a tenth of it, so that a parameter the trajectory does not excite gets no huge gain;
+    - scales Γ so that the largest eigenvalue of :math:`K^{-1/2} G K^{-1/2}` along the trajectory
+      is ``rate``, with :math:`K = K_D`: the adaptive integral is at most that fast.
+
+    Args:
+        Y: Regressor samples along the desired trajectory, shape ``(N, nv, p)``.
+        feedback_gain: ``K_D`` per joint [N·m·s/rad].
+        rate: Largest rate of the adaptive loop [1/s].
+    """
+    size = np.mean(np.sum(np.square(Y), axis=1), axis=0)
+    # A column the trajectory barely excites must not get a huge gain: off the path it is not small.
+    shape = 1.0 / np.maximum(size, _UNEXCITED**2 * max(float(np.median(size)), 1e-300))
+    weighted = Y / np.sqrt(np.asarray(feedback_gain, dtype=float))[None, :, None]
+    G = np.einsum("nij,j,nkj->nik", weighted, shape, weighted)
+    largest = max(float(np.max(np.linalg.eigvalsh(G))), 1e-300)
+    return rate * shape / largest
+
+
+def inertia_columns(regressor: Regressor, q: np.ndarray) -> np.ndarray:
+    """``∂M/∂θ_b`` at ``q``: column ``i`` of ``M`` per base parameter, shape ``(nv, nv, p)``.
+
+    The base regressor is affine in the acceleration, so its response to the unit
+    acceleration of joint ``i`` at rest, less gravity, is column ``i`` of ``M``.
+    """
+    nv = regressor.robot.nv
+    zero = np.zeros(nv)
+    gravity = regressor(q, zero, zero)
+    return np.stack([regressor(q, zero, unit) - gravity for unit in np.eye(nv)], axis=1)
+
+
+def noise_drift(
+    Gamma: np.ndarray, feedback_gain, Lambda, inertia: np.ndarray, sigma: float, duration: float
+) -> float:
+    r"""Damping that velocity noise adds through the drift of θ̂ over a run, relative to ``K_D``.
+
+    With a measured velocity :math:`\dot q + n`, :math:`\mathrm{E}[n n^T] = \sigma^2 I`, the noise
+    enters both :math:`\ddot q_r` (as :math:`-\Lambda n`) and :math:`s` (as :math:`-n`), so that
+    :math:`\dot{\hat\theta}_j = \Gamma_{jj} Y_j^T s` drifts on average by
+    :math:`b_j = \Gamma_{jj}\sigma^2\sum_i\Lambda_i(\partial M/\partial\theta_j)_{ii}` whatever the tracking
+    error. After ``duration`` the estimated inertia has moved by
+    :math:`\Delta M = \sum_j b_j T\,\partial M/\partial\theta_j`, which the feedforward applies to the
+    noisy :math:`\Lambda\dot e`: an added damping :math:`\Delta M\Lambda`. The figure returned is the
+    largest :math:`\lVert K^{-1/2}\Delta M\Lambda K^{-1/2}\rVert_2` along the trajectory, a worst case
+    that leaves out the tracking error's pull back towards the truth.
+
+    Args:
+        Gamma: Diagonal of Γ, shape ``(p,)``.
+        feedback_gain: ``K_D`` per joint [N·m·s/rad].
+        Lambda: Λ per joint [1/s].
+        inertia: :func:`inertia_columns` at samples of the trajectory, shape ``(N, nv, nv, p)``.
+        sigma: Standard deviation of the velocity measurement's noise [rad/s].
+        duration: Length of the run [s].
+    """
+    Lambda = np.asarray(Lambda, dtype=float)
+    bias = Gamma * sigma**2 * np.mean(np.einsum("niij,i->nj", inertia, Lambda), axis=0)
+    weight = 1.0 / np.sqrt(np.asarray(feedback_gain, dtype=float))
+    added = np.einsum("i,nikj,j,k,k->nik", weight, inertia, bias * duration, Lambda, weight)
+    return float(np.max(np.linalg.norm(added, ord=2, axis=(1, 2))))
+
+
+def default_slotine_li_gains(
+    rise_gains: RiseGains,
+    joint_scale,
+    Y: np.ndarray,
+    rate: float | None = None,
+    K_D=None,
+    Lambda=None,
+    inertia: np.ndarray | None = None,
+    sigma: float = 0.0,
+    duration: float = 0.0,
+) -> SlotineLiGains:
+    """Slotine–Li gains with the RISE loop's stiffness and damping, by the rule of this module.
+
+    Args:
+        rise_gains: The RISE gains the comparison uses.
+        joint_scale: The per-joint scale ``D`` of μ [kg·m²].
+        Y: Base regressor samples along the desired trajectory, shape ``(N, nv, p)``.
+        rate: Largest rate of the adaptive loop [1/s]; RISE's, ``0.3 min(α2)``, by default.
+        K_D: Feedback gain [N·m·s/rad] to use instead of ``D (k_s + 1)``; Γ is sized against it.
+        Lambda: Error filter [1/s] to use instead of ``α1 + α2``; the noise drift scales with it.
+        inertia: :func:`inertia_columns` along the trajectory, for the noise-drift limit.
+        sigma: Velocity-measurement noise [rad/s]; 0 (or no ``inertia``) sets no drift limit.
+        duration: Length of the run [s], for the noise-drift limit.
+    """
+    nv = Y.shape[1]
+    g = rise_gains.for_joints(nv)
+    if K_D is None:
+        K_D = as_vector(joint_scale, nv, "joint_scale", positive=True) * (g.k_s + 1.0)
+    K_D = as_vector(K_D, nv, "K_D", positive=True)
+    Lambda = g.alpha_1 + g.alpha_2 if Lambda is None else as_vector(Lambda, nv, "Lambda", positive=True)
+    rate = RISE_ADAPTATION_SHARE * float(np.min(g.alpha_2)) if rate is None else rate
+    Gamma = default_slotine_li_adaptation(Y, K_D, rate)
+    if inertia is not None and sigma > 0.0 and duration > 0.0:
+        drift = noise_drift(Gamma, K_D, Lambda, inertia, sigma, duration)
+        Gamma = Gamma * min(1.0, DRIFT_SHARE / max(drift, 1e-300))
+    return SlotineLiGains(K_D=K_D, Lambda=Lambda, Gamma=Gamma)
+
+
+@dataclass
+class SlotineLiController:
+    r"""The Slotine–Li adaptive controller; θ̂ integrated by the trapezoid rule.
+
+    .. math::
+        \tau = Y(q, \dot q, \dot q_r, \ddot q_r)\,\hat\theta + K_D s,\qquad
+        \hat\theta(t) = \hat\theta(0) + \Gamma\int_0^t Y^T s\,d\sigma
+
+    Args:
+        gains: Slotine–Li gains.
+        reference: ``reference(t)`` returns an object with ``q_d``, ``v_d`` and ``a_d``
+            (a :class:`rise_arm.DesiredRegressor` with ``with_regressor=False``).
+        regressor: The nominal robot's regressor (base parameters, friction guesses).
+        theta_hat_0: Initial estimate θ̂(0) of the base parameters; zero by default.
+
+    Example:
+        >>> tau = controller(t, q, v)   # measured q, v at time t
+    """
+
+    gains: SlotineLiGains
+    reference: Callable = field(repr=False)
+    regressor: Regressor = field(repr=False)
+    theta_hat_0: np.ndarray | None = field(default=None, repr=False)
+    _state: dict = field(default_factory=dict, init=False, repr=False)
+
+    #: Tells :func:`rise_arm.simulate` to log θ̂ and the feedforward.
+    adaptive = True
+
+    def __post_init__(self):
+        self.robot = self.regressor.robot
+        self.n_params = self.regressor.n_base
+        self.gains = self.gains.for_joints(self.robot.nv, self.n_params)
+        theta = np.zeros(self.n_params) if self.theta_hat_0 is None else self.theta_hat_0
+        self.theta_hat_0 = read_only(check_state(theta, self.n_params, "theta_hat_0").copy())
+        self._Y = SlotineLiRegressor(self.regressor)
+        self.reset()
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        return self.robot.nv
+
+    def reset(self) -> None:
+        """Forget the history: the next call is t = 0 and θ̂ restarts from θ̂(0)."""
+        self._state = {}
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
+
+        Raises:
+            DimensionError: ``q`` or ``v`` has the wrong shape or holds NaN.
+        """
+        q = self.robot.check_configuration(q)
+        v = check_state(v, self.nv, "v")
+        g = self.gains
+        ref = self.reference(t)
+        e_1 = self.robot.difference(q, ref.q_d)
+        e_dot = ref.v_d - v
+        s = e_dot + g.Lambda * e_1
+        Y = self._Y(q, v, ref.v_d + g.Lambda * e_1, ref.a_d + g.Lambda * e_dot)
+        rate = g.Gamma * (Y.T @ s)
+        previous = self._state
+        if not previous:
+            theta_hat = self.theta_hat_0.copy()
+        else:
+            theta_hat = previous["theta_hat"] + 0.5 * (t - previous["t"]) * (rate + previous["rate"])
+        feedforward = Y @ theta_hat
+        self._state = dict(t=t, rate=rate, theta_hat=theta_hat, e_1=e_1, s=s, feedforward=feedforward)
+        return feedforward + g.K_D * s
+
+    def _get(self, key: str) -> np.ndarray | None:
+        value = self._state.get(key)
+        return None if value is None else read_only(value)
+
+    @property
+    def e_1(self) -> np.ndarray | None:
+        """Position error ``q_d ⊖ q`` of the last call [rad]."""
+        return self._get("e_1")
+
+    @property
+    def s(self) -> np.ndarray | None:
+        """Sliding variable ``ė + Λe`` of the last call [rad/s]."""
+        return self._get("s")
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        """Parameter estimate of the last call, θ̂(0) before the first."""
+        return self._get("theta_hat") if self._state else self.theta_hat_0
+
+    @property
+    def feedforward(self) -> np.ndarray | None:
+        """Model term ``Y θ̂`` of the last call [N·m]."""
+        return self._get("feedforward")

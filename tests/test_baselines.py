@@ -1,0 +1,373 @@
+"""Baseline controllers: the Slotine–Li regressor against Pinocchio, the laws, default gains, validation."""
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rise_arm import ConfigError, DimensionError, Friction, GainError, Reference, RobotError
+from rise_arm.control import (
+    ComputedTorqueController,
+    ComputedTorqueGains,
+    PDController,
+    PDGains,
+    SlotineLiController,
+    SlotineLiGains,
+    SlotineLiRegressor,
+    default_slotine_li_adaptation,
+    inertia_columns,
+    noise_drift,
+)
+from rise_arm.control.registry import GAIN_TABLES, known_controllers
+from rise_arm.control.slotine_li import DRIFT_SHARE
+from rise_arm.scenario import CONTROLLERS, Scenario, summarise
+
+ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova"]
+BASELINES = ["pd", "computed-torque", "slotine-li"]
+
+
+def random_state(robot, rng):
+    """A random configuration (reached by integration, so nq ≠ nv works) and three random vectors."""
+    q = robot.integrate(pin.neutral(robot.model), rng.uniform(-np.pi, np.pi, robot.nv))
+    return (q, *rng.uniform(-2.0, 2.0, (3, robot.nv)))
+
+
+def mass_matrix(model, data, q):
+    M = pin.crba(model, data, q)
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def guessed_friction(regressor, rng):
+    """Random linear friction coefficients with the regressor's guessed slopes, for which its columns are exact."""
+    nv, g = regressor.robot.nv, regressor.guess
+    return Friction(rng.uniform(0.5, 3.0, nv), g.gamma_2, g.gamma_3, rng.uniform(0.5, 3.0, nv), g.gamma_5,
+                    rng.uniform(0.5, 3.0, nv), nv=nv)
+
+
+# --- the Slotine–Li regressor ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_pinocchio_coriolis_matrix_is_the_symmetric_bilinear_form(robots, robot):
+    """C(q, v) w = C(q, w) v and C(q, v) v = rnea(q, v, 0) - G: the facts the polarisation relies on."""
+    r = robots(robot)
+    model, data = r.model, r.model.createData()
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q, v, w, _ = random_state(r, rng)
+        C_v = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        C_w = pin.computeCoriolisMatrix(model, data, q, w).copy()
+        h = pin.rnea(model, data, q, v, np.zeros(r.nv)) - pin.computeGeneralizedGravity(model, data, q)
+        np.testing.assert_allclose(C_v @ w, C_w @ v, atol=1e-10 * (1 + np.abs(C_v @ w).max()))
+        np.testing.assert_allclose(C_v @ v, h, atol=1e-10 * (1 + np.abs(h).max()))
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_slotine_li_regressor_is_coriolis_matrix_crba_and_gravity(robots, regressors, robot):
+    """Y(q, v, v_r, a_r) π = C(q, v) v_r + M(q) a_r + G(q) (full), and Y_b θ_b adds f(v_r) (base)."""
+    r, regressor = robots(robot), regressors(robot)
+    model, data = r.model, r.model.createData()
+    Y = SlotineLiRegressor(regressor)
+    rng = np.random.default_rng(2)
+    friction = guessed_friction(regressor, rng)
+    theta_full = regressor.full_parameters(model, friction)
+    theta_b = regressor.base_parameters(theta_full)
+    columns = regressor.n_inertial + r.nv  # inertial and armature columns
+    for _ in range(5):
+        q, v, v_r, a_r = random_state(r, rng)
+        C = pin.computeCoriolisMatrix(model, data, q, v).copy()
+        expected = C @ v_r + mass_matrix(model, data, q) @ a_r + pin.computeGeneralizedGravity(model, data, q)
+        scale = 1.0 + np.abs(expected).max()
+        full = Y.full(q, v, v_r, a_r)
+        np.testing.assert_allclose(full[:, :columns] @ theta_full[:columns], expected, atol=1e-11 * scale)
+        with_friction = expected + friction.torque(v_r)
+        np.testing.assert_allclose(full @ theta_full, with_friction, atol=1e-11 * scale)
+        np.testing.assert_allclose(Y(q, v, v_r, a_r) @ theta_b, with_friction, atol=1e-9 * scale)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_slotine_li_regressor_at_v_r_equal_v_is_the_rnea_regressor(robots, regressors, robot):
+    """With v_r = v the regressor is rise_arm's Y(q, v, a), and Y_b θ_b = rnea(q, v, a) + f(v)."""
+    r, regressor = robots(robot), regressors(robot)
+    model, data = r.model, r.model.createData()
+    Y = SlotineLiRegressor(regressor)
+    rng = np.random.default_rng(3)
+    friction = guessed_friction(regressor, rng)
+    theta_b = regressor.base_parameters(regressor.full_parameters(model, friction))
+    for _ in range(5):
+        q, v, _, a = random_state(r, rng)
+        Y_b = Y(q, v, v, a)
+        np.testing.assert_allclose(Y_b, regressor(q, v, a), atol=1e-11 * (1 + np.abs(Y_b).max()))
+        expected = pin.rnea(model, data, q, v, a) + friction.torque(v)
+        np.testing.assert_allclose(Y_b @ theta_b, expected, atol=1e-9 * (1 + np.abs(expected).max()))
+
+
+@pytest.mark.parametrize("robot", ["double_pendulum", "panda", "kinova"])
+def test_inertia_columns_times_base_parameters_is_crba(robots, regressors, robot):
+    """Σ_j θ_b,j ∂M/∂θ_b,j = M(q) with the armature, as crba gives it."""
+    r, regressor = robots(robot), regressors(robot)
+    friction = guessed_friction(regressor, np.random.default_rng(4))
+    theta_b = regressor.base_parameters(regressor.full_parameters(r.model, friction))
+    q = random_state(r, np.random.default_rng(5))[0]
+    M = mass_matrix(r.model, r.model.createData(), q)
+    np.testing.assert_allclose(inertia_columns(regressor, q) @ theta_b, M, atol=1e-10 * np.abs(M).max())
+
+
+def test_slotine_li_regressor_refuses_base_parameters_that_mix_friction_and_inertia(regressors):
+    """If a kept friction parameter absorbed an inertial one, no base regressor of this form exists."""
+    from types import SimpleNamespace
+
+    disc = regressors("disc")
+    K = np.array(disc.K)
+    K[1, 0] = 0.5  # a friction row of K picking up a dropped inertial column
+    fake = SimpleNamespace(robot=disc.robot, n_inertial=disc.n_inertial, independent=disc.independent,
+                           dependent=disc.dependent, K=K, guess=disc.guess)
+    with pytest.raises(RobotError, match="combine friction and inertial parameters"):
+        SlotineLiRegressor(fake)
+
+
+# --- the laws ----------------------------------------------------------------------------------------------
+
+
+class FixedReference:
+    """A reference that holds one desired state."""
+
+    def __init__(self, q_d, v_d, a_d):
+        self.value = Reference(np.asarray(q_d), np.asarray(v_d), np.asarray(a_d))
+
+    def __call__(self, t):
+        return self.value
+
+
+def test_pd_on_the_trajectory_is_nominal_gravity(robots):
+    """With no error τ = Ĝ(q); an error adds Kp e + Kd ė."""
+    r = robots("ur5")
+    rng = np.random.default_rng(6)
+    q, v, _, _ = random_state(r, rng)
+    gravity = pin.computeGeneralizedGravity(r.model, r.model.createData(), q)
+    controller = PDController(PDGains(Kp=np.arange(1.0, 7.0), Kd=2.0), FixedReference(q, v, 0 * v), r)
+    np.testing.assert_allclose(controller(0.0, q, v), gravity, atol=1e-12)
+    dq, dv = rng.normal(0, 1e-2, (2, 6))
+    tau = controller(0.0, q - dq, v - dv)
+    np.testing.assert_allclose(tau, np.arange(1.0, 7.0) * dq + 2.0 * dv
+                               + pin.computeGeneralizedGravity(r.model, r.model.createData(), q - dq), atol=1e-10)
+
+
+def test_computed_torque_inverts_the_nominal_model(robots):
+    """τ = rnea(q, v, a_d + Kp e + Kd ė) + f̂(v_d): on the trajectory, the inverse dynamics of a_d."""
+    r = robots("kinova")
+    rng = np.random.default_rng(7)
+    q, v, a, _ = random_state(r, rng)
+    friction = Friction(0.0, 50.0, 1.0, rng.uniform(0, 1, r.nv), 50.0, rng.uniform(0, 1, r.nv), nv=r.nv)
+    gains = ComputedTorqueGains(Kp=100.0, Kd=20.0)
+    controller = ComputedTorqueController(gains, FixedReference(q, v, a), r, friction)
+    data = r.model.createData()
+    np.testing.assert_allclose(controller(0.0, q, v), pin.rnea(r.model, data, q, v, a) + friction.torque(v),
+                               atol=1e-10)
+    q_m = r.integrate(q, np.full(r.nv, -1e-3))  # e = +1 mrad on every joint
+    expected = pin.rnea(r.model, data, q_m, v, a + 100.0 * 1e-3) + friction.torque(v)
+    np.testing.assert_allclose(controller(0.0, q_m, v), expected, atol=1e-9)
+
+
+def test_slotine_li_integrates_the_estimate_by_the_trapezoid_rule(regressors):
+    """θ̂(t1) = θ̂(0) + (t1 - t0)/2 Γ (Y0ᵀ s0 + Y1ᵀ s1), τ = Y θ̂ + K_D s, and reset() restarts from θ̂(0)."""
+    regressor = regressors("double_pendulum")
+    r = regressor.robot
+    rng = np.random.default_rng(8)
+    q_d, v_d, a_d, _ = random_state(r, rng)
+    p = regressor.n_base
+    Gamma, Lambda, K_D = rng.uniform(0.1, 1.0, p), np.array([3.0, 5.0]), np.array([2.0, 4.0])
+    theta_0 = rng.normal(size=p)
+    controller = SlotineLiController(SlotineLiGains(K_D, Lambda, Gamma), FixedReference(q_d, v_d, a_d),
+                                     regressor, theta_0)
+    Y = SlotineLiRegressor(regressor)
+    expected, rates = theta_0.copy(), []
+    for t, dq in ((0.0, 1e-2), (1e-3, 2e-2)):
+        q, v = q_d - dq, v_d - 3 * dq
+        e, e_dot = np.full(2, dq), np.full(2, 3 * dq)
+        s = e_dot + Lambda * e
+        Y_k = Y(q, v, v_d + Lambda * e, a_d + Lambda * e_dot)
+        rates.append(Gamma * (Y_k.T @ s))
+        if len(rates) == 2:
+            expected = theta_0 + 0.5e-3 * (rates[0] + rates[1])
+        tau = controller(t, q, v)
+        np.testing.assert_allclose(controller.theta_hat, expected, rtol=1e-12)
+        np.testing.assert_allclose(tau, Y_k @ expected + K_D * s, rtol=1e-12)
+    controller.reset()
+    np.testing.assert_array_equal(controller.theta_hat, theta_0)
+
+
+def test_controllers_hand_out_read_only_state(regressors):
+    """θ̂, s and e_1 are read-only views; θ̂(0) is a copy of the caller's array."""
+    regressor = regressors("disc")
+    theta_0 = np.ones(regressor.n_base)
+    controller = SlotineLiController(SlotineLiGains(1.0, 2.0, 0.5), FixedReference([0.1], [0.0], [0.0]),
+                                     regressor, theta_0)
+    controller(0.0, np.array([0.0]), np.array([0.0]))
+    theta_0[0] = 9.0
+    assert controller.theta_hat_0[0] == 1.0
+    for value in (controller.theta_hat, controller.s, controller.e_1):
+        with pytest.raises(ValueError):
+            value[0] = 0.0
+
+
+# --- gains and their validation ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: PDGains(Kp=-1.0, Kd=1.0), "Kp must be positive and finite"),
+        (lambda: PDGains(Kp=1.0, Kd=np.nan), "Kd must be positive and finite"),
+        (lambda: PDGains(Kp=[[1.0]], Kd=1.0), r"Kp has shape \(1, 1\); expected a scalar or a per-joint vector"),
+        (lambda: ComputedTorqueGains(Kp=1.0, Kd=0.0), "Kd must be positive and finite"),
+        (lambda: SlotineLiGains(K_D=1.0, Lambda=-2.0, Gamma=1.0), "Lambda must be positive"),
+        (lambda: SlotineLiGains(K_D=1.0, Lambda=2.0, Gamma=[]), "Gamma is empty"),
+    ],
+)
+def test_bad_gains_are_refused(make, match):
+    """Gains that are not positive, finite scalars or vectors raise GainError naming the gain."""
+    with pytest.raises(GainError, match=match):
+        make()
+
+
+def test_gains_of_the_wrong_length_are_refused(robots, regressors):
+    """A per-joint gain with the wrong count, or a Γ not one per base parameter, is refused at construction."""
+    reference = FixedReference([0.0] * 6, [0.0] * 6, [0.0] * 6)
+    with pytest.raises(DimensionError, match=r"Kp has shape \(2,\); expected a scalar or \(6,\)"):
+        PDController(PDGains(Kp=[1.0, 2.0], Kd=1.0), reference, robots("ur5"))
+    with pytest.raises(GainError, match=r"Gamma \(one entry per base parameter\) has shape \(3,\)"):
+        SlotineLiController(SlotineLiGains(1.0, 1.0, [1.0, 2.0, 3.0]), reference, regressors("ur5"))
+
+
+def test_repr_shows_the_gains(robots):
+    """A controller's repr is its gains, not its reference or model."""
+    controller = PDController(PDGains(Kp=100.0, Kd=[1.0, 2.0]), FixedReference([0, 0], [0, 0], [0, 0]),
+                              robots("double_pendulum"))
+    assert repr(controller) == "PDController(gains=PDGains(Kp=[100. 100.], Kd=[1. 2.]))"
+    assert repr(SlotineLiGains(1.0, 2.0, 3.0)) == "SlotineLiGains(K_D=1, Lambda=2, Gamma=3)"
+
+
+def test_gains_vary_by_replace():
+    """Gains are frozen; variants come from dataclasses.replace, validated again."""
+    gains = PDGains(Kp=10.0, Kd=1.0)
+    with pytest.raises(AttributeError):
+        gains.Kp = 3.0
+    assert replace(gains, Kd=2.0).Kd == 2.0
+    with pytest.raises(GainError):
+        replace(gains, Kd=-2.0)
+
+
+# --- defaults through the scenario -------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    cache = {}
+
+    def get(name, **controller):
+        key = (name, tuple(sorted((k, repr(v)) for k, v in controller.items())))
+        if key not in cache:
+            config = {"robot": {"name": name}, "run": {"duration": 4.0}, "controller": controller}
+            cache[key] = Scenario.from_config(config)
+        return cache[key]
+
+    return get
+
+
+def test_every_controller_name_has_a_builder():
+    """The scenario's CONTROLLERS and the registry list the same names, baselines first."""
+    assert CONTROLLERS == known_controllers() == ("pd", "computed-torque", "slotine-li", "rise", "rise-adaptive")
+    assert set(GAIN_TABLES) == set(BASELINES)
+
+
+def test_default_gains_share_the_rise_loop_stiffness_and_damping(scenarios):
+    """PD: Kd = D(k_s+1), Kp = Kd(α1+α2); computed torque: that per unit inertia; Slotine–Li: K_D = Kd, Λ = α1+α2."""
+    scenario = scenarios("ur5")
+    g = scenario.gains.for_joints(6)
+    K = scenario.joint_scale * (g.k_s + 1.0)
+    pd, ct, sl = (scenario.controller(kind).gains for kind in BASELINES)
+    np.testing.assert_allclose(pd.Kd, K)
+    np.testing.assert_allclose(pd.Kp, K * (g.alpha_1 + g.alpha_2))
+    np.testing.assert_allclose(ct.Kd, 150.0)
+    np.testing.assert_allclose(ct.Kp, 150.0 * 70.0)
+    np.testing.assert_allclose(sl.K_D, K)
+    np.testing.assert_allclose(sl.Lambda, 70.0)
+
+
+def test_default_adaptation_gain_meets_its_rule():
+    """Γ of the rate rule puts the largest eigenvalue of K^-1/2 Y Γ Yᵀ K^-1/2 along the samples at the rate."""
+    rng = np.random.default_rng(9)
+    Y, K = rng.normal(size=(50, 3, 5)) * [1.0, 10.0, 0.1, 3.0, 1.0], rng.uniform(1.0, 5.0, 3)
+    Gamma = default_slotine_li_adaptation(Y, K, 2.5)
+    W = Y / np.sqrt(K)[None, :, None]
+    assert np.isclose(np.max(np.linalg.eigvalsh(np.einsum("nij,j,nkj->nik", W, Gamma, W))), 2.5)
+
+
+def test_default_adaptation_is_capped_by_the_noise_drift(scenarios):
+    """On the disc the noise-drift limit binds: the default Γ adds exactly DRIFT_SHARE · K_D of damping over a run."""
+    from rise_arm.control.registry import _trajectory_regressor, _velocity_noise
+
+    scenario = scenarios("disc")
+    gains = scenario.controller("slotine-li").gains
+    _, inertia = _trajectory_regressor(scenario)
+    drift = noise_drift(gains.Gamma, gains.K_D, gains.Lambda, inertia, _velocity_noise(scenario), scenario.duration)
+    assert np.isclose(drift, DRIFT_SHARE)
+
+
+def test_gain_tables_override_the_defaults(scenarios):
+    """[controller.pd] Kp, [controller.slotine-li] Gamma and [controller.computed-torque] friction take effect."""
+    pd = scenarios("disc", pd={"Kp": 123.0}).controller("pd")
+    assert np.all(pd.gains.Kp == 123.0)
+    sl = scenarios("disc", **{"slotine-li": {"Gamma": [1.0, 2.0, 3.0, 4.0], "Lambda": 9.0}}).controller("slotine-li")
+    np.testing.assert_array_equal(sl.gains.Gamma, [1.0, 2.0, 3.0, 4.0])
+    assert np.all(sl.gains.Lambda == 9.0)
+    assert scenarios("disc", **{"computed-torque": {"friction": "none"}}).controller("computed-torque").friction is None
+    assert scenarios("disc").controller("computed-torque").friction is not None
+
+
+@pytest.mark.parametrize(
+    "controller, kind, match",
+    [
+        ({"slotine-li": {"Lambda": 20.0}}, "pd", r"controller\.slotine-li\.Lambda is a gain of slotine-li, which "
+         r"this run does not use \(running pd\)"),
+        ({"pd": {"Kp": 1.0}}, "rise-adaptive", r"controller\.pd\.Kp is a gain of pd"),
+        ({"pd": {"Kx": 1.0}}, "pd", r"unknown config key controller\.pd\.Kx; known: Kp, Kd"),
+        ({"pd": 3.0}, "pd", r"controller\.pd must be a table of gains"),
+        ({"pd": {"Kp": -1.0}}, "pd", r"controller\.pd\.Kp = -1\.0; expected positive finite values"),
+        ({"pd": {"Kd": [1.0, 2.0]}}, "pd", r"controller\.pd\.Kd has 2 entries; expected 1 or 1"),
+        ({"computed-torque": {"friction": "urdf"}}, "computed-torque",
+         r"controller\.computed-torque\.friction = 'urdf'; expected 'nominal' or 'none'"),
+        ({"slotine-li": {"Gamma": [1.0, 2.0]}}, "slotine-li",
+         r"controller\.slotine-li\.Gamma has 2 entries; expected 1 or 4"),
+        ({"slotine-li": {"Gamma": 1.0, "adaptation": 2.0}}, "slotine-li", "give it or Gamma, not both"),
+        ({"slotine-li": {"adaptation": "fast"}}, "slotine-li", r"controller\.slotine-li\.adaptation = 'fast'"),
+    ],
+)
+def test_bad_gain_tables_name_the_key(scenarios, controller, kind, match):
+    """A bad value, an unknown key or a gain of another controller is a ConfigError naming the key."""
+    with pytest.raises(ConfigError, match=match):
+        scenarios("disc", **controller).controller(kind)
+
+
+def test_unknown_controller_lists_the_known_ones(scenarios):
+    """An unknown controller name is refused with the list of known ones."""
+    with pytest.raises(ConfigError, match=r"'lqr' is not a known controller; known: pd, computed-torque, "
+                       r"slotine-li, rise, rise-adaptive"):
+        scenarios("disc").controller("lqr")
+    with pytest.raises(ConfigError, match=r"controller.kind = 'lqr'"):
+        Scenario.from_config({"robot": {"name": "disc"}, "controller": {"kind": "lqr"}})
+
+
+@pytest.mark.parametrize("robot", ["disc", "ur5"])
+@pytest.mark.parametrize("kind", BASELINES)
+def test_baselines_track_without_divergence(scenarios, robot, kind):
+    """Under its default gains each baseline runs 4 s on the arm, within effort limits and a small error."""
+    result = scenarios(robot).run(kind)
+    summary = summarise(result)
+    assert summary["success"], summary["message"]
+    assert np.linalg.norm(summary["rms_error"]) < 2e-3
+    assert np.linalg.norm(summary["rms_error_final"]) < 2e-3
+    if kind == "slotine-li":
+        assert result.theta_hat is not None and np.all(np.isfinite(result.theta_hat))

@@ -1,0 +1,191 @@
+"""rise-arm compare: every controller on one scenario over seeds, its table, JSON, plots, and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+
+from rise_arm import ConfigError
+from rise_arm.cli import main
+from rise_arm.experiments.compare import METRICS, REFERENCE, format_report, resolve_controllers, run_compare
+from rise_arm.plots import compare_figures, save_figures
+from rise_arm.scenario import CONTROLLERS
+
+DISC = {"robot": {"name": "disc"}, "run": {"duration": 2.0}}
+
+
+@pytest.fixture(scope="module")
+def report():
+    """Every controller on the disc, 2 runs of 2 s, over two worker processes."""
+    return run_compare(DISC, runs=2, jobs=2)
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_every_controller_runs_every_seed(report):
+    """All five controllers, two seeds each, the first seed's log kept for the plots."""
+    assert report.controllers == CONTROLLERS
+    assert report.seeds == (0, 1)
+    for kind in CONTROLLERS:
+        assert [r["seed"] for r in report.runs[kind]] == [0, 1]
+        assert all(r["controller"] == kind and r["success"] for r in report.runs[kind])
+        assert report.examples[kind].meta["seed"] == 0
+        assert report.diverged(kind) == 0 and report.violations(kind) == 0
+
+
+def test_controllers_meet_the_same_arm_and_trajectory(report):
+    """Same seed, same desired motion and same simulated truth for every controller."""
+    first = report.examples["pd"]
+    for kind in CONTROLLERS[1:]:
+        other = report.examples[kind]
+        np.testing.assert_array_equal(other.q_d, first.q_d)
+        np.testing.assert_array_equal(other.meta["theta_true"], first.meta["theta_true"])
+
+
+def test_table_has_each_metric_as_mean_and_spread(report):
+    """The table lists every controller with mean ± std of each metric, and the t-tests against rise-adaptive."""
+    text = format_report(report)
+    for kind in CONTROLLERS:
+        assert any(line.startswith(kind + " ") and line.count("±") == 4 for line in text.splitlines())
+    assert "RMS ‖e‖ [rad]" in text and "peak |τ|/limit" in text and "over limit" in text
+    assert f"is {REFERENCE}'s mean lower? (one-tailed" in text
+    assert set(report.t_tests) == set(CONTROLLERS) - {REFERENCE}
+
+
+def test_t_test_is_other_controller_against_rise_adaptive(report):
+    """Sample 1 is the other controller's RMS error norm, sample 2 rise-adaptive's, as in Table I."""
+    test = report.t_tests["pd"]
+    assert np.isclose(test.mean_1, np.mean(report.values("pd", "rms_error")))
+    assert np.isclose(test.mean_2, np.mean(report.values(REFERENCE, "rms_error")))
+    assert test.observations_1 == test.observations_2 == 2 and test.df == 2
+
+
+def test_metrics_are_norms_over_joints(report):
+    """RMS error is the norm of the per-joint RMS; peak torque the largest peak / limit."""
+    run0 = report.runs["rise"][0]
+    assert np.isclose(report.values("rise", "rms_error")[0], np.linalg.norm(run0["rms_error"]))
+    assert np.isclose(report.values("rise", "peak_torque")[0], run0["max_abs_torque"][0] / run0["effort_limit"][0])
+
+
+def test_json_is_plain_data_with_runs_and_t_tests(report):
+    """as_dict() has the track --json keys per controller (means), its runs, metrics and the t-tests."""
+    data = json.loads(json.dumps(report.as_dict()))
+    assert list(data["controllers"]) == list(CONTROLLERS)
+    pd = data["controllers"]["pd"]
+    for key in ("robot", "nv", "controller", "rms_error", "rms_error_final", "rms_torque", "max_abs_torque",
+                "effort_limit_exceeded", "success", "runs", "metrics"):
+        assert key in pd
+    assert len(pd["runs"]) == 2 and pd["seed"] == [0, 1]
+    assert np.isclose(pd["rms_error"][0], np.mean([r["rms_error"][0] for r in pd["runs"]]))
+    assert set(pd["metrics"]) == set(METRICS)
+    assert data["t_tests"]["pd"]["sample_2"] == REFERENCE and "p_one_tail" in data["t_tests"]["pd"]
+
+
+def test_figures_are_the_bars_and_the_error_norms(report, tmp_path):
+    """compare_figures gives the metrics' bar chart (four panels) and the overlaid error norms, saved as PNG."""
+    figures = compare_figures(report)
+    assert set(figures) == {"compare_metrics", "compare_error_norm"}
+    assert len(figures["compare_metrics"].axes) == 4
+    assert len(figures["compare_error_norm"].axes[0].lines) == len(CONTROLLERS)
+    assert figures["compare_error_norm"].axes[0].get_yscale() == "log"
+    paths = save_figures(figures, tmp_path)
+    assert sorted(p.name for p in paths) == ["compare_error_norm.png", "compare_metrics.png"]
+    assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_one_process_gives_the_same_figures():
+    """Runs in this process (jobs=1) are the same to the bit as in workers; a chosen list keeps its order."""
+    config = DISC | {"run": {"duration": 0.3}}
+    a = run_compare(config, ["rise", "pd"], runs=2, jobs=1)
+    b = run_compare(config, ["rise", "pd"], runs=2, jobs=2)
+    assert a.controllers == ("rise", "pd")
+    assert a.runs == b.runs
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(controllers=["pd", "lqr"]), r"'lqr' is not a known controller; known: pd, computed-torque, slotine-li"),
+        (dict(controllers=[]), "no controllers given"),
+        (dict(runs=0), "runs = 0; expected a whole number of at least 1"),
+        (dict(controllers=["pd"], config=DISC | {"controller": {"slotine-li": {"Lambda": 20.0}}}),
+         r"controller\.slotine-li\.Lambda is a gain of slotine-li, which this run does not use \(running pd\)"),
+        (dict(controllers=["pd", "slotine-li"], config=DISC | {"controller": {"slotine-li": {"Lambda": -1}}}),
+         r"controller\.slotine-li\.Lambda = -1"),
+    ],
+)
+def test_bad_comparisons_are_refused_before_any_run(kwargs, match):
+    """Unknown names, no runs, and gains for a controller not compared are ConfigErrors, raised up front."""
+    kwargs = {"config": DISC} | kwargs
+    with pytest.raises(ConfigError, match=match):
+        run_compare(**kwargs)
+
+
+def test_gain_tables_of_the_compared_controllers_are_used():
+    """A table for each compared baseline is accepted and applied to its own controller only."""
+    config = DISC | {"run": {"duration": 0.2}, "controller": {"pd": {"Kp": 500.0}, "slotine-li": {"Lambda": 30.0}}}
+    report = run_compare(config, ["pd", "slotine-li"], runs=1, jobs=1)
+    assert report.t_tests == {} and all(report.runs[k][0]["success"] for k in ("pd", "slotine-li"))
+
+
+def test_resolve_controllers_drops_repeats():
+    """A name listed twice is run once, in its first place."""
+    assert resolve_controllers(["rise", "pd", "rise"]) == ("rise", "pd")
+    assert resolve_controllers(None) == CONTROLLERS
+
+
+def test_cli_json_and_plots(capsys, tmp_path):
+    """compare --json prints one object with per-controller means, runs and t-tests; --out writes both plots."""
+    code, out, err = run(capsys, "compare", "--robot", "disc", "--runs", "2", "--duration", "1",
+                         "--controllers", "pd,rise-adaptive", "--json", "--out", str(tmp_path))
+    assert code == 0, err
+    data = json.loads(out)
+    assert list(data["controllers"]) == ["pd", "rise-adaptive"]
+    assert len(data["controllers"]["pd"]["runs"]) == 2 and "pd" in data["t_tests"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["compare_error_norm.png", "compare_metrics.png"]
+
+
+def test_cli_table(capsys):
+    """Without --json compare prints the table and the wall time."""
+    code, out, _ = run(capsys, "compare", "--robot", "disc", "--runs", "1", "--duration", "0.5",
+                       "--controllers", "computed-torque")
+    assert code == 0
+    assert out.startswith("rise-arm compare: disc (1 joints), 0.5 s at 1000 Hz, 1 run per controller (seed 0)")
+    assert "computed-torque" in out and "wall time" in out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--controllers", "pd,lqr"], "rise-arm: error: 'lqr' is not a known controller; known: pd, computed-torque, "
+         "slotine-li, rise, rise-adaptive"),
+        (["--controllers", ","], "rise-arm: error: no controllers given"),
+        (["--runs", "0"], "rise-arm compare: error: argument --runs: 0 must be at least 1"),
+        (["--mismatch", "2"], "rise-arm: error: plant.mismatch = 2.0; expected a finite number in [0.0, 0.9]"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_writes_nothing(capsys, tmp_path, argv, message):
+    """Bad input gives one line on stderr, a non-zero exit, no traceback and no output folder."""
+    out_dir = tmp_path / "plots"
+    try:
+        code = main(["compare", "--robot", "disc", "--duration", "0.2", "--out", str(out_dir), *argv])
+    except SystemExit as exit:  # argparse
+        code = exit.code
+    out, err = capsys.readouterr()
+    assert code != 0 and out == ""
+    assert err.strip() == message.strip() or err.strip().startswith(message)
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not out_dir.exists()
+
+
+def test_track_runs_a_baseline(capsys):
+    """rise-arm track --controller accepts the baselines."""
+    code, out, err = run(capsys, "track", "--robot", "disc", "--controller", "slotine-li", "--duration", "0.5",
+                         "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["controller"] == "slotine-li" and data["n_base_params"] == 4
