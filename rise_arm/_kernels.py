@@ -87,9 +87,20 @@ def driven_torque(tau, v, g1, g2, g3, g4, g5, g6):
 
 
 @njit(cache=True)
-def rk4_stage(v, a, step):
-    """``v + step · a``: the velocity at which the next Runge-Kutta stage is evaluated."""
-    return v + step * a
+def rk4_stage(v, v_prev, a_prev, step, tau, g1, g2, g3, g4, g5, g6):
+    """Inputs of the next Runge-Kutta stage ``step`` after the last one.
+
+    Returns:
+        The tangent step ``step · v_prev`` to the stage's configuration, the stage's velocity
+        ``v + step · a_prev``, and its accelerating torque ``tau - f(v_stage)``.
+    """
+    n = v.shape[0]
+    dq, v_stage, driven = np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        dq[i] = step * v_prev[i]
+        v_stage[i] = v[i] + step * a_prev[i]
+        driven[i] = tau[i] - _friction(v_stage[i], g1[i], g2[i], g3[i], g4[i], g5[i], g6[i])
+    return dq, v_stage, driven
 
 
 @njit(cache=True)

@@ -173,12 +173,12 @@ class Plant:
         friction = self._no_friction if self.friction is None else self.friction.coefficients
         for i in range(self.substeps):
             a1 = pin.aba(model, data, q, v, driven_torque(held[2 * i], v, *friction))
-            v2 = rk4_stage(v, a1, 0.5 * h)
-            a2 = pin.aba(model, data, integrate(q, 0.5 * h * v), v2, driven_torque(held[2 * i + 1], v2, *friction))
-            v3 = rk4_stage(v, a2, 0.5 * h)
-            a3 = pin.aba(model, data, integrate(q, 0.5 * h * v2), v3, driven_torque(held[2 * i + 1], v3, *friction))
-            v4 = rk4_stage(v, a3, h)
-            a4 = pin.aba(model, data, integrate(q, h * v3), v4, driven_torque(held[2 * i + 2], v4, *friction))
+            dq, v2, driven = rk4_stage(v, v, a1, 0.5 * h, held[2 * i + 1], *friction)
+            a2 = pin.aba(model, data, integrate(q, dq), v2, driven)
+            dq, v3, driven = rk4_stage(v, v2, a2, 0.5 * h, held[2 * i + 1], *friction)
+            a3 = pin.aba(model, data, integrate(q, dq), v3, driven)
+            dq, v4, driven = rk4_stage(v, v3, a3, h, held[2 * i + 2], *friction)
+            a4 = pin.aba(model, data, integrate(q, dq), v4, driven)
             dq, v = rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h)
             q = integrate(q, dq)
         return q, v

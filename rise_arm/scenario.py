@@ -32,7 +32,7 @@ from .sensors import PAPER_COUNTS_PER_REV, Encoder
 from .simulate import SimulationResult, simulate
 from .trajectory import SoftStartSinusoid, Trajectory, Waypoints, check_limits
 
-__all__ = ["Scenario", "CONTROLLERS", "DEFAULTS", "load_config", "summarise"]
+__all__ = ["Scenario", "CONTROLLERS", "DEFAULTS", "load_config", "nominal_friction", "summarise"]
 
 #: Controllers a scenario can run: the baselines, then RISE alone and RISE + adaptation.
 CONTROLLERS = ("pd", "computed-torque", "slotine-li", "rise", "rise-adaptive")
@@ -264,7 +264,7 @@ class Scenario:
         if isinstance(theta_0, str):
             if theta_0 == "nominal":
                 theta_0 = regressor.base_parameters(
-                    regressor.full_parameters(robot.model, _urdf_friction(robot))
+                    regressor.full_parameters(robot.model, nominal_friction(robot))
                 )
             elif theta_0 == "zero":
                 theta_0 = np.zeros(regressor.n_base)
@@ -390,7 +390,7 @@ def _robot_from(section: dict) -> Robot:
     return load_robot(source, package_dirs=dirs, lock=lock, armature=section["armature"], home=section["home"])
 
 
-def _urdf_friction(robot: Robot) -> Friction:
+def nominal_friction(robot: Robot) -> Friction:
     """The friction the URDF states: ``<dynamics friction>`` as Coulomb, ``damping`` as viscous."""
     nv = robot.nv
     zero = np.zeros(nv)

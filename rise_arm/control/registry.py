@@ -87,7 +87,7 @@ def _pd(scenario, table: dict) -> PDController:
 
 
 def _computed_torque(scenario, table: dict) -> ComputedTorqueController:
-    from ..scenario import _urdf_friction  # the friction θ̂(0) = "nominal" holds, the same knowledge
+    from ..scenario import nominal_friction  # the friction θ̂(0) = "nominal" holds, the same knowledge
 
     nv = scenario.robot.nv
     gains = default_computed_torque_gains(scenario.gains, nv)
@@ -95,7 +95,7 @@ def _computed_torque(scenario, table: dict) -> ComputedTorqueController:
     friction = table.get("friction", "nominal")
     if friction not in ("nominal", "none"):
         raise ConfigError(f"controller.computed-torque.friction = {friction!r}; expected 'nominal' or 'none'")
-    friction = _urdf_friction(scenario.robot) if friction == "nominal" else None
+    friction = nominal_friction(scenario.robot) if friction == "nominal" else None
     return ComputedTorqueController(gains, _reference(scenario), scenario.robot, friction)
 
 
