@@ -45,6 +45,20 @@ def guessed_friction(regressor, rng):
                     rng.uniform(0.5, 3.0, nv), nv=nv)
 
 
+def slotine_li_cases(regressors, robot, seed):
+    """The regressor of ``robot``, its Slotine–Li regressor, true parameters and five random states.
+
+    Returns ``(regressor, Y, friction, θ, θ_b, states)``: a friction for which the columns are exact
+    (:func:`guessed_friction`), the full and base parameters of the model with it, and states ``(q, v, w, a)``.
+    """
+    regressor = regressors(robot)
+    rng = np.random.default_rng(seed)
+    friction = guessed_friction(regressor, rng)
+    theta_full = regressor.full_parameters(regressor.robot.model, friction)
+    states = [random_state(regressor.robot, rng) for _ in range(5)]
+    return regressor, SlotineLiRegressor(regressor), friction, theta_full, regressor.base_parameters(theta_full), states
+
+
 # --- the Slotine–Li regressor ------------------------------------------------------------------------------
 
 
@@ -64,18 +78,12 @@ def test_pinocchio_coriolis_matrix_is_the_symmetric_bilinear_form(robots, robot)
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_slotine_li_regressor_is_coriolis_matrix_crba_and_gravity(robots, regressors, robot):
+def test_slotine_li_regressor_is_coriolis_matrix_crba_and_gravity(regressors, robot):
     """Y(q, v, v_r, a_r) π = C(q, v) v_r + M(q) a_r + G(q) (full), and Y_b θ_b adds f(v_r) (base)."""
-    r, regressor = robots(robot), regressors(robot)
-    model, data = r.model, r.model.createData()
-    Y = SlotineLiRegressor(regressor)
-    rng = np.random.default_rng(2)
-    friction = guessed_friction(regressor, rng)
-    theta_full = regressor.full_parameters(model, friction)
-    theta_b = regressor.base_parameters(theta_full)
-    columns = regressor.n_inertial + r.nv  # inertial and armature columns
-    for _ in range(5):
-        q, v, v_r, a_r = random_state(r, rng)
+    regressor, Y, friction, theta_full, theta_b, states = slotine_li_cases(regressors, robot, 2)
+    model, data = regressor.robot.model, regressor.robot.model.createData()
+    columns = regressor.n_inertial + regressor.robot.nv  # inertial and armature columns
+    for q, v, v_r, a_r in states:
         C = pin.computeCoriolisMatrix(model, data, q, v).copy()
         expected = C @ v_r + mass_matrix(model, data, q) @ a_r + pin.computeGeneralizedGravity(model, data, q)
         scale = 1.0 + np.abs(expected).max()
@@ -87,16 +95,11 @@ def test_slotine_li_regressor_is_coriolis_matrix_crba_and_gravity(robots, regres
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
-def test_slotine_li_regressor_at_v_r_equal_v_is_the_rnea_regressor(robots, regressors, robot):
+def test_slotine_li_regressor_at_v_r_equal_v_is_the_rnea_regressor(regressors, robot):
     """With v_r = v the regressor is rise_arm's Y(q, v, a), and Y_b θ_b = rnea(q, v, a) + f(v)."""
-    r, regressor = robots(robot), regressors(robot)
-    model, data = r.model, r.model.createData()
-    Y = SlotineLiRegressor(regressor)
-    rng = np.random.default_rng(3)
-    friction = guessed_friction(regressor, rng)
-    theta_b = regressor.base_parameters(regressor.full_parameters(model, friction))
-    for _ in range(5):
-        q, v, _, a = random_state(r, rng)
+    regressor, Y, friction, _, theta_b, states = slotine_li_cases(regressors, robot, 3)
+    model, data = regressor.robot.model, regressor.robot.model.createData()
+    for q, v, _, a in states:
         Y_b = Y(q, v, v, a)
         np.testing.assert_allclose(Y_b, regressor(q, v, a), atol=1e-11 * (1 + np.abs(Y_b).max()))
         expected = pin.rnea(model, data, q, v, a) + friction.torque(v)

@@ -28,17 +28,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .._arrays import as_vector, check_state, read_only
 from ..friction import Friction
 from ..robot import Robot
-from ._validate import positive_gain, show
+from ._tracking import StiffnessDamping, TrackingController
 from .rise import RiseGains
 
 __all__ = ["ComputedTorqueGains", "ComputedTorqueController", "default_computed_torque_gains"]
 
 
-@dataclass(frozen=True)
-class ComputedTorqueGains:
+@dataclass(frozen=True, repr=False)
+class ComputedTorqueGains(StiffnessDamping):
     """Gains of the outer loop, per unit inertia, scalars or per-joint vectors.
 
     Attributes:
@@ -48,24 +47,6 @@ class ComputedTorqueGains:
     Raises:
         GainError: A gain is not positive and finite, or has more than one dimension.
     """
-
-    Kp: np.ndarray | float
-    Kd: np.ndarray | float
-
-    def __post_init__(self):
-        for name in ("Kp", "Kd"):
-            object.__setattr__(self, name, positive_gain(getattr(self, name), name))
-
-    def for_joints(self, nv: int) -> "ComputedTorqueGains":
-        """These gains with every entry broadcast to ``nv`` joints.
-
-        Raises:
-            DimensionError: A vector gain does not have ``nv`` entries.
-        """
-        return ComputedTorqueGains(as_vector(self.Kp, nv, "Kp"), as_vector(self.Kd, nv, "Kd"))
-
-    def __repr__(self) -> str:
-        return f"ComputedTorqueGains(Kp={show(self.Kp)}, Kd={show(self.Kd)})"
 
 
 def default_computed_torque_gains(rise_gains: RiseGains, nv: int) -> ComputedTorqueGains:
@@ -80,7 +61,7 @@ def default_computed_torque_gains(rise_gains: RiseGains, nv: int) -> ComputedTor
 
 
 @dataclass
-class ComputedTorqueController:
+class ComputedTorqueController(TrackingController):
     r"""Inverse dynamics of the nominal model around a PD outer loop.
 
     Args:
@@ -100,30 +81,7 @@ class ComputedTorqueController:
     friction: Friction | None = field(default=None, repr=False)
     _state: dict = field(default_factory=dict, init=False, repr=False)
 
-    def __post_init__(self):
-        self.gains = self.gains.for_joints(self.robot.nv)
-        self._data = self.robot.model.createData()
-        self.reset()
-
-    @property
-    def nv(self) -> int:
-        """Number of joints."""
-        return self.robot.nv
-
-    def reset(self) -> None:
-        """Forget the last call (the law has no memory otherwise)."""
-        self._state = {}
-
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
-
-        Raises:
-            DimensionError: ``q`` or ``v`` has the wrong shape or holds NaN.
-        """
-        q = self.robot.check_configuration(q)
-        v = check_state(v, self.nv, "v")
-        ref = self.reference(t)
-        e_1 = self.robot.difference(q, ref.q_d)
+    def _torque(self, t, q, v, ref, e_1):
         command = ref.a_d + self.gains.Kp * e_1 + self.gains.Kd * (ref.v_d - v)
         tau = pin.rnea(self.robot.model, self._data, q, v, command).copy()
         if self.friction is not None:
@@ -132,13 +90,6 @@ class ComputedTorqueController:
         return tau
 
     @property
-    def e_1(self) -> np.ndarray | None:
-        """Position error ``q_d ⊖ q`` of the last call [rad]."""
-        value = self._state.get("e_1")
-        return None if value is None else read_only(value)
-
-    @property
     def command(self) -> np.ndarray | None:
         """Commanded acceleration ``q̈_d + K_p e + K_d ė`` of the last call [rad/s²]."""
-        value = self._state.get("command")
-        return None if value is None else read_only(value)
+        return self._get("command")

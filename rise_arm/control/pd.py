@@ -26,16 +26,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .._arrays import as_vector, check_state, read_only
+from .._arrays import as_vector
 from ..robot import Robot
-from ._validate import positive_gain, show
+from ._tracking import StiffnessDamping, TrackingController
 from .rise import RiseGains
 
 __all__ = ["PDGains", "PDController", "default_pd_gains"]
 
 
-@dataclass(frozen=True)
-class PDGains:
+@dataclass(frozen=True, repr=False)
+class PDGains(StiffnessDamping):
     """Gains of the PD law, scalars or per-joint vectors.
 
     Attributes:
@@ -45,24 +45,6 @@ class PDGains:
     Raises:
         GainError: A gain is not positive and finite, or has more than one dimension.
     """
-
-    Kp: np.ndarray | float
-    Kd: np.ndarray | float
-
-    def __post_init__(self):
-        for name in ("Kp", "Kd"):
-            object.__setattr__(self, name, positive_gain(getattr(self, name), name))
-
-    def for_joints(self, nv: int) -> "PDGains":
-        """These gains with every entry broadcast to ``nv`` joints.
-
-        Raises:
-            DimensionError: A vector gain does not have ``nv`` entries.
-        """
-        return PDGains(as_vector(self.Kp, nv, "Kp"), as_vector(self.Kd, nv, "Kd"))
-
-    def __repr__(self) -> str:
-        return f"PDGains(Kp={show(self.Kp)}, Kd={show(self.Kd)})"
 
 
 def default_pd_gains(rise_gains: RiseGains, joint_scale, nv: int) -> PDGains:
@@ -79,7 +61,7 @@ def default_pd_gains(rise_gains: RiseGains, joint_scale, nv: int) -> PDGains:
 
 
 @dataclass
-class PDController:
+class PDController(TrackingController):
     r"""PD plus nominal gravity, :math:`\tau = K_p e + K_d\dot e + \hat G(q)`.
 
     Args:
@@ -97,43 +79,13 @@ class PDController:
     robot: Robot = field(repr=False)
     _state: dict = field(default_factory=dict, init=False, repr=False)
 
-    def __post_init__(self):
-        self.gains = self.gains.for_joints(self.robot.nv)
-        self._data = self.robot.model.createData()
-        self.reset()
-
-    @property
-    def nv(self) -> int:
-        """Number of joints."""
-        return self.robot.nv
-
-    def reset(self) -> None:
-        """Forget the last call (the law has no memory otherwise)."""
-        self._state = {}
-
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
-
-        Raises:
-            DimensionError: ``q`` or ``v`` has the wrong shape or holds NaN.
-        """
-        q = self.robot.check_configuration(q)
-        v = check_state(v, self.nv, "v")
-        ref = self.reference(t)
-        e_1 = self.robot.difference(q, ref.q_d)
+    def _torque(self, t, q, v, ref, e_1):
         gravity = pin.computeGeneralizedGravity(self.robot.model, self._data, q).copy()
         tau = self.gains.Kp * e_1 + self.gains.Kd * (ref.v_d - v) + gravity
         self._state = {"e_1": e_1, "gravity": gravity}
         return tau
 
     @property
-    def e_1(self) -> np.ndarray | None:
-        """Position error ``q_d ⊖ q`` of the last call [rad]."""
-        value = self._state.get("e_1")
-        return None if value is None else read_only(value)
-
-    @property
     def gravity(self) -> np.ndarray | None:
         """Nominal gravity torque of the last call [N·m]."""
-        value = self._state.get("gravity")
-        return None if value is None else read_only(value)
+        return self._get("gravity")

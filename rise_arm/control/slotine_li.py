@@ -46,6 +46,7 @@ import pinocchio as pin
 from .._arrays import as_vector, check_state, read_only
 from ..errors import DimensionError, GainError, RobotError
 from ..regressor import Regressor
+from ._tracking import TrackingController
 from ._validate import positive_gain, show
 from .gains import DEFAULT_ADAPTATION
 from .rise import RiseGains
@@ -290,7 +291,7 @@ def default_slotine_li_gains(
 
 
 @dataclass
-class SlotineLiController:
+class SlotineLiController(TrackingController):
     r"""The Slotine–Li adaptive controller; θ̂ integrated by the trapezoid rule.
 
     .. math::
@@ -326,26 +327,12 @@ class SlotineLiController:
         self._Y = SlotineLiRegressor(self.regressor)
         self.reset()
 
-    @property
-    def nv(self) -> int:
-        """Number of joints."""
-        return self.robot.nv
-
     def reset(self) -> None:
         """Forget the history: the next call is t = 0 and θ̂ restarts from θ̂(0)."""
-        self._state = {}
+        super().reset()
 
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
-
-        Raises:
-            DimensionError: ``q`` or ``v`` has the wrong shape or holds NaN.
-        """
-        q = self.robot.check_configuration(q)
-        v = check_state(v, self.nv, "v")
+    def _torque(self, t, q, v, ref, e_1):
         g = self.gains
-        ref = self.reference(t)
-        e_1 = self.robot.difference(q, ref.q_d)
         e_dot = ref.v_d - v
         s = e_dot + g.Lambda * e_1
         Y = self._Y(q, v, ref.v_d + g.Lambda * e_1, ref.a_d + g.Lambda * e_dot)
@@ -358,15 +345,6 @@ class SlotineLiController:
         feedforward = Y @ theta_hat
         self._state = dict(t=t, rate=rate, theta_hat=theta_hat, e_1=e_1, s=s, feedforward=feedforward)
         return feedforward + g.K_D * s
-
-    def _get(self, key: str) -> np.ndarray | None:
-        value = self._state.get(key)
-        return None if value is None else read_only(value)
-
-    @property
-    def e_1(self) -> np.ndarray | None:
-        """Position error ``q_d ⊖ q`` of the last call [rad]."""
-        return self._get("e_1")
 
     @property
     def s(self) -> np.ndarray | None:
