@@ -51,9 +51,7 @@ class TTest:
 
     def as_dict(self) -> dict:
         """Plain-float dictionary, for JSON."""
-        return {
-            k: (int(v) if isinstance(v, (int, np.integer)) else float(v)) for k, v in asdict(self).items()
-        }
+        return {k: (int(v) if isinstance(v, (int, np.integer)) else float(v)) for k, v in asdict(self).items()}
 
 
 def t_test(sample_1, sample_2, alpha: float = 0.05) -> TTest:

@@ -87,9 +87,7 @@ def plot_parameters(result: SimulationResult, title: str = "Parameter estimates"
     return fig
 
 
-def plot_rms_bars(
-    groups: dict[str, dict[str, list[float]]], units: dict[str, str], title: str = ""
-) -> Figure:
+def plot_rms_bars(groups: dict[str, dict[str, list[float]]], units: dict[str, str], title: str = "") -> Figure:
     """Bars of the mean over runs with the spread (one standard deviation), one panel a metric.
 
     Args:
@@ -232,9 +230,7 @@ def track_figures(result: SimulationResult) -> dict[str, Figure]:
     """The figures ``rise-arm track`` saves: tracking error, torque, and parameter estimates."""
     name = f"{result.meta.get('robot', '')}, {result.meta.get('controller', '')}"
     figures = {
-        "tracking_error": plot_joint_series(
-            [result], "e_1", title=f"Tracking error e_1 ({name})", ylabel="[rad]"
-        ),
+        "tracking_error": plot_joint_series([result], "e_1", title=f"Tracking error e_1 ({name})", ylabel="[rad]"),
         "torque": plot_joint_series([result], "tau", title=f"Joint torque ({name})", ylabel="[N·m]"),
     }
     effort = result.meta.get("effort_limit")

@@ -251,7 +251,15 @@ def load_robot(
         q0 = np.array(wrapper.q0, dtype=float)
         label = name or text
     return prepare_robot(
-        model, visual, collision, q0, lock=lock, name=label, source=text, notices=notices, armature=armature,
+        model,
+        visual,
+        collision,
+        q0,
+        lock=lock,
+        name=label,
+        source=text,
+        notices=notices,
+        armature=armature,
         home=home,
     )
 
@@ -290,9 +298,7 @@ def prepare_robot(
     else:
         unknown = [n for n in lock if n not in names]
         if unknown:
-            raise RobotError(
-                f"cannot lock {', '.join(unknown)}: not joints of {name}; joints: {', '.join(names)}"
-            )
+            raise RobotError(f"cannot lock {', '.join(unknown)}: not joints of {name}; joints: {', '.join(names)}")
         to_lock += [n for n in lock if n not in to_lock]
     q0 = np.asarray(q0, dtype=float)
     if to_lock:
@@ -381,7 +387,5 @@ def _set_armature(model: pin.Model, armature, notices: list) -> None:
         if values.ndim == 0:
             values = np.full(model.nv, float(values))
         if values.shape != (model.nv,) or not np.all(np.isfinite(values)) or np.any(values < 0):
-            raise RobotError(
-                f"armature = {armature!r}; expected 'auto', 'model', or {model.nv} values >= 0 [kg·m²]"
-            )
+            raise RobotError(f"armature = {armature!r}; expected 'auto', 'model', or {model.nv} values >= 0 [kg·m²]")
     model.armature = values

@@ -122,9 +122,7 @@ def _merge(config: dict) -> dict:
             raise ConfigError(f"config section [{section}] must be a table of keys")
         for key, value in values.items():
             if key not in DEFAULTS[section]:
-                raise ConfigError(
-                    f"unknown config key {section}.{key}; known: {', '.join(DEFAULTS[section])}"
-                )
+                raise ConfigError(f"unknown config key {section}.{key}; known: {', '.join(DEFAULTS[section])}")
             merged[section][key] = value
     return merged
 
@@ -141,9 +139,7 @@ def _vector(value, n: int, key: str, positive: bool = False, allow_zero: bool = 
     if not np.all(np.isfinite(array)):
         raise ConfigError(f"{key} = {value!r} holds NaN or infinite values")
     if positive and np.any(array < 0.0 if allow_zero else array <= 0.0):
-        raise ConfigError(
-            f"{key} = {value!r}; expected {'non-negative' if allow_zero else 'positive'} values"
-        )
+        raise ConfigError(f"{key} = {value!r}; expected {'non-negative' if allow_zero else 'positive'} values")
     return array
 
 
@@ -245,9 +241,7 @@ class Scenario:
             dead_band = PAPER_DEAD_BAND if counts is None else 2.0 * np.pi / counts / dt
         gains = RiseGains(**values, dead_band=_number(dead_band, "controller.dead_band", 0.0))
         if ctrl["joint_scale"] is not None:
-            scale = _vector(
-                ctrl["joint_scale"], nv, "controller.joint_scale", positive=True, allow_zero=False
-            )
+            scale = _vector(ctrl["joint_scale"], nv, "controller.joint_scale", positive=True, allow_zero=False)
 
         Gamma = ctrl["Gamma"]
         if Gamma is None:
@@ -263,9 +257,7 @@ class Scenario:
         theta_0 = ctrl["theta_hat_0"]
         if isinstance(theta_0, str):
             if theta_0 == "nominal":
-                theta_0 = regressor.base_parameters(
-                    regressor.full_parameters(robot.model, nominal_friction(robot))
-                )
+                theta_0 = regressor.base_parameters(regressor.full_parameters(robot.model, nominal_friction(robot)))
             elif theta_0 == "zero":
                 theta_0 = np.zeros(regressor.n_base)
             else:
@@ -309,9 +301,7 @@ class Scenario:
 
     def true_base_parameters(self, seed: int | None = None) -> np.ndarray:
         """Base parameters of the simulated arm of run ``seed``, to compare θ̂ with."""
-        return self.regressor.base_parameters(
-            self.regressor.full_parameters(self.true_model(seed), self.friction)
-        )
+        return self.regressor.base_parameters(self.regressor.full_parameters(self.true_model(seed), self.friction))
 
     def controller(self, kind: str | None = None):
         """A fresh controller of ``kind`` (the scenario's by default) for this arm and trajectory.
@@ -421,16 +411,8 @@ def _trajectory_from(section: dict, robot: Robot, duration: float) -> Trajectory
     nv = robot.nv
     kind = section["kind"]
     if kind == "sinusoid":
-        amplitude = (
-            None
-            if section["amplitude"] is None
-            else _vector(section["amplitude"], nv, "trajectory.amplitude")
-        )
-        omega = (
-            None
-            if section["omega"] is None
-            else _vector(section["omega"], nv, "trajectory.omega", positive=True)
-        )
+        amplitude = None if section["amplitude"] is None else _vector(section["amplitude"], nv, "trajectory.amplitude")
+        omega = None if section["omega"] is None else _vector(section["omega"], nv, "trajectory.omega", positive=True)
         phase = _vector(section["phase"], nv, "trajectory.phase")
         soft = _number(section["soft_start"], "trajectory.soft_start", 1e-9)
         trajectory = _default_trajectory(robot, amplitude, omega, phase, soft)
@@ -441,9 +423,7 @@ def _trajectory_from(section: dict, robot: Robot, duration: float) -> Trajectory
             raise ConfigError("trajectory.kind = 'waypoints' needs trajectory.points and trajectory.times")
         points = np.array(section["points"], dtype=float)
         if points.ndim != 2 or points.shape[1] != nv:
-            raise ConfigError(
-                f"trajectory.points has shape {points.shape}; expected (m, {nv}) joint offsets [rad]"
-            )
+            raise ConfigError(f"trajectory.points has shape {points.shape}; expected (m, {nv}) joint offsets [rad]")
         try:
             trajectory = Waypoints(points, section["times"])
         except RiseArmError as error:
@@ -462,9 +442,7 @@ def _check_trajectory(robot: Robot, trajectory: Trajectory, duration: float) -> 
     times = _samples(duration, max(400, int(duration * 50)))
     d = trajectory.sample(times)
     angles = robot.joint_angles(robot.q_home) + d[:, 0]
-    check_limits(
-        angles, d[:, 1], robot.lower_limit, robot.upper_limit, robot.velocity_limit, robot.joint_names, times
-    )
+    check_limits(angles, d[:, 1], robot.lower_limit, robot.upper_limit, robot.velocity_limit, robot.joint_names, times)
 
 
 def _nominal_torques(robot: Robot, trajectory: Trajectory, duration: float) -> np.ndarray:
@@ -512,9 +490,7 @@ def _friction_from(value, robot: Robot, trajectory: Trajectory, duration: float,
             raise ConfigError("plant.friction must be a table of gamma_1 ... gamma_6")
         for key, entry in value.items():
             if key not in defaults:
-                raise ConfigError(
-                    f"unknown config key plant.friction.{key}; known: {', '.join(sorted(defaults))}"
-                )
+                raise ConfigError(f"unknown config key plant.friction.{key}; known: {', '.join(sorted(defaults))}")
             defaults[key] = _vector(entry, nv, f"plant.friction.{key}", positive=True)
     return Friction(**{k: defaults[k] for k in sorted(defaults)})
 

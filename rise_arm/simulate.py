@@ -141,8 +141,7 @@ def simulate(
             worst = int(np.nanargmax(np.where(np.isfinite(v), np.abs(v), np.inf)))
             success = False
             message = (
-                f"diverged at t = {t[k + 1]:.3f} s: joint {robot.joint_names[worst]!r} "
-                f"velocity {v[worst]:.3g} rad/s"
+                f"diverged at t = {t[k + 1]:.3f} s: joint {robot.joint_names[worst]!r} velocity {v[worst]:.3g} rad/s"
             )
             last = k + 1
             break

@@ -89,9 +89,7 @@ class SoftStartSinusoid(Trajectory):
         ]
         angle = self.omega * t + self.phase
         wave = [self.amplitude * self.omega**k * np.sin(angle + k * np.pi / 2) for k in range(5)]
-        return np.stack(
-            [sum(comb(n, k) * wave[k] * ramp[n - k] for k in range(n + 1)) for n in range(5)], axis=1
-        )
+        return np.stack([sum(comb(n, k) * wave[k] * ramp[n - k] for k in range(n + 1)) for n in range(5)], axis=1)
 
 
 # Degree-9 smoothstep: σ(0) = 0, σ(1) = 1, derivatives 1 to 4 vanish at both ends.

@@ -41,8 +41,15 @@ def mass_matrix(model, data, q):
 def guessed_friction(regressor, rng):
     """Random linear friction coefficients with the regressor's guessed slopes, for which its columns are exact."""
     nv, g = regressor.robot.nv, regressor.guess
-    return Friction(rng.uniform(0.5, 3.0, nv), g.gamma_2, g.gamma_3, rng.uniform(0.5, 3.0, nv), g.gamma_5,
-                    rng.uniform(0.5, 3.0, nv), nv=nv)
+    return Friction(
+        rng.uniform(0.5, 3.0, nv),
+        g.gamma_2,
+        g.gamma_3,
+        rng.uniform(0.5, 3.0, nv),
+        g.gamma_5,
+        rng.uniform(0.5, 3.0, nv),
+        nv=nv,
+    )
 
 
 def slotine_li_cases(regressors, robot, seed):
@@ -124,8 +131,14 @@ def test_slotine_li_regressor_refuses_base_parameters_that_mix_friction_and_iner
     disc = regressors("disc")
     K = np.array(disc.K)
     K[1, 0] = 0.5  # a friction row of K picking up a dropped inertial column
-    fake = SimpleNamespace(robot=disc.robot, n_inertial=disc.n_inertial, independent=disc.independent,
-                           dependent=disc.dependent, K=K, guess=disc.guess)
+    fake = SimpleNamespace(
+        robot=disc.robot,
+        n_inertial=disc.n_inertial,
+        independent=disc.independent,
+        dependent=disc.dependent,
+        K=K,
+        guess=disc.guess,
+    )
     with pytest.raises(RobotError, match="combine friction and inertial parameters"):
         SlotineLiRegressor(fake)
 
@@ -153,8 +166,11 @@ def test_pd_on_the_trajectory_is_nominal_gravity(robots):
     np.testing.assert_allclose(controller(0.0, q, v), gravity, atol=1e-12)
     dq, dv = rng.normal(0, 1e-2, (2, 6))
     tau = controller(0.0, q - dq, v - dv)
-    np.testing.assert_allclose(tau, np.arange(1.0, 7.0) * dq + 2.0 * dv
-                               + pin.computeGeneralizedGravity(r.model, r.model.createData(), q - dq), atol=1e-10)
+    np.testing.assert_allclose(
+        tau,
+        np.arange(1.0, 7.0) * dq + 2.0 * dv + pin.computeGeneralizedGravity(r.model, r.model.createData(), q - dq),
+        atol=1e-10,
+    )
 
 
 def test_computed_torque_inverts_the_nominal_model(robots):
@@ -166,8 +182,7 @@ def test_computed_torque_inverts_the_nominal_model(robots):
     gains = ComputedTorqueGains(Kp=100.0, Kd=20.0)
     controller = ComputedTorqueController(gains, FixedReference(q, v, a), r, friction)
     data = r.model.createData()
-    np.testing.assert_allclose(controller(0.0, q, v), pin.rnea(r.model, data, q, v, a) + friction.torque(v),
-                               atol=1e-10)
+    np.testing.assert_allclose(controller(0.0, q, v), pin.rnea(r.model, data, q, v, a) + friction.torque(v), atol=1e-10)
     q_m = r.integrate(q, np.full(r.nv, -1e-3))  # e = +1 mrad on every joint
     expected = pin.rnea(r.model, data, q_m, v, a + 100.0 * 1e-3) + friction.torque(v)
     np.testing.assert_allclose(controller(0.0, q_m, v), expected, atol=1e-9)
@@ -182,8 +197,9 @@ def test_slotine_li_integrates_the_estimate_by_the_trapezoid_rule(regressors):
     p = regressor.n_base
     Gamma, Lambda, K_D = rng.uniform(0.1, 1.0, p), np.array([3.0, 5.0]), np.array([2.0, 4.0])
     theta_0 = rng.normal(size=p)
-    controller = SlotineLiController(SlotineLiGains(K_D, Lambda, Gamma), FixedReference(q_d, v_d, a_d),
-                                     regressor, theta_0)
+    controller = SlotineLiController(
+        SlotineLiGains(K_D, Lambda, Gamma), FixedReference(q_d, v_d, a_d), regressor, theta_0
+    )
     Y = SlotineLiRegressor(regressor)
     expected, rates = theta_0.copy(), []
     for t, dq in ((0.0, 1e-2), (1e-3, 2e-2)):
@@ -205,8 +221,9 @@ def test_controllers_hand_out_read_only_state(regressors):
     """θ̂, s and e_1 are read-only views; θ̂(0) is a copy of the caller's array."""
     regressor = regressors("disc")
     theta_0 = np.ones(regressor.n_base)
-    controller = SlotineLiController(SlotineLiGains(1.0, 2.0, 0.5), FixedReference([0.1], [0.0], [0.0]),
-                                     regressor, theta_0)
+    controller = SlotineLiController(
+        SlotineLiGains(1.0, 2.0, 0.5), FixedReference([0.1], [0.0], [0.0]), regressor, theta_0
+    )
     controller(0.0, np.array([0.0]), np.array([0.0]))
     theta_0[0] = 9.0
     assert controller.theta_hat_0[0] == 1.0
@@ -246,8 +263,9 @@ def test_gains_of_the_wrong_length_are_refused(robots, regressors):
 
 def test_repr_shows_the_gains(robots):
     """A controller's repr is its gains, not its reference or model."""
-    controller = PDController(PDGains(Kp=100.0, Kd=[1.0, 2.0]), FixedReference([0, 0], [0, 0], [0, 0]),
-                              robots("double_pendulum"))
+    controller = PDController(
+        PDGains(Kp=100.0, Kd=[1.0, 2.0]), FixedReference([0, 0], [0, 0], [0, 0]), robots("double_pendulum")
+    )
     assert repr(controller) == "PDController(gains=PDGains(Kp=[100. 100.], Kd=[1. 2.]))"
     assert repr(SlotineLiGains(1.0, 2.0, 3.0)) == "SlotineLiGains(K_D=1, Lambda=2, Gamma=3)"
 
@@ -333,17 +351,27 @@ def test_gain_tables_override_the_defaults(scenarios):
 @pytest.mark.parametrize(
     "controller, kind, match",
     [
-        ({"slotine-li": {"Lambda": 20.0}}, "pd", r"controller\.slotine-li\.Lambda is a gain of slotine-li, which "
-         r"this run does not use \(running pd\)"),
+        (
+            {"slotine-li": {"Lambda": 20.0}},
+            "pd",
+            r"controller\.slotine-li\.Lambda is a gain of slotine-li, which "
+            r"this run does not use \(running pd\)",
+        ),
         ({"pd": {"Kp": 1.0}}, "rise-adaptive", r"controller\.pd\.Kp is a gain of pd"),
         ({"pd": {"Kx": 1.0}}, "pd", r"unknown config key controller\.pd\.Kx; known: Kp, Kd"),
         ({"pd": 3.0}, "pd", r"controller\.pd must be a table of gains"),
         ({"pd": {"Kp": -1.0}}, "pd", r"controller\.pd\.Kp = -1\.0; expected positive finite values"),
         ({"pd": {"Kd": [1.0, 2.0]}}, "pd", r"controller\.pd\.Kd has 2 entries; expected 1 or 1"),
-        ({"computed-torque": {"friction": "urdf"}}, "computed-torque",
-         r"controller\.computed-torque\.friction = 'urdf'; expected 'nominal' or 'none'"),
-        ({"slotine-li": {"Gamma": [1.0, 2.0]}}, "slotine-li",
-         r"controller\.slotine-li\.Gamma has 2 entries; expected 1 or 4"),
+        (
+            {"computed-torque": {"friction": "urdf"}},
+            "computed-torque",
+            r"controller\.computed-torque\.friction = 'urdf'; expected 'nominal' or 'none'",
+        ),
+        (
+            {"slotine-li": {"Gamma": [1.0, 2.0]}},
+            "slotine-li",
+            r"controller\.slotine-li\.Gamma has 2 entries; expected 1 or 4",
+        ),
         ({"slotine-li": {"Gamma": 1.0, "adaptation": 2.0}}, "slotine-li", "give it or Gamma, not both"),
         ({"slotine-li": {"adaptation": "fast"}}, "slotine-li", r"controller\.slotine-li\.adaptation = 'fast'"),
     ],
@@ -356,8 +384,11 @@ def test_bad_gain_tables_name_the_key(scenarios, controller, kind, match):
 
 def test_unknown_controller_lists_the_known_ones(scenarios):
     """An unknown controller name is refused with the list of known ones."""
-    with pytest.raises(ConfigError, match=r"'lqr' is not a known controller; known: pd, computed-torque, "
-                       r"slotine-li, rise, rise-adaptive"):
+    with pytest.raises(
+        ConfigError,
+        match=r"'lqr' is not a known controller; known: pd, computed-torque, "
+        r"slotine-li, rise, rise-adaptive",
+    ):
         scenarios("disc").controller("lqr")
     with pytest.raises(ConfigError, match=r"controller.kind = 'lqr'"):
         Scenario.from_config({"robot": {"name": "disc"}, "controller": {"kind": "lqr"}})

@@ -5,8 +5,15 @@ import json
 from rise_arm.bench import bench_robot
 from rise_arm.cli import main
 
-KEYS = ("controller_step_us", "controller_floor_us", "controller_ratio", "realtime_factor", "sim_step_us",
-        "sim_floor_us", "sim_ratio")
+KEYS = (
+    "controller_step_us",
+    "controller_floor_us",
+    "controller_ratio",
+    "realtime_factor",
+    "sim_step_us",
+    "sim_floor_us",
+    "sim_ratio",
+)
 
 
 def test_bench_robot_reports_figures_and_consistent_ratios():

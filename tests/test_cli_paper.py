@@ -53,9 +53,7 @@ def test_paper_writes_figures_2_to_9(tmp_path, capsys):
 
 def test_paper_json_has_the_documented_keys(tmp_path, capsys):
     """``--json`` prints one JSON object: runs, per-experiment RMS lists, reductions and both t-tests."""
-    code = call(
-        ["paper", "--runs", "2", "--duration", "1", "--json", "--jobs", "1", "--out", str(tmp_path / "o")]
-    )
+    code = call(["paper", "--runs", "2", "--duration", "1", "--json", "--jobs", "1", "--out", str(tmp_path / "o")])
     assert code == 0
     data = json.loads(capsys.readouterr().out)
     assert data["runs"] == 2
@@ -89,8 +87,7 @@ def test_gain_options_reach_the_experiment(tmp_path, capsys):
     changed = json.loads(capsys.readouterr().out)
     assert changed["experiments"]["rise"]["rms_error_deg"] != default["experiments"]["rise"]["rms_error_deg"]
     assert (
-        changed["experiments"]["rise_adaptive"]["rms_torque"]
-        != default["experiments"]["rise_adaptive"]["rms_torque"]
+        changed["experiments"]["rise_adaptive"]["rms_torque"] != default["experiments"]["rise_adaptive"]["rms_torque"]
     )
 
 
@@ -128,9 +125,7 @@ def test_bad_input_gives_one_line_and_no_output(options, message, tmp_path, monk
 
 def test_negative_seed_gives_one_line(tmp_path, capsys):
     """--seed -1 is refused with one line on stderr instead of a numpy traceback."""
-    code = call(
-        ["paper", "--seed", "-1", "--runs", "2", "--duration", "0.2", "--jobs", "1", "--out", str(tmp_path)]
-    )
+    code = call(["paper", "--seed", "-1", "--runs", "2", "--duration", "0.2", "--jobs", "1", "--out", str(tmp_path)])
     captured = capsys.readouterr()
     assert code not in (0, None) and len(captured.err.splitlines()) == 1
 

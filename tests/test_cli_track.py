@@ -23,13 +23,21 @@ def test_track_json_and_plots(capsys, tmp_path):
     code, out, err = run(capsys, "track", "--robot", "ur5", "--duration", "1", "--json", "--out", str(tmp_path))
     assert code == 0, err
     data = json.loads(out)
-    for key in ("robot", "nv", "n_base_params", "controller", "rms_error", "rms_error_final", "rms_torque",
-                "max_abs_torque", "effort_limit_exceeded", "success"):
+    for key in (
+        "robot",
+        "nv",
+        "n_base_params",
+        "controller",
+        "rms_error",
+        "rms_error_final",
+        "rms_torque",
+        "max_abs_torque",
+        "effort_limit_exceeded",
+        "success",
+    ):
         assert key in data
     assert data["robot"] == "ur5" and data["controller"] == "rise-adaptive" and data["success"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "parameter_estimates.png", "torque.png", "tracking_error.png"
-    ]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["parameter_estimates.png", "torque.png", "tracking_error.png"]
 
 
 def test_track_table_lists_every_joint(capsys):
@@ -118,6 +126,7 @@ def test_bad_config_file_names_the_key(capsys, tmp_path):
 
 def test_console_script_exits_nonzero_without_traceback():
     """The installed rise-arm command turns an error into one line and exit status 1."""
-    done = subprocess.run([sys.executable, "-m", "rise_arm.cli", "track", "--robot", "nope"],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "rise_arm.cli", "track", "--robot", "nope"], capture_output=True, text=True
+    )
     assert done.returncode == 1 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr

@@ -76,8 +76,19 @@ def test_json_is_plain_data_with_runs_and_t_tests(report):
     data = json.loads(json.dumps(report.as_dict()))
     assert list(data["controllers"]) == list(CONTROLLERS)
     pd = data["controllers"]["pd"]
-    for key in ("robot", "nv", "controller", "rms_error", "rms_error_final", "rms_torque", "max_abs_torque",
-                "effort_limit_exceeded", "success", "runs", "metrics"):
+    for key in (
+        "robot",
+        "nv",
+        "controller",
+        "rms_error",
+        "rms_error_final",
+        "rms_torque",
+        "max_abs_torque",
+        "effort_limit_exceeded",
+        "success",
+        "runs",
+        "metrics",
+    ):
         assert key in pd
     assert len(pd["runs"]) == 2 and pd["seed"] == [0, 1]
     assert np.isclose(pd["rms_error"][0], np.mean([r["rms_error"][0] for r in pd["runs"]]))
@@ -112,10 +123,14 @@ def test_one_process_gives_the_same_figures():
         (dict(controllers=["pd", "lqr"]), r"'lqr' is not a known controller; known: pd, computed-torque, slotine-li"),
         (dict(controllers=[]), "no controllers given"),
         (dict(runs=0), "runs = 0; expected a whole number of at least 1"),
-        (dict(controllers=["pd"], config=DISC | {"controller": {"slotine-li": {"Lambda": 20.0}}}),
-         r"controller\.slotine-li\.Lambda is a gain of slotine-li, which this run does not use \(running pd\)"),
-        (dict(controllers=["pd", "slotine-li"], config=DISC | {"controller": {"slotine-li": {"Lambda": -1}}}),
-         r"controller\.slotine-li\.Lambda = -1"),
+        (
+            dict(controllers=["pd"], config=DISC | {"controller": {"slotine-li": {"Lambda": 20.0}}}),
+            r"controller\.slotine-li\.Lambda is a gain of slotine-li, which this run does not use \(running pd\)",
+        ),
+        (
+            dict(controllers=["pd", "slotine-li"], config=DISC | {"controller": {"slotine-li": {"Lambda": -1}}}),
+            r"controller\.slotine-li\.Lambda = -1",
+        ),
     ],
 )
 def test_bad_comparisons_are_refused_before_any_run(kwargs, match):
@@ -140,8 +155,21 @@ def test_resolve_controllers_drops_repeats():
 
 def test_cli_json_and_plots(capsys, tmp_path):
     """compare --json prints one object with per-controller means, runs and t-tests; --out writes both plots."""
-    code, out, err = run(capsys, "compare", "--robot", "disc", "--runs", "2", "--duration", "1",
-                         "--controllers", "pd,rise-adaptive", "--json", "--out", str(tmp_path))
+    code, out, err = run(
+        capsys,
+        "compare",
+        "--robot",
+        "disc",
+        "--runs",
+        "2",
+        "--duration",
+        "1",
+        "--controllers",
+        "pd,rise-adaptive",
+        "--json",
+        "--out",
+        str(tmp_path),
+    )
     assert code == 0, err
     data = json.loads(out)
     assert list(data["controllers"]) == ["pd", "rise-adaptive"]
@@ -151,8 +179,9 @@ def test_cli_json_and_plots(capsys, tmp_path):
 
 def test_cli_table(capsys):
     """Without --json compare prints the table and the wall time."""
-    code, out, _ = run(capsys, "compare", "--robot", "disc", "--runs", "1", "--duration", "0.5",
-                       "--controllers", "computed-torque")
+    code, out, _ = run(
+        capsys, "compare", "--robot", "disc", "--runs", "1", "--duration", "0.5", "--controllers", "computed-torque"
+    )
     assert code == 0
     assert out.startswith("rise-arm compare: disc (1 joints), 0.5 s at 1000 Hz, 1 run per controller (seed 0)")
     assert "computed-torque" in out and "wall time" in out
@@ -161,8 +190,11 @@ def test_cli_table(capsys):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["--controllers", "pd,lqr"], "rise-arm: error: 'lqr' is not a known controller; known: pd, computed-torque, "
-         "slotine-li, rise, rise-adaptive"),
+        (
+            ["--controllers", "pd,lqr"],
+            "rise-arm: error: 'lqr' is not a known controller; known: pd, computed-torque, "
+            "slotine-li, rise, rise-adaptive",
+        ),
         (["--controllers", ","], "rise-arm: error: no controllers given"),
         (["--runs", "0"], "rise-arm compare: error: argument --runs: 0 must be at least 1"),
         (["--mismatch", "2"], "rise-arm: error: plant.mismatch = 2.0; expected a finite number in [0.0, 0.9]"),
@@ -184,8 +216,9 @@ def test_cli_bad_input_is_one_line_and_writes_nothing(capsys, tmp_path, argv, me
 
 def test_track_runs_a_baseline(capsys):
     """rise-arm track --controller accepts the baselines."""
-    code, out, err = run(capsys, "track", "--robot", "disc", "--controller", "slotine-li", "--duration", "0.5",
-                         "--json")
+    code, out, err = run(
+        capsys, "track", "--robot", "disc", "--controller", "slotine-li", "--duration", "0.5", "--json"
+    )
     assert code == 0, err
     data = json.loads(out)
     assert data["controller"] == "slotine-li" and data["n_base_params"] == 4

@@ -150,9 +150,7 @@ def test_adaptive_returns_feedforward_plus_mu():
     log = run(make_controller(adaptive=True), times, q, v)
     alone = run(make_controller(adaptive=False), times, q, v)
     Y_d = np.array([AnalyticReference()(t).Y_d for t in times])
-    np.testing.assert_allclose(
-        log["tau"], np.einsum("kij,kj->ki", Y_d, log["theta_hat"]) + log["mu"], atol=1e-13
-    )
+    np.testing.assert_allclose(log["tau"], np.einsum("kij,kj->ki", Y_d, log["theta_hat"]) + log["mu"], atol=1e-13)
     np.testing.assert_array_equal(log["mu"], alone["mu"])
 
 
@@ -337,9 +335,7 @@ def direct_eq_13(plant, result, trajectory, Gamma, alpha_1, alpha_2, guess):
     e_2 = d[:, 1] - v + alpha_1 * e_1
     n = len(t) - 1
     right = np.array([plant.acceleration(t[k], result.q[k], result.v[k], tau[k])[0] for k in range(n)])
-    left = np.array(
-        [plant.acceleration(t[k + 1], result.q[k + 1], result.v[k + 1], tau[k])[0] for k in range(n)]
-    )
+    left = np.array([plant.acceleration(t[k + 1], result.q[k + 1], result.v[k + 1], tau[k])[0] for k in range(n)])
     r_right = d[:-1, 2] - right + alpha_1 * (d[:-1, 1] - v[:-1]) + alpha_2 * e_2[:-1]
     r_left = d[1:, 2] - left + alpha_1 * (d[1:, 1] - v[1:]) + alpha_2 * e_2[1:]
     steps = 0.5 * np.diff(t)[:, None] * (Y_dot[:-1] * r_right[:, None] + Y_dot[1:] * r_left[:, None])
@@ -353,14 +349,10 @@ def disc_run(regressors, duration, dt):
     disturbance = SmoothDisturbance.random([3.0], np.random.default_rng(5))
     plant = Plant(regressor.robot, friction=setup.friction, disturbance=disturbance, substeps=2)
     reference = DesiredRegressor(regressor, setup.trajectory, dt)
-    controller = RiseController(
-        setup.gains, reference, nv=1, adaptive=True, Gamma=np.array(setup.Gamma), n_params=4
-    )
+    controller = RiseController(setup.gains, reference, nv=1, adaptive=True, Gamma=np.array(setup.Gamma), n_params=4)
     result = simulate(plant, controller, setup.trajectory, duration, dt, encoder=None)
     assert result.success
-    theta_13 = direct_eq_13(
-        plant, result, setup.trajectory, np.array(setup.Gamma), 40.0, 30.0, (50.0, 1.0, 50.0)
-    )
+    theta_13 = direct_eq_13(plant, result, setup.trajectory, np.array(setup.Gamma), 40.0, 30.0, (50.0, 1.0, 50.0))
     return result, theta_13
 
 

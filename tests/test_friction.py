@@ -110,9 +110,7 @@ def test_guess_column_derivatives_match_finite_differences():
     assert value.shape == first.shape == second.shape == (41, 2, 3)
 
     def D(f, h):
-        return (
-            4.0 * (f(times + h / 2) - f(times - h / 2)) / h - (f(times + h) - f(times - h)) / (2 * h)
-        ) / 3.0
+        return (4.0 * (f(times + h / 2) - f(times - h / 2)) / h - (f(times + h) - f(times - h)) / (2 * h)) / 3.0
 
     h = 1e-3
     fd_first = D(lambda t: guess.columns(motion(t)[0]), h)

@@ -210,9 +210,7 @@ def test_desired_regressor_derivatives_match_finite_differences(name, regressors
 
     # Column scales: the largest |entry| of each column of Ẏ_d, Ÿ_d at 201 times spread over 10 s.
     samples = [reference(t) for t in np.linspace(0.0, 10.0, 201) + 0.00037]
-    scales = [
-        np.max(np.abs([getattr(r, key) for r in samples]), axis=(0, 1)) for key in ("Y_d_dot", "Y_d_ddot")
-    ]
+    scales = [np.max(np.abs([getattr(r, key) for r in samples]), axis=(0, 1)) for key in ("Y_d_dot", "Y_d_ddot")]
     # On grid in increasing order through the block boundaries at steps 250 and 500, one going back,
     # and off-grid times. h = 7.7 ms is off the 1 ms grid, so the references share no samples.
     steps = [0, 1, 2, 249, 250, 251, 499, 500, 501, 249, 3000]
@@ -239,9 +237,7 @@ def test_desired_regressor_without_regressor_gives_only_the_motion(regressors):
     trajectory = PaperSetup().trajectory
     reference = DesiredRegressor(regressors("disc"), trajectory, DT, with_regressor=False)
     got = reference(1.5)
-    np.testing.assert_allclose(
-        np.concatenate([got.q_d, got.v_d, got.a_d]), trajectory.derivatives(1.5)[:3, 0]
-    )
+    np.testing.assert_allclose(np.concatenate([got.q_d, got.v_d, got.a_d]), trajectory.derivatives(1.5)[:3, 0])
     assert got.Y_d is None and got.Y_d_dot is None and got.Y_d_ddot is None
 
 
@@ -257,6 +253,4 @@ def test_friction_guess_sets_the_regressor_columns(robots):
     regressor = Regressor(robots("disc"), FrictionGuess(20.0, 2.0, 30.0))
     v = np.array([0.07])
     got = regressor(np.zeros(1), v, np.array([0.5]))[0]
-    np.testing.assert_allclose(
-        got[1:3], [np.tanh(20 * v[0]) - np.tanh(2 * v[0]), np.tanh(30 * v[0])], rtol=1e-14
-    )
+    np.testing.assert_allclose(got[1:3], [np.tanh(20 * v[0]) - np.tanh(2 * v[0]), np.tanh(30 * v[0])], rtol=1e-14)

@@ -34,9 +34,7 @@ def test_urdf_path_loads_with_its_name(tmp_path):
     """A URDF path loads; the robot is named after the file."""
     urdf = write_urdf(
         tmp_path / "arm.urdf",
-        '<link name="base"/>'
-        + LINK.format(name="l1")
-        + JOINT.format(name="j1", parent="base", child="l1", extra=""),
+        '<link name="base"/>' + LINK.format(name="l1") + JOINT.format(name="j1", parent="base", child="l1", extra=""),
     )
     robot = load_robot(str(urdf))
     assert robot.name == "arm" and robot.nv == 1
@@ -144,8 +142,7 @@ def test_model_without_movable_joints(tmp_path):
     """A URDF with only fixed joints has nothing to control."""
     urdf = write_urdf(
         tmp_path / "fixed.urdf",
-        '<link name="a"/><link name="b"/>'
-        '<joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint>',
+        '<link name="a"/><link name="b"/><joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint>',
     )
     with pytest.raises(RobotError, match="no movable joints"):
         load_robot(str(urdf))

@@ -55,8 +55,18 @@ def test_same_seed_same_run(scenarios, robot):
 def test_summary_has_the_track_json_keys(scenarios):
     """summarise() carries the keys rise-arm track --json promises, per joint where they are lists."""
     summary = summarise(scenarios("ur5").run("rise-adaptive"))
-    for key in ("robot", "nv", "n_base_params", "controller", "rms_error", "rms_error_final", "rms_torque",
-                "max_abs_torque", "effort_limit_exceeded", "success"):
+    for key in (
+        "robot",
+        "nv",
+        "n_base_params",
+        "controller",
+        "rms_error",
+        "rms_error_final",
+        "rms_torque",
+        "max_abs_torque",
+        "effort_limit_exceeded",
+        "success",
+    ):
         assert key in summary
     assert summary["nv"] == 6 and len(summary["rms_error_final"]) == 6
     assert summary["n_base_params"] == scenarios("ur5").regressor.n_base
@@ -99,8 +109,9 @@ def test_waypoints_trajectory_runs():
     """A waypoint trajectory from the config is followed."""
     points = [[0.0] * 6, [0.2, -0.1, 0.2, 0.1, -0.2, 0.3], [0.0] * 6]
     scenario = Scenario.from_config(
-        config("ur5", trajectory={"kind": "waypoints", "points": points, "times": [0.0, 1.5, 3.0]},
-               run={"duration": 3.0})
+        config(
+            "ur5", trajectory={"kind": "waypoints", "points": points, "times": [0.0, 1.5, 3.0]}, run={"duration": 3.0}
+        )
     )
     summary = summarise(scenario.run("rise"))
     assert summary["success"] and max(summary["rms_error"]) < 1e-3

@@ -103,9 +103,7 @@ def reference_step(plant, t, q, v, tau, dt):
     def rhs(s, x):
         return np.concatenate([x[nv:], plant.acceleration(s, q + x[:nv], x[nv:], tau)])
 
-    sol = solve_ivp(
-        rhs, (t, t + dt), np.concatenate([np.zeros(nv), v]), method="DOP853", rtol=1e-10, atol=1e-13
-    )
+    sol = solve_ivp(rhs, (t, t + dt), np.concatenate([np.zeros(nv), v]), method="DOP853", rtol=1e-10, atol=1e-13)
     return q + sol.y[:nv, -1], sol.y[nv:, -1]
 
 
@@ -308,9 +306,7 @@ def test_divergence_names_the_joint_that_diverged(robots):
 def test_nan_torque_is_reported_as_divergence(robots):
     """A NaN torque is caught as a divergence, not propagated silently."""
     robot = robots("disc")
-    result = simulate(
-        Plant(robot, disturbance=quiet(1)), Constant([np.nan]), PaperSetup().trajectory, 1.0, DT
-    )
+    result = simulate(Plant(robot, disturbance=quiet(1)), Constant([np.nan]), PaperSetup().trajectory, 1.0, DT)
     assert not result.success and "diverged" in result.message
 
 

@@ -85,9 +85,7 @@ def default_rise_gains(robot: Robot, bandwidth: float = DEFAULT_BANDWIDTH) -> tu
         ``(gains, joint_scale)``.
     """
     alpha_1 = bandwidth / 3.75
-    gains = RiseGains(
-        k_s=bandwidth - 1.0, beta=BETA_RATIO * bandwidth, alpha_1=alpha_1, alpha_2=0.75 * alpha_1
-    )
+    gains = RiseGains(k_s=bandwidth - 1.0, beta=BETA_RATIO * bandwidth, alpha_1=alpha_1, alpha_2=0.75 * alpha_1)
     return gains, effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
 
 

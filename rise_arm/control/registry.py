@@ -126,9 +126,7 @@ def _slotine_li(scenario, table: dict) -> SlotineLiController:
     rate = table.get("adaptation")
     if "Gamma" in table:
         if rate is not None:
-            raise ConfigError(
-                "controller.slotine-li.adaptation sizes the default Gamma; give it or Gamma, not both"
-            )
+            raise ConfigError("controller.slotine-li.adaptation sizes the default Gamma; give it or Gamma, not both")
         given["Gamma"] = _vector(table["Gamma"], p, "controller.slotine-li.Gamma")
     elif rate is not None:
         rate = float(_vector(rate, 1, "controller.slotine-li.adaptation")[0])

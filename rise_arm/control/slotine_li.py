@@ -222,9 +222,7 @@ def inertia_columns(regressor: Regressor, q: np.ndarray) -> np.ndarray:
     return np.stack([regressor(q, zero, unit) - gravity for unit in np.eye(nv)], axis=1)
 
 
-def noise_drift(
-    Gamma: np.ndarray, feedback_gain, Lambda, inertia: np.ndarray, sigma: float, duration: float
-) -> float:
+def noise_drift(Gamma: np.ndarray, feedback_gain, Lambda, inertia: np.ndarray, sigma: float, duration: float) -> float:
     r"""Damping that velocity noise adds through the drift of θ̂ over a run, relative to ``K_D``.
 
     With a measured velocity :math:`\dot q + n`, :math:`\mathrm{E}[n n^T] = \sigma^2 I`, the noise

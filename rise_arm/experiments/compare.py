@@ -317,7 +317,9 @@ def format_report(report: CompareReport) -> str:
             verdict = (
                 f"{REFERENCE} lower"
                 if test.t > critical
-                else f"{kind} lower" if test.t < -critical else "no significant difference"
+                else f"{kind} lower"
+                if test.t < -critical
+                else "no significant difference"
             )
             lines.append(
                 f"{kind:16s}{test.mean_1:12.3e}{test.mean_2:20.3e}{test.t:9.3f}{test.df:5d}"
@@ -326,4 +328,3 @@ def format_report(report: CompareReport) -> str:
     elif REFERENCE in report.controllers and n < 2:
         lines += ["", "t-tests need at least 2 runs per controller"]
     return "\n".join(lines)
-

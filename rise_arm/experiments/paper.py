@@ -81,9 +81,7 @@ class PaperSetup:
         substeps: Runge-Kutta steps per control period.
     """
 
-    gains: RiseGains = field(
-        default_factory=lambda: RiseGains(k_s=100.0, beta=115.0, alpha_1=40.0, alpha_2=30.0)
-    )
+    gains: RiseGains = field(default_factory=lambda: RiseGains(k_s=100.0, beta=115.0, alpha_1=40.0, alpha_2=30.0))
     Gamma: tuple = (10.0, 1.0, 1.0, 10.0)
     guess: FrictionGuess = field(default_factory=lambda: FrictionGuess(50.0, 1.0, 50.0))
     amplitude: float = 45.0
@@ -188,9 +186,7 @@ class PaperReport:
     @property
     def error_reduction_percent(self) -> float:
         """Drop of the mean RMS error from experiment 1 to 2 [%]."""
-        return 100.0 * (
-            1.0 - np.mean(self.rms_error_deg["rise_adaptive"]) / np.mean(self.rms_error_deg["rise"])
-        )
+        return 100.0 * (1.0 - np.mean(self.rms_error_deg["rise_adaptive"]) / np.mean(self.rms_error_deg["rise"]))
 
     @property
     def torque_reduction_percent(self) -> float:
