@@ -4,6 +4,7 @@ import argparse
 import json
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -77,17 +78,34 @@ def _paper(args) -> int:
             raise ConfigError(f"--gamma takes four positive numbers (for J, γ1, γ4, γ6); got {args.gamma}")
         Gamma = tuple(args.gamma)
     setup = replace(setup, gains=gains, Gamma=Gamma, duration=args.duration)
+    if args.html:
+        from .viz import check_output_path
+
+        folder = Path(args.html)
+        check_output_path(folder / "paper_rise.html" if folder.is_dir() else folder)
     start = time.perf_counter()
     with _progress(2 * args.runs, "paper", args.json) as bar:
         report = run_paper(setup, runs=args.runs, seed=args.seed, jobs=args.jobs, progress=bar.update)
     elapsed = time.perf_counter() - start
     paths = save_figures(paper_figures(report), args.out) if args.out else []
+    if args.html:
+        from .robot import load_robot
+        from .viz import record_html
+
+        Path(args.html).mkdir(exist_ok=True)
+        disc = load_robot("disc")
+        paths += [
+            record_html(disc, result, Path(args.html) / f"paper_{name}.html")
+            for name, result in report.examples.items()
+        ]
     if args.json:
         out = report.as_dict() | {"wall_time_s": elapsed, "figures": [str(p) for p in paths]}
         print(json.dumps(out, indent=2))
     else:
         print(format_report(report))
-        print(f"\nwall time {elapsed:.1f} s; figures in {args.out}/" if paths else f"\nwall time {elapsed:.1f} s")
+        print(f"\nwall time {elapsed:.1f} s")
+        if paths:
+            print(f"written: {', '.join(str(p) for p in paths)}")
     return 0
 
 
@@ -182,9 +200,11 @@ def _track(args) -> int:
     from .errors import SimulationError
     from .plots import save_figures, track_figures
     from .scenario import Scenario, summarise
+    from .viz import check_view_args, view_from_args
 
     config = _config_from_args(args)
     scenario = Scenario.from_config(config)
+    check_view_args(args, scenario.robot)
     output = scenario.config["output"]
     steps = int(round(scenario.duration / scenario.dt))
     from tqdm import tqdm
@@ -208,12 +228,17 @@ def _track(args) -> int:
         )
     summary = summarise(result)
     paths = save_figures(track_figures(result), output["out"]) if output["out"] else []
+    # The recording first, so that the output lists it; the live view last, as it waits.
+    paths += view_from_args(
+        argparse.Namespace(**{**vars(args), "meshcat": False, "zmq_url": None}), scenario.robot, result
+    )
     if output["json"]:
-        print(json.dumps(summary | {"figures": [str(p) for p in paths]}, indent=2))
+        print(json.dumps(summary | {"figures": [str(p) for p in paths]}, indent=2), flush=True)
     else:
-        print(_track_table(summary, scenario))
+        print(_track_table(summary, scenario), flush=True)
         if paths:
-            print(f"plots: {', '.join(str(p) for p in paths)}")
+            print(f"written: {', '.join(str(p) for p in paths)}", flush=True)
+    view_from_args(argparse.Namespace(**{**vars(args), "html": None}), scenario.robot, result)
     return 0 if summary["success"] else 3
 
 
@@ -367,6 +392,7 @@ def build_parser() -> argparse.ArgumentParser:
     paper.add_argument("--alpha-1", dest="alpha_1", type=_number, help="α1 (default 40)")
     paper.add_argument("--alpha-2", dest="alpha_2", type=_number, help="α2 (default 30)")
     paper.add_argument("--gamma", type=_numbers, help="diagonal of Γ for J,γ1,γ4,γ6 (default 10,1,1,10)")
+    paper.add_argument("--html", metavar="DIR", help="record the first run of each experiment to DIR as HTML pages")
     paper.set_defaults(run=_paper)
 
     from .scenario import CONTROLLERS
@@ -408,6 +434,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     track.add_argument("--out", default=None, help="folder for the plots (default: no plots)")
     track.add_argument("--json", action="store_true", default=None, help="print one JSON object")
+    from .viz import add_view_arguments
+
+    add_view_arguments(track)
     track.set_defaults(run=_track)
 
     inspect = commands.add_parser(

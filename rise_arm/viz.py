@@ -29,6 +29,7 @@ import sys
 import tempfile
 import threading
 import time
+import warnings
 import weakref
 from contextlib import redirect_stdout
 from pathlib import Path
@@ -59,9 +60,6 @@ CONNECT_TIMEOUT = 3.0
 
 # Colours: the ghost and the desired trace share one, the actual trace another.
 GHOST_RGBA = (1.0, 0.5, 0.05, 0.35)
-# The ghost is drawn this much smaller: where it coincides with the arm it hides inside it
-# instead of flickering through it, and it shows where the arm is off its desired pose.
-_GHOST_SCALE = 0.98
 DESIRED_COLOR = 0xF07800
 ACTUAL_COLOR = 0x1060D0
 BACKGROUND_TOP = (0.97, 0.97, 0.98)
@@ -82,6 +80,19 @@ _ROOT = "rise_arm"
 # Samples of a run used to size the camera's box, and at most this many points per trace.
 _FRAMING_SAMPLES = 60
 _TRACE_POINTS = 2000
+
+
+def _meshcat():
+    """The meshcat package, imported on first use without its warning about a pyzmq module."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "zmq.eventloop.ioloop is deprecated", DeprecationWarning)
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+        import meshcat.servers.tree
+        import meshcat.servers.zmqserver
+        import pinocchio.visualize  # noqa: F401  (imports meshcat too)
+    return meshcat
 
 
 def end_effector_frame(robot: Robot, name: str | None = None) -> str:
@@ -203,8 +214,6 @@ class _Scene:
     """The arm, its ghost, the traces and the camera, built on a meshcat Visualizer."""
 
     def __init__(self, vis, robot: Robot, frame: str | None = None):
-        from pinocchio.visualize import MeshcatVisualizer
-
         self.vis = vis
         self.robot = robot
         self.frame = end_effector_frame(robot, frame)
@@ -214,7 +223,8 @@ class _Scene:
         arm_geometry = _arm_geometry(robot)
         ghost_geometry = _ghost_geometry(robot)
         root = vis[_ROOT]
-        self.arm = MeshcatVisualizer(self.model, None, arm_geometry)
+        root.delete()  # what an earlier view left in a running server
+        self.arm = _arm_visualizer_class()(self.model, None, arm_geometry)
         self.arm.initViewer(viewer=root)
         self.arm.loadViewerModel(rootNodeName="arm")
         self.ghost = None
@@ -242,30 +252,22 @@ class _Scene:
         return out
 
     def workspace_points(self, configurations: np.ndarray) -> np.ndarray:
-        """Points [m] bounding the arm at these configurations, shape ``(M, 3)``.
+        """Points [m] on the arm's outline at these configurations, shape ``(M, 3)``.
 
-        The corners of each geometry's box and every frame origin, in the world frame.
+        Points of each geometry's outline (see :func:`_outline`) and every frame origin, in
+        the world frame.
         """
         geometry = self.arm.visual_model
         geometry_data = geometry.createData()
-        boxes = []
-        for g in geometry.geometryObjects:
-            try:
-                g.geometry.computeLocalAABB()
-                local = g.geometry.aabb_local
-                boxes.append((np.array(local.min_), np.array(local.max_)))
-            except (AttributeError, RuntimeError):  # a shape coal cannot bound: its origin only
-                boxes.append((np.zeros(3), np.zeros(3)))
-        unit = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float)
+        outlines = [_outline(g) for g in geometry.geometryObjects]
         points = []
         for q in configurations:
             pin.forwardKinematics(self.model, self.data, q)
             pin.updateFramePlacements(self.model, self.data)
             points.extend(placement.translation for placement in self.data.oMf)
             pin.updateGeometryPlacements(self.model, self.data, geometry, geometry_data)
-            for placement, (low, high) in zip(geometry_data.oMg, boxes):
-                corners = low + unit * (high - low)
-                points.extend(corners @ placement.rotation.T + placement.translation)
+            for placement, outline in zip(geometry_data.oMg, outlines):
+                points.extend(outline @ placement.rotation.T + placement.translation)
         return np.array(points)
 
     def frame_camera(self, configurations: np.ndarray) -> None:
@@ -353,11 +355,41 @@ class _Scene:
         return anim
 
 
+def _outline(geometry_object, most: int = 300) -> np.ndarray:
+    """Points [m] in a geometry's frame whose hull is (about) the geometry, shape ``(M, 3)``.
+
+    Meshes give their extreme vertices and up to ``most`` others; cylinders their rims;
+    boxes and anything else the corners of their bounding box.
+    """
+    import coal
+
+    shape = geometry_object.geometry
+    if isinstance(shape, coal.BVHModelBase):  # vertices carry the mesh scale already
+        vertices = np.array(shape.vertices(), dtype=float).reshape(-1, 3)
+        extremes = np.concatenate([vertices.argmin(axis=0), vertices.argmax(axis=0)])
+        stride = max(1, len(vertices) // most)
+        return vertices[np.union1d(extremes, np.arange(0, len(vertices), stride))]
+    if isinstance(shape, coal.Cylinder):
+        angles = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+        rim = np.stack([shape.radius * np.cos(angles), shape.radius * np.sin(angles)], axis=1)
+        points = np.concatenate([np.c_[rim, np.full(16, z)] for z in (-shape.halfLength, shape.halfLength)])
+    else:
+        try:
+            shape.computeLocalAABB()
+            low, high = np.array(shape.aabb_local.min_), np.array(shape.aabb_local.max_)
+        except (AttributeError, RuntimeError):  # a shape coal cannot bound: its origin only
+            low = high = np.zeros(3)
+        unit = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], dtype=float)
+        points = low + unit * (high - low)
+    return points * np.asarray(geometry_object.meshScale)
+
+
 def _grid_placement(center: np.ndarray, lowest: float, horizontal_distance: float) -> np.ndarray:
     """Transform of meshcat's 20 m grid (40 cells) that lays a round cell size under the arm.
 
-    The grid is centred under the workspace, at the world's z = 0 or under the lowest point,
-    and ends short of the camera: lines that pass behind it vanish in software renderers.
+    The grid is centred under the workspace, in the world's z = 0 plane or under the lowest
+    point the arm reaches, so that the arm never passes through it. It ends short of the
+    camera: lines that pass behind the camera vanish in software renderers.
     """
     cell = 0.6 * horizontal_distance / 20.0
     decade = 10.0 ** np.floor(np.log10(cell))
@@ -376,12 +408,13 @@ def _arm_geometry(robot: Robot) -> pin.GeometryModel:
 
 
 def _ghost_geometry(robot: Robot) -> pin.GeometryModel:
-    """The moving parts of the lightest geometry model, in the ghost's translucent colour.
+    """The moving parts of the arm's geometry, for the ghost.
 
-    Collision geometry is preferred: coarser, it keeps recorded pages small.
+    The visual geometry is preferred: drawn behind the arm where the two coincide, it hides
+    in the arm wherever the arm is on its desired pose. (Collision meshes poke through it.)
     """
     ghost = pin.GeometryModel()
-    for source in (robot.collision_model, robot.visual_model):
+    for source in (robot.visual_model, robot.collision_model):
         if source is None:
             continue
         moving = [g for g in source.geometryObjects if g.parentJoint > 0]
@@ -389,14 +422,8 @@ def _ghost_geometry(robot: Robot) -> pin.GeometryModel:
             continue
         for g in moving:
             copy = g.copy()
-            copy.overrideMaterial = True
-            copy.meshColor = np.array(GHOST_RGBA)
             if _is_triangle_mesh(copy.geometry):
-                # Drawn from the loaded triangles, which carry the mesh scale already.
-                copy.meshScale = np.ones(3)
-            else:
-                # Primitives are centred on their origin: scaling shrinks them in place.
-                copy.meshScale = np.asarray(copy.meshScale) * _GHOST_SCALE
+                copy.meshScale = np.ones(3)  # drawn from the loaded triangles, already scaled
             ghost.addGeometryObject(copy)
         break
     return ghost
@@ -408,34 +435,146 @@ def _is_triangle_mesh(shape) -> bool:
     return isinstance(shape, coal.BVHModelBase)
 
 
-def _scaled_mesh(shape):
-    """A meshcat triangle mesh of a coal mesh, scaled about its box centre by the ghost's factor."""
+def _triangle_mesh(shape):
+    """A coal mesh as a meshcat triangle mesh (the browser computes its normals)."""
     import meshcat.geometry as mg
 
-    vertices = np.array(shape.vertices(), dtype=float)
+    vertices = np.array(shape.vertices(), dtype=np.float32).reshape(-1, 3)
     faces = np.array(
         [[tri[0], tri[1], tri[2]] for tri in map(shape.tri_indices, range(shape.num_tris))], dtype=np.uint32
+    ).reshape(-1, 3)
+    return mg.TriangularMeshGeometry(vertices, faces)
+
+
+def _ghost_material():
+    import meshcat.geometry as mg
+
+    r, g, b, alpha = GHOST_RGBA
+    return mg.MeshPhongMaterial(
+        color=int(r * 255) << 16 | int(g * 255) << 8 | int(b * 255),
+        opacity=alpha,
+        transparent=True,
+        depthWrite=False,
+        # Pushed back in depth: where the ghost coincides with the arm, the arm wins.
+        polygonOffset=True,
+        polygonOffsetFactor=8.0,
+        polygonOffsetUnits=64.0,
     )
-    middle = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
-    vertices = middle + _GHOST_SCALE * (vertices - middle)
-    return mg.TriangularMeshGeometry(vertices.astype(np.float32), faces)
+
+
+_COLLADA = "{http://www.collada.org/2005/11/COLLADASchema}"
+
+
+def _collada_parts(path: str) -> list[str] | None:
+    """A Collada file split into one file per top-level node, or None when it needs no split.
+
+    Meshcat 0.3.2's viewer drops the triangles of a multi-material geometry when the file
+    holds several geometries (meshcat-dev/meshcat#170): the ur5's wrists lose their bodies.
+    One geometry per file draws whole.
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        tree = ET.parse(path)
+    except (OSError, ET.ParseError):
+        return None
+    root = tree.getroot()
+    geometries = root.find(f"{_COLLADA}library_geometries")
+    scene = root.find(f"{_COLLADA}library_visual_scenes/{_COLLADA}visual_scene")
+    if geometries is None or scene is None or root.find(f"{_COLLADA}library_images/{_COLLADA}image") is not None:
+        return None
+    primitives = ("triangles", "polylist", "polygons", "trifans", "tristrips")
+    mixed = any(
+        len([p for p in mesh if p.tag.removeprefix(_COLLADA) in primitives]) > 1
+        for mesh in geometries.iter(f"{_COLLADA}mesh")
+    )
+    nodes = [n for n in scene.findall(f"{_COLLADA}node") if n.find(f".//{_COLLADA}instance_geometry") is not None]
+    if not mixed or len(nodes) < 2:
+        return None
+    ET.register_namespace("", _COLLADA.strip("{}"))
+    all_geometries = list(geometries)
+    parts = []
+    for node in nodes:
+        used = {i.get("url", "").lstrip("#") for i in node.iter(f"{_COLLADA}instance_geometry")}
+        for element, children in ((geometries, list(geometries)), (scene, list(scene))):
+            for child in children:
+                element.remove(child)
+        geometries.extend(g for g in all_geometries if g.get("id") in used)
+        scene.append(node)
+        parts.append(ET.tostring(root, encoding="unicode"))
+    return parts
+
+
+def _arm_visualizer_class():
+    _meshcat()
+    import meshcat.geometry as mg
+    from pinocchio.visualize import MeshcatVisualizer
+
+    class ColladaPart(mg.ReferenceSceneElement):
+        """One Collada file, sent as meshcat's ``_meshfile_object`` (as pinocchio does)."""
+
+        def __init__(self, text: str, path):
+            super().__init__()
+            self.text, self.path = text, path
+
+        def lower(self) -> dict:
+            return {
+                "type": "set_object",
+                "path": self.path.lower(),
+                "object": {
+                    "metadata": {"version": 4.5, "type": "Object"},
+                    "geometries": [],
+                    "materials": [],
+                    "object": {
+                        "uuid": self.uuid,
+                        "type": "_meshfile_object",
+                        "format": "dae",
+                        "data": self.text,
+                        "resources": {},
+                        "matrix": list(np.eye(4).flatten()),
+                    },
+                },
+            }
+
+    class ArmVisualizer(MeshcatVisualizer):
+        """Pinocchio's visualizer, with Collada files split where meshcat would drop parts."""
+
+        def loadViewerGeometryObject(self, geometry_object, geometry_type, color=None):
+            parts = None
+            if Path(geometry_object.meshPath).suffix.lower() == ".dae" and color is None:
+                parts = _collada_parts(geometry_object.meshPath)
+            if parts is None:
+                return super().loadViewerGeometryObject(geometry_object, geometry_type, color)
+            node = self.viewer[self.getViewerNodeName(geometry_object, geometry_type)]
+            for k, text in enumerate(parts):
+                part = node[f"part{k}"]
+                part.window.send(ColladaPart(text, part.path))
+
+    return ArmVisualizer
 
 
 def _ghost_visualizer_class():
+    _meshcat()
+    import meshcat.geometry as mg
     from pinocchio.visualize import MeshcatVisualizer
 
     class GhostVisualizer(MeshcatVisualizer):
-        """Draws meshes from their loaded triangles, a little shrunk.
+        """Draws every part in the ghost's translucent material, meshes from their loaded triangles.
 
-        Collada files keep their own materials, which would ignore the ghost's colour; many
-        STL files carry zero normals, which shade black (the browser computes them for bare
-        triangles); and a ghost that coincides with the arm would flicker through it.
+        Collada files would keep their own materials, and many STL files carry zero normals,
+        which shade black; bare triangles get their normals from the browser.
         """
 
-        def loadMeshFromFile(self, geometry_object):
-            if _is_triangle_mesh(geometry_object.geometry):
-                return _scaled_mesh(geometry_object.geometry)
-            return super().loadMeshFromFile(geometry_object)
+        def loadViewerGeometryObject(self, geometry_object, geometry_type, color=None):
+            shape = geometry_object.geometry
+            obj = _triangle_mesh(shape) if _is_triangle_mesh(shape) else self.loadPrimitive(geometry_object)
+            if obj is None:
+                return  # pinocchio has warned
+            node = self.viewer[self.getViewerNodeName(geometry_object, geometry_type)]
+            if isinstance(obj, mg.Object):
+                node.set_object(obj)
+            else:
+                node.set_object(obj, _ghost_material())
 
     return GhostVisualizer
 
@@ -448,6 +587,7 @@ class _RecordingWindow:
     """Stands in for meshcat's server connection: keeps the scene in memory, as the server would."""
 
     def __init__(self):
+        _meshcat()
         from meshcat.servers.tree import SceneTree
 
         self.tree = SceneTree()
@@ -546,7 +686,7 @@ var riseArmReady = (async function () {
 def _recording_html(
     robot: Robot, result: SimulationResult, fps: float, frame: str | None, speed: float
 ) -> bytes:
-    import meshcat
+    meshcat = _meshcat()
     from meshcat.servers.zmqserver import VIEWER_ROOT
 
     window = _RecordingWindow()
@@ -613,9 +753,11 @@ def record_html(
 # Live view
 
 # Run in a child process: meshcat's own server binds its web port on every interface, this
-# one on 127.0.0.1 only. It exits when its stdin closes, so it dies with the parent.
+# one on 127.0.0.1 only, and it survives a browser tab closed mid-run. It exits when its
+# stdin closes, so it dies with the parent.
 _SERVER_SCRIPT = r"""
 import os, sys, threading
+from tornado.websocket import WebSocketClosedError
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
 class LoopbackBridge(ZMQWebSocketBridge):
@@ -624,6 +766,22 @@ class LoopbackBridge(ZMQWebSocketBridge):
         listen = app.listen
         app.listen = lambda port, **options: listen(port, address="127.0.0.1", **options)
         return app
+
+    def handle_zmq(self, frames):
+        # How many browsers have the page open: meshcat's "wait" answers late, from a timer,
+        # and can leave the ZeroMQ stream deaf to the next request.
+        if frames[0] == b"browsers":
+            self.zmq_socket.send(str(len(self.websocket_pool)).encode())
+        else:
+            super().handle_zmq(frames)
+
+    def forward_to_websockets(self, frames):
+        # meshcat's own raises on a tab closed mid-run, and then never answers the client.
+        for websocket in list(self.websocket_pool):
+            try:
+                websocket.write_message(frames[2], binary=True)
+            except WebSocketClosedError:
+                self.websocket_pool.discard(websocket)
 
 bridge = LoopbackBridge(host="127.0.0.1")
 print("zmq_url=" + bridge.zmq_url, flush=True)
@@ -641,6 +799,8 @@ bridge.run()
 """
 
 SERVER_START_TIMEOUT = 30.0
+# Longest wait for one answer of a server that has answered before (meshes take a while) [s].
+_ANSWER_TIMEOUT = 60.0
 
 
 def _stop_server(process: subprocess.Popen) -> None:
@@ -657,7 +817,7 @@ def _stop_server(process: subprocess.Popen) -> None:
 def _start_loopback_server() -> tuple[subprocess.Popen, str, str]:
     """Start a Meshcat server bound to 127.0.0.1; returns the process, ZeroMQ URL and web URL."""
     process = subprocess.Popen(
-        [sys.executable, "-u", "-c", _SERVER_SCRIPT],
+        [sys.executable, "-u", "-W", "ignore::DeprecationWarning", "-c", _SERVER_SCRIPT],
         stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -749,8 +909,9 @@ class LiveView:
         frame: str | None = None,
         timeout: float = CONNECT_TIMEOUT,
     ):
-        import meshcat
+        import zmq
 
+        meshcat = _meshcat()
         end_effector_frame(robot, frame)
         _arm_geometry(robot)
         self.robot = robot
@@ -764,7 +925,12 @@ class LiveView:
         try:
             with redirect_stdout(io.StringIO()):  # meshcat prints the URL; stdout is the caller's
                 self._vis = meshcat.Visualizer(zmq_url=zmq_url)
+            # A server that stops answering raises instead of hanging this process.
+            self._vis.window.zmq_socket.setsockopt(zmq.RCVTIMEO, int(_ANSWER_TIMEOUT * 1000))
             self._scene = _Scene(self._vis, robot, frame)
+        except zmq.Again:
+            self.close()
+            raise RiseArmError(f"the Meshcat server at {zmq_url} stopped answering") from None
         except BaseException:
             self.close()
             raise
@@ -786,44 +952,54 @@ class LiveView:
             None if q_d is None else self.robot.check_configuration(q_d, "q_d"),
         )
 
-    def play(self, result: SimulationResult, speed: float = 1.0, *, fps: float = DEFAULT_FPS) -> None:
+    def play(
+        self, result: SimulationResult, speed: float = 1.0, *, fps: float = DEFAULT_FPS, replay: bool = True
+    ) -> None:
         """Play ``result`` in real time scaled by ``speed``; returns when the run has been shown.
-
-        The browser keeps the run afterwards: its Animations panel replays it.
 
         Args:
             result: The run to show.
             speed: Playback speed; 1 is real time, 2 twice as fast.
             fps: Updates sent per second of playback [1/s].
+            replay: Leave the run in the browser afterwards, for its Animations panel to replay.
 
         Raises:
             ConfigError: ``speed`` or ``fps`` is not positive.
             DimensionError: ``result`` does not match the robot.
+            RiseArmError: The server stopped answering.
         """
-        _check_speed(speed, fps)
-        _check_result(self.robot, result)
-        self._scene.prepare(result)
-        t = result.t
-        start = time.perf_counter()
-        while True:
-            now = t[0] + (time.perf_counter() - start) * speed
-            k = min(int(np.searchsorted(t, now)), t.shape[0] - 1)
-            self._scene.show(result.q[k], result.q_d[k])
-            if now >= t[-1]:
-                break
-            next_frame = start + (np.floor((now - t[0]) / speed * fps) + 1) / fps
-            time.sleep(max(next_frame - time.perf_counter(), 0.0))
-        self._vis.set_animation(self._scene.animation(result, fps, speed), play=False)
-
-    def wait_for_browser(self, poll: float = 0.2) -> None:
-        """Block until a browser has the page open (Ctrl-C interrupts)."""
         import zmq
 
+        _check_speed(speed, fps)
+        _check_result(self.robot, result)
+        t = result.t
+        try:
+            self._scene.prepare(result)
+            start = time.perf_counter()
+            while True:
+                now = t[0] + (time.perf_counter() - start) * speed
+                k = min(int(np.searchsorted(t, now)), t.shape[0] - 1)
+                self._scene.show(result.q[k], result.q_d[k])
+                if now >= t[-1]:
+                    break
+                next_frame = start + (np.floor((now - t[0]) / speed * fps) + 1) / fps
+                time.sleep(max(next_frame - time.perf_counter(), 0.0))
+            if replay:
+                self._vis.set_animation(self._scene.animation(result, fps, speed), play=False)
+        except zmq.Again:
+            raise RiseArmError(f"the Meshcat server at {self.zmq_url} stopped answering") from None
+
+    def wait_for_browser(self, poll: float = 0.2) -> None:
+        """Block until a browser has the page open (Ctrl-C interrupts).
+
+        Returns at once for a server this view did not start: it cannot be asked.
+        """
         socket = self._vis.window.zmq_socket
-        socket.send(b"wait")
-        while not socket.poll(int(poll * 1000), zmq.POLLIN):
-            pass
-        socket.recv()
+        while self._server is not None:
+            socket.send(b"browsers")
+            if int(socket.recv()) > 0:
+                return
+            time.sleep(poll)
 
     def close(self) -> None:
         """Disconnect, and shut down the server if this view started it."""
@@ -939,7 +1115,7 @@ def view_from_args(
                 if wait and view.server_pid is not None:
                     print("waiting for a browser to open it (Ctrl-C to stop)", file=sys.stderr, flush=True)
                     view.wait_for_browser()
-                view.play(result, speed)
+                view.play(result, speed, replay=wait)
                 if wait:
                     print(
                         "played; replay it from the Animations panel. Ctrl-C to stop the viewer",

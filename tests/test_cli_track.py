@@ -130,3 +130,47 @@ def test_console_script_exits_nonzero_without_traceback():
         [sys.executable, "-m", "rise_arm.cli", "track", "--robot", "nope"], capture_output=True, text=True
     )
     assert done.returncode == 1 and done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+
+
+def test_track_records_a_meshcat_page(capsys, tmp_path):
+    """track --html writes a standalone page and lists it in the JSON output."""
+    page = tmp_path / "run.html"
+    code, out, err = run(capsys, "track", "--robot", "disc", "--duration", "1", "--html", str(page), "--json")
+    assert code == 0, err
+    assert str(page) in json.loads(out)["figures"] and page.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--html", "missing/run.html"], "folder missing does not exist"),
+        (["--frame", "nope"], "frame 'nope' is not a frame of ur5; frames: world"),
+        (["--zmq-url", "tcp://127.0.0.1:1"], "no Meshcat server answered at tcp://127.0.0.1:1"),
+    ],
+)
+def test_bad_view_options_fail_before_the_run(capsys, tmp_path, monkeypatch, argv, match):
+    """A bad --html, --frame or --zmq-url is one line and exit 1, before anything is simulated or written."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run(capsys, "track", "--robot", "ur5", "--duration", "1", *argv)
+    assert code == 1 and len(err.strip().splitlines()) == 1 and match in err
+    assert out == "" and list(tmp_path.iterdir()) == []
+
+
+def test_paper_records_both_experiments(capsys, tmp_path):
+    """paper --html DIR records one run of each experiment."""
+    code, _, err = run(
+        capsys,
+        "paper",
+        "--runs",
+        "2",
+        "--duration",
+        "1",
+        "--out",
+        str(tmp_path / "figs"),
+        "--html",
+        str(tmp_path / "pages"),
+        "--jobs",
+        "1",
+    )
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "pages").iterdir()) == ["paper_rise.html", "paper_rise_adaptive.html"]
