@@ -1,0 +1,32 @@
+"""Every example script runs headless, as a user would start it."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+ARGUMENTS = {
+    "all_robots_table.py": ["--duration", "0.3"],
+    "disc_meshcat_live.py": ["--headless", "--duration", "1", "--html", "{tmp}/disc.html"],
+    "disc_paper_experiment.py": ["--headless"],
+    "panda_tracking.py": ["--headless"],
+    "ur5_meshcat_recording.py": ["--headless", "--duration", "1", "--html", "{tmp}/ur5.html"],
+}
+
+
+def test_every_script_is_covered():
+    """Each script in examples/ has its headless arguments here."""
+    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(ARGUMENTS)
+
+
+@pytest.mark.parametrize("script", sorted(ARGUMENTS))
+def test_example_runs(script, tmp_path):
+    """The script exits 0 and prints its result."""
+    argv = [a.format(tmp=tmp_path) for a in ARGUMENTS[script]]
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLES / script), *argv], capture_output=True, text=True, cwd=tmp_path, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip()
