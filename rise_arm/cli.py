@@ -103,9 +103,9 @@ def _paper(args) -> int:
         print(json.dumps(out, indent=2))
     else:
         print(format_report(report))
-        print(f"\nwall time {elapsed:.1f} s")
-        if paths:
-            print(f"written: {', '.join(str(p) for p in paths)}")
+        print(f"\nwall time {elapsed:.1f} s" + (f"; figures in {args.out}/" if args.out else ""))
+        if args.html:
+            print(f"pages: {', '.join(str(p) for p in paths if p.suffix == '.html')}")
     return 0
 
 

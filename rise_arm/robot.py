@@ -29,7 +29,10 @@ ROTOR_INERTIA_PER_EFFORT = 1e-3
 
 def shipped_robots() -> dict[str, Path]:
     """Models shipped in ``robots/``: name → URDF path."""
-    root = Path(str(resources.files("rise_arm.robots")))
+    try:
+        root = Path(str(resources.files("rise_arm.robots")))
+    except ModuleNotFoundError:  # run from a source checkout, where robots/ sits beside the package
+        root = Path(__file__).resolve().parent.parent / "robots"
     return {path.stem: path for path in sorted(root.glob("*/*.urdf"))}
 
 
