@@ -104,14 +104,20 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
 
 
 _MEMORY_SCRIPT = """
-import resource, sys
+import sys
 from rise_arm.bench import _scenario
+
+def peak_kb():
+    # VmHWM belongs to this process's own address space; ru_maxrss can carry the parent's over exec.
+    with open("/proc/self/status") as status:
+        return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
+
 scenario = _scenario(sys.argv[1], float(sys.argv[2]))
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+before = peak_kb()
 result = scenario.run()
 log = sum(a.nbytes for a in (result.t, result.q, result.v, result.q_d, result.v_d, result.e_1, result.tau,
                              result.mu, result.feedforward, result.theta_hat) if a is not None)
-print(before, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, log)
+print(before, peak_kb(), log)
 """
 
 
