@@ -310,17 +310,23 @@ class _Scene:
         )
 
     def draw_traces(self, result: SimulationResult) -> None:
-        """Line strips of the traced frame's desired and actual paths."""
-        import meshcat.geometry as mg
+        """Line strips of the traced frame's desired and actual paths.
 
+        Once tracking has converged the two paths lie within a fraction of a millimetre,
+        far less than a pixel, and the actual path passes in front of the desired one and
+        behind it again as the error turns: the depth test would show one colour, then the
+        other, and both traces would look dashed. So the desired trace is drawn first and
+        writes no depth, and the actual trace is drawn over it; the arm still hides both.
+        """
         indices = _sample_indices(result.t, _TRACE_POINTS)
-        for name, configurations, color in (
-            ("desired", result.q_d[indices], DESIRED_COLOR),
-            ("actual", result.q[indices], ACTUAL_COLOR),
+        # Draw orders after the opaque arm's 0: the actual trace last.
+        for name, configurations, color, order, depth_write in (
+            ("desired", result.q_d[indices], DESIRED_COLOR, 1, False),
+            ("actual", result.q[indices], ACTUAL_COLOR, 2, True),
         ):
+            # PointsGeometry takes one column per point, shape (3, N).
             points = self.frame_positions(configurations).T.astype(np.float32)
-            line = mg.Line(mg.PointsGeometry(points), mg.LineBasicMaterial(color=color, linewidth=2.0))
-            self.vis[_ROOT]["traces"][name].set_object(line)
+            self.vis[_ROOT]["traces"][name].set_object(_trace(points, color, order, depth_write))
 
     def prepare(self, result: SimulationResult) -> None:
         """Camera, traces and first pose for ``result``."""
@@ -460,6 +466,25 @@ def _ghost_material():
         polygonOffsetFactor=8.0,
         polygonOffsetUnits=64.0,
     )
+
+
+def _trace(points: np.ndarray, color: int, order: int, depth_write: bool):
+    """A meshcat line strip through ``points`` [m], shape ``(3, N)``, drawn at ``order``.
+
+    Meshcat's objects carry no draw order; this one adds three.js's ``renderOrder``, which
+    sorts opaque objects before their depth. A trace that writes no depth never hides a
+    trace drawn after it.
+    """
+    import meshcat.geometry as mg
+
+    class Trace(mg.Line):
+        def lower(self) -> dict:
+            data = super().lower()
+            data["object"]["renderOrder"] = order
+            return data
+
+    material = mg.LineBasicMaterial(color=color, linewidth=2.0, depthWrite=depth_write)
+    return Trace(mg.PointsGeometry(points), material)
 
 
 _COLLADA = "{http://www.collada.org/2005/11/COLLADASchema}"

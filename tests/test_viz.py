@@ -201,6 +201,34 @@ def test_traces_follow_the_chosen_frame(robots, tmp_path):
     assert len(keys) == 11  # 2 s at speed 2: 1 s of playback at 10 frames per second
 
 
+def trace_points(message):
+    """The points [m] of a recorded trace, shape ``(N, 3)``, in the order three.js joins them."""
+    attribute = message["object"]["geometries"][0]["data"]["attributes"]["position"]
+    assert attribute["itemSize"] == 3 and attribute["type"] == "Float32Array"
+    return np.frombuffer(attribute["array"].data, dtype="<f4").reshape(-1, 3)
+
+
+def test_traces_are_whole_paths_drawn_actual_over_desired(ur5_page):
+    """Each trace is one line strip through every sampled pose in order; the actual one is drawn last."""
+    robot, result, path = ur5_page
+    objects = {m["path"]: m for m in scene_messages(path) if m["type"] == "set_object"}
+    traces = {name: objects[f"/meshcat/rise_arm/traces/{name}"] for name in ("desired", "actual")}
+    frame = robot.model.getFrameId(viz.end_effector_frame(robot))
+    data = robot.model.createData()
+    indices = viz._sample_indices(result.t, viz._TRACE_POINTS)
+    for name, configurations in (("desired", result.q_d), ("actual", result.q)):
+        assert traces[name]["object"]["object"]["type"] == "Line"  # a strip, not segments or a loop
+        expected = []
+        for q in configurations[indices]:
+            pin.forwardKinematics(robot.model, data, q)
+            expected.append(pin.updateFramePlacement(robot.model, data, frame).translation.copy())
+        np.testing.assert_allclose(trace_points(traces[name]), expected, atol=1e-5)
+    order = {name: trace["object"]["object"]["renderOrder"] for name, trace in traces.items()}
+    depth_write = {name: trace["object"]["materials"][0]["depthWrite"] for name, trace in traces.items()}
+    assert 0 < order["desired"] < order["actual"]
+    assert depth_write == {"desired": False, "actual": True}
+
+
 def test_disc_marker_is_drawn_and_turns(disc_page):
     """The disc's red rim marker is in the scene and animated with the disc."""
     _, _, path = disc_page
@@ -465,11 +493,12 @@ def screenshot(url, out, timeout=90.0):
     return np.asarray(Image.open(out).convert("RGB")).astype(int)
 
 
-def hidden_copy(path):
-    """A copy of a page whose robot, ghost and traces are hidden once loaded: the empty scene."""
-    copy = path.with_name(path.stem + "_empty.html")
+def hidden_copy(path, node=(), suffix="_empty"):
+    """A copy of a page whose ``rise_arm/node`` is hidden once loaded; by default the empty scene."""
+    copy = path.with_name(path.stem + suffix + ".html")
+    found = ", ".join(f'"{part}"' for part in ("meshcat", "rise_arm", *node))
     hide = (
-        '<script>riseArmReady.then(function () { viewer.scene_tree.find(["meshcat", "rise_arm"])'
+        f"<script>riseArmReady.then(function () {{ viewer.scene_tree.find([{found}])"
         ".object.visible = false; viewer.set_dirty(); });</script></body>"
     )
     copy.write_text(path.read_text(encoding="utf-8").replace("</body>", hide), encoding="utf-8")
@@ -511,6 +540,20 @@ def test_browser_shows_the_robot_large_and_moving(browser_shots, name):
     rows, columns = np.nonzero(robot)
     assert max((columns.max() - columns.min()) / 800, (rows.max() - rows.min()) / 600) > 0.35
     assert changed(early, late).mean() > 0.003
+
+
+@needs_chromium
+@pytest.mark.browser
+def test_browser_draws_coinciding_traces_in_one_colour(robots, tmp_path):
+    """Traces half a millimetre apart show as one unbroken blue strip, not orange and blue dashes."""
+    robot = robots("ur5")
+    path = viz.record_html(robot, synthetic_run(robot, lag=0.002), tmp_path / "close.html")
+    image = screenshot(f"{hidden_copy(path, ['desired'], '_no_ghost').as_uri()}#t=1", tmp_path / "close.png")
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    orange = ((r > g + 50) & (r > b + 100)).sum()
+    blue = ((b > r + 80) & (b > g + 30)).sum()
+    assert blue > 500  # the traces are on screen
+    assert orange < 0.02 * blue  # drawn over each other in a fixed order, the desired one never peeks out
 
 
 @needs_chromium
