@@ -19,9 +19,10 @@ __all__ = ["Plant", "SmoothDisturbance", "perturbed_model"]
 
 # Control steps of disturbance computed at once.
 _DISTURBANCE_BLOCK = 250
-# Largest λ h the Runge-Kutta steps take on friction's zero-crossing slope: stable to 2.78,
-# and within 3e-4 of the exact decay per step at 0.5.
-_STABLE_STEP = 0.5
+# Largest λ h the Runge-Kutta steps take on friction's zero-crossing slope (stable to 2.78): on
+# the paper's disc (λ ≈ 500 /s) two steps per millisecond (λh = 0.25) match eight to 1e-9 in
+# closed loop, one (λh = 0.5) does not.
+_STABLE_STEP = 0.3
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,7 @@ class Plant:
         friction: True friction of eq. (2); none when None.
         disturbance: ``τ_d`` with ``at(times)`` giving it at many times [N·m]; none when None.
         substeps: Runge-Kutta steps per control period; None chooses them from the stiffness
-            (see :meth:`stiffness`): enough that ``λ h <= 0.5``, at least one.
+            (see :meth:`stiffness`): enough that ``λ h <= 0.3``, at least one.
     """
 
     def __init__(

@@ -78,7 +78,7 @@ class PaperSetup:
         load_variation: Each run scales γ1 and γ4 (the pressed block's normal load) by a
             factor drawn uniformly within ±this fraction.
         disturbance_peak: Bound of τ_d [N·m].
-        substeps: Runge-Kutta steps per control period.
+        substeps: Runge-Kutta steps per control period; None picks them from the stiffness.
     """
 
     gains: RiseGains = field(default_factory=lambda: RiseGains(k_s=100.0, beta=115.0, alpha_1=40.0, alpha_2=30.0))
@@ -93,7 +93,7 @@ class PaperSetup:
     friction: Friction = field(default_factory=lambda: Friction([4.0], [40.0], [1.5], [18.0], [60.0], [10.0]))
     load_variation: float = 0.1
     disturbance_peak: float = 3.0
-    substeps: int = 2
+    substeps: int | None = None
 
     def __post_init__(self):
         if not (np.isfinite(self.duration) and self.duration > 0):
@@ -132,7 +132,7 @@ def run_disc(setup: PaperSetup, adaptive: bool, seed: int) -> SimulationResult:
     robot, regressor = _disc(setup.guess)
     friction = true_friction(setup, seed)
     disturbance = SmoothDisturbance.random([setup.disturbance_peak], np.random.default_rng([seed, 2]))
-    plant = Plant(robot, friction=friction, disturbance=disturbance, substeps=setup.substeps)
+    plant = Plant(robot, friction=friction, disturbance=disturbance, substeps=setup.substeps, dt=setup.dt)
     trajectory = setup.trajectory
     reference = DesiredRegressor(regressor, trajectory, setup.dt, with_regressor=adaptive)
     controller = RiseController(
