@@ -7,7 +7,6 @@ regressor call on panda). They hold the only implementation of the law they comp
 
 import math
 
-import numpy as np
 from numba import njit
 
 __all__ = ["rise_update", "friction_torque", "driven_torque", "rk4_stage", "rk4_combine"]
@@ -70,41 +69,37 @@ def _friction(x: float, g1: float, g2: float, g3: float, g4: float, g5: float, g
 
 
 @njit(cache=True)
-def friction_torque(v, g1, g2, g3, g4, g5, g6, out):
-    """Eq. (2) elementwise over ``v`` of shape ``(N, nv)`` into ``out``."""
+def friction_torque(v, G, out):
+    """Eq. (2) elementwise over ``v`` of shape ``(N, nv)`` into ``out``; ``G`` rows are γ1 ... γ6."""
     for k in range(v.shape[0]):
         for i in range(v.shape[1]):
-            out[k, i] = _friction(v[k, i], g1[i], g2[i], g3[i], g4[i], g5[i], g6[i])
+            out[k, i] = _friction(v[k, i], G[0, i], G[1, i], G[2, i], G[3, i], G[4, i], G[5, i])
 
 
+# The plant's kernels write into buffers it owns: a returned array costs more than the arithmetic.
 @njit(cache=True)
-def driven_torque(tau, v, g1, g2, g3, g4, g5, g6):
-    """``tau - f(v)``: the torque that accelerates the joints, for one state."""
-    out = np.empty_like(tau)
+def driven_torque(tau, v, G, out):
+    """``out = tau - f(v)``: the torque that accelerates the joints, for one state."""
     for i in range(tau.shape[0]):
-        out[i] = tau[i] - _friction(v[i], g1[i], g2[i], g3[i], g4[i], g5[i], g6[i])
-    return out
+        out[i] = tau[i] - _friction(v[i], G[0, i], G[1, i], G[2, i], G[3, i], G[4, i], G[5, i])
 
 
 @njit(cache=True)
-def rk4_stage(v, v_prev, a_prev, step, tau, g1, g2, g3, g4, g5, g6):
-    """Inputs of the next Runge-Kutta stage ``step`` after the last one.
+def rk4_stage(v, v_prev, a_prev, step, tau, G, dq, v_stage, driven):
+    """Inputs of the Runge-Kutta stage ``step`` after the last one, written into the last three.
 
-    Returns:
-        The tangent step ``step · v_prev`` to the stage's configuration, the stage's velocity
-        ``v + step · a_prev``, and its accelerating torque ``tau - f(v_stage)``.
+    ``dq = step · v_prev`` is the tangent step to the stage's configuration, ``v_stage =
+    v + step · a_prev`` its velocity and ``driven = tau - f(v_stage)`` its accelerating torque.
     """
-    n = v.shape[0]
-    dq, v_stage, driven = np.empty(n), np.empty(n), np.empty(n)
-    for i in range(n):
+    for i in range(v.shape[0]):
         dq[i] = step * v_prev[i]
         v_stage[i] = v[i] + step * a_prev[i]
-        driven[i] = tau[i] - _friction(v_stage[i], g1[i], g2[i], g3[i], g4[i], g5[i], g6[i])
-    return dq, v_stage, driven
+        driven[i] = tau[i] - _friction(v_stage[i], G[0, i], G[1, i], G[2, i], G[3, i], G[4, i], G[5, i])
 
 
 @njit(cache=True)
-def rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h):
-    """Runge-Kutta weights: the mean velocity (tangent step per h) and the new velocity."""
-    mean_velocity = (v + 2.0 * v2 + 2.0 * v3 + v4) / 6.0
-    return mean_velocity * h, v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+def rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h, dq, v_next):
+    """Runge-Kutta weights: the tangent step ``dq`` over ``h`` and the new velocity ``v_next``."""
+    for i in range(v.shape[0]):
+        dq[i] = h * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]) / 6.0
+        v_next[i] = v[i] + (h / 6.0) * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])

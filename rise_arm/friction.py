@@ -65,19 +65,22 @@ class Friction:
                 raise ConfigError(f"friction {name} must be non-negative; got {values}")
             values.setflags(write=False)
             object.__setattr__(self, name, values)
+        table = np.stack([self.gamma_1, self.gamma_2, self.gamma_3, self.gamma_4, self.gamma_5, self.gamma_6])
+        table.setflags(write=False)
+        object.__setattr__(self, "_table", table)
 
     def torque(self, v: np.ndarray) -> np.ndarray:
         """Friction torque of eq. (2) [N·m] at joint velocity ``v`` [rad/s], shape ``(..., nv)``."""
         v = np.asarray(v, dtype=float)
         flat = np.ascontiguousarray(v.reshape(-1, self.nv))
         out = np.empty_like(flat)
-        friction_torque(flat, *self.coefficients, out)
+        friction_torque(flat, self.table, out)
         return out.reshape(v.shape)
 
     @property
-    def coefficients(self) -> tuple:
-        """``(gamma_1, ..., gamma_6)``, each of shape ``(nv,)``."""
-        return (self.gamma_1, self.gamma_2, self.gamma_3, self.gamma_4, self.gamma_5, self.gamma_6)
+    def table(self) -> np.ndarray:
+        """``[gamma_1, ..., gamma_6]`` as rows, shape ``(6, nv)``, read-only."""
+        return self._table
 
     def linear_parameters(self) -> np.ndarray:
         """Return ``[gamma_1, gamma_4, gamma_6]`` per joint, joint-major, shape ``(3 nv,)``."""

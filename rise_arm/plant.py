@@ -123,7 +123,8 @@ class Plant:
             substeps = max(1, int(np.ceil(self.stiffness() * dt / _STABLE_STEP)))
         self.substeps = int(substeps)
         self._zero = np.zeros(robot.nv)
-        self._no_friction = (self._zero,) * 6
+        self._no_friction = np.zeros((6, robot.nv))
+        self._buffers = np.zeros((4, robot.nv))  # accelerating torque and stage velocities, reused
         self._disturbance_block = (0, 0.0, None)
 
     def stiffness(self) -> float:
@@ -171,15 +172,18 @@ class Plant:
         h = dt / self.substeps
         held = tau - self._disturbance_at_stages(t, dt)  # the torque less τ_d at each stage time
         integrate, model, data = self.robot.integrate, self.model, self.data
-        friction = self._no_friction if self.friction is None else self.friction.coefficients
+        G = self._no_friction if self.friction is None else self.friction.table
+        driven, v2, v3, v4 = self._buffers
         for i in range(self.substeps):
-            a1 = pin.aba(model, data, q, v, driven_torque(held[2 * i], v, *friction))
-            dq, v2, driven = rk4_stage(v, v, a1, 0.5 * h, held[2 * i + 1], *friction)
+            dq, v_next = np.empty(self.robot.nv), np.empty(self.robot.nv)
+            driven_torque(held[2 * i], v, G, driven)
+            a1 = pin.aba(model, data, q, v, driven)
+            rk4_stage(v, v, a1, 0.5 * h, held[2 * i + 1], G, dq, v2, driven)
             a2 = pin.aba(model, data, integrate(q, dq), v2, driven)
-            dq, v3, driven = rk4_stage(v, v2, a2, 0.5 * h, held[2 * i + 1], *friction)
+            rk4_stage(v, v2, a2, 0.5 * h, held[2 * i + 1], G, dq, v3, driven)
             a3 = pin.aba(model, data, integrate(q, dq), v3, driven)
-            dq, v4, driven = rk4_stage(v, v3, a3, h, held[2 * i + 2], *friction)
+            rk4_stage(v, v3, a3, h, held[2 * i + 2], G, dq, v4, driven)
             a4 = pin.aba(model, data, integrate(q, dq), v4, driven)
-            dq, v = rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h)
-            q = integrate(q, dq)
+            rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h, dq, v_next)
+            q, v = integrate(q, dq), v_next
         return q, v
