@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from expected import TRACK_JSON_KEYS
 
 from rise_arm.cli import main
 
@@ -23,18 +24,7 @@ def test_track_json_and_plots(capsys, tmp_path):
     code, out, err = run(capsys, "track", "--robot", "ur5", "--duration", "1", "--json", "--out", str(tmp_path))
     assert code == 0, err
     data = json.loads(out)
-    for key in (
-        "robot",
-        "nv",
-        "n_base_params",
-        "controller",
-        "rms_error",
-        "rms_error_final",
-        "rms_torque",
-        "max_abs_torque",
-        "effort_limit_exceeded",
-        "success",
-    ):
+    for key in TRACK_JSON_KEYS:
         assert key in data
     assert data["robot"] == "ur5" and data["controller"] == "rise-adaptive" and data["success"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["parameter_estimates.png", "torque.png", "tracking_error.png"]

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from expected import TRACK_JSON_KEYS
 
 from rise_arm import ConfigError
 from rise_arm.cli import main
@@ -76,19 +77,7 @@ def test_json_is_plain_data_with_runs_and_t_tests(report):
     data = json.loads(json.dumps(report.as_dict()))
     assert list(data["controllers"]) == list(CONTROLLERS)
     pd = data["controllers"]["pd"]
-    for key in (
-        "robot",
-        "nv",
-        "controller",
-        "rms_error",
-        "rms_error_final",
-        "rms_torque",
-        "max_abs_torque",
-        "effort_limit_exceeded",
-        "success",
-        "runs",
-        "metrics",
-    ):
+    for key in (*TRACK_JSON_KEYS, "runs", "metrics"):
         assert key in pd
     assert len(pd["runs"]) == 2 and pd["seed"] == [0, 1]
     assert np.isclose(pd["rms_error"][0], np.mean([r["rms_error"][0] for r in pd["runs"]]))

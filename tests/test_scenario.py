@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from expected import TRACK_JSON_KEYS
 
 from rise_arm import ConfigError, GainError, RobotError, TrajectoryError
 from rise_arm.control.gains import DEFAULT_BANDWIDTH, effective_inertias
@@ -55,18 +56,7 @@ def test_same_seed_same_run(scenarios, robot):
 def test_summary_has_the_track_json_keys(scenarios):
     """summarise() carries the keys rise-arm track --json promises, per joint where they are lists."""
     summary = summarise(scenarios("ur5").run("rise-adaptive"))
-    for key in (
-        "robot",
-        "nv",
-        "n_base_params",
-        "controller",
-        "rms_error",
-        "rms_error_final",
-        "rms_torque",
-        "max_abs_torque",
-        "effort_limit_exceeded",
-        "success",
-    ):
+    for key in TRACK_JSON_KEYS:
         assert key in summary
     assert summary["nv"] == 6 and len(summary["rms_error_final"]) == 6
     assert summary["n_base_params"] == scenarios("ur5").regressor.n_base
