@@ -7,9 +7,9 @@ regressor call on panda). They hold the only implementation of the law they comp
 
 import math
 
-from numba import njit
+from numba import njit, vectorize
 
-__all__ = ["rise_update", "friction_torque", "driven_torque", "rk4_stage", "rk4_combine"]
+__all__ = ["sgn", "rise_update", "friction_torque", "driven_torque", "rk4_stage", "rk4_combine"]
 
 
 @njit(cache=True)
@@ -19,6 +19,15 @@ def _sgn(x: float, dead_band: float) -> float:
     if x <= -dead_band:
         return -1.0
     return 0.0
+
+
+@vectorize(["float64(float64, float64)"], cache=True)
+def sgn(x, dead_band):
+    """The paper's signum with a dead band (section V), elementwise.
+
+    1 above ``dead_band``, -1 at or below ``-dead_band``, 0 between.
+    """
+    return _sgn(x, dead_band)
 
 
 @njit(cache=True)

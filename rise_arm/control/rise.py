@@ -15,18 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._arrays import as_vector, check_state, read_only
-from .._kernels import rise_update
+from .._kernels import rise_update, sgn
 from ..errors import GainError
 
 __all__ = ["RiseGains", "RiseController", "sgn"]
 
 #: Half-width of the paper's dead band of sgn(e_2) (section V) [rad/s].
 PAPER_DEAD_BAND = 0.0005
-
-
-def sgn(x: np.ndarray, dead_band: float) -> np.ndarray:
-    """The paper's signum with a dead band: 1 above ``dead_band``, -1 at or below ``-dead_band``."""
-    return np.where(x > dead_band, 1.0, np.where(x <= -dead_band, -1.0, 0.0))
 
 
 def _gain(value, name: str) -> np.ndarray:
