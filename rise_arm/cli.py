@@ -372,7 +372,10 @@ def _bench(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command's parser, with one sub-command per job."""
-    parser = _Parser(prog="rise-arm", description=__doc__.strip() + " RISE + adaptive tracking for URDF arms.")
+    parser = _Parser(
+        prog="rise-arm",
+        description="RISE feedback with adaptive feedforward (Patre et al., IEEE TCST 2008) for URDF arms.",
+    )
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     paper = commands.add_parser(

@@ -180,7 +180,7 @@ def _mimic_joints(urdf: Path) -> list[str]:
     return [joint.get("name", "?") for joint in root.iter("joint") if joint.find("mimic") is not None]
 
 
-def _build_from_urdf(urdf: Path, package_dirs: list[str]):
+def _build_from_urdf(urdf: Path, package_dirs: list[str], notices: list):
     if not urdf.is_file():
         raise RobotError(f"URDF file {urdf} does not exist")
     mimic = _mimic_joints(urdf)
@@ -197,7 +197,12 @@ def _build_from_urdf(urdf: Path, package_dirs: list[str]):
     try:
         visual = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=dirs)
         collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=dirs)
-    except (RuntimeError, ValueError):
+    except (RuntimeError, ValueError) as error:
+        # Dynamics need no meshes; only a viewer does, and it says so with this notice.
+        notices.append(
+            f"meshes not loaded ({str(error).splitlines()[0]}); pass --package-dir with the folder that "
+            "holds the package named in the package:// paths"
+        )
         visual = collision = None
     return model, visual, collision
 
@@ -234,11 +239,11 @@ def load_robot(
     shipped = shipped_robots()
     if text.endswith(".urdf") or Path(text).suffix or "/" in text:
         path = Path(text)
-        model, visual, collision = _build_from_urdf(path, package_dirs or [])
+        model, visual, collision = _build_from_urdf(path, package_dirs or [], notices)
         q0 = pin.neutral(model)
         label = name or path.stem
     elif text in shipped:
-        model, visual, collision = _build_from_urdf(shipped[text], package_dirs or [])
+        model, visual, collision = _build_from_urdf(shipped[text], package_dirs or [], notices)
         q0 = pin.neutral(model)
         label = name or text
     else:

@@ -178,8 +178,7 @@ def _check_result(robot: Robot, result: SimulationResult) -> None:
         array = getattr(result, name)
         if array.ndim != 2 or array.shape[1] != robot.nq or array.shape[0] != result.t.shape[0]:
             raise DimensionError(
-                f"result.{name} has shape {array.shape}; expected ({result.t.shape[0]}, {robot.nq}) "
-                f"for {robot.name}"
+                f"result.{name} has shape {array.shape}; expected ({result.t.shape[0]}, {robot.nq}) for {robot.name}"
             )
     if result.t.shape[0] == 0:
         raise DimensionError("result holds no samples")
@@ -283,9 +282,7 @@ class _Scene:
         size = high - low
         flat = size[2] < 0.5 * max(size[0], size[1])
         elevation = _ELEVATION_FLAT if flat else _ELEVATION
-        back = np.array(
-            [np.cos(elevation) * np.cos(_AZIMUTH), np.cos(elevation) * np.sin(_AZIMUTH), np.sin(elevation)]
-        )
+        back = np.array([np.cos(elevation) * np.cos(_AZIMUTH), np.cos(elevation) * np.sin(_AZIMUTH), np.sin(elevation)])
         right = np.cross([0.0, 0.0, 1.0], back)
         right /= np.linalg.norm(right)
         up = np.cross(back, right)
@@ -294,9 +291,7 @@ class _Scene:
         tan_h = tan_v * _ASPECT
         depth = relative @ back
         # Distance at which each point sits on the edge of the view, horizontally or vertically.
-        distance = np.max(
-            np.maximum(depth + np.abs(relative @ right) / tan_h, depth + np.abs(relative @ up) / tan_v)
-        )
+        distance = np.max(np.maximum(depth + np.abs(relative @ right) / tan_h, depth + np.abs(relative @ up) / tan_v))
         distance = max(distance, 0.1)
         offset = distance * back
         # Meshcat's orbit controls turn about the world origin: move the scene, not the target.
@@ -410,7 +405,8 @@ def _arm_geometry(robot: Robot) -> pin.GeometryModel:
     for geometry in (robot.visual_model, robot.collision_model):
         if geometry is not None and geometry.ngeoms:
             return geometry
-    raise RobotError(f"{robot.name} has no visual or collision geometry to draw")
+    reason = next((n for n in robot.notices if n.startswith("meshes not loaded")), "")
+    raise RobotError(f"{robot.name} has no visual or collision geometry to draw" + (f": {reason}" if reason else ""))
 
 
 def _ghost_geometry(robot: Robot) -> pin.GeometryModel:
@@ -708,9 +704,7 @@ var riseArmReady = (async function () {
 """
 
 
-def _recording_html(
-    robot: Robot, result: SimulationResult, fps: float, frame: str | None, speed: float
-) -> bytes:
+def _recording_html(robot: Robot, result: SimulationResult, fps: float, frame: str | None, speed: float) -> bytes:
     meshcat = _meshcat()
     from meshcat.servers.zmqserver import VIEWER_ROOT
 
@@ -726,9 +720,7 @@ def _recording_html(
         stream.write(message)
     scene_data = base64.b64encode(gzip.compress(stream.getvalue(), compresslevel=6, mtime=0)).decode("ascii")
     viewer_js = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")
-    title = (
-        f"{robot.name}: {result.meta.get('controller', 'tracking')} run, {result.t[-1] - result.t[0]:.3g} s"
-    )
+    title = f"{robot.name}: {result.meta.get('controller', 'tracking')} run, {result.t[-1] - result.t[0]:.3g} s"
     page = _PAGE.replace("@TITLE@", title).replace("@SCENE@", scene_data).replace("@MESHCAT@", viewer_js)
     return page.encode("utf-8")
 

@@ -173,3 +173,16 @@ def test_bad_armature():
         load_robot("ur5", armature=[0.1, 0.2])
     with pytest.raises(RobotError, match="armature"):
         load_robot("ur5", armature="big")
+
+
+def test_missing_meshes_are_a_notice_not_an_error(tmp_path):
+    """A URDF whose package:// meshes cannot be found loads for dynamics, with a notice naming --package-dir."""
+    body = (
+        '<link name="base"/><link name="l1"><inertial><mass value="1"/>'
+        '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>'
+        '<visual><geometry><mesh filename="package://nowhere/l1.stl"/></geometry></visual></link>'
+        + JOINT.format(name="j1", parent="base", child="l1", extra="")
+    )
+    robot = load_robot(str(write_urdf(tmp_path / "meshless.urdf", body)))
+    assert robot.visual_model is None and robot.nv == 1
+    assert any("--package-dir" in notice for notice in robot.notices)
