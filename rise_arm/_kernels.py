@@ -9,7 +9,16 @@ import math
 
 from numba import njit, vectorize
 
-__all__ = ["sgn", "rise_update", "friction_torque", "driven_torque", "rk4_stage", "rk4_combine"]
+__all__ = [
+    "sgn",
+    "friction_columns",
+    "desired_regressor",
+    "rise_update",
+    "friction_torque",
+    "driven_torque",
+    "rk4_stage",
+    "rk4_combine",
+]
 
 
 @njit(cache=True)
@@ -112,3 +121,67 @@ def rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h, dq, v_next):
     for i in range(v.shape[0]):
         dq[i] = h * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]) / 6.0
         v_next[i] = v[i] + (h / 6.0) * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+
+
+@njit(cache=True)
+def _tanh_derivatives(g: float, x: float, a: float, j: float):
+    """``tanh(g x)`` and its first two time derivatives along ``x(t)`` with ``ẋ = a``, ``ẍ = j``."""
+    value = math.tanh(g * x)
+    slope = g * (1.0 - value * value)
+    return value, slope * a, slope * j - 2.0 * g * value * slope * a * a
+
+
+@njit(cache=True)
+def _friction_column(kind: int, g2: float, g3: float, g5: float, x: float, a: float, j: float):
+    """Column ``kind`` of eq. (8)'s friction part (0: Stribeck, 1: Coulomb, 2: viscous) and its derivatives."""
+    if kind == 0:
+        fast = _tanh_derivatives(g2, x, a, j)
+        slow = _tanh_derivatives(g3, x, a, j)
+        return fast[0] - slow[0], fast[1] - slow[1], fast[2] - slow[2]
+    if kind == 1:
+        return _tanh_derivatives(g5, x, a, j)
+    return x, a, j
+
+
+@njit(cache=True)
+def friction_columns(v, a, j, G, out):
+    """Friction columns and their two time derivatives at ``(N, nv)`` states into ``out`` ``(3, N, nv, 3)``.
+
+    ``G`` rows are the guessed slopes γ̄2, γ̄3, γ̄5 per joint.
+    """
+    for k in range(v.shape[0]):
+        for i in range(v.shape[1]):
+            for kind in range(3):
+                column = _friction_column(kind, G[0, i], G[1, i], G[2, i], v[k, i], a[k, i], j[k, i])
+                for order in range(3):
+                    out[order, k, i, kind] = column[order]
+
+
+@njit(cache=True)
+def desired_regressor(window, stencil, d, G, exact_columns, n_inertial, out):
+    """``Y_d``, ``Ẏ_d``, ``Ÿ_d`` into ``out`` ``(3, nv, p)``, zeroed by the caller.
+
+    The inertial columns come from ``stencil @ window`` (value, first and second derivative
+    over five grid samples); the exact ones, armature and friction, from ``d`` = (δ, δ̇, δ̈, δ⃛, δ⁗)
+    at this instant. ``exact_columns`` index the layout ``[armature (nv) | friction (3 per joint)]``.
+    """
+    nv = d.shape[1]
+    for order in range(3):
+        for c in range(window.shape[1]):
+            total = 0.0
+            for w in range(5):
+                total += stencil[order, w] * window[w, c]
+            out[order, c // n_inertial, c % n_inertial] = total
+    for e in range(exact_columns.shape[0]):
+        x = exact_columns[e]
+        column = n_inertial + e
+        if x < nv:  # armature of joint x multiplies its acceleration
+            for order in range(3):
+                out[order, x, column] = d[order + 2, x]
+        else:
+            joint, kind = (x - nv) // 3, (x - nv) % 3
+            values = _friction_column(
+                kind, G[0, joint], G[1, joint], G[2, joint], d[1, joint], d[2, joint], d[3, joint]
+            )
+            for order in range(3):
+                out[order, joint, column] = values[order]

@@ -10,22 +10,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._arrays import as_vector
-from ._kernels import friction_torque
+from ._kernels import friction_columns, friction_torque
 from .errors import ConfigError
 
 __all__ = ["Friction", "FrictionGuess", "FRICTION_PARAMETER_NAMES"]
 
 #: Names of the friction parameters that enter the regressor linearly, per joint.
 FRICTION_PARAMETER_NAMES = ("gamma_1", "gamma_4", "gamma_6")
-
-
-def _tanh_derivatives(gain: np.ndarray, v: np.ndarray, a: np.ndarray, j: np.ndarray):
-    """Return ``tanh(gain v)`` and its first two time derivatives along ``v(t)``."""
-    value = np.tanh(gain * v)
-    slope = gain * (1.0 - value**2)
-    first = slope * a
-    second = slope * j - 2.0 * gain * value * slope * a**2
-    return value, first, second
 
 
 @dataclass(frozen=True)
@@ -115,12 +106,20 @@ class FrictionGuess:
                 first two time derivatives, shape ``(3, ..., nv, 3)``.
         """
         v = np.asarray(v, dtype=float)
-        zeros = np.zeros_like(v)
-        a = zeros if a is None else np.asarray(a, dtype=float)
-        j = zeros if j is None else np.asarray(j, dtype=float)
-        fast = _tanh_derivatives(np.asarray(self.gamma_2, dtype=float), v, a, j)
-        slow = _tanh_derivatives(np.asarray(self.gamma_3, dtype=float), v, a, j)
-        coulomb = _tanh_derivatives(np.asarray(self.gamma_5, dtype=float), v, a, j)
-        viscous = (v, a, j)
-        out = np.stack([np.stack([f - s, c, w], axis=-1) for f, s, c, w in zip(fast, slow, coulomb, viscous)])
+        shape = v.shape
+        flat = [
+            np.ascontiguousarray(np.zeros_like(v) if x is None else np.broadcast_to(x, shape), dtype=float).reshape(
+                -1, shape[-1]
+            )
+            for x in (v, a, j)
+        ]
+        out = np.empty((3, flat[0].shape[0], shape[-1], 3))
+        friction_columns(*flat, self.slopes(shape[-1]), out)
+        out = out.reshape((3, *shape, 3))
         return out[0] if order == 0 else out
+
+    def slopes(self, nv: int) -> np.ndarray:
+        """``[gamma_2, gamma_3, gamma_5]`` as rows for ``nv`` joints, shape ``(3, nv)``."""
+        return np.stack(
+            [np.broadcast_to(np.asarray(g, dtype=float), (nv,)) for g in (self.gamma_2, self.gamma_3, self.gamma_5)]
+        )

@@ -22,6 +22,7 @@ import pinocchio as pin
 import scipy.linalg
 
 from ._arrays import read_only
+from ._kernels import desired_regressor
 from .friction import FRICTION_PARAMETER_NAMES, Friction, FrictionGuess
 from .robot import Robot
 from .trajectory import Trajectory
@@ -202,15 +203,15 @@ class DesiredRegressor:
     grid each call costs one new evaluation of Pinocchio's regressor, two steps ahead: the
     inertial columns' derivatives are fourth-order central differences over a sliding
     window of five grid samples. The armature and friction columns and their derivatives
-    are exact, and computed with the trajectory a block of ``block`` steps at a time, which
-    is cheap and vectorised. A time off the grid, or a jump on it, rebuilds the window.
+    are exact. The trajectory is sampled a block of ``block`` steps at a time, which is cheap
+    and vectorised. A time off the grid, or a jump on it, rebuilds the window.
 
     Args:
         regressor: The robot's regressor.
         trajectory: Desired joint offsets around ``robot.q_home``.
         dt: Control period [s]; the spacing of the grid and of the differences.
         with_regressor: False gives only ``q_d``, ``v_d``, ``a_d`` (RISE alone needs no regressor).
-        block: Steps of trajectory and exact columns computed at once.
+        block: Steps of the trajectory sampled at once.
     """
 
     def __init__(
@@ -231,8 +232,9 @@ class DesiredRegressor:
         # Base columns are sorted: Pinocchio's inertial ones first, then armature and friction.
         self._n_inertial = int(np.sum(kinds == 0))
         self._inertial_columns = regressor.independent[: self._n_inertial]
-        self._exact_columns = regressor.independent[self._n_inertial :] - regressor.n_inertial
+        self._exact_columns = np.ascontiguousarray(regressor.independent[self._n_inertial :] - regressor.n_inertial)
         self._model, self._data = regressor._model, regressor._model.createData()
+        self._slopes = regressor.guess.slopes(self.robot.nv)
         # Ring buffer of the inertial columns at five grid steps; _STENCIL rotated to its layout.
         self._window = np.zeros((5, self.robot.nv * self._n_inertial))
         scaled = _STENCIL / [[1.0], [self.dt], [self.dt**2]]
@@ -251,7 +253,7 @@ class DesiredRegressor:
         if index is None or not 0 <= index < self.block:
             self._block = self._samples(step * self.dt + self.dt * np.arange(-_HALO, self.block + _HALO))
             self._block_start, index = step, 0
-        d, q, exact = self._block
+        d, q = self._block
         i = index + _HALO
         if not self.with_regressor:
             return Reference(q[i], d[i, 1], d[i, 2])
@@ -263,7 +265,7 @@ class DesiredRegressor:
                 self._inertial(q[i + k - 2], d[i + k - 2], self._window[k])
             self._slot = 4
         self._newest = step + 2
-        return self._reference(q[i], d[i], self._stencils[(self._slot + 1) % 5] @ self._window, exact[index])
+        return self._reference(q[i], d[i], self._window, self._stencils[(self._slot + 1) % 5])
 
     def _inertial(self, q: np.ndarray, d: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the inertial base columns of Y(q, v, a) into ``out``, shape ``(nv · n_inertial,)``."""
@@ -272,35 +274,19 @@ class DesiredRegressor:
         return out
 
     def _samples(self, times: np.ndarray):
-        """Trajectory, configurations and exact columns at ``times``; the columns without the halo."""
+        """Trajectory offsets with their derivatives, and configurations, at ``times``."""
         d = self.trajectory.sample(times)
-        q = self.robot.configurations(d[:, 0])
-        exact = self._exact_derivatives(d[_HALO:-_HALO]) if self.with_regressor else None
-        return d, q, exact
+        return d, self.robot.configurations(d[:, 0])
 
-    def _reference(self, q, d, inertial: np.ndarray, exact: np.ndarray) -> Reference:
-        nv = self.robot.nv
-        Y = np.empty((3, nv, self.regressor.n_base))
-        Y[:, :, : self._n_inertial] = inertial.reshape(3, nv, -1)
-        Y[:, :, self._n_inertial :] = exact
+    def _reference(self, q, d, window: np.ndarray, stencil: np.ndarray) -> Reference:
+        Y = np.zeros((3, self.robot.nv, self.regressor.n_base))
+        desired_regressor(window, stencil, d, self._slopes, self._exact_columns, self._n_inertial, Y)
         Y.setflags(write=False)
         return Reference(q, d[1], d[2], Y[0], Y[1], Y[2])
 
     def _off_grid(self, t: float) -> Reference:
-        d, q, exact = self._samples(t + self.dt * np.arange(-_HALO, 1 + _HALO))
+        d, q = self._samples(t + self.dt * np.arange(-_HALO, 1 + _HALO))
         if not self.with_regressor:
             return Reference(q[_HALO], d[_HALO, 1], d[_HALO, 2])
         window = np.stack([self._inertial(q[k], d[k], np.empty(self._window.shape[1])) for k in range(5)])
-        return self._reference(q[_HALO], d[_HALO], self._stencils[0] @ window, exact[0])
-
-    def _exact_derivatives(self, d: np.ndarray) -> np.ndarray:
-        """Armature and friction base columns and their two time derivatives, ``(N, 3, nv, n_exact)``."""
-        N, nv = d.shape[0], d.shape[2]
-        out = np.zeros((N, 3, nv, 4 * nv))
-        joints = np.arange(nv)
-        friction = self.regressor.guess.columns(d[:, 1], d[:, 2], d[:, 3], order=2)  # (3, N, nv, 3)
-        for k in range(3):
-            out[:, k, joints, joints] = d[:, k + 2]
-            for c in range(3):
-                out[:, k, joints, nv + 3 * joints + c] = friction[k][..., c]
-        return out[..., self._exact_columns]
+        return self._reference(q[_HALO], d[_HALO], window, self._stencils[0])
