@@ -134,6 +134,18 @@ def _add_robot_arguments(parser, required: bool = True) -> None:
     )
 
 
+def _add_run_arguments(parser, seed_help: str) -> None:
+    """``--duration``, ``--seed`` and ``--mismatch``, which override the experiment's [run] and [plant]."""
+    parser.add_argument("--duration", type=_number, default=None, help="simulated time [s] (default 20)")
+    parser.add_argument("--seed", type=_seed, default=None, help=seed_help)
+    parser.add_argument(
+        "--mismatch",
+        type=_number,
+        default=None,
+        help="inertial mismatch of the simulated arm, a fraction (default 0.2)",
+    )
+
+
 def _config_from_args(args) -> dict:
     """The experiment configuration: the TOML file, then the options given on the command line."""
     from .scenario import load_config
@@ -409,14 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_robot_arguments(track, required=False)
     track.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
     track.add_argument("--controller", choices=CONTROLLERS, default=None, help="default rise-adaptive")
-    track.add_argument("--duration", type=_number, default=None, help="simulated time [s] (default 20)")
-    track.add_argument("--seed", type=_seed, default=None, help="seed of the plant's draws (default 0)")
-    track.add_argument(
-        "--mismatch",
-        type=_number,
-        default=None,
-        help="inertial mismatch of the simulated arm, a fraction (default 0.2)",
-    )
+    _add_run_arguments(track, seed_help="seed of the plant's draws (default 0)")
     track.add_argument("--bandwidth", type=_number, default=None, help="gain rule's bandwidth [rad/s] (default 150)")
     track.add_argument("--k-s", dest="k_s", type=_numbers, default=None, help="k_s, one value or one per joint")
     track.add_argument("--beta", type=_numbers, default=None, help="β, one value or one per joint")
@@ -490,14 +495,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"controllers to run (default all: {','.join(CONTROLLERS)})",
     )
     compare.add_argument("--runs", type=_positive_int, default=3, help="runs (seeds) per controller (default 3)")
-    compare.add_argument("--duration", type=_number, default=None, help="simulated time [s] (default 20)")
-    compare.add_argument("--seed", type=_seed, default=None, help="seed of the first run (default 0)")
-    compare.add_argument(
-        "--mismatch",
-        type=_number,
-        default=None,
-        help="inertial mismatch of the simulated arm, a fraction (default 0.2)",
-    )
+    _add_run_arguments(compare, seed_help="seed of the first run (default 0)")
     compare.add_argument("--jobs", type=_positive_int, default=None, help="worker processes (default: all cores)")
     compare.add_argument("--out", default=None, help="folder for the plots (default: no plots)")
     compare.add_argument("--json", action="store_true", default=None, help="print one JSON object")

@@ -301,7 +301,10 @@ class Scenario:
 
     def true_base_parameters(self, seed: int | None = None) -> np.ndarray:
         """Base parameters of the simulated arm of run ``seed``, to compare θ̂ with."""
-        return self.regressor.base_parameters(self.regressor.full_parameters(self.true_model(seed), self.friction))
+        return self._base_parameters_of(self.true_model(seed))
+
+    def _base_parameters_of(self, model: pin.Model) -> np.ndarray:
+        return self.regressor.base_parameters(self.regressor.full_parameters(model, self.friction))
 
     def controller(self, kind: str | None = None):
         """A fresh controller of ``kind`` (the scenario's by default) for this arm and trajectory.
@@ -317,17 +320,17 @@ class Scenario:
         kind = kind or self.kind
         seed = self.seed if seed is None else seed
         controller = self.controller(kind)
+        plant = self.plant(seed)
         meta = dict(
             robot=self.robot.name,
             controller=kind,
             seed=seed,
             joint_names=self.robot.joint_names,
             parameter_names=self.regressor.base_names,
-            theta_true=self.true_base_parameters(seed),
+            theta_true=self._base_parameters_of(plant.model),
             effort_limit=self.robot.effort_limit,
         )
         encoder = Encoder(self.robot, self.dt, self.counts_per_rev)
-        plant = self.plant(seed)
         return simulate(
             plant,
             controller,

@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import friction_with_guessed_slopes
 
 from rise_arm import ConfigError, DimensionError, Friction, GainError, Reference, RobotError
 from rise_arm.control import (
@@ -38,29 +39,16 @@ def mass_matrix(model, data, q):
     return np.triu(M) + np.triu(M, 1).T
 
 
-def guessed_friction(regressor, rng):
-    """Random linear friction coefficients with the regressor's guessed slopes, for which its columns are exact."""
-    nv, g = regressor.robot.nv, regressor.guess
-    return Friction(
-        rng.uniform(0.5, 3.0, nv),
-        g.gamma_2,
-        g.gamma_3,
-        rng.uniform(0.5, 3.0, nv),
-        g.gamma_5,
-        rng.uniform(0.5, 3.0, nv),
-        nv=nv,
-    )
-
-
 def slotine_li_cases(regressors, robot, seed):
     """The regressor of ``robot``, its Slotine–Li regressor, true parameters and five random states.
 
     Returns ``(regressor, Y, friction, θ, θ_b, states)``: a friction for which the columns are exact
-    (:func:`guessed_friction`), the full and base parameters of the model with it, and states ``(q, v, w, a)``.
+    (:func:`helpers.friction_with_guessed_slopes`), the full and base parameters of the model with it,
+    and states ``(q, v, w, a)``.
     """
     regressor = regressors(robot)
     rng = np.random.default_rng(seed)
-    friction = guessed_friction(regressor, rng)
+    friction = friction_with_guessed_slopes(regressor.robot.nv, regressor.guess, rng)
     theta_full = regressor.full_parameters(regressor.robot.model, friction)
     states = [random_state(regressor.robot, rng) for _ in range(5)]
     return regressor, SlotineLiRegressor(regressor), friction, theta_full, regressor.base_parameters(theta_full), states
@@ -117,7 +105,7 @@ def test_slotine_li_regressor_at_v_r_equal_v_is_the_rnea_regressor(regressors, r
 def test_inertia_columns_times_base_parameters_is_crba(robots, regressors, robot):
     """Σ_j θ_b,j ∂M/∂θ_b,j = M(q) with the armature, as crba gives it."""
     r, regressor = robots(robot), regressors(robot)
-    friction = guessed_friction(regressor, np.random.default_rng(4))
+    friction = friction_with_guessed_slopes(regressor.robot.nv, regressor.guess, np.random.default_rng(4))
     theta_b = regressor.base_parameters(regressor.full_parameters(r.model, friction))
     q = random_state(r, np.random.default_rng(5))[0]
     M = mass_matrix(r.model, r.model.createData(), q)

@@ -8,8 +8,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from analytic import disc_desired_regressor
+from helpers import friction_with_guessed_slopes
 
-from rise_arm import DesiredRegressor, Friction, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
+from rise_arm import DesiredRegressor, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
 from rise_arm.experiments.paper import PaperSetup
 
 #: The paper's disc and a spread of example-robot-data arms (nq ≠ nv: kinova; armature: talos_arm).
@@ -28,19 +29,6 @@ def random_states(robot, rng, count):
     for _ in range(count):
         q = robot.integrate(pin.neutral(robot.model), rng.uniform(-np.pi, np.pi, robot.nv))
         yield q, rng.uniform(-3.0, 3.0, robot.nv), rng.uniform(-6.0, 6.0, robot.nv)
-
-
-def friction_with_guessed_slopes(nv, guess, rng):
-    """Random γ1, γ4, γ6 per joint and γ2, γ3, γ5 equal to the regressor's guesses (columns then exact)."""
-    return Friction(
-        rng.uniform(0.5, 5.0, nv),
-        guess.gamma_2,
-        guess.gamma_3,
-        rng.uniform(0.5, 5.0, nv),
-        guess.gamma_5,
-        rng.uniform(0.5, 5.0, nv),
-        nv=nv,
-    )
 
 
 # --- the disc of section V -----------------------------------------------------------------------------
