@@ -13,7 +13,7 @@ import sys
 
 from rise_arm import load_robot
 from rise_arm.errors import RiseArmError
-from rise_arm.experiments.paper import PaperSetup, run_disc
+from rise_arm.experiment.paper import PaperSetup, run_disc
 from rise_arm.viz import add_view_arguments, check_view_args, view_from_args
 
 

@@ -10,7 +10,7 @@ trajectory (28) on the disc of ``robots/disc`` (values in ``robots/README.md``).
 import argparse
 
 from rise_arm.control import PAPER_DEAD_BAND, RiseGains
-from rise_arm.experiments.paper import PaperSetup, format_report, run_paper
+from rise_arm.experiment.paper import PaperSetup, format_report, run_paper
 from rise_arm.plots import paper_figures, save_figures
 
 K_S, BETA, ALPHA_1, ALPHA_2 = 100.0, 115.0, 40.0, 30.0  # eq. (29): [N·m·s/rad], [N·m/s], [1/s], [1/s]

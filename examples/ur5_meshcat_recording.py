@@ -13,7 +13,7 @@ import argparse
 import sys
 
 from rise_arm.errors import RiseArmError
-from rise_arm.scenario import Scenario
+from rise_arm.experiment.scenario import Scenario
 from rise_arm.viz import add_view_arguments, check_view_args, view_from_args
 
 BANDWIDTH = 40.0  # velocity-loop bandwidth K/m of the model-derived gains [rad/s]

@@ -1,6 +1,8 @@
 """RISE feedback with adaptive feedforward (Patre et al., IEEE TCST 2008) for any URDF arm."""
 
-from .control import RiseController, RiseGains
+from importlib import metadata as _metadata
+
+from .control import Controller, RiseController, RiseGains
 from .errors import (
     ConfigError,
     DimensionError,
@@ -10,20 +12,28 @@ from .errors import (
     RobotError,
     SimulationError,
     TrajectoryError,
+    ViewerError,
 )
-from .friction import Friction, FrictionGuess
-from .plant import Plant, SmoothDisturbance, perturbed_model
-from .regressor import DesiredRegressor, Reference, Regressor
-from .robot import Robot, known_robots, load_robot
-from .scenario import Scenario, load_config, summarise
-from .sensors import Encoder
-from .simulate import SimulationResult, simulate
-from .trajectory import SoftStartSinusoid, Trajectory, Waypoints
+from .experiment.config import load_config
+from .experiment.metrics import summarise
+from .experiment.scenario import Scenario
+from .model.desired import DesiredRegressor, Reference
+from .model.friction import Friction, FrictionGuess
+from .model.regressor import Regressor
+from .model.robot import Robot, known_robots, load_robot
+from .model.trajectory import SoftStartSinusoid, Trajectory, Waypoints
+from .sim.plant import Plant, SmoothDisturbance, perturbed_model
+from .sim.sensors import Encoder
+from .sim.simulate import SimulationResult, simulate
 
-__version__ = "0.1.0"
+try:
+    __version__ = _metadata.version("rise_arm")
+except _metadata.PackageNotFoundError:  # a source tree that was not installed
+    __version__ = "0+unknown"
 
 __all__ = [
     "ConfigError",
+    "Controller",
     "DesiredRegressor",
     "DimensionError",
     "Encoder",
@@ -46,6 +56,7 @@ __all__ = [
     "SoftStartSinusoid",
     "Trajectory",
     "TrajectoryError",
+    "ViewerError",
     "Waypoints",
     "known_robots",
     "load_config",

@@ -1,31 +1,71 @@
-"""Validation of array arguments shared by the modules."""
+"""Validation of array arguments, shared by every layer: one check for each kind of value."""
 
 import numpy as np
 
-from .errors import DimensionError
+from .errors import DimensionError, GainError
+
+__all__ = ["as_vector", "check_state", "positive_gain", "read_only", "show"]
 
 
-def as_vector(value, n: int, name: str, *, positive: bool = False) -> np.ndarray:
+def as_vector(
+    value,
+    n: int,
+    name: str,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    error: type[Exception] = DimensionError,
+) -> np.ndarray:
     """Return ``value`` as a finite float vector of length ``n``, broadcasting a scalar.
 
     Args:
         value: Scalar or sequence of length ``n``.
         n: Expected length.
-        name: Name used in error messages.
+        name: Name used in error messages (a configuration key, an argument).
         positive: Require every entry to be strictly positive.
+        nonnegative: Require every entry to be zero or more.
+        error: The exception raised; :class:`DimensionError` for arguments, ``ConfigError``
+            for configuration keys.
 
     Raises:
-        DimensionError: Wrong length, or a NaN or infinite entry.
+        DimensionError: (or ``error``) Not numbers, wrong length, NaN or infinite entries, or
+            a sign the caller excludes.
+    """
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{name} = {value!r}; expected a number or a list of {n} numbers") from None
+    if array.ndim == 0 or array.shape == (1,):
+        array = np.full(n, float(array.ravel()[0]))
+    if array.shape != (n,):
+        raise error(f"{name} has {array.size} entries; expected 1 or {n}")
+    if not np.all(np.isfinite(array)):
+        raise error(f"{name} = {value!r} holds NaN or infinite values")
+    if positive and np.any(array <= 0.0):
+        raise error(f"{name} = {value!r}; expected positive values")
+    if nonnegative and np.any(array < 0.0):
+        raise error(f"{name} = {value!r}; expected non-negative values")
+    return array
+
+
+def positive_gain(value, name: str, unit: str = "per-joint") -> np.ndarray:
+    """Return a gain as a read-only float array, a scalar or a vector as given, once checked.
+
+    Args:
+        value: Scalar or vector.
+        name: Gain name used in error messages.
+        unit: What one entry is for (``per-joint``, ``per-parameter``), for error messages.
+
+    Raises:
+        DimensionError: More than one dimension, or empty.
+        GainError: An entry that is not positive and finite.
     """
     array = np.array(value, dtype=float)
-    if array.ndim == 0:
-        array = np.full(n, float(array))
-    if array.shape != (n,):
-        raise DimensionError(f"{name} has shape {array.shape}; expected a scalar or ({n},)")
-    if not np.all(np.isfinite(array)):
-        raise DimensionError(f"{name} has NaN or infinite entries: {array}")
-    if positive and np.any(array <= 0.0):
-        raise DimensionError(f"{name} must be positive; got {array}")
+    if array.ndim > 1 or array.size == 0:
+        raise DimensionError(f"{name} has shape {array.shape}; expected a scalar or a {unit} vector")
+    if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
+        raise GainError(f"{name} must be positive and finite; got {array}", value=array)
+    array.setflags(write=False)
     return array
 
 
@@ -48,3 +88,8 @@ def read_only(array: np.ndarray) -> np.ndarray:
     view = array.view()
     view.setflags(write=False)
     return view
+
+
+def show(x) -> str:
+    """A gain for ``__repr__``: a scalar plainly, a vector with four significant digits."""
+    return np.array2string(np.asarray(x), precision=4, threshold=12) if np.ndim(x) else f"{float(x):.6g}"

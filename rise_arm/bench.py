@@ -32,7 +32,7 @@ _ROBOT_SETTINGS = {
 
 
 def _scenario(name: str, duration: float):
-    from .scenario import Scenario
+    from .experiment.scenario import Scenario
 
     robot = {"name": name} | _ROBOT_SETTINGS.get(name, {})
     return Scenario.from_config({"robot": robot, "run": {"duration": duration}})

@@ -2,7 +2,9 @@
 
 Every error a user can cause derives from :class:`RiseArmError`, so that the command
 line can turn it into one clear line. Errors that callers may want to catch as
-built-ins also inherit them.
+built-ins also inherit them. Besides its one-line message an error carries what it is
+about, where that applies: the ``joint`` (name), the time ``t`` [s], the offending
+``value`` and the ``limit`` it broke.
 """
 
 __all__ = [
@@ -13,12 +15,24 @@ __all__ = [
     "RobotError",
     "TrajectoryError",
     "SimulationError",
+    "ViewerError",
     "OutputError",
 ]
 
 
 class RiseArmError(Exception):
-    """Base class of every error raised by rise_arm."""
+    """Base class of every error raised by rise_arm.
+
+    Attributes:
+        joint: Name of the joint the error is about, or None.
+        t: Time the error is about [s], or None.
+        value: The offending value, or None.
+        limit: The limit it broke, or None.
+    """
+
+    def __init__(self, message: str, *, joint: str | None = None, t: float | None = None, value=None, limit=None):
+        super().__init__(message)
+        self.joint, self.t, self.value, self.limit = joint, t, value, limit
 
 
 class DimensionError(RiseArmError, ValueError):
@@ -30,7 +44,7 @@ class GainError(RiseArmError, ValueError):
 
 
 class ConfigError(RiseArmError, ValueError):
-    """An experiment configuration or command-line option is invalid."""
+    """A key or value of an experiment configuration (or the option that sets it) is invalid."""
 
 
 class RobotError(RiseArmError, ValueError):
@@ -42,7 +56,11 @@ class TrajectoryError(RiseArmError, ValueError):
 
 
 class SimulationError(RiseArmError, RuntimeError):
-    """A simulation cannot be run."""
+    """A simulation diverged or cannot be run."""
+
+
+class ViewerError(RiseArmError, RuntimeError):
+    """The Meshcat viewer cannot be started, reached or driven."""
 
 
 class OutputError(RiseArmError, OSError):

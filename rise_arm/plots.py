@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .errors import OutputError
-from .simulate import SimulationResult
+from .sim.simulate import SimulationResult
 
 __all__ = [
     "track_figures",
@@ -140,7 +140,7 @@ def save_figures(figures: dict[str, Figure], out_dir: str | Path) -> list[Path]:
 
 
 def paper_figures(report) -> dict[str, Figure]:
-    """Figures matching Figs. 2-9 of the paper from a :class:`~rise_arm.experiments.paper.PaperReport`."""
+    """Figures matching Figs. 2-9 of the paper from a :class:`~rise_arm.experiment.paper.PaperReport`."""
     rise, adaptive = report.examples["rise"], report.examples["rise_adaptive"]
     deg = 180.0 / np.pi
     figures = {}
@@ -248,13 +248,13 @@ def plot_compare_metrics(report, title: str = "") -> Figure:
     """Bars of each figure of merit of a comparison, mean over runs with ±1 standard deviation.
 
     Args:
-        report: A :class:`~rise_arm.experiments.compare.CompareReport`.
+        report: A :class:`~rise_arm.experiment.compare.CompareReport`.
         title: Figure title; the robot and run count by default.
 
     Errors share a log axis (they span decades between controllers); torques are linear.
     Diverged runs are left out and counted under the bar.
     """
-    from .experiments.compare import METRICS
+    from .experiment.compare import METRICS
 
     names = list(report.controllers)
     colors = {name: f"C{i}" for i, name in enumerate(names)}

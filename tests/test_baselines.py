@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 from helpers import friction_with_guessed_slopes
 
-from rise_arm import ConfigError, DimensionError, Friction, GainError, Reference, RobotError
+from rise_arm import ConfigError, DimensionError, Friction, GainError, Reference, RobotError, Scenario, summarise
 from rise_arm.control import (
     ComputedTorqueController,
     ComputedTorqueGains,
@@ -20,9 +20,8 @@ from rise_arm.control import (
     inertia_columns,
     noise_drift,
 )
-from rise_arm.control.registry import GAIN_TABLES, known_controllers
 from rise_arm.control.slotine_li import DRIFT_SHARE
-from rise_arm.scenario import CONTROLLERS, Scenario, summarise
+from rise_arm.experiment.controllers import CONTROLLERS, GAIN_TABLES
 
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova"]
 BASELINES = ["pd", "computed-torque", "slotine-li"]
@@ -287,7 +286,7 @@ def scenarios():
 
 def test_every_controller_name_has_a_builder():
     """The scenario's CONTROLLERS and the registry list the same names, baselines first."""
-    assert CONTROLLERS == known_controllers() == ("pd", "computed-torque", "slotine-li", "rise", "rise-adaptive")
+    assert CONTROLLERS == ("pd", "computed-torque", "slotine-li", "rise", "rise-adaptive")
     assert set(GAIN_TABLES) == set(BASELINES)
 
 
@@ -316,7 +315,7 @@ def test_default_adaptation_gain_meets_its_rule():
 
 def test_default_adaptation_is_capped_by_the_noise_drift(scenarios):
     """On the disc the noise-drift limit binds: the default Γ adds exactly DRIFT_SHARE · K_D of damping over a run."""
-    from rise_arm.control.registry import _trajectory_regressor, _velocity_noise
+    from rise_arm.experiment.controllers import _trajectory_regressor, _velocity_noise
 
     scenario = scenarios("disc")
     gains = scenario.controller("slotine-li").gains

@@ -8,9 +8,9 @@ from expected import TRACK_JSON_KEYS
 
 from rise_arm import ConfigError
 from rise_arm.cli import main
-from rise_arm.experiments.compare import METRICS, REFERENCE, format_report, resolve_controllers, run_compare
+from rise_arm.experiment.compare import METRICS, REFERENCE, format_report, resolve_controllers, run_compare
+from rise_arm.experiment.controllers import CONTROLLERS
 from rise_arm.plots import compare_figures, save_figures
-from rise_arm.scenario import CONTROLLERS
 
 DISC = {"robot": {"name": "disc"}, "run": {"duration": 2.0}}
 
@@ -34,7 +34,7 @@ def test_every_controller_runs_every_seed(report):
     for kind in CONTROLLERS:
         assert [r["seed"] for r in report.runs[kind]] == [0, 1]
         assert all(r["controller"] == kind and r["success"] for r in report.runs[kind])
-        assert report.examples[kind].meta["seed"] == 0
+        assert report.examples[kind].seed == 0
         assert report.diverged(kind) == 0 and report.violations(kind) == 0
 
 
@@ -44,7 +44,7 @@ def test_controllers_meet_the_same_arm_and_trajectory(report):
     for kind in CONTROLLERS[1:]:
         other = report.examples[kind]
         np.testing.assert_array_equal(other.q_d, first.q_d)
-        np.testing.assert_array_equal(other.meta["theta_true"], first.meta["theta_true"])
+        np.testing.assert_array_equal(other.theta_true, first.theta_true)
 
 
 def test_table_has_each_metric_as_mean_and_spread(report):

@@ -16,7 +16,7 @@ from rise_arm import (
     simulate,
 )
 from rise_arm.control import PAPER_DEAD_BAND, sgn
-from rise_arm.experiments.paper import PaperSetup
+from rise_arm.experiment.paper import PaperSetup
 
 GAINS = dict(k_s=[20.0, 35.0], beta=[4.0, 7.0], alpha_1=[2.0, 3.5], alpha_2=[1.5, 4.0])
 

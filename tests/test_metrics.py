@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from rise_arm.experiments.paper import PAPER_TABLES
-from rise_arm.metrics import rms, t_test
+from rise_arm.experiment.metrics import rms, t_test
+from rise_arm.experiment.paper import PAPER_TABLES
 
 
 def samples_with(mean, variance, n, rng):

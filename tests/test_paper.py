@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from rise_arm import ConfigError, RiseGains
-from rise_arm.experiments.paper import (
+from rise_arm.experiment.metrics import t_test
+from rise_arm.experiment.paper import (
     EXPERIMENTS,
     PAPER_TABLES,
     PaperSetup,
@@ -12,7 +13,6 @@ from rise_arm.experiments.paper import (
     run_paper,
     true_friction,
 )
-from rise_arm.metrics import t_test
 
 
 @pytest.fixture(scope="module")
@@ -44,7 +44,7 @@ def test_report_rms_figures_come_from_the_example_logs(reduced):
     """The first seed's logs are kept, and its RMS error [deg] and torque [N·m] are the listed ones."""
     for name in EXPERIMENTS:
         log = reduced.examples[name]
-        assert log.meta["seed"] == 0 and log.meta["controller"] == name
+        assert log.seed == 0 and log.controller == name
         rms_error = np.rad2deg(np.sqrt(np.mean(log.e_1[:, 0] ** 2)))
         assert reduced.rms_error_deg[name][0] == pytest.approx(rms_error, rel=1e-12)
         assert reduced.rms_torque[name][0] == pytest.approx(np.sqrt(np.mean(log.tau[:, 0] ** 2)), rel=1e-12)

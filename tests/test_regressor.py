@@ -11,7 +11,7 @@ from analytic import disc_desired_regressor
 from helpers import friction_with_guessed_slopes
 
 from rise_arm import DesiredRegressor, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
-from rise_arm.experiments.paper import PaperSetup
+from rise_arm.experiment.paper import PaperSetup
 
 #: The paper's disc and a spread of example-robot-data arms (nq ≠ nv: kinova; armature: talos_arm).
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]

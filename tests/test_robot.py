@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from rise_arm import RobotError, load_robot
-from rise_arm.robot import ROTOR_INERTIA_PER_EFFORT, shipped_robots
+from rise_arm.model.robot import ROTOR_INERTIA_PER_EFFORT, shipped_robots
 
 LINK = (
     '<link name="{name}"><inertial><mass value="1"/>'

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from expected import TRACK_JSON_KEYS
 
-from rise_arm import ConfigError, GainError, RobotError, TrajectoryError
-from rise_arm.control.gains import DEFAULT_BANDWIDTH, effective_inertias
-from rise_arm.scenario import CONTROLLERS, Scenario, summarise
+from rise_arm import ConfigError, GainError, RobotError, Scenario, TrajectoryError, summarise
+from rise_arm.control.rise_gains import DEFAULT_BANDWIDTH, effective_inertias
+from rise_arm.experiment.controllers import CONTROLLERS
 
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
 #: A short run that starts 5 mrad off the trajectory, so that convergence shows in 3 s.

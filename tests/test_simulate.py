@@ -18,8 +18,8 @@ from rise_arm import (
     perturbed_model,
     simulate,
 )
-from rise_arm.experiments.paper import PaperSetup, run_disc
-from rise_arm.sensors import PAPER_COUNTS_PER_REV
+from rise_arm.experiment.paper import PaperSetup, run_disc
+from rise_arm.sim.sensors import PAPER_COUNTS_PER_REV
 
 RESOLUTION = 2.0 * np.pi / PAPER_COUNTS_PER_REV
 FIELDS = ("t", "q", "v", "q_d", "v_d", "e_1", "tau", "mu", "feedforward", "theta_hat")
@@ -53,7 +53,7 @@ def test_same_seed_gives_bit_identical_runs(adaptive):
     for name in FIELDS:
         a, b = getattr(first, name), getattr(second, name)
         assert (a is None and b is None) or np.array_equal(a, b), name
-    np.testing.assert_array_equal(first.meta["theta_true"], second.meta["theta_true"])
+    np.testing.assert_array_equal(first.theta_true, second.theta_true)
     assert first.success and first.message == "completed"
 
 
@@ -62,15 +62,13 @@ def test_different_seeds_give_different_runs():
     setup = PaperSetup(duration=1.0)
     first, second = run_disc(setup, True, seed=3), run_disc(setup, True, seed=4)
     assert not np.array_equal(first.tau, second.tau)
-    assert not np.array_equal(first.meta["theta_true"], second.meta["theta_true"])
+    assert not np.array_equal(first.theta_true, second.theta_true)
 
 
 def test_both_experiments_see_the_same_draws():
     """For one seed, experiments 1 and 2 share the true parameters (the same friction load)."""
     setup = PaperSetup(duration=0.1)
-    np.testing.assert_array_equal(
-        run_disc(setup, False, seed=7).meta["theta_true"], run_disc(setup, True, seed=7).meta["theta_true"]
-    )
+    np.testing.assert_array_equal(run_disc(setup, False, seed=7).theta_true, run_disc(setup, True, seed=7).theta_true)
 
 
 def test_result_layout():

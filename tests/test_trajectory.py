@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from rise_arm import DimensionError, SoftStartSinusoid, TrajectoryError, Waypoints
-from rise_arm.experiments.paper import PaperSetup
-from rise_arm.trajectory import check_limits
+from rise_arm.experiment.paper import PaperSetup
+from rise_arm.model.trajectory import check_limits
 
 
 def richardson_derivative(f, t, h):

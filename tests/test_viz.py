@@ -60,7 +60,7 @@ def synthetic_run(robot, duration=10.0, dt=1e-3, lag=0.3, amplitude=0.5):
     zeros = np.zeros((t.size, robot.nv))
     return SimulationResult(
         t=t, q=q, v=zeros, q_d=q_d, v_d=zeros, e_1=q_d - q, tau=zeros, mu=None, feedforward=None,
-        theta_hat=None, success=True, message="completed", dt=dt, meta={"controller": "synthetic"},
+        theta_hat=None, success=True, message="completed", dt=dt, controller="synthetic",
     )  # fmt: skip
 
 

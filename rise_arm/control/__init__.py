@@ -1,5 +1,6 @@
 """Controllers: the RISE + adaptive core of the paper, and the baselines it is compared with."""
 
+from .base import Controller
 from .computed_torque import ComputedTorqueController, ComputedTorqueGains, default_computed_torque_gains
 from .pd import PDController, PDGains, default_pd_gains
 from .rise import PAPER_DEAD_BAND, RiseController, RiseGains, sgn
@@ -14,6 +15,7 @@ from .slotine_li import (
 )
 
 __all__ = [
+    "Controller",
     "RiseController",
     "RiseGains",
     "sgn",

@@ -11,8 +11,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from .._arrays import as_vector, check_state, read_only
-from ._validate import positive_gain, show
+from .._arrays import as_vector, check_state, positive_gain, read_only, show
 
 __all__ = ["StiffnessDamping", "TrackingController"]
 
@@ -82,6 +81,10 @@ class TrackingController:
         v = check_state(v, self.nv, "v")
         ref = self.reference(t)
         return self._torque(t, q, v, ref, self.robot.difference(q, ref.q_d))
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """Nothing to log beyond the torque."""
+        return {}
 
     def _torque(self, t: float, q: np.ndarray, v: np.ndarray, ref, e_1: np.ndarray) -> np.ndarray:
         """The law: torque τ [N·m] from checked ``q`` [rad], ``v`` [rad/s], ``ref = reference(t)`` and ``e_1`` [rad]."""

@@ -28,8 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ..friction import Friction
-from ..robot import Robot
+from ..model.friction import Friction
+from ..model.robot import Robot
 from ._tracking import StiffnessDamping, TrackingController
 from .rise import RiseGains
 

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._arrays import as_vector
-from ..robot import Robot
+from ..model.robot import Robot
 from ._tracking import StiffnessDamping, TrackingController
 from .rise import RiseGains
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._arrays import as_vector, check_state, read_only
+from .._arrays import as_vector, check_state, positive_gain, read_only
 from .._kernels import rise_update, sgn
 from ..errors import GainError
 
@@ -22,16 +22,6 @@ __all__ = ["RiseGains", "RiseController", "sgn"]
 
 #: Half-width of the paper's dead band of sgn(e_2) (section V) [rad/s].
 PAPER_DEAD_BAND = 0.0005
-
-
-def _gain(value, name: str) -> np.ndarray:
-    array = np.array(value, dtype=float)
-    if array.ndim > 1:
-        raise GainError(f"{name} has shape {array.shape}; expected a scalar or a per-joint vector")
-    if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
-        raise GainError(f"{name} must be positive and finite; got {array}")
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True)
@@ -57,7 +47,7 @@ class RiseGains:
 
     def __post_init__(self):
         for name in ("k_s", "beta", "alpha_1", "alpha_2"):
-            object.__setattr__(self, name, _gain(getattr(self, name), name))
+            object.__setattr__(self, name, positive_gain(getattr(self, name), name))
         if np.any(self.alpha_1 <= 0.5):
             raise GainError(f"alpha_1 = {self.alpha_1} breaks condition (24): every entry must exceed 1/2")
         if np.any(self.alpha_2 <= 1.0):
@@ -193,6 +183,12 @@ class RiseController:
             return mu.copy()
         self._last.update(theta_hat=theta_hat, feedforward=feedforward)
         return feedforward + mu  # eq. (11)
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """μ of the last call, and with adaptation θ̂ and ``Y_d θ̂``, for the log."""
+        if not self.adaptive:
+            return {"mu": self.mu}
+        return {"mu": self.mu, "feedforward": self.feedforward, "theta_hat": self.theta_hat}
 
     def _get(self, key: str) -> np.ndarray | None:
         value = self._last.get(key)

@@ -43,13 +43,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .._arrays import as_vector, check_state, read_only
+from .._arrays import as_vector, check_state, positive_gain, read_only, show
 from ..errors import DimensionError, GainError, RobotError
-from ..regressor import Regressor
+from ..model.regressor import Regressor
 from ._tracking import TrackingController
-from ._validate import positive_gain, show
-from .gains import DEFAULT_ADAPTATION
 from .rise import RiseGains
+from .rise_gains import DEFAULT_ADAPTATION
 
 __all__ = [
     "SlotineLiRegressor",
@@ -187,7 +186,7 @@ def default_slotine_li_adaptation(Y: np.ndarray, feedback_gain: np.ndarray, rate
 
     Through :math:`\dot{\hat\theta} = \Gamma Y^T s` the feedforward moves as :math:`Y\dot{\hat\theta} =
     Y\Gamma Y^T s`: an integral feedback on s of gain :math:`G = Y\Gamma Y^T`. The rule, like
-    :func:`rise_arm.control.gains.default_adaptation_gains` for RISE,
+    :func:`rise_arm.control.rise_gains.default_adaptation_gains` for RISE,
 
     - gives every parameter the same share, :math:`\Gamma_{jj} \propto 1/\lVert Y_j\rVert^2` (RMS norm
       along the trajectory), since a uniform Γ adapts parameters of very different scales at
@@ -313,9 +312,6 @@ class SlotineLiController(TrackingController):
     theta_hat_0: np.ndarray | None = field(default=None, repr=False)
     _state: dict = field(default_factory=dict, init=False, repr=False)
 
-    #: Tells :func:`rise_arm.simulate` to log θ̂ and the feedforward.
-    adaptive = True
-
     def __post_init__(self):
         self.robot = self.regressor.robot
         self.n_params = self.regressor.n_base
@@ -324,10 +320,6 @@ class SlotineLiController(TrackingController):
         self.theta_hat_0 = read_only(check_state(theta, self.n_params, "theta_hat_0").copy())
         self._Y = SlotineLiRegressor(self.regressor)
         self.reset()
-
-    def reset(self) -> None:
-        """Forget the history: the next call is t = 0 and θ̂ restarts from θ̂(0)."""
-        super().reset()
 
     def _torque(self, t, q, v, ref, e_1):
         g = self.gains
@@ -343,6 +335,10 @@ class SlotineLiController(TrackingController):
         feedforward = Y @ theta_hat
         self._state = dict(t=t, rate=rate, theta_hat=theta_hat, e_1=e_1, s=s, feedforward=feedforward)
         return feedforward + g.K_D * s
+
+    def signals(self) -> dict[str, np.ndarray]:
+        """θ̂ and the model term ``Y θ̂`` of the last call, for the log."""
+        return {"feedforward": self.feedforward, "theta_hat": self.theta_hat}
 
     @property
     def s(self) -> np.ndarray | None:

@@ -11,8 +11,8 @@ from math import comb
 
 import numpy as np
 
-from ._arrays import as_vector
-from .errors import TrajectoryError
+from .._arrays import as_vector
+from ..errors import TrajectoryError
 
 __all__ = ["Trajectory", "SoftStartSinusoid", "Waypoints", "check_limits"]
 

@@ -9,9 +9,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._arrays import as_vector
-from ._kernels import friction_columns, friction_torque
-from .errors import ConfigError
+from .._arrays import as_vector
+from .._kernels import friction_columns, friction_torque
 
 __all__ = ["Friction", "FrictionGuess", "FRICTION_PARAMETER_NAMES"]
 
@@ -51,14 +50,29 @@ class Friction:
         n = self.nv or int(np.size(self.gamma_1))
         object.__setattr__(self, "nv", n)
         for name in ("gamma_1", "gamma_2", "gamma_3", "gamma_4", "gamma_5", "gamma_6"):
-            values = as_vector(getattr(self, name), n, f"friction {name}")
-            if np.any(values < 0.0):
-                raise ConfigError(f"friction {name} must be non-negative; got {values}")
+            values = as_vector(getattr(self, name), n, f"friction {name}", nonnegative=True)
             values.setflags(write=False)
             object.__setattr__(self, name, values)
         table = np.stack([self.gamma_1, self.gamma_2, self.gamma_3, self.gamma_4, self.gamma_5, self.gamma_6])
         table.setflags(write=False)
         object.__setattr__(self, "_table", table)
+
+    @classmethod
+    def nominal(cls, model) -> "Friction":
+        """The friction a URDF states: ``<dynamics friction>`` as Coulomb, ``damping`` as viscous.
+
+        Args:
+            model: A ``pin.Model`` whose ``friction`` [N·m] and ``damping`` [N·m·s/rad] hold the URDF's.
+        """
+        nv = model.nv
+        return cls(
+            np.zeros(nv),
+            np.full(nv, 50.0),
+            np.ones(nv),
+            np.array(model.friction),
+            np.full(nv, 50.0),
+            np.array(model.damping),
+        )
 
     def torque(self, v: np.ndarray) -> np.ndarray:
         """Friction torque of eq. (2) [N·m] at joint velocity ``v`` [rad/s], shape ``(..., nv)``."""

@@ -10,10 +10,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ._kernels import driven_torque, rk4_combine, rk4_stage
-from .errors import ConfigError
-from .friction import Friction
-from .robot import Robot
+from .._kernels import driven_torque, rk4_combine, rk4_stage
+from ..errors import ConfigError
+from ..model.friction import Friction
+from ..model.robot import Robot
 
 __all__ = ["Plant", "SmoothDisturbance", "perturbed_model"]
 

@@ -2,14 +2,18 @@
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ._arrays import read_only
-from .errors import ConfigError
+from .._arrays import read_only
+from ..errors import ConfigError
+from ..model.trajectory import Trajectory
 from .plant import Plant
 from .sensors import Encoder
-from .trajectory import Trajectory
+
+if TYPE_CHECKING:  # the protocol only: sim and control are peers
+    from ..control.base import Controller
 
 __all__ = ["SimulationResult", "simulate", "DIVERGENCE_VELOCITY"]
 
@@ -31,12 +35,19 @@ class SimulationResult:
         e_1: True tracking error ``q_d ⊖ q`` (eq. 4), shape ``(N, nv)`` [rad].
         tau: Applied torque, held over each period, shape ``(N, nv)`` [N·m].
         mu: RISE feedback μ (eq. 12), shape ``(N, nv)`` [N·m]; None for other controllers.
-        feedforward: ``Y_d θ̂``, shape ``(N, nv)`` [N·m]; None without adaptation.
+        feedforward: The model term (``Y_d θ̂`` for RISE + adaptation), shape ``(N, nv)`` [N·m];
+            None for a controller without one.
         theta_hat: Parameter estimates, shape ``(N, p)``; None without adaptation.
         success: False if the run diverged and stopped early.
         message: Why it stopped, or "completed".
         dt: Control period [s].
-        meta: Names and figures describing the run (robot, controller, joints, ...).
+        robot: Name of the robot.
+        controller: Name of the controller.
+        seed: Seed of the simulated arm's draws, or None.
+        joint_names: Names of the ``nv`` joints.
+        effort_limit: Effort limit per joint, shape ``(nv,)`` [N·m]; inf where there is none.
+        parameter_names: Names of the ``p`` estimated parameters.
+        theta_true: The simulated arm's parameters in the estimate's basis, shape ``(p,)``, or None.
     """
 
     t: np.ndarray
@@ -52,50 +63,65 @@ class SimulationResult:
     success: bool
     message: str
     dt: float
-    meta: dict = field(default_factory=dict)
+    robot: str = ""
+    controller: str = ""
+    seed: int | None = None
+    joint_names: tuple[str, ...] = ()
+    effort_limit: np.ndarray | None = None
+    parameter_names: tuple[str, ...] = ()
+    theta_true: np.ndarray | None = field(default=None, repr=False)
 
 
 def simulate(
     plant: Plant,
-    controller: Callable,
+    controller: "Controller",
     trajectory: Trajectory,
+    *,
     duration: float,
     dt: float = 1e-3,
     encoder: Encoder | None = None,
-    meta: dict | None = None,
-    progress: Callable[[int], None] | None = None,
     initial_offset: np.ndarray | None = None,
+    progress: Callable[[int], None] | None = None,
+    controller_name: str | None = None,
+    seed: int | None = None,
+    parameter_names: tuple[str, ...] = (),
+    theta_true: np.ndarray | None = None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` along ``trajectory`` for ``duration`` seconds.
 
     The arm starts at rest at the desired trajectory's start, moved by ``initial_offset``
-    when given. At each sample the encoder
-    measures the true state, the controller returns a torque, and the plant integrates
-    under that torque until the next sample (zero-order hold).
+    when given. At each sample the encoder measures the true state, the controller returns
+    a torque, and the plant integrates under that torque until the next sample (zero-order
+    hold). What the controller's :meth:`~rise_arm.control.base.Controller.signals` returns
+    is logged beside the states.
 
     Args:
-        plant: The true arm.
-        controller: ``tau = controller(t, q, v)``; a ``reset()`` method is called first.
+        plant: The true arm: ``robot`` and ``step(t, q, v, tau, dt) -> (q, v)``.
+        controller: ``tau = controller(t, q, v)``, reset first.
         trajectory: Desired offsets around ``plant.robot.q_home``.
         duration: Simulated time [s].
         dt: Control period [s].
         encoder: Sensing; exact states when None.
-        meta: Extra descriptions stored with the result.
-        progress: Called with the number of steps done, now and then.
         initial_offset: Initial position error ``q_d(0) ⊖ q(0)``, shape ``(nv,)`` [rad].
+        progress: Called with the number of steps done, now and then.
+        controller_name: The controller's name in the result; its class name by default.
+        seed: The seed of the plant's draws, recorded in the result.
+        parameter_names: Names of the estimated parameters, recorded in the result.
+        theta_true: The simulated arm's parameters, recorded in the result.
 
     Returns:
         The logged run. A divergence ends it early with ``success`` False.
+
+    Raises:
+        ConfigError: ``duration`` or ``dt`` is not a positive time.
     """
     if not (np.isfinite(duration) and duration > 0.0):
-        raise ConfigError(f"duration = {duration}; expected a positive number of seconds")
+        raise ConfigError(f"duration = {duration}; expected a positive number of seconds", value=duration)
     if not (np.isfinite(dt) and 0.0 < dt <= duration):
-        raise ConfigError(f"dt = {dt}; expected a positive period no longer than the duration")
+        raise ConfigError(f"dt = {dt}; expected a positive period no longer than the duration", value=dt)
     robot = plant.robot
     steps = int(round(duration / dt)) + 1
     t = np.arange(steps) * dt
-    adaptive = getattr(controller, "adaptive", False)
-    has_mu = hasattr(controller, "mu")
     log = {
         "q": np.empty((steps, robot.nq)),
         "v": np.empty((steps, robot.nv)),
@@ -104,13 +130,8 @@ def simulate(
         "e_1": np.empty((steps, robot.nv)),
         "tau": np.empty((steps, robot.nv)),
     }
-    if has_mu:
-        log["mu"] = np.empty((steps, robot.nv))
-    if adaptive:
-        log["feedforward"] = np.empty((steps, robot.nv))
-        log["theta_hat"] = np.empty((steps, controller.n_params))
-    if hasattr(controller, "reset"):
-        controller.reset()
+    signals = {}
+    controller.reset()
     if encoder is not None:
         encoder.reset()
 
@@ -128,11 +149,10 @@ def simulate(
         tau = controller(t[k], q_m, v_m)
         log["q"][k], log["v"][k], log["q_d"][k], log["tau"][k] = q, v, q_d, tau
         log["e_1"][k] = robot.difference(q, q_d)
-        if has_mu:
-            log["mu"][k] = controller.mu
-        if adaptive:
-            log["feedforward"][k] = controller.feedforward
-            log["theta_hat"][k] = controller.theta_hat
+        if k == 0:  # what the controller logs, and its shapes, are known after its first call
+            signals = {name: np.empty((steps, np.size(value))) for name, value in controller.signals().items()}
+        for name, value in controller.signals().items():
+            signals[name][k] = value
         if k + 1 == steps:
             break
         q, v = plant.step(t[k], q, v, tau, dt)
@@ -147,7 +167,7 @@ def simulate(
             break
         if progress is not None and (k + 1) % 1000 == 0:
             progress(1000)
-    arrays = {key: read_only(value[:last]) for key, value in log.items()}
+    arrays = {key: read_only(value[:last]) for key, value in (log | signals).items()}
     return SimulationResult(
         t=read_only(t[:last]),
         q=arrays["q"],
@@ -162,5 +182,11 @@ def simulate(
         success=success,
         message=message,
         dt=dt,
-        meta=dict(meta or {}),
+        robot=robot.name,
+        controller=controller_name or type(controller).__name__,
+        seed=seed,
+        joint_names=tuple(robot.joint_names),
+        effort_limit=read_only(np.array(robot.effort_limit, dtype=float)),
+        parameter_names=tuple(parameter_names),
+        theta_true=None if theta_true is None else read_only(np.array(theta_true, dtype=float)),
     )

@@ -5,8 +5,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .errors import ConfigError
-from .robot import Robot
+from ..errors import ConfigError
+from ..model.robot import Robot
 
 __all__ = ["Encoder", "PAPER_COUNTS_PER_REV"]
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ._arrays import check_state
-from .errors import RobotError
+from .._arrays import check_state
+from ..errors import RobotError
 
 __all__ = ["Robot", "load_robot", "shipped_robots", "known_robots", "DEFAULT_LOCK_PATTERNS"]
 

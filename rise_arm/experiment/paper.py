@@ -8,22 +8,22 @@ References:
     Patre et al., IEEE TCST 2008, section V, eqs. (26)-(29), Tables I and II.
 """
 
-import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .._parallel import fan_out
 from ..control import RiseController, RiseGains
-from ..errors import ConfigError
-from ..friction import Friction, FrictionGuess
-from ..metrics import TTest, rms, t_test
-from ..plant import Plant, SmoothDisturbance
-from ..regressor import DesiredRegressor, Regressor
-from ..robot import load_robot
-from ..sensors import PAPER_COUNTS_PER_REV, Encoder
-from ..simulate import SimulationResult, simulate
-from ..trajectory import SoftStartSinusoid
+from ..errors import ConfigError, SimulationError
+from ..model.desired import DesiredRegressor
+from ..model.friction import Friction, FrictionGuess
+from ..model.regressor import Regressor
+from ..model.robot import load_robot
+from ..model.trajectory import SoftStartSinusoid
+from ..sim.plant import Plant, SmoothDisturbance
+from ..sim.sensors import PAPER_COUNTS_PER_REV, Encoder
+from ..sim.simulate import SimulationResult, simulate
+from .metrics import TTest, rms, t_test
 
 __all__ = ["PaperSetup", "PaperReport", "run_paper", "run_disc", "PAPER_TABLES", "EXPERIMENTS"]
 
@@ -144,15 +144,18 @@ def run_disc(setup: PaperSetup, adaptive: bool, seed: int) -> SimulationResult:
         n_params=regressor.n_base,
     )
     theta = regressor.base_parameters(regressor.full_parameters(plant.model, friction))
-    meta = dict(
-        robot="disc",
-        controller=EXPERIMENTS[adaptive],
+    return simulate(
+        plant,
+        controller,
+        trajectory,
+        duration=setup.duration,
+        dt=setup.dt,
+        encoder=Encoder(robot, setup.dt, setup.counts_per_rev),
+        controller_name=EXPERIMENTS[adaptive],
         seed=seed,
-        theta_true=theta,
         parameter_names=regressor.base_names,
+        theta_true=theta,
     )
-    encoder = Encoder(robot, setup.dt, setup.counts_per_rev)
-    return simulate(plant, controller, trajectory, setup.duration, setup.dt, encoder, meta=meta)
 
 
 def _summary(setup: PaperSetup, adaptive: bool, seed: int, keep: bool):
@@ -235,21 +238,16 @@ def run_paper(
         raise ConfigError(f"seed = {seed}; expected a whole number >= 0")
     seeds = tuple(range(seed, seed + int(runs)))
     tasks = [(setup, adaptive, s, s == seed) for s in seeds for adaptive in (False, True)]
-    jobs = jobs or os.cpu_count() or 1
-    outcomes = []
-    if jobs == 1:
-        for task in tasks:
-            outcomes.append(_summary(*task))
-            progress and progress()
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(_summary, *task) for task in tasks]
-            for future in futures:
-                outcomes.append(future.result())
-                progress and progress()
+    outcomes = fan_out(
+        _summary,
+        tasks,
+        jobs=jobs,
+        progress=progress,
+        label=lambda task: f"experiment {EXPERIMENTS[task[1]]} seed {task[2]}",
+    )
     for adaptive, s, success, message, _, _ in outcomes:
         if not success:
-            raise ConfigError(f"experiment {EXPERIMENTS[adaptive]} with seed {s} {message}; check the gains")
+            raise SimulationError(f"experiment {EXPERIMENTS[adaptive]} seed {s} {message}; check the gains")
     errors = {name: [] for name in EXPERIMENTS}
     torques = {name: [] for name in EXPERIMENTS}
     examples = {}

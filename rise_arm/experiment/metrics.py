@@ -1,11 +1,13 @@
-"""Figures of merit of a run and the paper's equal-variance t-test (Tables I and II)."""
+"""Figures of merit of a run, and the paper's equal-variance t-test (Tables I and II)."""
 
 from dataclasses import asdict, dataclass
 
 import numpy as np
 import scipy.stats
 
-__all__ = ["rms", "TTest", "t_test"]
+from ..sim.simulate import SimulationResult
+
+__all__ = ["FINAL_WINDOW", "TTest", "rms", "summarise", "t_test"]
 
 
 def rms(x: np.ndarray, axis=0) -> np.ndarray:
@@ -85,3 +87,35 @@ def t_test(sample_1, sample_2, alpha: float = 0.05) -> TTest:
         t_critical_two_tail=float(scipy.stats.t.ppf(1.0 - alpha / 2.0, df)),
         alpha=alpha,
     )
+
+
+#: Share of a run, at its end, over which the final RMS error is taken.
+FINAL_WINDOW = 0.25
+
+
+def summarise(result: SimulationResult) -> dict:
+    """Per-joint figures of a run, as ``rise-arm track --json`` prints them."""
+    N = len(result.t)
+    final = result.e_1[int((1.0 - FINAL_WINDOW) * N) :]
+    first = result.e_1[: max(1, int(FINAL_WINDOW * N))]
+    effort = np.full(result.tau.shape[1], np.inf) if result.effort_limit is None else result.effort_limit
+    peak = np.max(np.abs(result.tau), axis=0)
+    exceeded = bool(np.any(peak > effort))
+    return {
+        "robot": result.robot,
+        "controller": result.controller,
+        "seed": result.seed,
+        "nv": int(result.tau.shape[1]),
+        "n_base_params": None if result.theta_hat is None else int(result.theta_hat.shape[1]),
+        "joint_names": list(result.joint_names),
+        "duration": float(result.t[-1]),
+        "rms_error": rms(result.e_1).tolist(),
+        "rms_error_first": rms(first).tolist(),
+        "rms_error_final": rms(final).tolist(),
+        "rms_torque": rms(result.tau).tolist(),
+        "max_abs_torque": peak.tolist(),
+        "effort_limit": [None if not np.isfinite(e) else float(e) for e in effort],
+        "effort_limit_exceeded": exceeded,
+        "success": bool(result.success and not exceeded),
+        "message": result.message if not exceeded else "effort limit exceeded",
+    }

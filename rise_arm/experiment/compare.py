@@ -11,16 +11,15 @@ References:
 """
 
 import json
-import os
-from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..control.registry import check_gain_tables, config_for
+from .._parallel import fan_out
 from ..errors import ConfigError
-from ..metrics import TTest, t_test
-from ..scenario import CONTROLLERS, FINAL_WINDOW, Scenario, summarise
+from .controllers import CONTROLLERS, check_gain_tables, config_for
+from .metrics import FINAL_WINDOW, TTest, summarise, t_test
+from .scenario import Scenario
 
 __all__ = ["CompareReport", "METRICS", "REFERENCE", "run_compare", "format_report", "resolve_controllers"]
 
@@ -55,7 +54,7 @@ def resolve_controllers(names=None) -> tuple[str, ...]:
 
 
 def run_metrics(summary: dict) -> dict[str, float]:
-    """The figures of :data:`METRICS` from one :func:`~rise_arm.scenario.summarise` dictionary.
+    """The figures of :data:`METRICS` from one :func:`~rise_arm.experiment.scenario.summarise` dictionary.
 
     Errors and torques are Euclidean norms over the joints of the per-joint RMS values (the
     RMS of ``‖e_1(t)‖``); the peak torque is the largest ratio of a joint's peak to its
@@ -82,7 +81,7 @@ class CompareReport:
         mismatch: Inertial mismatch of the simulated arm (a fraction).
         controllers: Controllers compared, in order.
         seeds: Seeds of the runs.
-        runs: Per controller, the :func:`~rise_arm.scenario.summarise` dictionary of each seed.
+        runs: Per controller, the :func:`~rise_arm.experiment.scenario.summarise` dictionary of each seed.
         t_tests: Per controller other than :data:`REFERENCE`, the t-test of its RMS error
             (sample 1) against RISE + adaptation's (sample 2); empty when either is missing
             or has fewer than two completed runs.
@@ -202,9 +201,9 @@ def run_compare(
     """Run each controller ``runs`` times on the scenario of ``config``.
 
     Args:
-        config: Scenario configuration (see :data:`rise_arm.scenario.DEFAULTS`); gain tables of
+        config: Scenario configuration (see :data:`rise_arm.experiment.scenario.DEFAULTS`); gain tables of
             the baselines (``[controller.pd]`` ...) are allowed for the controllers compared.
-        controllers: Names from :data:`rise_arm.scenario.CONTROLLERS`; all by default.
+        controllers: Names from :data:`rise_arm.experiment.scenario.CONTROLLERS`; all by default.
         runs: Runs per controller.
         seed: Seed of the first run; run ``i`` uses ``seed + i``. ``run.seed`` by default.
         jobs: Worker processes; all cores by default, 1 runs in this process.
@@ -225,24 +224,7 @@ def run_compare(
     first = scenario.seed if seed is None else int(seed)
     seeds = tuple(range(first, first + int(runs)))
     tasks = [(config, kind, s, s == first) for s in seeds for kind in kinds]
-    jobs = min(jobs or os.cpu_count() or 1, len(tasks))
-    outcomes = []
-    if jobs == 1:
-        for task in tasks:
-            outcomes.append(_run(*task))
-            progress and progress()
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            pending = {pool.submit(_run, *task) for task in tasks}
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_EXCEPTION)
-                for future in done:
-                    if future.exception() is not None:
-                        for other in pending:
-                            other.cancel()
-                        raise future.exception()
-                    outcomes.append(future.result())
-                    progress and progress()
+    outcomes = fan_out(_run, tasks, jobs=jobs, progress=progress, label=lambda task: f"{task[1]} seed {task[2]}")
     by_run = {(kind, s): (summary, result) for kind, s, summary, result in outcomes}
     summaries = {kind: [by_run[kind, s][0] for s in seeds] for kind in kinds}
     examples = {kind: by_run[kind, first][1] for kind in kinds}

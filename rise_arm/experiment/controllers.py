@@ -1,4 +1,4 @@
-"""The controllers a :class:`~rise_arm.scenario.Scenario` builds by name, and their gain tables.
+"""The controllers a :class:`~rise_arm.experiment.scenario.Scenario` builds by name, and their gain tables.
 
 RISE's gains are the keys of ``[controller]``; each baseline's live in a table of its own,
 named as the controller::
@@ -21,14 +21,16 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..control.computed_torque import ComputedTorqueController, default_computed_torque_gains
+from ..control.pd import PDController, default_pd_gains
+from ..control.rise import RiseController
+from ..control.slotine_li import SlotineLiController, default_slotine_li_gains, inertia_columns
 from ..errors import ConfigError
-from ..regressor import DesiredRegressor
-from .computed_torque import ComputedTorqueController, default_computed_torque_gains
-from .pd import PDController, default_pd_gains
-from .rise import RiseController
-from .slotine_li import SlotineLiController, default_slotine_li_gains, inertia_columns
+from ..model.desired import DesiredRegressor
+from ..model.friction import Friction
+from .config import config_vector
 
-__all__ = ["GAIN_TABLES", "build_controller", "check_gain_tables", "config_for", "known_controllers"]
+__all__ = ["CONTROLLERS", "GAIN_TABLES", "build_controller", "check_gain_tables", "config_for"]
 
 #: The gain table of each baseline in ``[controller]``, with its keys.
 GAIN_TABLES = {
@@ -40,21 +42,6 @@ GAIN_TABLES = {
 # Instants of the desired trajectory sampled for the default adaptation gain, and of those for ∂M/∂θ.
 _SAMPLES = 400
 _INERTIA_SAMPLES = 40
-
-
-def _vector(value, n: int, key: str) -> np.ndarray:
-    """A positive gain given as a number or ``n`` numbers; ConfigError naming ``key`` otherwise."""
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{key} = {value!r}; expected a number or a list of {n} numbers") from None
-    if array.ndim == 0:
-        array = np.full(n, float(array))
-    if array.shape != (n,):
-        raise ConfigError(f"{key} has {array.size} entries; expected 1 or {n}")
-    if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
-        raise ConfigError(f"{key} = {value!r}; expected positive finite values")
-    return array
 
 
 def _reference(scenario, with_regressor: bool = False) -> DesiredRegressor:
@@ -76,7 +63,7 @@ def _rise(scenario, table: dict, adaptive: bool) -> RiseController:
 
 
 def _overrides(table: dict, keys, n: int, kind: str) -> dict:
-    return {k: _vector(table[k], n, f"controller.{kind}.{k}") for k in keys if k in table}
+    return {k: config_vector(table[k], n, f"controller.{kind}.{k}", positive=True) for k in keys if k in table}
 
 
 def _pd(scenario, table: dict) -> PDController:
@@ -87,15 +74,14 @@ def _pd(scenario, table: dict) -> PDController:
 
 
 def _computed_torque(scenario, table: dict) -> ComputedTorqueController:
-    from ..scenario import nominal_friction  # the friction θ̂(0) = "nominal" holds, the same knowledge
-
     nv = scenario.robot.nv
     gains = default_computed_torque_gains(scenario.gains, nv)
     gains = replace(gains, **_overrides(table, ("Kp", "Kd"), nv, "computed-torque"))
     friction = table.get("friction", "nominal")
     if friction not in ("nominal", "none"):
         raise ConfigError(f"controller.computed-torque.friction = {friction!r}; expected 'nominal' or 'none'")
-    friction = nominal_friction(scenario.robot) if friction == "nominal" else None
+    # The friction θ̂(0) = "nominal" holds: the same knowledge as the adaptive controller's.
+    friction = Friction.nominal(scenario.robot.model) if friction == "nominal" else None
     return ComputedTorqueController(gains, _reference(scenario), scenario.robot, friction)
 
 
@@ -127,9 +113,9 @@ def _slotine_li(scenario, table: dict) -> SlotineLiController:
     if "Gamma" in table:
         if rate is not None:
             raise ConfigError("controller.slotine-li.adaptation sizes the default Gamma; give it or Gamma, not both")
-        given["Gamma"] = _vector(table["Gamma"], p, "controller.slotine-li.Gamma")
+        given["Gamma"] = config_vector(table["Gamma"], p, "controller.slotine-li.Gamma", positive=True)
     elif rate is not None:
-        rate = float(_vector(rate, 1, "controller.slotine-li.adaptation")[0])
+        rate = float(config_vector(rate, 1, "controller.slotine-li.adaptation", positive=True)[0])
     Y, inertia = _trajectory_regressor(scenario)
     gains = default_slotine_li_gains(
         scenario.gains,
@@ -155,9 +141,8 @@ _BUILDERS = {
 }
 
 
-def known_controllers() -> tuple[str, ...]:
-    """Names of the controllers :func:`build_controller` knows, baselines first."""
-    return tuple(_BUILDERS)
+#: The controllers an experiment can run, baselines first, then RISE alone and RISE + adaptation.
+CONTROLLERS = tuple(_BUILDERS)
 
 
 def check_gain_tables(section: dict, kinds) -> None:
@@ -198,15 +183,15 @@ def build_controller(scenario, kind: str):
     """A fresh controller ``kind`` for the scenario's arm and trajectory.
 
     Args:
-        scenario: The :class:`~rise_arm.scenario.Scenario`.
-        kind: One of :func:`known_controllers`.
+        scenario: The :class:`~rise_arm.experiment.scenario.Scenario`.
+        kind: One of :data:`CONTROLLERS`.
 
     Raises:
         ConfigError: ``kind`` is unknown, or a gain in the configuration is bad or belongs to
             another controller.
     """
     if kind not in _BUILDERS:
-        raise ConfigError(f"{kind!r} is not a known controller; known: {', '.join(_BUILDERS)}")
+        raise ConfigError(f"{kind!r} is not a known controller; known: {', '.join(CONTROLLERS)}")
     section = scenario.config.get("controller", {})
     check_gain_tables(section, (kind,))
     return _BUILDERS[kind](scenario, section.get(kind) or {})

@@ -1,0 +1,68 @@
+"""One fan-out of independent runs over worker processes, for every experiment that repeats runs."""
+
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
+
+from .errors import RiseArmError, SimulationError
+
+__all__ = ["fan_out"]
+
+
+def fan_out(
+    function: Callable,
+    tasks: Sequence[tuple],
+    *,
+    jobs: int | None = None,
+    progress: Callable[[], None] | None = None,
+    label: Callable[[tuple], str] = repr,
+) -> list:
+    """``function(*task)`` for every task, over ``jobs`` processes; the results in task order.
+
+    Args:
+        function: A module-level function (it is pickled to the workers).
+        tasks: The argument tuples.
+        jobs: Worker processes; all cores by default; 1 runs in this process.
+        progress: Called with no argument after each finished task.
+        label: Names a task in an error message (``"seed 3"``).
+
+    Raises:
+        RiseArmError: A task raised: the tasks not yet started are cancelled, the running
+            ones finish, and the error names the task (``label``) and what went wrong, keeping
+            the original error's class when it is a :class:`RiseArmError`.
+    """
+    jobs = min(jobs or os.cpu_count() or 1, len(tasks)) or 1
+    results = [None] * len(tasks)
+    if jobs == 1:
+        for i, task in enumerate(tasks):
+            results[i] = _call(function, task, label)
+            progress and progress()
+        return results
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        index = {pool.submit(function, *task): i for i, task in enumerate(tasks)}
+        pending = set(index)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_EXCEPTION)
+            for future in done:
+                error = future.exception()
+                if error is not None:
+                    for other in pending:
+                        other.cancel()
+                    raise _named(error, label(tasks[index[future]])) from None
+                results[index[future]] = future.result()
+                progress and progress()
+    return results
+
+
+def _call(function: Callable, task: tuple, label: Callable[[tuple], str]):
+    try:
+        return function(*task)
+    except Exception as error:
+        raise _named(error, label(task)) from None
+
+
+def _named(error: BaseException, name: str) -> RiseArmError:
+    """``error`` as a one-line RiseArmError that names the task it came from."""
+    kind = type(error) if isinstance(error, RiseArmError) else SimulationError
+    text = str(error) if isinstance(error, RiseArmError) else f"{type(error).__name__}: {error}"
+    return kind(f"{name}: {text}")

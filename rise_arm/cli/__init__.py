@@ -1,0 +1,40 @@
+"""The ``rise-arm`` command: one module per sub-command."""
+
+import sys
+
+from ..errors import RiseArmError
+from . import bench, compare, inspect, paper, track
+from ._options import Parser
+
+__all__ = ["build_parser", "main"]
+
+
+def build_parser() -> Parser:
+    """The command's parser, with one sub-command per job."""
+    parser = Parser(
+        prog="rise-arm",
+        description="RISE feedback with adaptive feedforward (Patre et al., IEEE TCST 2008) for URDF arms.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+
+    for command in (paper, track, inspect, bench, compare):
+        command.add_parser(commands)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``rise-arm``; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except RiseArmError as error:
+        print(f"rise-arm: error: {error}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("rise-arm: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

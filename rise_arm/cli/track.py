@@ -1,0 +1,115 @@
+"""``rise-arm track``: one tracking run on a simulated arm."""
+
+import argparse
+import json
+import sys
+
+from ..errors import SimulationError
+from ..experiment.controllers import CONTROLLERS
+from ..experiment.metrics import summarise
+from ..experiment.scenario import Scenario
+from ..plots import save_figures, track_figures
+from ._options import add_robot_arguments, add_run_arguments, config_from_args, number, numbers
+from ._view import add_view_arguments, check_view_args, view_from_args
+
+
+def _track_table(summary: dict, scenario) -> str:
+    head = (
+        f"rise-arm track: {summary['robot']} ({summary['nv']} joints), {summary['controller']}, "
+        f"{summary['duration']:g} s at {1 / scenario.dt:g} Hz, seed {summary['seed']}, "
+        f"mismatch {100 * scenario.mismatch:g} %"
+    )
+    rows = [
+        head,
+        f"{'joint':24s}{'RMS e [rad]':>13s}{'final 25% [rad]':>17s}{'RMS τ [N·m]':>13s}"
+        f"{'peak |τ| [N·m]':>16s}{'limit [N·m]':>13s}",
+    ]
+    for i, name in enumerate(summary["joint_names"]):
+        limit = summary["effort_limit"][i]
+        flag = " EXCEEDED" if limit is not None and summary["max_abs_torque"][i] > limit else ""
+        rows.append(
+            f"{name[:23]:24s}{summary['rms_error'][i]:13.3e}{summary['rms_error_final'][i]:17.3e}"
+            f"{summary['rms_torque'][i]:13.4g}{summary['max_abs_torque'][i]:16.4g}"
+            f"{'-' if limit is None else f'{limit:g}':>13s}{flag}"
+        )
+    verdict = "yes" if summary["success"] else f"no ({summary['message']})"
+    rows.append(f"success: {verdict}")
+    return "\n".join(rows)
+
+
+def _track(args) -> int:
+    config = config_from_args(args)
+    scenario = Scenario.from_config(config)
+    check_view_args(args, scenario.robot)
+    output = scenario.config["output"]
+    steps = int(round(scenario.duration / scenario.dt))
+    from tqdm import tqdm
+
+    with tqdm(
+        total=steps,
+        desc=f"track {scenario.robot.name}",
+        unit="step",
+        unit_scale=True,
+        file=sys.stderr,
+        disable=bool(output["json"]) or None,
+        leave=False,
+    ) as bar:
+        result = scenario.run(progress=bar.update)
+    for notice in scenario.robot.notices:
+        print(f"note: {notice}", file=sys.stderr)
+    if not result.success:
+        raise SimulationError(
+            f"{scenario.robot.name} with {scenario.kind} {result.message}; lower the gains "
+            "(controller.bandwidth) or the trajectory's speed"
+        )
+    summary = summarise(result)
+    paths = save_figures(track_figures(result), output["out"]) if output["out"] else []
+    # The recording first, so that the output lists it; the live view last, as it waits.
+    paths += view_from_args(
+        argparse.Namespace(**{**vars(args), "meshcat": False, "zmq_url": None}), scenario.robot, result
+    )
+    if output["json"]:
+        print(json.dumps(summary | {"figures": [str(p) for p in paths]}, indent=2), flush=True)
+    else:
+        print(_track_table(summary, scenario), flush=True)
+        if paths:
+            print(f"written: {', '.join(str(p) for p in paths)}", flush=True)
+    view_from_args(argparse.Namespace(**{**vars(args), "html": None}), scenario.robot, result)
+    return 0 if summary["success"] else 3
+
+
+def add_parser(commands) -> None:
+    """Add the sub-command to ``commands``."""
+    track = commands.add_parser(
+        "track",
+        help="track a trajectory on a simulated arm",
+        description="Simulate RISE (+ adaptive feedforward) tracking on an arm with perturbed inertias, "
+        "friction of eq. (2), a smooth disturbance and encoder sensing. Options override --config.",
+    )
+    add_robot_arguments(track, required=False)
+    track.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
+    track.add_argument("--controller", choices=CONTROLLERS, default=None, help="default rise-adaptive")
+    add_run_arguments(track, seed_help="seed of the plant's draws (default 0)")
+    track.add_argument("--bandwidth", type=number, default=None, help="gain rule's bandwidth [rad/s] (default 150)")
+    track.add_argument("--k-s", dest="k_s", type=numbers, default=None, help="k_s, one value or one per joint")
+    track.add_argument("--beta", type=numbers, default=None, help="β, one value or one per joint")
+    track.add_argument("--alpha-1", dest="alpha_1", type=numbers, default=None, help="α1, one or per joint")
+    track.add_argument("--alpha-2", dest="alpha_2", type=numbers, default=None, help="α2, one or per joint")
+    track.add_argument(
+        "--joint-scale",
+        dest="joint_scale",
+        type=numbers,
+        default=None,
+        help="D, the per-joint scale of μ [kg·m²]",
+    )
+    track.add_argument(
+        "--theta0",
+        choices=("nominal", "zero"),
+        default=None,
+        help="θ̂(0): the URDF's parameters (default) or zero as in the paper",
+    )
+    track.add_argument("--out", default=None, help="folder for the plots (default: no plots)")
+    track.add_argument("--json", action="store_true", default=None, help="print one JSON object")
+
+    add_view_arguments(track)
+    track.set_defaults(run=_track)

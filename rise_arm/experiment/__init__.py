@@ -1,0 +1,1 @@
+"""The experiment layer: configurations resolved into scenarios, runs, metrics and reports."""

@@ -1,0 +1,298 @@
+"""A whole tracking experiment on one arm: robot, trajectory, plant truth, sensing and gains.
+
+A :class:`Scenario` is built from a configuration (a TOML file, command-line options, or a
+dictionary) whose every missing entry gets a default derived from the model. It makes the
+plant, the controller and the run, so that several controllers can meet the same plant,
+trajectory, disturbance and seeds.
+"""
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import pinocchio as pin
+
+from ..control import PAPER_DEAD_BAND, RiseGains
+from ..control.rise_gains import (
+    GainConditions,
+    default_adaptation_gains,
+    default_rise_gains,
+    gain_conditions,
+)
+from ..errors import ConfigError, RiseArmError
+from ..model.desired import DesiredRegressor
+from ..model.friction import Friction, FrictionGuess
+from ..model.regressor import Regressor
+from ..model.robot import Robot, load_robot
+from ..model.trajectory import Trajectory, Waypoints
+from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
+from ..sim.sensors import Encoder
+from ..sim.simulate import SimulationResult, simulate
+from .config import config_number, config_vector, merge_config
+from .controllers import CONTROLLERS, build_controller
+from .truth import DISTURBANCE_FRACTION, check_trajectory, default_trajectory, fit_torque, torque_scale, true_friction
+
+__all__ = ["Scenario"]
+
+
+@dataclass
+class Scenario:
+    """One arm, one trajectory, one simulated truth; controllers to run on it.
+
+    Build it with :meth:`from_config`. Attributes hold the resolved values, SI units.
+    """
+
+    robot: Robot
+    regressor: Regressor
+    trajectory: Trajectory
+    duration: float
+    dt: float
+    seed: int
+    mismatch: float
+    friction: Friction
+    disturbance_peak: np.ndarray
+    counts_per_rev: float | None
+    substeps: int | None
+    kind: str
+    gains: RiseGains
+    joint_scale: np.ndarray
+    Gamma: np.ndarray
+    theta_hat_0: np.ndarray
+    initial_offset: np.ndarray
+    config: dict = field(default_factory=dict)
+
+    @classmethod
+    def from_config(cls, config: dict | None = None, robot: Robot | None = None) -> "Scenario":
+        """Resolve a configuration into a scenario.
+
+        Args:
+            config: Sections and keys as in :data:`DEFAULTS`; missing ones take defaults.
+            robot: An already loaded robot, used instead of ``[robot]``.
+
+        Raises:
+            ConfigError: A key is unknown or holds a bad value (the message names the key).
+            RobotError: The robot cannot be loaded.
+            TrajectoryError: The trajectory leaves the joint limits.
+            GainError: A gain breaks the paper's conditions.
+        """
+        c = merge_config(config or {})
+        if robot is None:
+            robot = _robot_from(c["robot"])
+        nv = robot.nv
+        ctrl = c["controller"]
+        if ctrl["kind"] not in CONTROLLERS:
+            raise ConfigError(f"controller.kind = {ctrl['kind']!r}; known: {', '.join(CONTROLLERS)}")
+        sensing, run, plant_c = c["sensing"], c["run"], c["plant"]
+        dt = config_number(sensing["dt"], "sensing.dt", 1e-5, 0.1)
+        duration = config_number(run["duration"], "run.duration", dt)
+        seed = config_number(run["seed"], "run.seed", 0, integer=True)
+        initial_offset = config_vector(run["initial_offset"], nv, "run.initial_offset")
+        counts = sensing["counts_per_rev"]
+        if counts is not None and counts is not False:
+            counts = config_number(counts, "sensing.counts_per_rev", 1)
+        else:
+            counts = None
+        mismatch = config_number(plant_c["mismatch"], "plant.mismatch", 0.0, 0.9)
+        substeps = plant_c["substeps"]
+        if substeps is not None:
+            substeps = config_number(substeps, "plant.substeps", 1, 1000, integer=True)
+        gamma_bar = config_vector(ctrl["gamma_bar"], 3, "controller.gamma_bar", nonnegative=True)
+        regressor = Regressor(robot, FrictionGuess(*gamma_bar))
+
+        trajectory = _trajectory_from(c["trajectory"], robot, duration)
+        scale_of_torque = torque_scale(robot, trajectory, duration)
+        friction = true_friction(plant_c["friction"], robot, trajectory, duration, scale_of_torque)
+        peak = plant_c["disturbance_peak"]
+        peak = (
+            DISTURBANCE_FRACTION * scale_of_torque
+            if peak is None
+            else config_vector(peak, nv, "plant.disturbance_peak", nonnegative=True)
+        )
+
+        gains, scale = default_rise_gains(robot, config_number(ctrl["bandwidth"], "controller.bandwidth", 2.5))
+        overrides = {
+            k: config_vector(ctrl[k], nv, f"controller.{k}")
+            for k in ("k_s", "beta", "alpha_1", "alpha_2")
+            if ctrl[k] is not None
+        }
+        values = {k: getattr(gains, k) for k in ("k_s", "beta", "alpha_1", "alpha_2")} | overrides
+        dead_band = ctrl["dead_band"]
+        if dead_band is None:
+            # One encoder count per period: below it, sgn(e_2) follows quantisation noise alone.
+            dead_band = PAPER_DEAD_BAND if counts is None else 2.0 * np.pi / counts / dt
+        gains = RiseGains(**values, dead_band=config_number(dead_band, "controller.dead_band", 0.0))
+        if ctrl["joint_scale"] is not None:
+            scale = config_vector(ctrl["joint_scale"], nv, "controller.joint_scale", nonnegative=True)
+
+        Gamma = ctrl["Gamma"]
+        if Gamma is None:
+            adaptation = config_number(ctrl["adaptation"], "controller.adaptation", 0.0)
+            if adaptation <= 0:
+                raise ConfigError("controller.adaptation must be positive")
+            Y_d, Y_d_dot = _regressor_samples(regressor, trajectory, dt, duration)
+            feedback = scale * (gains.for_joints(nv).k_s + 1.0)
+            Gamma = default_adaptation_gains(Y_d, Y_d_dot, feedback, adaptation)
+        else:
+            Gamma = config_vector(Gamma, regressor.n_base, "controller.Gamma", nonnegative=True)
+
+        theta_0 = ctrl["theta_hat_0"]
+        if isinstance(theta_0, str):
+            if theta_0 == "nominal":
+                theta_0 = regressor.base_parameters(
+                    regressor.full_parameters(robot.model, Friction.nominal(robot.model))
+                )
+            elif theta_0 == "zero":
+                theta_0 = np.zeros(regressor.n_base)
+            else:
+                raise ConfigError(
+                    f"controller.theta_hat_0 = {theta_0!r}; expected 'nominal', 'zero' or a list of "
+                    f"{regressor.n_base} numbers"
+                )
+        else:
+            theta_0 = config_vector(theta_0, regressor.n_base, "controller.theta_hat_0")
+        return cls(
+            robot=robot,
+            regressor=regressor,
+            trajectory=trajectory,
+            duration=duration,
+            dt=dt,
+            seed=seed,
+            mismatch=mismatch,
+            friction=friction,
+            disturbance_peak=peak,
+            counts_per_rev=counts,
+            substeps=substeps,
+            kind=ctrl["kind"],
+            gains=gains,
+            joint_scale=scale,
+            Gamma=Gamma,
+            theta_hat_0=theta_0,
+            initial_offset=initial_offset,
+            config=c,
+        )
+
+    def true_model(self, seed: int | None = None) -> pin.Model:
+        """The simulated arm's inertias: the nominal ones perturbed by ``mismatch``."""
+        seed = self.seed if seed is None else seed
+        return perturbed_model(self.robot.model, self.mismatch, np.random.default_rng([seed, 11]))
+
+    def plant(self, seed: int | None = None) -> Plant:
+        """The simulated arm of run ``seed``: perturbed inertias, friction, disturbance."""
+        seed = self.seed if seed is None else seed
+        disturbance = SmoothDisturbance.random(self.disturbance_peak, np.random.default_rng([seed, 12]))
+        return Plant(self.robot, self.true_model(seed), self.friction, disturbance, self.substeps, self.dt)
+
+    def true_base_parameters(self, seed: int | None = None) -> np.ndarray:
+        """Base parameters of the simulated arm of run ``seed``, to compare θ̂ with."""
+        return self._base_parameters_of(self.true_model(seed))
+
+    def _base_parameters_of(self, model: pin.Model) -> np.ndarray:
+        return self.regressor.base_parameters(self.regressor.full_parameters(model, self.friction))
+
+    def controller(self, kind: str | None = None):
+        """A fresh controller of ``kind`` (the scenario's by default) for this arm and trajectory.
+
+        Raises:
+            ConfigError: ``kind`` is unknown, or ``[controller]`` holds a bad gain or a gain table
+                of another controller (see :mod:`rise_arm.experiment.controllers`).
+        """
+        return build_controller(self, kind or self.kind)
+
+    def run(self, kind: str | None = None, seed: int | None = None, progress=None) -> SimulationResult:
+        """Simulate controller ``kind`` on the arm of run ``seed``."""
+        kind = kind or self.kind
+        seed = self.seed if seed is None else seed
+        controller = self.controller(kind)
+        plant = self.plant(seed)
+        return simulate(
+            plant,
+            controller,
+            self.trajectory,
+            duration=self.duration,
+            dt=self.dt,
+            encoder=Encoder(self.robot, self.dt, self.counts_per_rev),
+            initial_offset=self.initial_offset,
+            progress=progress,
+            controller_name=kind,
+            seed=seed,
+            parameter_names=self.regressor.base_names,
+            theta_true=self._base_parameters_of(plant.model),
+        )
+
+    def conditions(self, seed: int | None = None) -> GainConditions:
+        """Conditions (24) and (25) for the gains, (25) against the simulated truth of run ``seed``.
+
+        ``N_d = Ẇ_d + τ̇_d`` of eq. (19) is known in simulation: ``W_d`` of eq. (10) is the
+        friction the best guesses miss along the desired velocity, ``τ_d`` the disturbance.
+        """
+        seed = self.seed if seed is None else seed
+        times = np.arange(0.0, self.duration + self.dt / 2, self.dt)
+        d = self.trajectory.sample(times)
+        guess = self.regressor.guess
+        f = self.friction
+        guessed = replace(
+            f,
+            gamma_2=np.broadcast_to(guess.gamma_2, f.nv),
+            gamma_3=np.broadcast_to(guess.gamma_3, f.nv),
+            gamma_5=np.broadcast_to(guess.gamma_5, f.nv),
+        )
+        W_d = np.array([f.torque(v) - guessed.torque(v) for v in d[:, 1]])
+        disturbance = SmoothDisturbance.random(self.disturbance_peak, np.random.default_rng([seed, 12]))
+        tau_d = disturbance.at(times)
+        N_d = np.gradient(W_d + tau_d, self.dt, axis=0)
+        return gain_conditions(self.gains, self.robot.nv, self.joint_scale, N_d, self.dt)
+
+
+def _robot_from(section: dict) -> Robot:
+    name, urdf = section["name"], section["urdf"]
+    if (name is None) == (urdf is None):
+        raise ConfigError("give exactly one of robot.name or robot.urdf")
+    lock = section["lock"]
+    if lock is not None and not (isinstance(lock, list) and all(isinstance(n, str) for n in lock)):
+        raise ConfigError(f"robot.lock = {lock!r}; expected a list of joint names")
+    dirs = section["package_dirs"]
+    if not (isinstance(dirs, list) and all(isinstance(d, str) for d in dirs)):
+        raise ConfigError(f"robot.package_dirs = {dirs!r}; expected a list of folders")
+    source = urdf if urdf is not None else name
+    if not isinstance(source, str):
+        raise ConfigError(f"robot {'urdf' if urdf is not None else 'name'} = {source!r}; expected a string")
+    return load_robot(source, package_dirs=dirs, lock=lock, armature=section["armature"], home=section["home"])
+
+
+def _trajectory_from(section: dict, robot: Robot, duration: float) -> Trajectory:
+    nv = robot.nv
+    kind = section["kind"]
+    if kind == "sinusoid":
+        amplitude = (
+            None if section["amplitude"] is None else config_vector(section["amplitude"], nv, "trajectory.amplitude")
+        )
+        omega = (
+            None
+            if section["omega"] is None
+            else config_vector(section["omega"], nv, "trajectory.omega", nonnegative=True)
+        )
+        phase = config_vector(section["phase"], nv, "trajectory.phase")
+        soft = config_number(section["soft_start"], "trajectory.soft_start", 1e-9)
+        trajectory = default_trajectory(robot, amplitude, omega, phase, soft)
+        if section["amplitude"] is None:
+            trajectory = fit_torque(robot, trajectory, duration)
+    elif kind == "waypoints":
+        if section["points"] is None or section["times"] is None:
+            raise ConfigError("trajectory.kind = 'waypoints' needs trajectory.points and trajectory.times")
+        points = np.array(section["points"], dtype=float)
+        if points.ndim != 2 or points.shape[1] != nv:
+            raise ConfigError(f"trajectory.points has shape {points.shape}; expected (m, {nv}) joint offsets [rad]")
+        try:
+            trajectory = Waypoints(points, section["times"])
+        except RiseArmError as error:
+            raise ConfigError(f"trajectory: {error}") from None
+    else:
+        raise ConfigError(f"trajectory.kind = {kind!r}; known: sinusoid, waypoints")
+    check_trajectory(robot, trajectory, duration)
+    return trajectory
+
+
+def _regressor_samples(regressor: Regressor, trajectory: Trajectory, dt: float, duration: float):
+    """``Y_d`` and ``Ẏ_d`` at 400 instants of the run, each shape ``(400, nv, p)``."""
+    desired = DesiredRegressor(regressor, trajectory, dt, block=1)
+    references = [desired(k * dt) for k in np.unique(np.round(np.linspace(0, duration, 400) / dt))]
+    return np.stack([r.Y_d for r in references]), np.stack([r.Y_d_dot for r in references])

@@ -1,0 +1,117 @@
+"""The simulated arm's defaults: its friction, its disturbance, and a trajectory it can follow.
+
+What the paper's testbed had physically — a friction load, a disturbance — a simulation must
+choose. The defaults scale each with the joint's peak nominal torque along the desired
+trajectory, so that every model, from a 1 kg finger to a humanoid's hip, meets a plant of the
+same relative difficulty; the default trajectory is sized within the joint's position, speed
+and effort limits.
+"""
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+
+from ..control.rise_gains import joint_inertias
+from ..errors import ConfigError
+from ..model.friction import Friction
+from ..model.robot import Robot
+from ..model.trajectory import SoftStartSinusoid, Trajectory, check_limits
+from .config import config_vector
+
+__all__ = [
+    "DISTURBANCE_FRACTION",
+    "check_trajectory",
+    "default_trajectory",
+    "fit_torque",
+    "torque_scale",
+    "true_friction",
+]
+
+# Default plant truth, as fractions of each joint's nominal peak torque along the trajectory.
+_FRICTION_FRACTIONS = {"gamma_1": 0.02, "gamma_4": 0.05}
+_VISCOUS_FRACTION = 0.05  # of the peak torque, at the joint's peak desired speed
+_TRUE_SLOPES = {"gamma_2": 40.0, "gamma_3": 1.5, "gamma_5": 60.0}
+DISTURBANCE_FRACTION = 0.03
+# Default trajectory: amplitude within this share of the room to the nearer limit, speed and
+# nominal torque within these shares of the limits.
+_AMPLITUDE_MAX = 0.4
+_ROOM_SHARE = 0.35
+_SPEED_SHARE = 0.5
+_TORQUE_SHARE = 0.6
+
+
+def _samples(duration: float, count: int = 400) -> np.ndarray:
+    return np.linspace(0.0, duration, count)
+
+
+def default_trajectory(robot: Robot, amplitude, omega, phase, soft_start) -> SoftStartSinusoid:
+    """Eq. (28) per joint around home; amplitudes left None are sized within the position and speed limits."""
+    nv = robot.nv
+    if omega is None:
+        omega = 1.0 + 0.15 * np.arange(nv)  # distinct per joint, for rich excitation
+    if amplitude is None:
+        lower, upper = robot.lower_limit, robot.upper_limit
+        home = robot.joint_angles(robot.q_home)
+        room = np.minimum(home - lower, upper - home)
+        amplitude = np.minimum(_AMPLITUDE_MAX, _ROOM_SHARE * room)
+        amplitude = np.minimum(amplitude, _SPEED_SHARE * robot.velocity_limit / omega)
+    return SoftStartSinusoid(amplitude, omega, phase, soft_start)
+
+
+def check_trajectory(robot: Robot, trajectory: Trajectory, duration: float) -> None:
+    """Refuse a trajectory that leaves a position or velocity limit within ``duration``, naming joint and time."""
+    times = _samples(duration, max(400, int(duration * 50)))
+    d = trajectory.sample(times)
+    angles = robot.joint_angles(robot.q_home) + d[:, 0]
+    check_limits(angles, d[:, 1], robot.lower_limit, robot.upper_limit, robot.velocity_limit, robot.joint_names, times)
+
+
+def _nominal_torques(robot: Robot, trajectory: Trajectory, duration: float) -> np.ndarray:
+    times = _samples(duration)
+    d = trajectory.sample(times)
+    q = robot.configurations(d[:, 0])
+    data = robot.model.createData()
+    return np.array([pin.rnea(robot.model, data, q[k], d[k, 1], d[k, 2]) for k in range(len(times))])
+
+
+def torque_scale(robot: Robot, trajectory: Trajectory, duration: float) -> np.ndarray:
+    """Peak nominal torque per joint along the trajectory [N·m].
+
+    Floored at the torque that accelerates the joint's own inertia by 1 rad/s², so that a
+    joint the trajectory barely loads still gets friction and disturbance.
+    """
+    peak = np.max(np.abs(_nominal_torques(robot, trajectory, duration)), axis=0)
+    return np.maximum(peak, joint_inertias(robot) * 1.0)
+
+
+def fit_torque(robot: Robot, trajectory: SoftStartSinusoid, duration: float) -> SoftStartSinusoid:
+    """Shrink a default trajectory until its nominal torque stays within a share of the effort limits."""
+    for _ in range(20):
+        peak = np.max(np.abs(_nominal_torques(robot, trajectory, duration)), axis=0)
+        if np.all(peak <= _TORQUE_SHARE * robot.effort_limit):
+            return trajectory
+        trajectory = replace(trajectory, amplitude=0.7 * trajectory.amplitude)
+    raise ConfigError(
+        f"{robot.name} needs more than {_TORQUE_SHARE:.0%} of its effort limits to hold its home posture; "
+        "give trajectory.amplitude and a home posture it can hold"
+    )
+
+
+def true_friction(value, robot: Robot, trajectory: Trajectory, duration: float, torque_scale) -> Friction:
+    """The simulated true friction: the URDF's, plus eq. (2) terms scaled to the joint's torque."""
+    nv = robot.nv
+    speed = np.max(np.abs(trajectory.sample(_samples(duration))[:, 1]), axis=0)
+    defaults = {k: f * torque_scale for k, f in _FRICTION_FRACTIONS.items()}
+    defaults |= {k: np.full(nv, s) for k, s in _TRUE_SLOPES.items()}
+    defaults["gamma_6"] = _VISCOUS_FRACTION * torque_scale / np.maximum(speed, 0.1)
+    defaults["gamma_4"] = defaults["gamma_4"] + np.array(robot.model.friction)
+    defaults["gamma_6"] = defaults["gamma_6"] + np.array(robot.model.damping)
+    if value is not None:
+        if not isinstance(value, dict):
+            raise ConfigError("plant.friction must be a table of gamma_1 ... gamma_6")
+        for key, entry in value.items():
+            if key not in defaults:
+                raise ConfigError(f"unknown config key plant.friction.{key}; known: {', '.join(sorted(defaults))}")
+            defaults[key] = config_vector(entry, nv, f"plant.friction.{key}", nonnegative=True)
+    return Friction(**{k: defaults[k] for k in sorted(defaults)})

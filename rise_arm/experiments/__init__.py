@@ -1,1 +1,0 @@
-"""Experiments built on the core: the paper's section V reproduction."""

@@ -1,0 +1,251 @@
+"""What a Meshcat scene of rise_arm is made of: the arm's meshes, its ghost, the traces, the colours."""
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import RobotError
+from ..model.robot import Robot
+
+#: Frames per second of recorded pages and of live playback [1/s].
+DEFAULT_FPS = 25.0
+
+#: How long a ZeroMQ URL may take to answer before it counts as unreachable [s].
+CONNECT_TIMEOUT = 3.0
+
+# Colours: the ghost and the desired trace share one, the actual trace another.
+GHOST_RGBA = (1.0, 0.5, 0.05, 0.35)
+DESIRED_COLOR = 0xF07800
+ACTUAL_COLOR = 0x1060D0
+BACKGROUND_TOP = (0.97, 0.97, 0.98)
+BACKGROUND_BOTTOM = (0.72, 0.75, 0.80)
+
+# Meshcat's default perspective camera: 75° vertical field of view; pages are framed for 4:3.
+_FOV_VERTICAL = np.deg2rad(75.0)
+_ASPECT = 800.0 / 600.0
+# Share of the view's half-width and half-height the workspace box may fill.
+_FILL = 0.92
+# Camera direction seen from the workspace centre: azimuth from +x, elevation above the horizon.
+_AZIMUTH = np.deg2rad(40.0)
+_ELEVATION = np.deg2rad(22.0)
+# Flat workspaces (a disc) are seen from higher up so that motion in the plane shows.
+_ELEVATION_FLAT = np.deg2rad(50.0)
+
+_ROOT = "rise_arm"
+# Samples of a run used to size the camera's box, and at most this many points per trace.
+_FRAMING_SAMPLES = 60
+_TRACE_POINTS = 2000
+
+
+def _meshcat():
+    """The meshcat package, imported on first use without its warning about a pyzmq module."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "zmq.eventloop.ioloop is deprecated", DeprecationWarning)
+        import meshcat
+        import meshcat.animation
+        import meshcat.geometry
+        import meshcat.servers.tree
+        import meshcat.servers.zmqserver
+        import pinocchio.visualize  # noqa: F401  (imports meshcat too)
+    return meshcat
+
+
+def _arm_geometry(robot: Robot) -> pin.GeometryModel:
+    for geometry in (robot.visual_model, robot.collision_model):
+        if geometry is not None and geometry.ngeoms:
+            return geometry
+    reason = next((n for n in robot.notices if n.startswith("meshes not loaded")), "")
+    raise RobotError(f"{robot.name} has no visual or collision geometry to draw" + (f": {reason}" if reason else ""))
+
+
+def _ghost_geometry(robot: Robot) -> pin.GeometryModel:
+    """The moving parts of the arm's geometry, for the ghost.
+
+    The visual geometry is preferred: drawn behind the arm where the two coincide, it hides
+    in the arm wherever the arm is on its desired pose. (Collision meshes poke through it.)
+    """
+    ghost = pin.GeometryModel()
+    for source in (robot.visual_model, robot.collision_model):
+        if source is None:
+            continue
+        moving = [g for g in source.geometryObjects if g.parentJoint > 0]
+        if not moving:
+            continue
+        for g in moving:
+            copy = g.copy()
+            if _is_triangle_mesh(copy.geometry):
+                copy.meshScale = np.ones(3)  # drawn from the loaded triangles, already scaled
+            ghost.addGeometryObject(copy)
+        break
+    return ghost
+
+
+def _is_triangle_mesh(shape) -> bool:
+    import coal
+
+    return isinstance(shape, coal.BVHModelBase)
+
+
+def _triangle_mesh(shape):
+    """A coal mesh as a meshcat triangle mesh (the browser computes its normals)."""
+    import meshcat.geometry as mg
+
+    vertices = np.array(shape.vertices(), dtype=np.float32).reshape(-1, 3)
+    faces = np.array(
+        [[tri[0], tri[1], tri[2]] for tri in map(shape.tri_indices, range(shape.num_tris))], dtype=np.uint32
+    ).reshape(-1, 3)
+    return mg.TriangularMeshGeometry(vertices, faces)
+
+
+def _ghost_material():
+    import meshcat.geometry as mg
+
+    r, g, b, alpha = GHOST_RGBA
+    return mg.MeshPhongMaterial(
+        color=int(r * 255) << 16 | int(g * 255) << 8 | int(b * 255),
+        opacity=alpha,
+        transparent=True,
+        depthWrite=False,
+        # Pushed back in depth: where the ghost coincides with the arm, the arm wins.
+        polygonOffset=True,
+        polygonOffsetFactor=8.0,
+        polygonOffsetUnits=64.0,
+    )
+
+
+def _trace(points: np.ndarray, color: int, order: int, depth_write: bool):
+    """A meshcat line strip through ``points`` [m], shape ``(3, N)``, drawn at ``order``.
+
+    Meshcat's objects carry no draw order; this one adds three.js's ``renderOrder``, which
+    sorts opaque objects before their depth. A trace that writes no depth never hides a
+    trace drawn after it.
+    """
+    import meshcat.geometry as mg
+
+    class Trace(mg.Line):
+        def lower(self) -> dict:
+            data = super().lower()
+            data["object"]["renderOrder"] = order
+            return data
+
+    material = mg.LineBasicMaterial(color=color, linewidth=2.0, depthWrite=depth_write)
+    return Trace(mg.PointsGeometry(points), material)
+
+
+_COLLADA = "{http://www.collada.org/2005/11/COLLADASchema}"
+
+
+def _collada_parts(path: str) -> list[str] | None:
+    """A Collada file split into one file per top-level node, or None when it needs no split.
+
+    Meshcat 0.3.2's viewer drops the triangles of a multi-material geometry when the file
+    holds several geometries (meshcat-dev/meshcat#170): the ur5's wrists lose their bodies.
+    One geometry per file draws whole.
+    """
+    import xml.etree.ElementTree as ET
+
+    try:
+        tree = ET.parse(path)
+    except (OSError, ET.ParseError):
+        return None
+    root = tree.getroot()
+    geometries = root.find(f"{_COLLADA}library_geometries")
+    scene = root.find(f"{_COLLADA}library_visual_scenes/{_COLLADA}visual_scene")
+    if geometries is None or scene is None or root.find(f"{_COLLADA}library_images/{_COLLADA}image") is not None:
+        return None
+    primitives = ("triangles", "polylist", "polygons", "trifans", "tristrips")
+    mixed = any(
+        len([p for p in mesh if p.tag.removeprefix(_COLLADA) in primitives]) > 1
+        for mesh in geometries.iter(f"{_COLLADA}mesh")
+    )
+    nodes = [n for n in scene.findall(f"{_COLLADA}node") if n.find(f".//{_COLLADA}instance_geometry") is not None]
+    if not mixed or len(nodes) < 2:
+        return None
+    ET.register_namespace("", _COLLADA.strip("{}"))
+    all_geometries = list(geometries)
+    parts = []
+    for node in nodes:
+        used = {i.get("url", "").lstrip("#") for i in node.iter(f"{_COLLADA}instance_geometry")}
+        for element, children in ((geometries, list(geometries)), (scene, list(scene))):
+            for child in children:
+                element.remove(child)
+        geometries.extend(g for g in all_geometries if g.get("id") in used)
+        scene.append(node)
+        parts.append(ET.tostring(root, encoding="unicode"))
+    return parts
+
+
+def _arm_visualizer_class():
+    _meshcat()
+    import meshcat.geometry as mg
+    from pinocchio.visualize import MeshcatVisualizer
+
+    class ColladaPart(mg.ReferenceSceneElement):
+        """One Collada file, sent as meshcat's ``_meshfile_object`` (as pinocchio does)."""
+
+        def __init__(self, text: str, path):
+            super().__init__()
+            self.text, self.path = text, path
+
+        def lower(self) -> dict:
+            return {
+                "type": "set_object",
+                "path": self.path.lower(),
+                "object": {
+                    "metadata": {"version": 4.5, "type": "Object"},
+                    "geometries": [],
+                    "materials": [],
+                    "object": {
+                        "uuid": self.uuid,
+                        "type": "_meshfile_object",
+                        "format": "dae",
+                        "data": self.text,
+                        "resources": {},
+                        "matrix": list(np.eye(4).flatten()),
+                    },
+                },
+            }
+
+    class ArmVisualizer(MeshcatVisualizer):
+        """Pinocchio's visualizer, with Collada files split where meshcat would drop parts."""
+
+        def loadViewerGeometryObject(self, geometry_object, geometry_type, color=None):
+            parts = None
+            if Path(geometry_object.meshPath).suffix.lower() == ".dae" and color is None:
+                parts = _collada_parts(geometry_object.meshPath)
+            if parts is None:
+                return super().loadViewerGeometryObject(geometry_object, geometry_type, color)
+            node = self.viewer[self.getViewerNodeName(geometry_object, geometry_type)]
+            for k, text in enumerate(parts):
+                part = node[f"part{k}"]
+                part.window.send(ColladaPart(text, part.path))
+
+    return ArmVisualizer
+
+
+def _ghost_visualizer_class():
+    _meshcat()
+    import meshcat.geometry as mg
+    from pinocchio.visualize import MeshcatVisualizer
+
+    class GhostVisualizer(MeshcatVisualizer):
+        """Draws every part in the ghost's translucent material, meshes from their loaded triangles.
+
+        Collada files would keep their own materials, and many STL files carry zero normals,
+        which shade black; bare triangles get their normals from the browser.
+        """
+
+        def loadViewerGeometryObject(self, geometry_object, geometry_type, color=None):
+            shape = geometry_object.geometry
+            obj = _triangle_mesh(shape) if _is_triangle_mesh(shape) else self.loadPrimitive(geometry_object)
+            if obj is None:
+                return  # pinocchio has warned
+            node = self.viewer[self.getViewerNodeName(geometry_object, geometry_type)]
+            if isinstance(obj, mg.Object):
+                node.set_object(obj)
+            else:
+                node.set_object(obj, _ghost_material())
+
+    return GhostVisualizer
