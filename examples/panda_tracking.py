@@ -21,6 +21,7 @@ MISMATCH = 0.2  # inertial parameters of the simulated arm within ±20 %
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--headless", action="store_true", help="a 1 s run and no plots")
+    parser.add_argument("--out", default="rise_arm_out/panda_tracking", help="folder for the plots (created)")
     args = parser.parse_args(argv)
     scenario = Scenario.from_config(
         {
@@ -36,7 +37,8 @@ def main(argv=None) -> None:
         print(f"{name:14s} final-window RMS error {error:.2e} rad")
     print(f"error norm {np.linalg.norm(summary['rms_error_final']):.2e} rad; success {summary['success']}")
     if not args.headless:
-        print("plots:", *save_figures(track_figures(result), "panda_plots"))
+        paths = save_figures(track_figures(result), args.out)
+        print(f"plots in {args.out}/:", ", ".join(p.name for p in paths))
 
 
 if __name__ == "__main__":

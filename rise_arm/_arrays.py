@@ -38,13 +38,13 @@ def as_vector(
     if array.ndim == 0 or array.shape == (1,):
         array = np.full(n, float(array.ravel()[0]))
     if array.shape != (n,):
-        raise error(f"{name} has {array.size} entries; expected 1 or {n}")
+        raise error(f"{name} has shape {array.shape}; expected a scalar or ({n},)")
     if not np.all(np.isfinite(array)):
-        raise error(f"{name} = {value!r} holds NaN or infinite values")
+        raise error(f"{name} has NaN or infinite entries: {array}")
     if positive and np.any(array <= 0.0):
-        raise error(f"{name} = {value!r}; expected positive values")
+        raise error(f"{name} must be positive; got {array}")
     if nonnegative and np.any(array < 0.0):
-        raise error(f"{name} = {value!r}; expected non-negative values")
+        raise error(f"{name} must be non-negative; got {array}")
     return array
 
 

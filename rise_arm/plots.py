@@ -15,7 +15,6 @@ __all__ = [
     "track_figures",
     "plot_parameter_convergence",
     "plot_joint_series",
-    "plot_parameters",
     "plot_rms_bars",
     "save_figures",
     "paper_figures",
@@ -50,7 +49,7 @@ def plot_joint_series(
         ylabel: Unit label of the y axes.
         scale: Factor applied to the values (e.g. 180/π for degrees).
     """
-    joints = results[0].meta.get("joint_names") or [f"joint {i}" for i in range(results[0].tau.shape[1])]
+    joints = results[0].joint_names or [f"joint {i}" for i in range(results[0].tau.shape[1])]
     fig, axes = _grid(len(joints))
     for r, result in enumerate(results):
         values = getattr(result, quantity)
@@ -64,25 +63,6 @@ def plot_joint_series(
         ax.set_xlabel("time [s]")
     if labels is not None:
         axes[0].legend(fontsize=8, loc="upper right")
-    fig.suptitle(title)
-    return fig
-
-
-def plot_parameters(result: SimulationResult, title: str = "Parameter estimates", names=None) -> Figure:
-    """Estimates θ̂(t) of each base parameter, with its true value dashed where known."""
-    theta = result.theta_hat
-    truth = result.meta.get("theta_true")
-    names = names or result.meta.get("parameter_names") or [f"θ{i}" for i in range(theta.shape[1])]
-    fig, axes = _grid(len(names), height=1.5)
-    for i, ax in enumerate(axes):
-        ax.plot(result.t, theta[:, i], lw=1.0, label="estimate")
-        if truth is not None:
-            ax.axhline(truth[i], color="k", ls="--", lw=0.8, label="true")
-        ax.set_title(names[i], fontsize=8, loc="left")
-        ax.grid(alpha=0.3)
-    for ax in axes[-2:]:
-        ax.set_xlabel("time [s]")
-    axes[0].legend(fontsize=8)
     fig.suptitle(title)
     return fig
 
@@ -168,7 +148,7 @@ def paper_figures(report) -> dict[str, Figure]:
     names = ["Ĵ [kg·m²]", "γ̂1 [N·m]", "γ̂4 [N·m]", "γ̂6 [N·m·s/rad]"]
     fig = Figure(figsize=(8, 6), layout="constrained")
     axes = fig.subplots(4, 1, sharex=True)
-    truth = adaptive.meta["theta_true"]
+    truth = adaptive.theta_true
     # The paper's panel order: (a) γ̂1, (b) γ̂4, (c) γ̂6, (d) Ĵ.
     for ax, i, letter in zip(axes, (1, 2, 3, 0), "abcd"):
         ax.plot(adaptive.t, adaptive.theta_hat[:, i], lw=1.0, label="estimate")
@@ -205,7 +185,7 @@ def plot_parameter_convergence(result: SimulationResult, title: str = "Parameter
     perfect estimate). Right: ``‖θ̂(t) − θ‖ / ‖θ‖``. The estimates need not converge to the
     truth for tracking to be asymptotic; the figure shows how far they go.
     """
-    theta, truth = result.theta_hat, np.asarray(result.meta["theta_true"])
+    theta, truth = result.theta_hat, np.asarray(result.theta_true)
     fig = Figure(figsize=(11, 4.2), layout="constrained")
     left, right = fig.subplots(1, 2)
     start, final = theta[0], theta[-1]
@@ -228,12 +208,12 @@ def plot_parameter_convergence(result: SimulationResult, title: str = "Parameter
 
 def track_figures(result: SimulationResult) -> dict[str, Figure]:
     """The figures ``rise-arm track`` saves: tracking error, torque, and parameter estimates."""
-    name = f"{result.meta.get('robot', '')}, {result.meta.get('controller', '')}"
+    name = f"{result.robot}, {result.controller}"
     figures = {
         "tracking_error": plot_joint_series([result], "e_1", title=f"Tracking error e_1 ({name})", ylabel="[rad]"),
         "torque": plot_joint_series([result], "tau", title=f"Joint torque ({name})", ylabel="[N·m]"),
     }
-    effort = result.meta.get("effort_limit")
+    effort = result.effort_limit
     if effort is not None:
         for ax, limit in zip(figures["torque"].axes, effort):
             if np.isfinite(limit):
@@ -258,10 +238,17 @@ def plot_compare_metrics(report, title: str = "") -> Figure:
 
     names = list(report.controllers)
     colors = {name: f"C{i}" for i, name in enumerate(names)}
-    fig = Figure(figsize=(11.0, 7.0), layout="constrained")
-    axes = fig.subplots(2, 2).ravel()
-    for ax, (metric, (label, unit)) in zip(axes, METRICS.items()):
-        values = [report.values(n, metric) for n in names]
+    shown = {
+        metric: entry
+        for metric, entry in METRICS.items()
+        if any(np.isfinite(report.values(n, metric)).any() for n in names)  # no effort limits: no ratio
+    }
+    fig = Figure(figsize=(11.0, 7.0 if len(shown) > 2 else 3.8), layout="constrained")
+    axes = fig.subplots((len(shown) + 1) // 2, 2).ravel()
+    for ax in axes[len(shown) :]:
+        ax.remove()
+    for ax, (metric, (label, unit)) in zip(axes, shown.items()):
+        values = [report.values(n, metric)[np.isfinite(report.values(n, metric))] for n in names]
         means = np.array([np.mean(v) if v.size else np.nan for v in values])
         spread = np.array([np.std(v, ddof=1) if v.size > 1 else 0.0 for v in values])
         x = np.arange(len(names))

@@ -227,15 +227,26 @@ def test_controllers_hand_out_read_only_state(regressors):
     [
         (lambda: PDGains(Kp=-1.0, Kd=1.0), "Kp must be positive and finite"),
         (lambda: PDGains(Kp=1.0, Kd=np.nan), "Kd must be positive and finite"),
-        (lambda: PDGains(Kp=[[1.0]], Kd=1.0), r"Kp has shape \(1, 1\); expected a scalar or a per-joint vector"),
         (lambda: ComputedTorqueGains(Kp=1.0, Kd=0.0), "Kd must be positive and finite"),
         (lambda: SlotineLiGains(K_D=1.0, Lambda=-2.0, Gamma=1.0), "Lambda must be positive"),
-        (lambda: SlotineLiGains(K_D=1.0, Lambda=2.0, Gamma=[]), "Gamma is empty"),
     ],
 )
 def test_bad_gains_are_refused(make, match):
-    """Gains that are not positive, finite scalars or vectors raise GainError naming the gain."""
+    """Gains that are not positive and finite raise GainError naming the gain."""
     with pytest.raises(GainError, match=match):
+        make()
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: PDGains(Kp=[[1.0]], Kd=1.0), r"Kp has shape \(1, 1\); expected a scalar or a per-joint vector"),
+        (lambda: SlotineLiGains(K_D=1.0, Lambda=2.0, Gamma=[]), r"Gamma has shape \(0,\); expected a scalar or a per-"),
+    ],
+)
+def test_gains_of_a_bad_shape_are_refused(make, match):
+    """A gain that is neither a scalar nor a vector raises DimensionError, in every controller alike."""
+    with pytest.raises(DimensionError, match=match):
         make()
 
 
@@ -347,8 +358,8 @@ def test_gain_tables_override_the_defaults(scenarios):
         ({"pd": {"Kp": 1.0}}, "rise-adaptive", r"controller\.pd\.Kp is a gain of pd"),
         ({"pd": {"Kx": 1.0}}, "pd", r"unknown config key controller\.pd\.Kx; known: Kp, Kd"),
         ({"pd": 3.0}, "pd", r"controller\.pd must be a table of gains"),
-        ({"pd": {"Kp": -1.0}}, "pd", r"controller\.pd\.Kp = -1\.0; expected positive finite values"),
-        ({"pd": {"Kd": [1.0, 2.0]}}, "pd", r"controller\.pd\.Kd has 2 entries; expected 1 or 1"),
+        ({"pd": {"Kp": -1.0}}, "pd", r"controller\.pd\.Kp must be positive; got \[-1\.\]"),
+        ({"pd": {"Kd": [1.0, 2.0]}}, "pd", r"controller\.pd\.Kd has shape \(2,\); expected a scalar or \(1,\)"),
         (
             {"computed-torque": {"friction": "urdf"}},
             "computed-torque",
@@ -357,7 +368,7 @@ def test_gain_tables_override_the_defaults(scenarios):
         (
             {"slotine-li": {"Gamma": [1.0, 2.0]}},
             "slotine-li",
-            r"controller\.slotine-li\.Gamma has 2 entries; expected 1 or 4",
+            r"controller\.slotine-li\.Gamma has shape \(2,\); expected a scalar or \(4,\)",
         ),
         ({"slotine-li": {"Gamma": 1.0, "adaptation": 2.0}}, "slotine-li", "give it or Gamma, not both"),
         ({"slotine-li": {"adaptation": "fast"}}, "slotine-li", r"controller\.slotine-li\.adaptation = 'fast'"),

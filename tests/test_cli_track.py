@@ -78,7 +78,7 @@ def test_inspect_table(capsys):
         (["track", "--urdf", "missing.urdf"], "missing.urdf does not exist"),
         (["track", "--robot", "ur5", "--controller", "lqr"], "invalid choice: 'lqr'"),
         (["track", "--robot", "ur5", "--alpha-1", "0.2"], r"condition \(24\)"),
-        (["track", "--robot", "ur5", "--k-s", "1,2"], "controller.k_s has 2 entries; expected 1 or 6"),
+        (["track", "--robot", "ur5", "--k-s", "1,2"], r"controller.k_s has shape \(2,\); expected a scalar or \(6,\)"),
         (["track", "--robot", "ur5", "--mismatch", "2"], "plant.mismatch"),
         (["track", "--robot", "ur5", "--duration", "nan"], "not a finite number"),
         (["track", "--duration", "1"], "no robot given"),

@@ -118,7 +118,7 @@ def test_one_process_gives_the_same_figures():
         ),
         (
             dict(controllers=["pd", "slotine-li"], config=DISC | {"controller": {"slotine-li": {"Lambda": -1}}}),
-            r"controller\.slotine-li\.Lambda = -1",
+            r"controller\.slotine-li\.Lambda must be positive",
         ),
     ],
 )

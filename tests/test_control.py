@@ -245,7 +245,6 @@ def test_repr_shows_the_gains():
         (dict(beta=0.0), r"beta must be positive"),
         (dict(beta=[1.0, -2.0]), r"beta must be positive"),
         (dict(k_s=np.nan), r"k_s must be positive and finite"),
-        (dict(k_s=np.ones((2, 2))), r"k_s has shape \(2, 2\)"),
         (dict(alpha_1=0.5), r"alpha_1 .* breaks condition \(24\).*1/2"),
         (dict(alpha_1=[40.0, 0.4]), r"alpha_1 .* breaks condition \(24\)"),
         (dict(alpha_2=1.0), r"alpha_2 .* breaks condition \(24\).*exceed 1"),
@@ -257,6 +256,12 @@ def test_gains_are_validated(override, match):
     """Non-positive, non-finite or matrix gains and α's breaking condition (24) raise GainError."""
     with pytest.raises(GainError, match=match):
         RiseGains(**(dict(k_s=100.0, beta=115.0, alpha_1=40.0, alpha_2=30.0) | override))
+
+
+def test_matrix_gains_are_refused():
+    """A matrix where a scalar or per-joint gain belongs raises DimensionError."""
+    with pytest.raises(DimensionError, match=r"k_s has shape \(2, 2\)"):
+        RiseGains(k_s=np.ones((2, 2)), beta=115.0, alpha_1=40.0, alpha_2=30.0)
 
 
 def test_per_joint_gains_of_the_wrong_length_are_refused():
@@ -350,7 +355,7 @@ def disc_run(regressors, duration, dt):
     plant = Plant(regressor.robot, friction=setup.friction, disturbance=disturbance, substeps=2)
     reference = DesiredRegressor(regressor, setup.trajectory, dt)
     controller = RiseController(setup.gains, reference, nv=1, adaptive=True, Gamma=np.array(setup.Gamma), n_params=4)
-    result = simulate(plant, controller, setup.trajectory, duration, dt, encoder=None)
+    result = simulate(plant, controller, setup.trajectory, duration=duration, dt=dt, encoder=None)
     assert result.success
     theta_13 = direct_eq_13(plant, result, setup.trajectory, np.array(setup.Gamma), 40.0, 30.0, (50.0, 1.0, 50.0))
     return result, theta_13

@@ -9,10 +9,10 @@ import pytest
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 ARGUMENTS = {
     "all_robots_table.py": ["--duration", "0.3"],
-    "disc_meshcat_live.py": ["--headless", "--duration", "1", "--html", "{tmp}/disc.html"],
+    "disc_meshcat_live.py": ["--headless", "--duration", "1", "--out", "{tmp}/out"],
     "disc_paper_experiment.py": ["--headless"],
     "panda_tracking.py": ["--headless"],
-    "ur5_meshcat_recording.py": ["--headless", "--duration", "1", "--html", "{tmp}/ur5.html"],
+    "ur5_meshcat_recording.py": ["--headless", "--duration", "1", "--out", "{tmp}/out"],
 }
 
 
@@ -30,3 +30,5 @@ def test_example_runs(script, tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip()
+    written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
+    assert all(p.parts[0] == "out" for p in written), f"{script} wrote outside its --out folder: {written}"

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from analytic import tanh_and_derivatives
 
-from rise_arm import ConfigError, DimensionError, Friction, FrictionGuess
+from rise_arm import DimensionError, Friction, FrictionGuess
 
 
 def eq_2(v, g1, g2, g3, g4, g5, g6):
@@ -48,8 +48,8 @@ def test_scalar_coefficients_broadcast_with_nv():
 @pytest.mark.parametrize(
     "gammas, error, match",
     [
-        (([1.0], [2.0], [-3.0], [4.0], [5.0], [6.0]), ConfigError, "friction gamma_3 must be non-negative"),
-        (([-1.0], [2.0], [3.0], [4.0], [5.0], [6.0]), ConfigError, "friction gamma_1 must be non-negative"),
+        (([1.0], [2.0], [-3.0], [4.0], [5.0], [6.0]), DimensionError, "friction gamma_3 must be non-negative"),
+        (([-1.0], [2.0], [3.0], [4.0], [5.0], [6.0]), DimensionError, "friction gamma_1 must be non-negative"),
         (
             ([1.0], [2.0, 2.0], [3.0], [4.0], [5.0], [6.0]),
             DimensionError,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from rise_arm import ConfigError, RiseGains
+from rise_arm import ConfigError, RiseGains, SimulationError
 from rise_arm.experiment.metrics import t_test
 from rise_arm.experiment.paper import (
     EXPERIMENTS,
@@ -119,9 +119,9 @@ def test_run_paper_needs_two_whole_runs(runs):
 
 
 def test_run_paper_reports_a_diverged_run():
-    """A setup whose runs diverge raises ConfigError naming the experiment and seed."""
+    """A setup whose runs diverge raises SimulationError naming the experiment and seed."""
     setup = PaperSetup(duration=0.5, gains=RiseGains(1e5, 115.0, 40.0, 30.0))
-    with pytest.raises(ConfigError, match=r"experiment rise with seed 0 diverged at t = .*check the gains"):
+    with pytest.raises(SimulationError, match=r"experiment rise seed 0 diverged at t = .*check the gains"):
         run_paper(setup, runs=2, jobs=1)
 
 

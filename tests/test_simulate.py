@@ -37,9 +37,15 @@ class Constant:
         self.tau = np.asarray(tau, dtype=float)
         self.seen = []
 
+    def reset(self):
+        self.seen = []
+
     def __call__(self, t, q, v):
         self.seen.append((t, np.array(q), np.array(v)))
         return self.tau
+
+    def signals(self):
+        return {}
 
 
 # --- determinism ------------------------------------------------------------------------------------
@@ -268,7 +274,7 @@ def test_controller_sees_the_encoder_measurements(robots):
     robot = robots("disc")
     plant = Plant(robot, friction=PaperSetup().friction, disturbance=quiet(1))
     controller = Constant([30.0])
-    result = simulate(plant, controller, PaperSetup().trajectory, 0.05, DT, encoder=Encoder(robot, DT))
+    result = simulate(plant, controller, PaperSetup().trajectory, duration=0.05, dt=DT, encoder=Encoder(robot, DT))
     q_seen = np.array([s[1][0] for s in controller.seen])
     v_seen = np.array([s[2][0] for s in controller.seen])
     counts = q_seen / RESOLUTION
@@ -285,7 +291,7 @@ def test_huge_torque_is_reported_as_divergence(robots):
     """A controller returning an absurd torque ends the run with success False naming the joint."""
     robot = robots("disc")
     plant = Plant(robot, friction=PaperSetup().friction, disturbance=quiet(1))
-    result = simulate(plant, Constant([1e9]), PaperSetup().trajectory, 1.0, DT)
+    result = simulate(plant, Constant([1e9]), PaperSetup().trajectory, duration=1.0, dt=DT)
     assert not result.success
     assert "diverged at t = 0.001 s" in result.message and "joint 'joint'" in result.message
     assert len(result.t) == len(result.q) == len(result.tau) == 1
@@ -296,7 +302,7 @@ def test_divergence_names_the_joint_that_diverged(robots):
     robot = robots("double_pendulum")
     plant = Plant(robot, disturbance=quiet(2))
     trajectory = SoftStartSinusoid([0.0, 0.0], [1.0, 1.0])
-    result = simulate(plant, Constant([0.0, 1e6]), trajectory, 1.0, DT)
+    result = simulate(plant, Constant([0.0, 1e6]), trajectory, duration=1.0, dt=DT)
     assert not result.success
     assert repr(robot.joint_names[1]) in result.message and "velocity" in result.message
 
@@ -304,7 +310,9 @@ def test_divergence_names_the_joint_that_diverged(robots):
 def test_nan_torque_is_reported_as_divergence(robots):
     """A NaN torque is caught as a divergence, not propagated silently."""
     robot = robots("disc")
-    result = simulate(Plant(robot, disturbance=quiet(1)), Constant([np.nan]), PaperSetup().trajectory, 1.0, DT)
+    result = simulate(
+        Plant(robot, disturbance=quiet(1)), Constant([np.nan]), PaperSetup().trajectory, duration=1.0, dt=DT
+    )
     assert not result.success and "diverged" in result.message
 
 
@@ -315,7 +323,7 @@ def test_absurd_rise_gains_diverge_with_a_message(regressors):
     plant = Plant(regressor.robot, friction=setup.friction, disturbance=quiet(1))
     reference = DesiredRegressor(regressor, setup.trajectory, DT, with_regressor=False)
     controller = RiseController(RiseGains(1e5, 115.0, 40.0, 30.0), reference, nv=1, adaptive=False)
-    result = simulate(plant, controller, setup.trajectory, 2.0, DT)
+    result = simulate(plant, controller, setup.trajectory, duration=2.0, dt=DT)
     assert not result.success
     assert result.message.startswith("diverged at t = ") and "joint 'joint'" in result.message
     assert result.t[-1] < 0.1
@@ -336,4 +344,4 @@ def test_simulate_arguments_are_validated(duration, dt, match, robots):
     """A non-positive or NaN duration, or a period that is not in (0, duration], raises ConfigError."""
     plant = Plant(robots("disc"), disturbance=quiet(1))
     with pytest.raises(ConfigError, match=match):
-        simulate(plant, Constant([0.0]), PaperSetup().trajectory, duration, dt)
+        simulate(plant, Constant([0.0]), PaperSetup().trajectory, duration=duration, dt=dt)

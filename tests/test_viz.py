@@ -22,7 +22,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rise_arm import ConfigError, DimensionError, OutputError, SimulationResult, viz
+from rise_arm import ConfigError, DimensionError, OutputError, SimulationResult, ViewerError, viz
+from rise_arm import cli as view_cli
+from rise_arm.viz import recording, scene, visuals
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "ur5_meshcat_recording.py"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
@@ -174,14 +176,14 @@ def test_collada_files_are_split_where_meshcat_drops_parts(robots):
 
     tag = "{http://www.collada.org/2005/11/COLLADASchema}geometry"
     for g in robots("ur5").visual_model.geometryObjects:
-        parts = viz._collada_parts(g.meshPath)
+        parts = visuals._collada_parts(g.meshPath)
         total = len(ET.parse(g.meshPath).getroot().findall(f".//{tag}"))
         if g.name in ("base_link_0", "forearm_link_0", "wrist_3_link_0"):  # meshcat draws these whole
             assert parts is None
         else:
             counts = [len(ET.fromstring(text).findall(f".//{tag}")) for text in parts]
             assert counts == [1] * total
-    assert all(viz._collada_parts(g.meshPath) is None for g in robots("panda").visual_model.geometryObjects)
+    assert all(visuals._collada_parts(g.meshPath) is None for g in robots("panda").visual_model.geometryObjects)
 
 
 def test_traces_follow_the_chosen_frame(robots, tmp_path):
@@ -215,7 +217,7 @@ def test_traces_are_whole_paths_drawn_actual_over_desired(ur5_page):
     traces = {name: objects[f"/meshcat/rise_arm/traces/{name}"] for name in ("desired", "actual")}
     frame = robot.model.getFrameId(viz.end_effector_frame(robot))
     data = robot.model.createData()
-    indices = viz._sample_indices(result.t, viz._TRACE_POINTS)
+    indices = scene._sample_indices(result.t, visuals._TRACE_POINTS)
     for name, configurations in (("desired", result.q_d), ("actual", result.q)):
         assert traces[name]["object"]["object"]["type"] == "Line"  # a strip, not segments or a loop
         expected = []
@@ -250,7 +252,7 @@ def test_failed_recording_leaves_nothing(robots, tmp_path, monkeypatch):
     def broken(*args):
         raise RuntimeError("interrupted")
 
-    monkeypatch.setattr(viz, "_recording_html", broken)
+    monkeypatch.setattr(recording, "_recording_html", broken)
     with pytest.raises(RuntimeError):
         viz.record_html(robot, result, target)
     monkeypatch.undo()
@@ -258,7 +260,7 @@ def test_failed_recording_leaves_nothing(robots, tmp_path, monkeypatch):
     def refuse(src, dst):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(viz.os, "replace", refuse)
+    monkeypatch.setattr(recording.os, "replace", refuse)
     with pytest.raises(OutputError, match=r"cannot write .*run.html: Permission denied"):
         viz.record_html(robot, result, target)
     assert target.read_text() == "old page"
@@ -286,7 +288,7 @@ def test_recording_checks_its_inputs(robots, tmp_path):
 
 def view_args(*argv):
     parser = argparse.ArgumentParser()
-    viz.add_view_arguments(parser)
+    view_cli.add_view_arguments(parser)
     return parser.parse_args(list(argv))
 
 
@@ -303,22 +305,22 @@ def test_check_view_args_fails_fast(robots, tmp_path):
     """Unwritable --html and unknown --frame raise their one-line errors; good options pass."""
     robot = robots("ur5")
     with pytest.raises(OutputError, match=r"^cannot write \S+: folder \S+ does not exist$"):
-        viz.check_view_args(view_args("--html", str(tmp_path / "no" / "x.html")), robot)
+        view_cli.check_view_args(view_args("--html", str(tmp_path / "no" / "x.html")), robot)
     with pytest.raises(ConfigError, match=r"^frame 'flange' is not a frame of ur5; frames: world, world_joint, "):
-        viz.check_view_args(view_args("--frame", "flange"), robot)
-    viz.check_view_args(view_args("--html", str(tmp_path / "x.html"), "--frame", "tool0"), robot)
+        view_cli.check_view_args(view_args("--frame", "flange"), robot)
+    view_cli.check_view_args(view_args("--html", str(tmp_path / "x.html"), "--frame", "tool0"), robot)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_unreachable_zmq_url_fails_fast(robots, monkeypatch):
-    """Nothing listening at --zmq-url is a one-line ConfigError within the timeout, not a hang."""
+    """Nothing listening at --zmq-url is a one-line ViewerError within the timeout, not a hang."""
     robot = robots("disc")
     start = time.monotonic()
-    with pytest.raises(ConfigError, match=r"^no Meshcat server answered at tcp://127.0.0.1:1 within 1 s"):
+    with pytest.raises(ViewerError, match=r"^no Meshcat server answered at tcp://127.0.0.1:1 within 1 s"):
         viz.LiveView(robot, "tcp://127.0.0.1:1", timeout=1.0)
-    monkeypatch.setattr(viz, "CONNECT_TIMEOUT", 1.0)
-    with pytest.raises(ConfigError, match="no Meshcat server answered"):
-        viz.check_view_args(view_args("--zmq-url", "tcp://127.0.0.1:1"), robot)
+    monkeypatch.setattr(view_cli._view, "CONNECT_TIMEOUT", 1.0)
+    with pytest.raises(ViewerError, match="no Meshcat server answered"):
+        view_cli.check_view_args(view_args("--zmq-url", "tcp://127.0.0.1:1"), robot)
     assert time.monotonic() - start < 6.0
     with pytest.raises(ConfigError, match="'nonsense' is not a ZeroMQ address"):
         viz.LiveView(robot, "nonsense")
@@ -426,7 +428,7 @@ def test_view_from_args_keeps_stdout_clean(robots, tmp_path, capsys):
     robot = robots("disc")
     result = synthetic_run(robot, duration=0.5)
     args = view_args("--meshcat", "--no-wait", "--speed", "5", "--html", str(tmp_path / "run.html"))
-    written = viz.view_from_args(args, robot, result)
+    written = view_cli.view_from_args(args, robot, result)
     assert written == [tmp_path / "run.html"] and written[0].stat().st_size > 100_000
     out, err = capsys.readouterr()
     assert out == ""
@@ -446,8 +448,8 @@ def test_ctrl_c_ends_the_wait_and_stops_the_server(robots, monkeypatch, capsys):
             raise KeyboardInterrupt
         real_sleep(seconds)
 
-    monkeypatch.setattr(viz.time, "sleep", sleep)
-    assert viz.view_from_args(view_args("--meshcat", "--speed", "10"), robot, synthetic_run(robot, 1.0)) == []
+    monkeypatch.setattr(view_cli._view.time, "sleep", sleep)
+    assert view_cli.view_from_args(view_args("--meshcat", "--speed", "10"), robot, synthetic_run(robot, 1.0)) == []
     assert len(servers) == 1 and wait_until_gone(servers[0])
     assert "Ctrl-C" in capsys.readouterr().err
 

@@ -5,8 +5,9 @@ import sys
 from ..errors import RiseArmError
 from . import bench, compare, inspect, paper, track
 from ._options import Parser
+from ._view import add_view_arguments, check_view_args, view_from_args
 
-__all__ = ["build_parser", "main"]
+__all__ = ["add_view_arguments", "build_parser", "check_view_args", "main", "view_from_args"]
 
 
 def build_parser() -> Parser:

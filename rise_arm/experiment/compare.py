@@ -257,8 +257,9 @@ def _t_tests(report: CompareReport) -> dict[str, TTest]:
 
 
 def _spread(values: np.ndarray, scientific: bool) -> str:
+    values = values[np.isfinite(values)]
     if values.size == 0:
-        return "-"
+        return "—"
     mean = np.mean(values)
     std = np.std(values, ddof=1) if values.size > 1 else np.nan
     if scientific:
@@ -287,6 +288,12 @@ def format_report(report: CompareReport) -> str:
             f"{_spread(report.values(kind, 'peak_torque'), False):>20s}"
             f"{f'{report.violations(kind)}/{n}':>12s}{f'{report.diverged(kind)}/{n}':>10s}"
         )
+    for kind in report.controllers:
+        for run in report.runs[kind]:
+            if run["duration"] < report.duration - 0.5 * report.dt:
+                lines.append(f"{kind} seed {run['seed']} {run['message']}; left out of the figures above")
+    if all(np.isnan(report.values(kind, "peak_torque")).all() for kind in report.controllers):
+        lines.append(f"peak |τ|/limit: — ({report.robot} declares no effort limits)")
     if report.t_tests:
         lines += [
             "",
@@ -307,6 +314,14 @@ def format_report(report: CompareReport) -> str:
                 f"{kind:16s}{test.mean_1:12.3e}{test.mean_2:20.3e}{test.t:9.3f}{test.df:5d}"
                 f"{test.p_one_tail:12.3g}{critical:8.3f}  {verdict}"
             )
+    if REFERENCE in report.controllers and n >= 2:
+        for kind in report.controllers:
+            if kind != REFERENCE and kind not in report.t_tests:
+                short = kind if len(report.completed(kind)) < 2 else REFERENCE
+                lines.append(
+                    f"{kind}: no t-test, {short} has {len(report.completed(short))} completed run(s) of {n}; "
+                    "a t-test needs two"
+                )
     elif REFERENCE in report.controllers and n < 2:
         lines += ["", "t-tests need at least 2 runs per controller"]
     return "\n".join(lines)

@@ -26,7 +26,7 @@ from ..model.robot import Robot, load_robot
 from ..model.trajectory import Trajectory, Waypoints
 from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
 from ..sim.sensors import Encoder
-from ..sim.simulate import SimulationResult, simulate
+from ..sim.simulate import SimulationResult, initial_state, simulate
 from .config import config_number, config_vector, merge_config
 from .controllers import CONTROLLERS, build_controller
 from .truth import DISTURBANCE_FRACTION, check_trajectory, default_trajectory, fit_torque, torque_scale, true_friction
@@ -196,6 +196,10 @@ class Scenario:
                 of another controller (see :mod:`rise_arm.experiment.controllers`).
         """
         return build_controller(self, kind or self.kind)
+
+    def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(q, v)`` a run starts from: at rest on the trajectory's start, less ``initial_offset``."""
+        return initial_state(self.robot, self.trajectory, self.initial_offset)
 
     def run(self, kind: str | None = None, seed: int | None = None, progress=None) -> SimulationResult:
         """Simulate controller ``kind`` on the arm of run ``seed``."""

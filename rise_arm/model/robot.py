@@ -5,6 +5,7 @@ example-robot-data name (``ur5``, ``panda``, ...) or a URDF file. The prepared m
 fixed base, its tool joints locked, and a home posture inside its limits.
 """
 
+import difflib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from importlib import resources
@@ -165,10 +166,6 @@ class Robot:
         """Return ``q`` as an array after checking its shape ``(nq,)`` and finiteness."""
         return check_state(q, self.nq, name)
 
-    def check_velocity(self, v, name: str = "v") -> np.ndarray:
-        """Return ``v`` as an array after checking its shape ``(nv,)`` and finiteness."""
-        return check_state(v, self.nv, name)
-
 
 def _mimic_joints(urdf: Path) -> list[str]:
     try:
@@ -180,7 +177,24 @@ def _mimic_joints(urdf: Path) -> list[str]:
     return [joint.get("name", "?") for joint in root.iter("joint") if joint.find("mimic") is not None]
 
 
+def _robot_name(text: str) -> str:
+    """``text`` as a known robot name, in any letter case.
+
+    Raises:
+        RobotError: Not a known name; the message offers the closest names first, then all.
+    """
+    known = known_robots()
+    by_case = {name.lower(): name for name in known}
+    if text.lower() in by_case:
+        return by_case[text.lower()]
+    close = difflib.get_close_matches(text.lower(), list(by_case), n=3, cutoff=0.6)
+    hint = f"did you mean {' or '.join(repr(by_case[c]) for c in close)}? " if close else ""
+    raise RobotError(f"{text!r} is not a known robot; {hint}known: {', '.join(known)}")
+
+
 def _build_from_urdf(urdf: Path, package_dirs: list[str], notices: list):
+    if urdf.is_dir():
+        raise RobotError(f"URDF path {urdf} is a directory; expected a .urdf file")
     if not urdf.is_file():
         raise RobotError(f"URDF file {urdf} does not exist")
     mimic = _mimic_joints(urdf)
@@ -242,15 +256,15 @@ def load_robot(
         model, visual, collision = _build_from_urdf(path, package_dirs or [], notices)
         q0 = pin.neutral(model)
         label = name or path.stem
-    elif text in shipped:
+    elif text.lower() in shipped:
+        text = text.lower()
         model, visual, collision = _build_from_urdf(shipped[text], package_dirs or [], notices)
         q0 = pin.neutral(model)
         label = name or text
     else:
         import example_robot_data
 
-        if text not in example_robot_data.robots_loader.ROBOTS:
-            raise RobotError(f"{text!r} is not a known robot; known: {', '.join(known_robots())}")
+        text = _robot_name(text)
         try:
             wrapper = example_robot_data.load(text)
         except Exception as error:  # the loaders raise many kinds on broken installs

@@ -15,7 +15,7 @@ from .sensors import Encoder
 if TYPE_CHECKING:  # the protocol only: sim and control are peers
     from ..control.base import Controller
 
-__all__ = ["SimulationResult", "simulate", "DIVERGENCE_VELOCITY"]
+__all__ = ["DIVERGENCE_VELOCITY", "SimulationResult", "initial_state", "simulate"]
 
 _BLOCK = 1000
 #: A joint faster than this [rad/s] means the closed loop has diverged.
@@ -70,6 +70,23 @@ class SimulationResult:
     effort_limit: np.ndarray | None = None
     parameter_names: tuple[str, ...] = ()
     theta_true: np.ndarray | None = field(default=None, repr=False)
+
+
+def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | None = None):
+    """The state a run starts from: at rest on the trajectory's start, moved back by ``initial_offset``.
+
+    Args:
+        robot: The arm (:class:`~rise_arm.model.robot.Robot`).
+        trajectory: Desired offsets around ``robot.q_home``.
+        initial_offset: Initial position error ``q_d(0) ⊖ q(0)``, shape ``(nv,)`` [rad].
+
+    Returns:
+        ``(q, v)``: configuration ``(nq,)`` and velocity ``(nv,)`` [rad/s].
+    """
+    q = robot.integrate(robot.q_home, trajectory.derivatives(0.0)[0])
+    if initial_offset is not None:
+        q = robot.integrate(q, -np.asarray(initial_offset, dtype=float))
+    return q, np.zeros(robot.nv)
 
 
 def simulate(
@@ -135,10 +152,7 @@ def simulate(
     if encoder is not None:
         encoder.reset()
 
-    q = robot.integrate(robot.q_home, trajectory.derivatives(0.0)[0])
-    if initial_offset is not None:
-        q = robot.integrate(q, -np.asarray(initial_offset, dtype=float))
-    v = np.zeros(robot.nv)
+    q, v = initial_state(robot, trajectory, initial_offset)
     success, message, last = True, "completed", steps
     for k in range(steps):
         if k % _BLOCK == 0:  # the trajectory a block at a time, so memory does not grow with duration
