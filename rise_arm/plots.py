@@ -132,18 +132,25 @@ def paper_figures(report) -> dict[str, Figure]:
     ax.grid(alpha=0.3)
     figures["fig2_desired_trajectory"] = fig
 
-    def single(result, quantity, title, ylabel, scale=1.0):
+    def single(result, quantity, title, ylabel, scale=1.0, ylim=None):
         fig = Figure(figsize=(8, 3), layout="constrained")
         ax = fig.subplots()
         ax.plot(result.t, scale * getattr(result, quantity)[:, 0], lw=0.6)
-        ax.set(xlabel="time [s]", ylabel=ylabel, title=title)
+        ax.set(xlabel="time [s]", ylabel=ylabel, title=f"{title} (seed {result.seed})")
+        if ylim is not None:
+            ax.set_ylim(ylim)
         ax.grid(alpha=0.3)
         return fig
 
-    figures["fig3_error_rise"] = single(rise, "e_1", "Fig. 3: tracking error, RISE alone", "e_1 [deg]", deg)
+    # Figs. 3 and 5 share one error scale, so that the two experiments compare by eye.
+    reach = 1.05 * deg * max(np.abs(rise.e_1).max(), np.abs(adaptive.e_1).max())
+    error_scale = (-reach, reach)
+    figures["fig3_error_rise"] = single(
+        rise, "e_1", "Fig. 3: tracking error, RISE alone", "e_1 [deg]", deg, error_scale
+    )
     figures["fig4_torque_rise"] = single(rise, "tau", "Fig. 4: torque, RISE alone", "τ [N·m]")
     figures["fig5_error_rise_adaptive"] = single(
-        adaptive, "e_1", "Fig. 5: tracking error, RISE + adaptive feedforward", "e_1 [deg]", deg
+        adaptive, "e_1", "Fig. 5: tracking error, RISE + adaptive feedforward", "e_1 [deg]", deg, error_scale
     )
     names = ["Ĵ [kg·m²]", "γ̂1 [N·m]", "γ̂4 [N·m]", "γ̂6 [N·m·s/rad]"]
     fig = Figure(figsize=(8, 6), layout="constrained")
@@ -158,7 +165,7 @@ def paper_figures(report) -> dict[str, Figure]:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle("Fig. 6: parameter estimates, eq. (14)")
+    fig.suptitle(f"Fig. 6: parameter estimates, eq. (14) (seed {adaptive.seed})")
     figures["fig6_parameter_estimates"] = fig
     figures["fig7_torque_rise_adaptive"] = single(
         adaptive, "tau", "Fig. 7: torque, RISE + adaptive feedforward", "τ [N·m]"
@@ -199,8 +206,10 @@ def plot_parameter_convergence(result: SimulationResult, title: str = "Parameter
     left.legend(fontsize=8)
     left.grid(alpha=0.3)
     error = np.linalg.norm(theta - truth, axis=1) / max(np.linalg.norm(truth), 1e-300)
-    right.plot(result.t, error, lw=1.0)
-    right.set(xlabel="time [s]", ylabel="‖θ̂ − θ‖ / ‖θ‖", title="relative parameter error")
+    right.plot(result.t, 100.0 * error, lw=1.0)
+    # From zero, so that a change of 1 % looks small beside an error of tens of per cent.
+    right.set_ylim(0.0, max(105.0 * error.max(), 1.0))
+    right.set(xlabel="time [s]", ylabel="‖θ̂ − θ‖ / ‖θ‖ [%]", title="relative parameter error")
     right.grid(alpha=0.3)
     fig.suptitle(title)
     return fig
@@ -208,7 +217,7 @@ def plot_parameter_convergence(result: SimulationResult, title: str = "Parameter
 
 def track_figures(result: SimulationResult) -> dict[str, Figure]:
     """The figures ``rise-arm track`` saves: tracking error, torque, and parameter estimates."""
-    name = f"{result.robot}, {result.controller}"
+    name = f"{result.robot}, {result.controller}, seed {result.seed}"
     figures = {
         "tracking_error": plot_joint_series([result], "e_1", title=f"Tracking error e_1 ({name})", ylabel="[rad]"),
         "torque": plot_joint_series([result], "tau", title=f"Joint torque ({name})", ylabel="[N·m]"),
@@ -217,8 +226,10 @@ def track_figures(result: SimulationResult) -> dict[str, Figure]:
     if effort is not None:
         for ax, limit in zip(figures["torque"].axes, effort):
             if np.isfinite(limit):
+                ax.lines[0].set_label("τ")
                 for sign in (-1.0, 1.0):
-                    ax.axhline(sign * limit, color="C3", lw=0.8, ls=":")
+                    ax.axhline(sign * limit, color="C3", lw=0.8, ls=":", label="± effort limit" if sign > 0 else None)
+                ax.legend(fontsize=7, loc="upper right")
     if result.theta_hat is not None:
         figures["parameter_estimates"] = plot_parameter_convergence(result, f"Parameter estimates ({name})")
     return figures

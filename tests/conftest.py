@@ -1,8 +1,18 @@
-"""Shared fixtures: robots and regressors loaded once per test session."""
+"""Shared fixtures: robots and regressors loaded once per test session, and the robot matrix."""
 
 import pytest
 
 from rise_arm import Regressor, load_robot
+
+#: The robots every model-level identity is tested on: the paper's disc and example-robot-data arms
+#: with continuous joints (kinova), armature (talos_arm), URDF friction and damping (z1, xarm7).
+MATRIX_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7")
+
+
+def pytest_generate_tests(metafunc):
+    """A test that takes ``matrix_robot`` runs once per robot of :data:`MATRIX_ROBOTS`."""
+    if "matrix_robot" in metafunc.fixturenames:
+        metafunc.parametrize("matrix_robot", MATRIX_ROBOTS)
 
 
 @pytest.fixture(scope="session")

@@ -14,3 +14,12 @@ def friction_with_guessed_slopes(nv, guess, rng):
         rng.uniform(0.5, 5.0, nv),
         nv=nv,
     )
+
+
+def run_cli(capsys, *argv):
+    """``rise-arm ARGV`` in this process: exit status, stdout and stderr."""
+    from rise_arm.cli import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from helpers import run_cli as run
 
 from rise_arm.cli import main
 
@@ -146,3 +147,23 @@ def test_console_script_prints_json(tmp_path):
     data = json.loads(completed.stdout)
     assert data["runs"] == 2 and set(data["experiments"]) == {"rise", "rise_adaptive"}
     assert sorted(p.stem for p in out.iterdir()) == FIGURES
+
+
+def test_paper_records_both_experiments(capsys, tmp_path):
+    """paper --html DIR records one run of each experiment."""
+    code, _, err = run(
+        capsys,
+        "paper",
+        "--runs",
+        "2",
+        "--duration",
+        "1",
+        "--out",
+        str(tmp_path / "figs"),
+        "--html",
+        str(tmp_path / "pages"),
+        "--jobs",
+        "1",
+    )
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "pages").iterdir()) == ["paper_rise.html", "paper_rise_adaptive.html"]

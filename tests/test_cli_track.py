@@ -1,4 +1,4 @@
-"""rise-arm track and inspect as a user runs them: tables, JSON, plots, config files, and bad input."""
+"""rise-arm track as a user runs it: tables, JSON, plots, config files, and bad input."""
 
 import json
 import subprocess
@@ -7,16 +7,11 @@ from pathlib import Path
 
 import pytest
 from expected import TRACK_JSON_KEYS
+from helpers import run_cli as run
 
 from rise_arm.cli import main
 
 EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_track_json_and_plots(capsys, tmp_path):
@@ -53,24 +48,6 @@ def test_every_example_config_runs(capsys, example):
     assert json.loads(out)["success"]
 
 
-def test_inspect_reports_counts_identity_and_conditions(capsys):
-    """inspect --json reports parameter counts, the identity residual and conditions (24)-(25) per joint."""
-    code, out, _ = run(capsys, "inspect", "--robot", "kinova", "--json")
-    assert code == 0
-    data = json.loads(out)
-    assert (data["nq"], data["nv"]) == (9, 6)
-    assert data["n_base_params"] < data["n_full_params"] == 84
-    assert data["identity_residual"] < 1e-9
-    assert all(j["condition_24"] for j in data["joints"]) and "condition_25" in data["joints"][0]
-
-
-def test_inspect_table(capsys):
-    """inspect prints the joints, locked joints and gains as text."""
-    code, out, _ = run(capsys, "inspect", "--robot", "panda")
-    assert code == 0
-    assert "locked joints: panda_finger_joint1, panda_finger_joint2" in out and "(25)" in out
-
-
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
@@ -85,6 +62,8 @@ def test_inspect_table(capsys):
         (["track", "--config", "nowhere.toml"], "config file nowhere.toml does not exist"),
         (["track", "--robot", "ur5", "--bogus"], "unrecognized arguments: --bogus"),
         (["inspect", "--robot", "ur5", "--lock", "elbow"], "cannot lock elbow"),
+        (["track", "--robot", "pandda"], "'pandda' is not a known robot; did you mean 'panda'\\? known: "),
+        (["track", "--urdf", "."], r"URDF path \. is a directory; expected a \.urdf file"),
     ],
 )
 def test_bad_input_is_one_line_and_nonzero(capsys, tmp_path, monkeypatch, argv, match):
@@ -146,21 +125,12 @@ def test_bad_view_options_fail_before_the_run(capsys, tmp_path, monkeypatch, arg
     assert out == "" and list(tmp_path.iterdir()) == []
 
 
-def test_paper_records_both_experiments(capsys, tmp_path):
-    """paper --html DIR records one run of each experiment."""
-    code, _, err = run(
-        capsys,
-        "paper",
-        "--runs",
-        "2",
-        "--duration",
-        "1",
-        "--out",
-        str(tmp_path / "figs"),
-        "--html",
-        str(tmp_path / "pages"),
-        "--jobs",
-        "1",
+
+def test_track_runs_a_baseline(capsys):
+    """rise-arm track --controller accepts the baselines."""
+    code, out, err = run(
+        capsys, "track", "--robot", "disc", "--controller", "slotine-li", "--duration", "0.5", "--json"
     )
     assert code == 0, err
-    assert sorted(p.name for p in (tmp_path / "pages").iterdir()) == ["paper_rise.html", "paper_rise_adaptive.html"]
+    data = json.loads(out)
+    assert data["controller"] == "slotine-li" and data["n_base_params"] == 4

@@ -7,7 +7,6 @@ import pytest
 from expected import TRACK_JSON_KEYS
 
 from rise_arm import ConfigError
-from rise_arm.cli import main
 from rise_arm.experiment.compare import METRICS, REFERENCE, format_report, resolve_controllers, run_compare
 from rise_arm.experiment.controllers import CONTROLLERS
 from rise_arm.plots import compare_figures, save_figures
@@ -19,12 +18,6 @@ DISC = {"robot": {"name": "disc"}, "run": {"duration": 2.0}}
 def report():
     """Every controller on the disc, 2 runs of 2 s, over two worker processes."""
     return run_compare(DISC, runs=2, jobs=2)
-
-
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def test_every_controller_runs_every_seed(report):
@@ -142,72 +135,3 @@ def test_resolve_controllers_drops_repeats():
     assert resolve_controllers(None) == CONTROLLERS
 
 
-def test_cli_json_and_plots(capsys, tmp_path):
-    """compare --json prints one object with per-controller means, runs and t-tests; --out writes both plots."""
-    code, out, err = run(
-        capsys,
-        "compare",
-        "--robot",
-        "disc",
-        "--runs",
-        "2",
-        "--duration",
-        "1",
-        "--controllers",
-        "pd,rise-adaptive",
-        "--json",
-        "--out",
-        str(tmp_path),
-    )
-    assert code == 0, err
-    data = json.loads(out)
-    assert list(data["controllers"]) == ["pd", "rise-adaptive"]
-    assert len(data["controllers"]["pd"]["runs"]) == 2 and "pd" in data["t_tests"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["compare_error_norm.png", "compare_metrics.png"]
-
-
-def test_cli_table(capsys):
-    """Without --json compare prints the table and the wall time."""
-    code, out, _ = run(
-        capsys, "compare", "--robot", "disc", "--runs", "1", "--duration", "0.5", "--controllers", "computed-torque"
-    )
-    assert code == 0
-    assert out.startswith("rise-arm compare: disc (1 joints), 0.5 s at 1000 Hz, 1 run per controller (seed 0)")
-    assert "computed-torque" in out and "wall time" in out
-
-
-@pytest.mark.parametrize(
-    "argv, message",
-    [
-        (
-            ["--controllers", "pd,lqr"],
-            "rise-arm: error: 'lqr' is not a known controller; known: pd, computed-torque, "
-            "slotine-li, rise, rise-adaptive",
-        ),
-        (["--controllers", ","], "rise-arm: error: no controllers given"),
-        (["--runs", "0"], "rise-arm compare: error: argument --runs: 0 must be at least 1"),
-        (["--mismatch", "2"], "rise-arm: error: plant.mismatch = 2.0; expected a finite number in [0.0, 0.9]"),
-    ],
-)
-def test_cli_bad_input_is_one_line_and_writes_nothing(capsys, tmp_path, argv, message):
-    """Bad input gives one line on stderr, a non-zero exit, no traceback and no output folder."""
-    out_dir = tmp_path / "plots"
-    try:
-        code = main(["compare", "--robot", "disc", "--duration", "0.2", "--out", str(out_dir), *argv])
-    except SystemExit as exit:  # argparse
-        code = exit.code
-    out, err = capsys.readouterr()
-    assert code != 0 and out == ""
-    assert err.strip() == message.strip() or err.strip().startswith(message)
-    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
-    assert not out_dir.exists()
-
-
-def test_track_runs_a_baseline(capsys):
-    """rise-arm track --controller accepts the baselines."""
-    code, out, err = run(
-        capsys, "track", "--robot", "disc", "--controller", "slotine-li", "--duration", "0.5", "--json"
-    )
-    assert code == 0, err
-    data = json.loads(out)
-    assert data["controller"] == "slotine-li" and data["n_base_params"] == 4

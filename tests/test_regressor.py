@@ -8,13 +8,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from analytic import disc_desired_regressor
+from conftest import MATRIX_ROBOTS
 from helpers import friction_with_guessed_slopes
 
 from rise_arm import DesiredRegressor, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
 from rise_arm.experiment.paper import PaperSetup
 
 #: The paper's disc and a spread of example-robot-data arms (nq ≠ nv: kinova; armature: talos_arm).
-ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
 
 
 def disc_izz() -> float:
@@ -85,20 +85,18 @@ def assert_identity(regressor, model, friction, rng, count=20):
     assert worst < 1e-9
 
 
-@pytest.mark.parametrize("name", ROBOTS)
-def test_base_regressor_reproduces_rnea_plus_friction(name, regressors):
+def test_base_regressor_reproduces_rnea_plus_friction(matrix_robot, regressors):
     """Y_b(q, v, a) θ_b = rnea(q, v, a) + f(v) to 1e-9 relative at random states (eq. 8's Y θ)."""
-    regressor = regressors(name)
-    rng = np.random.default_rng(ROBOTS.index(name))
+    regressor = regressors(matrix_robot)
+    rng = np.random.default_rng([0, MATRIX_ROBOTS.index(matrix_robot)])
     friction = friction_with_guessed_slopes(regressor.robot.nv, regressor.guess, rng)
     assert_identity(regressor, regressor.robot.model, friction, rng)
 
 
-@pytest.mark.parametrize("name", ROBOTS)
-def test_base_regressor_includes_a_nonzero_armature(name, regressors):
+def test_base_regressor_includes_a_nonzero_armature(matrix_robot, regressors):
     """With model.armature set nonzero, Y_b θ_b still equals rnea (which adds armature·a) + f(v)."""
-    regressor = regressors(name)
-    rng = np.random.default_rng(100 + ROBOTS.index(name))
+    regressor = regressors(matrix_robot)
+    rng = np.random.default_rng([1, MATRIX_ROBOTS.index(matrix_robot)])
     model = regressor.robot.model.copy()
     model.armature = rng.uniform(0.05, 0.5, model.nv)
     friction = friction_with_guessed_slopes(model.nv, regressor.guess, rng)
@@ -109,7 +107,7 @@ def test_base_regressor_includes_a_nonzero_armature(name, regressors):
 def test_base_regressor_fits_a_perturbed_true_model(name, regressors):
     """The identity holds for the plant's perturbed inertias too, so θ_true of a run is exact."""
     regressor = regressors(name)
-    rng = np.random.default_rng(200 + ROBOTS.index(name))
+    rng = np.random.default_rng([2, MATRIX_ROBOTS.index(name)])
     model = perturbed_model(regressor.robot.model, 0.3, rng)
     friction = friction_with_guessed_slopes(model.nv, regressor.guess, rng)
     assert_identity(regressor, model, friction, rng)

@@ -8,7 +8,6 @@ from rise_arm import ConfigError, GainError, RobotError, Scenario, TrajectoryErr
 from rise_arm.control.rise_gains import DEFAULT_BANDWIDTH, effective_inertias
 from rise_arm.experiment.controllers import CONTROLLERS
 
-ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
 #: A short run that starts 5 mrad off the trajectory, so that convergence shows in 3 s.
 SHORT = {"run": {"duration": 3.0, "initial_offset": 0.005}}
 
@@ -32,11 +31,10 @@ def scenarios():
     return get
 
 
-@pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("kind", ["rise", "rise-adaptive"])
-def test_short_run_converges_within_limits(scenarios, robot, kind):
+def test_short_run_converges_within_limits(scenarios, matrix_robot, kind):
     """From a 5 mrad offset every joint's final-window RMS error drops below its first window's, within effort."""
-    result = scenarios(robot).run(kind)
+    result = scenarios(matrix_robot).run(kind)
     summary = summarise(result)
     assert summary["success"], summary["message"]
     assert not summary["effort_limit_exceeded"]

@@ -117,5 +117,5 @@ def summarise(result: SimulationResult) -> dict:
         "effort_limit": [None if not np.isfinite(e) else float(e) for e in effort],
         "effort_limit_exceeded": exceeded,
         "success": bool(result.success and not exceeded),
-        "message": result.message if not exceeded else "effort limit exceeded",
+        "message": "effort limit exceeded" if result.success and exceeded else result.message,
     }

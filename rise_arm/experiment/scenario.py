@@ -7,6 +7,7 @@ trajectory, disturbance and seeds.
 """
 
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -259,7 +260,13 @@ def _robot_from(section: dict) -> Robot:
     source = urdf if urdf is not None else name
     if not isinstance(source, str):
         raise ConfigError(f"robot {'urdf' if urdf is not None else 'name'} = {source!r}; expected a string")
-    return load_robot(source, package_dirs=dirs, lock=lock, armature=section["armature"], home=section["home"])
+    return load_robot(
+        Path(source) if urdf is not None else source,
+        package_dirs=dirs,
+        lock=lock,
+        armature=section["armature"],
+        home=section["home"],
+    )
 
 
 def _trajectory_from(section: dict, robot: Robot, duration: float) -> Trajectory:

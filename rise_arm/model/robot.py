@@ -251,7 +251,7 @@ def load_robot(
     notices = []
     text = str(source)
     shipped = shipped_robots()
-    if text.endswith(".urdf") or Path(text).suffix or "/" in text:
+    if isinstance(source, Path) or text.endswith(".urdf") or Path(text).suffix or "/" in text:
         path = Path(text)
         model, visual, collision = _build_from_urdf(path, package_dirs or [], notices)
         q0 = pin.neutral(model)
@@ -315,7 +315,7 @@ def prepare_robot(
     if lock is None:
         tools = [n for n in names if any(p in n.lower() for p in DEFAULT_LOCK_PATTERNS)]
         if tools:
-            notices.append(f"tool joints locked: {', '.join(tools)} (pass lock=[] to keep them)")
+            notices.append(f"tool joints locked: {', '.join(tools)} (--lock '' keeps them)")
         to_lock += tools
     else:
         unknown = [n for n in lock if n not in names]
@@ -339,7 +339,7 @@ def prepare_robot(
         if q0.shape != (model.nq,) or not np.all(np.isfinite(q0)):
             raise RobotError(f"home has shape {q0.shape}; expected {model.nq} finite values (nq of {name})")
     q_home = _home_posture(model, q0)
-    return Robot(name, model, visual, collision, q_home, tuple(to_lock), tuple(notices), source)
+    return Robot(name, model, visual, collision, q_home, tuple(to_lock), tuple(dict.fromkeys(notices)), source)
 
 
 def _restrict_configuration(full: pin.Model, reduced: pin.Model, q: np.ndarray) -> np.ndarray:
@@ -402,7 +402,7 @@ def _set_armature(model: pin.Model, armature, notices: list) -> None:
             notices.append(
                 f"rotor inertia {ROTOR_INERTIA_PER_EFFORT:g} kg·m² per N·m of effort limit given to "
                 f"{', '.join(sorted(joints))} (friction or damping in the URDF, no armature; "
-                "armature='model' keeps none)"
+                'armature = "model" in [robot] of --config keeps none)'
             )
     else:
         values = np.array(armature, dtype=float)
