@@ -125,7 +125,6 @@ def test_bad_view_options_fail_before_the_run(capsys, tmp_path, monkeypatch, arg
     assert out == "" and list(tmp_path.iterdir()) == []
 
 
-
 def test_track_runs_a_baseline(capsys):
     """rise-arm track --controller accepts the baselines."""
     code, out, err = run(

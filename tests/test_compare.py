@@ -133,5 +133,3 @@ def test_resolve_controllers_drops_repeats():
     """A name listed twice is run once, in its first place."""
     assert resolve_controllers(["rise", "pd", "rise"]) == ("rise", "pd")
     assert resolve_controllers(None) == CONTROLLERS
-
-
