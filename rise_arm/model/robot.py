@@ -5,10 +5,8 @@ example-robot-data name (``ur5``, ``panda``, ...) or a URDF file. The prepared m
 fixed base, its tool joints locked, and a home posture inside its limits.
 """
 
-import difflib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +14,7 @@ import pinocchio as pin
 
 from .._arrays import check_state
 from ..errors import RobotError
+from .catalog import known_robots, robot_name, shipped_robots
 
 __all__ = ["Robot", "load_robot", "shipped_robots", "known_robots", "DEFAULT_LOCK_PATTERNS"]
 
@@ -26,22 +25,6 @@ DEFAULT_LOCK_PATTERNS = ("finger", "gripper")
 _HOME_MARGIN = 0.15
 #: Rotor inertia given per unit of effort limit to geared joints that declare none [kg·m²/(N·m)].
 ROTOR_INERTIA_PER_EFFORT = 1e-3
-
-
-def shipped_robots() -> dict[str, Path]:
-    """Models shipped in ``robots/``: name → URDF path."""
-    try:
-        root = Path(str(resources.files("rise_arm.robots")))
-    except ModuleNotFoundError:  # run from a source checkout, where robots/ sits beside the package
-        root = Path(__file__).resolve().parent.parent / "robots"
-    return {path.stem: path for path in sorted(root.glob("*/*.urdf"))}
-
-
-def known_robots() -> list[str]:
-    """Every robot name :func:`load_robot` accepts."""
-    import example_robot_data
-
-    return sorted(set(shipped_robots()) | set(example_robot_data.robots_loader.ROBOTS))
 
 
 @dataclass
@@ -177,21 +160,6 @@ def _mimic_joints(urdf: Path) -> list[str]:
     return [joint.get("name", "?") for joint in root.iter("joint") if joint.find("mimic") is not None]
 
 
-def _robot_name(text: str) -> str:
-    """``text`` as a known robot name, in any letter case.
-
-    Raises:
-        RobotError: Not a known name; the message offers the closest names first, then all.
-    """
-    known = known_robots()
-    by_case = {name.lower(): name for name in known}
-    if text.lower() in by_case:
-        return by_case[text.lower()]
-    close = difflib.get_close_matches(text.lower(), list(by_case), n=3, cutoff=0.6)
-    hint = f"did you mean {' or '.join(repr(by_case[c]) for c in close)}? " if close else ""
-    raise RobotError(f"{text!r} is not a known robot; {hint}known: {', '.join(known)}")
-
-
 def _build_from_urdf(urdf: Path, package_dirs: list[str], notices: list):
     if urdf.is_dir():
         raise RobotError(f"URDF path {urdf} is a directory; expected a .urdf file")
@@ -264,7 +232,7 @@ def load_robot(
     else:
         import example_robot_data
 
-        text = _robot_name(text)
+        text = robot_name(text)
         try:
             wrapper = example_robot_data.load(text)
         except Exception as error:  # the loaders raise many kinds on broken installs

@@ -1,0 +1,97 @@
+"""The package's shape: layers import one way, no cycles, no module past 400 lines, lint clean."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "rise_arm"
+# Lower layers first; a module may import its own layer and the ones below it.
+LAYERS = {"model": 0, "control": 1, "sim": 1, "viz": 1, "experiment": 2, "cli": 3}
+MAX_LINES = 400
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imports(path: Path) -> set[str]:
+    """rise_arm modules imported anywhere in ``path``, function-level imports included."""
+    name = module_name(path)
+    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            found |= {target} | {f"{target}.{alias.name}" for alias in node.names}
+        elif isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+    return {m for m in found if m.startswith("rise_arm")}
+
+
+MODULES = {module_name(p): p for p in PACKAGE.rglob("*.py")}
+GRAPH = {m: {d for d in imports(p) if d in MODULES and d != m} for m, p in MODULES.items()}
+
+
+def layer(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 2 or (len(parts) == 2 and parts[1] in LAYERS) else ""
+
+
+def test_layers_import_one_way():
+    """No module imports a layer above its own; control/ imports nothing of sim, viz, experiment or cli."""
+    upward = [
+        (m, d)
+        for m, deps in GRAPH.items()
+        for d in deps
+        if layer(m) in LAYERS and layer(d) in LAYERS and LAYERS[layer(d)] > LAYERS[layer(m)]
+    ]
+    sideways = [
+        (m, d)
+        for m, deps in GRAPH.items()
+        for d in deps
+        if layer(m) == "control" and layer(d) not in ("", "model", "control")
+    ]
+    assert upward == [] and sideways == []
+
+
+def test_no_import_cycle():
+    """Imports between modules form no cycle (a package's __init__ re-exporting its members is not one)."""
+    inits = {module_name(p) for p in PACKAGE.rglob("__init__.py")}
+    graph = {m: deps - inits for m, deps in GRAPH.items() if m not in inits}
+    state, cycles = {}, []
+
+    def visit(module, path):
+        state[module] = "open"
+        for dep in sorted(graph.get(module, ())):
+            if state.get(dep) == "open":
+                cycles.append(path[path.index(dep) :] + [dep])
+            elif dep not in state:
+                visit(dep, path + [dep])
+        state[module] = "done"
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module, [module])
+    assert cycles == []
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_module_is_short(module):
+    """Every module of the package stays within 400 lines."""
+    assert len(MODULES[module].read_text(encoding="utf-8").splitlines()) <= MAX_LINES
+
+
+def test_lint_and_format_are_clean():
+    """ruff finds nothing to report or reformat in the repository."""
+    for command in (["check", "."], ["format", "--check", "."]):
+        done = subprocess.run([sys.executable, "-m", "ruff", *command], cwd=ROOT, capture_output=True, text=True)
+        assert done.returncode == 0, done.stdout + done.stderr
