@@ -5,7 +5,6 @@ example-robot-data name (``ur5``, ``panda``, ...) or a URDF file. The prepared m
 fixed base, its tool joints locked, and a home posture inside its limits.
 """
 
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,6 +14,7 @@ import pinocchio as pin
 from .._arrays import check_state
 from ..errors import RobotError
 from .catalog import known_robots, robot_name, shipped_robots
+from .urdf import read_urdf
 
 __all__ = ["Robot", "load_robot", "shipped_robots", "known_robots", "DEFAULT_LOCK_PATTERNS"]
 
@@ -40,6 +40,9 @@ class Robot:
         locked_joints: Names of the joints fixed at their home value.
         notices: What was changed on the way from the source model, for the user to read.
         source: The URDF path or robot name the model came from.
+        urdf: The URDF file the model was read from; None for a model built in Python.
+        package_dirs: Folders holding the packages that the URDF's ``package://`` paths name.
+        locked_q: Each locked joint's configuration, by name (its entries of the source's ``q0``).
     """
 
     name: str
@@ -50,6 +53,9 @@ class Robot:
     locked_joints: tuple[str, ...] = ()
     notices: tuple[str, ...] = ()
     source: str = ""
+    urdf: Path | None = None
+    package_dirs: tuple[str, ...] = ()
+    locked_q: dict[str, np.ndarray] = field(default_factory=dict)
     data: pin.Data = field(init=False, repr=False)
     euclidean: bool = field(init=False)
 
@@ -150,45 +156,6 @@ class Robot:
         return check_state(q, self.nq, name)
 
 
-def _mimic_joints(urdf: Path) -> list[str]:
-    try:
-        root = ET.parse(urdf).getroot()
-    except ET.ParseError as error:
-        raise RobotError(f"{urdf} is not valid URDF XML: {error}") from None
-    if root.tag != "robot":
-        raise RobotError(f"{urdf} is not a URDF file: its root element is <{root.tag}>, not <robot>")
-    return [joint.get("name", "?") for joint in root.iter("joint") if joint.find("mimic") is not None]
-
-
-def _build_from_urdf(urdf: Path, package_dirs: list[str], notices: list):
-    if urdf.is_dir():
-        raise RobotError(f"URDF path {urdf} is a directory; expected a .urdf file")
-    if not urdf.is_file():
-        raise RobotError(f"URDF file {urdf} does not exist")
-    mimic = _mimic_joints(urdf)
-    if mimic:
-        raise RobotError(
-            f"{urdf} has mimic joints ({', '.join(mimic)}), which rise_arm does not support; "
-            "remove the <mimic> tags or lock those joints in the URDF"
-        )
-    dirs = [str(urdf.parent)] + [str(d) for d in package_dirs]
-    try:
-        model = pin.buildModelFromUrdf(str(urdf))
-    except (RuntimeError, ValueError) as error:
-        raise RobotError(f"{urdf} could not be parsed by Pinocchio: {str(error).splitlines()[0]}") from None
-    try:
-        visual = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=dirs)
-        collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=dirs)
-    except (RuntimeError, ValueError) as error:
-        # Dynamics need no meshes; only a viewer does, and it says so with this notice.
-        notices.append(
-            f"meshes not loaded ({str(error).splitlines()[0]}); pass --package-dir with the folder that "
-            "holds the package named in the package:// paths"
-        )
-        visual = collision = None
-    return model, visual, collision
-
-
 def load_robot(
     source: str | Path,
     *,
@@ -219,16 +186,14 @@ def load_robot(
     notices = []
     text = str(source)
     shipped = shipped_robots()
-    if isinstance(source, Path) or text.endswith(".urdf") or Path(text).suffix or "/" in text:
-        path = Path(text)
-        model, visual, collision = _build_from_urdf(path, package_dirs or [], notices)
+    is_path = isinstance(source, Path) or text.endswith(".urdf") or bool(Path(text).suffix) or "/" in text
+    if is_path or text.lower() in shipped:
+        text = text if is_path else text.lower()
+        urdf = Path(text) if is_path else shipped[text]
+        label = name or (urdf.stem if is_path else text)
+        model, visual, collision = read_urdf(urdf, package_dirs or [], notices)
         q0 = pin.neutral(model)
-        label = name or path.stem
-    elif text.lower() in shipped:
-        text = text.lower()
-        model, visual, collision = _build_from_urdf(shipped[text], package_dirs or [], notices)
-        q0 = pin.neutral(model)
-        label = name or text
+        package_dirs = [str(urdf.parent), *map(str, package_dirs or [])]
     else:
         import example_robot_data
 
@@ -240,7 +205,11 @@ def load_robot(
         model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
         q0 = np.array(wrapper.q0, dtype=float)
         label = name or text
-    return prepare_robot(
+        loader = example_robot_data.robots_loader
+        urdf = Path(wrapper.urdf) if loader.ROBOTS[text].urdf_filename else None
+        # The loaders' package folder: the one above the package example-robot-data.
+        package_dirs = [str(Path(loader.getModelPath(loader.ROBOTS[text].path)).parent.parent)]
+    robot = prepare_robot(
         model,
         visual,
         collision,
@@ -252,6 +221,8 @@ def load_robot(
         armature=armature,
         home=home,
     )
+    robot.urdf, robot.package_dirs = urdf, tuple(package_dirs)
+    return robot
 
 
 def prepare_robot(
@@ -291,6 +262,7 @@ def prepare_robot(
             raise RobotError(f"cannot lock {', '.join(unknown)}: not joints of {name}; joints: {', '.join(names)}")
         to_lock += [n for n in lock if n not in to_lock]
     q0 = np.asarray(q0, dtype=float)
+    locked_q = {n: q0[model.idx_qs[model.getJointId(n)] :][: model.nqs[model.getJointId(n)]].copy() for n in to_lock}
     if to_lock:
         full = model
         ids = [full.getJointId(n) for n in to_lock]
@@ -307,7 +279,8 @@ def prepare_robot(
         if q0.shape != (model.nq,) or not np.all(np.isfinite(q0)):
             raise RobotError(f"home has shape {q0.shape}; expected {model.nq} finite values (nq of {name})")
     q_home = _home_posture(model, q0)
-    return Robot(name, model, visual, collision, q_home, tuple(to_lock), tuple(dict.fromkeys(notices)), source)
+    notices = tuple(dict.fromkeys(notices))
+    return Robot(name, model, visual, collision, q_home, tuple(to_lock), notices, source, locked_q=locked_q)
 
 
 def _restrict_configuration(full: pin.Model, reduced: pin.Model, q: np.ndarray) -> np.ndarray:
