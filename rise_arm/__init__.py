@@ -22,6 +22,7 @@ from .model.friction import Friction, FrictionGuess
 from .model.regressor import Regressor
 from .model.robot import Robot, known_robots, load_robot
 from .model.trajectory import SoftStartSinusoid, Trajectory, Waypoints
+from .sim.mujoco_plant import MujocoPlant
 from .sim.plant import Plant, SmoothDisturbance, perturbed_model
 from .sim.sensors import Encoder
 from .sim.simulate import SimulationResult, simulate
@@ -40,6 +41,7 @@ __all__ = [
     "Friction",
     "FrictionGuess",
     "GainError",
+    "MujocoPlant",
     "OutputError",
     "Plant",
     "Reference",

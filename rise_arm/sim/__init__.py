@@ -1,7 +1,18 @@
-"""The simulation layer: the simulated arm, its sensors, and the fixed-rate closed loop."""
+"""The simulation layer: the simulated arm on either engine, its sensors, and the fixed-rate closed loop."""
 
-from .plant import Plant, SmoothDisturbance, perturbed_model
+from .mujoco_plant import MujocoPlant
+from .plant import ENGINES, Plant, SmoothDisturbance, make_plant, perturbed_model
 from .sensors import Encoder
 from .simulate import SimulationResult, simulate
 
-__all__ = ["Encoder", "Plant", "SimulationResult", "SmoothDisturbance", "perturbed_model", "simulate"]
+__all__ = [
+    "ENGINES",
+    "Encoder",
+    "MujocoPlant",
+    "Plant",
+    "SimulationResult",
+    "SmoothDisturbance",
+    "make_plant",
+    "perturbed_model",
+    "simulate",
+]

@@ -15,7 +15,10 @@ from ..errors import ConfigError
 from ..model.friction import Friction
 from ..model.robot import Robot
 
-__all__ = ["Plant", "SmoothDisturbance", "perturbed_model"]
+__all__ = ["ENGINES", "Plant", "SmoothDisturbance", "make_plant", "perturbed_model", "stable_substeps"]
+
+#: The physics engines a simulated arm runs on.
+ENGINES = ("pinocchio", "mujoco")
 
 # Control steps of disturbance computed at once.
 _DISTURBANCE_BLOCK = 250
@@ -91,8 +94,29 @@ def perturbed_model(model: pin.Model, mismatch: float, rng: np.random.Generator)
     return true
 
 
+def friction_stiffness(robot: Robot, model: pin.Model, friction: Friction | None) -> float:
+    """Fastest rate at which friction settles a joint's velocity, ``max f'(0) / M_ii`` at home [1/s]."""
+    if friction is None:
+        return 0.0
+    f = friction
+    slope = f.gamma_1 * np.abs(f.gamma_2 - f.gamma_3) + f.gamma_4 * f.gamma_5 + f.gamma_6
+    inertia = np.diag(pin.crba(model, model.createData(), robot.q_home))
+    return float(np.max(slope / inertia))
+
+
+def stable_substeps(robot: Robot, model: pin.Model, friction: Friction | None, dt: float) -> int:
+    """Integration steps per control period ``dt`` [s] that keep ``λ h <= 0.3``, at least one.
+
+    λ is :func:`friction_stiffness`; both engines take their substeps from this rule.
+    """
+    return max(1, int(np.ceil(friction_stiffness(robot, model, friction) * dt / _STABLE_STEP)))
+
+
 class Plant:
     """The true arm, integrated between control samples.
+
+    Attributes:
+        engine: ``"pinocchio"``, the physics engine, as results name it.
 
     Args:
         robot: The nominal robot (for configuration arithmetic).
@@ -102,6 +126,8 @@ class Plant:
         substeps: Runge-Kutta steps per control period; None chooses them from the stiffness
             (see :meth:`stiffness`): enough that ``λ h <= 0.3``, at least one.
     """
+
+    engine = "pinocchio"
 
     def __init__(
         self,
@@ -119,9 +145,7 @@ class Plant:
         self.data = self.model.createData()
         self.friction = friction
         self.disturbance = disturbance
-        if substeps is None:
-            substeps = max(1, int(np.ceil(self.stiffness() * dt / _STABLE_STEP)))
-        self.substeps = int(substeps)
+        self.substeps = stable_substeps(robot, self.model, friction, dt) if substeps is None else int(substeps)
         self._zero = np.zeros(robot.nv)
         self._no_friction = np.zeros((6, robot.nv))
         self._buffers = np.zeros((4, robot.nv))  # accelerating torque and stage velocities, reused
@@ -129,12 +153,7 @@ class Plant:
 
     def stiffness(self) -> float:
         """Fastest rate at which friction settles a joint's velocity, ``max f'(0) / M_ii`` [1/s]."""
-        if self.friction is None:
-            return 0.0
-        f = self.friction
-        slope = f.gamma_1 * np.abs(f.gamma_2 - f.gamma_3) + f.gamma_4 * f.gamma_5 + f.gamma_6
-        inertia = np.diag(pin.crba(self.model, self.model.createData(), self.robot.q_home))
-        return float(np.max(slope / inertia))
+        return friction_stiffness(self.robot, self.model, self.friction)
 
     def external_torque(self, t: float, v: np.ndarray) -> np.ndarray:
         """Friction plus disturbance, ``f(q̇) + τ_d(t)`` [N·m]."""
@@ -187,3 +206,39 @@ class Plant:
             rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h, dq, v_next)
             q, v = integrate(q, dq), v_next
         return q, v
+
+
+def make_plant(
+    engine: str,
+    robot: Robot,
+    model: pin.Model | None = None,
+    friction: Friction | None = None,
+    disturbance: SmoothDisturbance | None = None,
+    substeps: int | None = 2,
+    dt: float = 1e-3,
+    contacts: bool = False,
+):
+    """The true arm on ``engine``: :class:`Plant`, or :class:`~rise_arm.sim.mujoco_plant.MujocoPlant`.
+
+    Args:
+        engine: One of :data:`ENGINES`.
+        robot: The nominal robot.
+        model: The true model; ``robot.model`` when None.
+        friction: True friction of eq. (2); none when None.
+        disturbance: ``τ_d``; none when None.
+        substeps: Integration steps per control period; None applies :func:`stable_substeps`.
+        dt: Control period [s].
+        contacts: Self-collision, which only the MuJoCo plant has.
+
+    Raises:
+        ConfigError: An unknown engine, or contacts asked of Pinocchio's plant.
+    """
+    if engine == "mujoco":
+        from .mujoco_plant import MujocoPlant
+
+        return MujocoPlant(robot, model, friction, disturbance, substeps, dt, contacts)
+    if engine != "pinocchio":
+        raise ConfigError(f"plant engine {engine!r} is unknown; known: {', '.join(ENGINES)}")
+    if contacts:
+        raise ConfigError("contacts need the MuJoCo plant (plant.engine = 'mujoco'); Pinocchio's plant has none")
+    return Plant(robot, model, friction, disturbance, substeps, dt)

@@ -42,6 +42,7 @@ class SimulationResult:
         message: Why it stopped, or "completed".
         dt: Control period [s].
         robot: Name of the robot.
+        plant: The physics engine of the simulated arm: ``"pinocchio"`` or ``"mujoco"``.
         controller: Name of the controller.
         seed: Seed of the simulated arm's draws, or None.
         joint_names: Names of the ``nv`` joints.
@@ -64,6 +65,7 @@ class SimulationResult:
     message: str
     dt: float
     robot: str = ""
+    plant: str = "pinocchio"
     controller: str = ""
     seed: int | None = None
     joint_names: tuple[str, ...] = ()
@@ -113,7 +115,7 @@ def simulate(
     is logged beside the states.
 
     Args:
-        plant: The true arm: ``robot`` and ``step(t, q, v, tau, dt) -> (q, v)``.
+        plant: The true arm: ``robot``, ``engine`` and ``step(t, q, v, tau, dt) -> (q, v)``.
         controller: ``tau = controller(t, q, v)``, reset first.
         trajectory: Desired offsets around ``plant.robot.q_home``.
         duration: Simulated time [s].
@@ -197,6 +199,7 @@ def simulate(
         message=message,
         dt=dt,
         robot=robot.name,
+        plant=plant.engine,
         controller=controller_name or type(controller).__name__,
         seed=seed,
         joint_names=tuple(robot.joint_names),
