@@ -79,8 +79,17 @@ def add_robot_arguments(parser, required: bool = True) -> None:
     )
 
 
+def add_plant_argument(parser) -> None:
+    """``--plant``, the physics engine of the simulated arm (``plant.engine``)."""
+    from ..sim.plant import ENGINES
+
+    parser.add_argument(
+        "--plant", choices=ENGINES, default=None, help="physics engine of the simulated arm (default pinocchio)"
+    )
+
+
 def add_run_arguments(parser, seed_help: str) -> None:
-    """``--duration``, ``--seed`` and ``--mismatch``, which override the experiment's [run] and [plant]."""
+    """``--duration``, ``--seed``, ``--mismatch`` and ``--plant``, which override [run] and [plant]."""
     parser.add_argument("--duration", type=number, default=None, help="simulated time [s] (default 20)")
     parser.add_argument("--seed", type=seed, default=None, help=seed_help)
     parser.add_argument(
@@ -89,6 +98,7 @@ def add_run_arguments(parser, seed_help: str) -> None:
         default=None,
         help="inertial mismatch of the simulated arm, a fraction (default 0.2)",
     )
+    add_plant_argument(parser)
 
 
 def config_from_args(args) -> dict:
@@ -116,6 +126,7 @@ def config_from_args(args) -> dict:
     for key in ("duration", "seed"):
         put("run", key, getattr(args, key, None))
     put("plant", "mismatch", getattr(args, "mismatch", None))
+    put("plant", "engine", getattr(args, "plant", None))
     put("controller", "kind", getattr(args, "controller", None))
     put("controller", "bandwidth", getattr(args, "bandwidth", None))
     for key in ("k_s", "beta", "alpha_1", "alpha_2", "joint_scale"):

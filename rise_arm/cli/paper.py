@@ -5,7 +5,7 @@ import time
 from pathlib import Path
 
 from ..errors import ConfigError
-from ._options import number, numbers, positive_int, progress, seed
+from ._options import add_plant_argument, number, numbers, positive_int, progress, seed
 
 
 def _paper(args) -> int:
@@ -26,7 +26,7 @@ def _paper(args) -> int:
         if len(args.gamma) != 4 or min(args.gamma) <= 0:
             raise ConfigError(f"--gamma takes four positive numbers (for J, γ1, γ4, γ6); got {args.gamma}")
         Gamma = tuple(args.gamma)
-    setup = replace(setup, gains=gains, Gamma=Gamma, duration=args.duration)
+    setup = replace(setup, gains=gains, Gamma=Gamma, duration=args.duration, plant=args.plant or setup.plant)
     if args.html:
         from ..viz import check_output_path
 
@@ -78,4 +78,5 @@ def add_parser(commands) -> None:
     paper.add_argument("--alpha-2", dest="alpha_2", type=number, help="α2 (default 30)")
     paper.add_argument("--gamma", type=numbers, help="diagonal of Γ for J,γ1,γ4,γ6 (default 10,1,1,10)")
     paper.add_argument("--html", metavar="DIR", help="record the first run of each experiment to DIR as HTML pages")
+    add_plant_argument(paper)
     paper.set_defaults(run=_paper)

@@ -17,7 +17,7 @@ def _track_table(summary: dict, scenario) -> str:
     head = (
         f"rise-arm track: {summary['robot']} ({summary['nv']} joints), {summary['controller']}, "
         f"{summary['duration']:g} s at {1 / scenario.dt:g} Hz, seed {summary['seed']}, "
-        f"mismatch {100 * scenario.mismatch:g} %"
+        f"mismatch {100 * scenario.mismatch:g} %, {summary['plant']} plant"
     )
     rows = [
         head,

@@ -75,6 +75,7 @@ class CompareReport:
 
     Attributes:
         robot: Robot name.
+        plant: The physics engine of the simulated arm.
         nv: Number of joints.
         duration: Length of each run [s].
         dt: Control period [s].
@@ -90,6 +91,7 @@ class CompareReport:
     """
 
     robot: str
+    plant: str
     nv: int
     duration: float
     dt: float
@@ -152,6 +154,7 @@ class CompareReport:
             }
         return {
             "robot": self.robot,
+            "plant": self.plant,
             "nv": self.nv,
             "duration": self.duration,
             "dt": self.dt,
@@ -230,6 +233,7 @@ def run_compare(
     examples = {kind: by_run[kind, first][1] for kind in kinds}
     report = CompareReport(
         robot=scenario.robot.name,
+        plant=scenario.engine,
         nv=scenario.robot.nv,
         duration=scenario.duration,
         dt=scenario.dt,
@@ -274,7 +278,7 @@ def format_report(report: CompareReport) -> str:
     lines = [
         f"rise-arm compare: {report.robot} ({report.nv} joints), {report.duration:g} s at "
         f"{1 / report.dt:g} Hz, {n} run{'s' if n > 1 else ''} per controller ({seeds}), "
-        f"mismatch {100 * report.mismatch:g} %",
+        f"mismatch {100 * report.mismatch:g} %, {report.plant} plant",
         "mean ± std over runs; norms over joints of per-joint RMS values",
         "",
         f"{'controller':16s}{'RMS ‖e‖ [rad]':>22s}{'final 25% ‖e‖ [rad]':>22s}{'RMS ‖τ‖ [N·m]':>20s}"

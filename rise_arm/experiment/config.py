@@ -56,6 +56,8 @@ DEFAULTS = {
         "friction": None,
         "disturbance_peak": None,
         "substeps": None,
+        "engine": "pinocchio",
+        "contacts": False,
     },
     "sensing": {"counts_per_rev": PAPER_COUNTS_PER_REV, "dt": 1e-3},
     "run": {"duration": 20.0, "seed": 0, "initial_offset": 0.0},

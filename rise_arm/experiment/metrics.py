@@ -103,6 +103,7 @@ def summarise(result: SimulationResult) -> dict:
     exceeded = bool(np.any(peak > effort))
     return {
         "robot": result.robot,
+        "plant": result.plant,
         "controller": result.controller,
         "seed": result.seed,
         "nv": int(result.tau.shape[1]),

@@ -20,7 +20,7 @@ from ..model.friction import Friction, FrictionGuess
 from ..model.regressor import Regressor
 from ..model.robot import load_robot
 from ..model.trajectory import SoftStartSinusoid
-from ..sim.plant import Plant, SmoothDisturbance
+from ..sim.plant import ENGINES, SmoothDisturbance, make_plant
 from ..sim.sensors import PAPER_COUNTS_PER_REV, Encoder
 from ..sim.simulate import SimulationResult, simulate
 from .metrics import TTest, rms, t_test
@@ -79,6 +79,7 @@ class PaperSetup:
             factor drawn uniformly within ±this fraction.
         disturbance_peak: Bound of τ_d [N·m].
         substeps: Runge-Kutta steps per control period; None picks them from the stiffness.
+        plant: The physics engine of the simulated disc, one of ``ENGINES``.
     """
 
     gains: RiseGains = field(default_factory=lambda: RiseGains(k_s=100.0, beta=115.0, alpha_1=40.0, alpha_2=30.0))
@@ -94,12 +95,15 @@ class PaperSetup:
     load_variation: float = 0.1
     disturbance_peak: float = 3.0
     substeps: int | None = None
+    plant: str = "pinocchio"
 
     def __post_init__(self):
         if not (np.isfinite(self.duration) and self.duration > 0):
             raise ConfigError(f"duration = {self.duration}; expected a positive number of seconds")
         if not 0.0 <= self.load_variation < 1.0:
             raise ConfigError(f"load_variation = {self.load_variation}; expected a fraction in [0, 1)")
+        if self.plant not in ENGINES:
+            raise ConfigError(f"plant = {self.plant!r}; known: {', '.join(ENGINES)}")
 
     @property
     def trajectory(self) -> SoftStartSinusoid:
@@ -132,7 +136,7 @@ def run_disc(setup: PaperSetup, adaptive: bool, seed: int) -> SimulationResult:
     robot, regressor = _disc(setup.guess)
     friction = true_friction(setup, seed)
     disturbance = SmoothDisturbance.random([setup.disturbance_peak], np.random.default_rng([seed, 2]))
-    plant = Plant(robot, friction=friction, disturbance=disturbance, substeps=setup.substeps, dt=setup.dt)
+    plant = make_plant(setup.plant, robot, None, friction, disturbance, setup.substeps, setup.dt)
     trajectory = setup.trajectory
     reference = DesiredRegressor(regressor, trajectory, setup.dt, with_regressor=adaptive)
     controller = RiseController(
@@ -200,6 +204,7 @@ class PaperReport:
         """The report as plain JSON-ready data."""
         s = self.setup
         return {
+            "plant": s.plant,
             "runs": len(self.seeds),
             "seeds": list(self.seeds),
             "duration": s.duration,
@@ -310,7 +315,7 @@ def format_report(report: PaperReport) -> str:
     s = report.setup
     head = (
         f"rise-arm paper: one-link disc, {len(report.seeds)} runs per experiment of {s.duration:g} s "
-        f"at {1 / s.dt:g} Hz (seeds {report.seeds[0]}-{report.seeds[-1]})"
+        f"at {1 / s.dt:g} Hz (seeds {report.seeds[0]}-{report.seeds[-1]}), {s.plant} plant"
     )
     error_change, torque_change = report.error_reduction_percent, report.torque_reduction_percent
     summary = [

@@ -25,7 +25,8 @@ from ..model.friction import Friction, FrictionGuess
 from ..model.regressor import Regressor
 from ..model.robot import Robot, load_robot
 from ..model.trajectory import Trajectory, Waypoints
-from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
+from ..sim.mujoco_plant import MujocoPlant
+from ..sim.plant import ENGINES, Plant, SmoothDisturbance, make_plant, perturbed_model
 from ..sim.sensors import Encoder
 from ..sim.simulate import SimulationResult, initial_state, simulate
 from .config import config_number, config_vector, merge_config
@@ -59,6 +60,8 @@ class Scenario:
     Gamma: np.ndarray
     theta_hat_0: np.ndarray
     initial_offset: np.ndarray
+    engine: str = "pinocchio"
+    contacts: bool = False
     config: dict = field(default_factory=dict)
 
     @classmethod
@@ -96,6 +99,13 @@ class Scenario:
         substeps = plant_c["substeps"]
         if substeps is not None:
             substeps = config_number(substeps, "plant.substeps", 1, 1000, integer=True)
+        engine, contacts = plant_c["engine"], plant_c["contacts"]
+        if engine not in ENGINES:
+            raise ConfigError(f"plant.engine = {engine!r}; known: {', '.join(ENGINES)}")
+        if not isinstance(contacts, bool):
+            raise ConfigError(f"plant.contacts = {contacts!r}; expected true or false")
+        if contacts and engine != "mujoco":
+            raise ConfigError("plant.contacts = true needs plant.engine = 'mujoco'; Pinocchio's plant has no contacts")
         gamma_bar = config_vector(ctrl["gamma_bar"], 3, "controller.gamma_bar", nonnegative=True)
         regressor = Regressor(robot, FrictionGuess(*gamma_bar))
 
@@ -168,6 +178,8 @@ class Scenario:
             Gamma=Gamma,
             theta_hat_0=theta_0,
             initial_offset=initial_offset,
+            engine=engine,
+            contacts=contacts,
             config=c,
         )
 
@@ -176,11 +188,20 @@ class Scenario:
         seed = self.seed if seed is None else seed
         return perturbed_model(self.robot.model, self.mismatch, np.random.default_rng([seed, 11]))
 
-    def plant(self, seed: int | None = None) -> Plant:
-        """The simulated arm of run ``seed``: perturbed inertias, friction, disturbance."""
+    def plant(self, seed: int | None = None) -> Plant | MujocoPlant:
+        """The simulated arm of run ``seed`` on the scenario's engine: perturbed inertias, friction, disturbance."""
         seed = self.seed if seed is None else seed
         disturbance = SmoothDisturbance.random(self.disturbance_peak, np.random.default_rng([seed, 12]))
-        return Plant(self.robot, self.true_model(seed), self.friction, disturbance, self.substeps, self.dt)
+        return make_plant(
+            self.engine,
+            self.robot,
+            self.true_model(seed),
+            self.friction,
+            disturbance,
+            self.substeps,
+            self.dt,
+            self.contacts,
+        )
 
     def true_base_parameters(self, seed: int | None = None) -> np.ndarray:
         """Base parameters of the simulated arm of run ``seed``, to compare θ̂ with."""
