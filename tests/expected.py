@@ -3,6 +3,7 @@
 #: Keys of ``rise-arm track --json`` (and of each controller's entry in ``compare --json``).
 TRACK_JSON_KEYS = (
     "robot",
+    "plant",
     "nv",
     "n_base_params",
     "controller",

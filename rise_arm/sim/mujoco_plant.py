@@ -133,13 +133,32 @@ def _set_inertias(spec, model: pin.Model) -> None:
         body.mass, body.ipos, body.iquat, body.inertia = inertia.mass, inertia.lever, quat, principal
 
 
+def _exclude_adjacent(spec) -> None:
+    """No contacts between links that a joint connects: their geometry meets at the joint."""
+    moving = {}  # body name -> the body that carries its joint (itself, or a welded ancestor)
+    for body in spec.bodies[1:]:
+        moving[body.name] = body.name if len(body.joints) else moving.get(body.parent.name, "world")
+    groups = {}
+    for name, owner in moving.items():
+        groups.setdefault(owner, []).append(name)
+    groups["world"] = ["world"] + groups.get("world", [])
+    for owner in groups:
+        if owner == "world":
+            continue
+        parent = moving.get(spec.body(owner).parent.name, "world")
+        for a in groups[owner]:
+            for b in groups[parent]:
+                spec.add_exclude(bodyname1=a, bodyname2=b)
+
+
 def mujoco_model(robot: Robot, model: pin.Model | None = None, contacts: bool = False):
     """MuJoCo's model of the robot's URDF, holding ``model``'s inertias and rotor inertias.
 
     Args:
         robot: The robot, loaded from a URDF file.
         model: The Pinocchio model whose inertias and armature to write; ``robot.model`` when None.
-        contacts: Keep the collision geometry and turn self-collision on.
+        contacts: Keep the collision geometry and turn self-collision on, but for links that a
+            joint connects.
 
     Returns:
         A ``mujoco.MjModel`` with equality constraints off, contacts off unless asked, joint
@@ -150,8 +169,9 @@ def mujoco_model(robot: Robot, model: pin.Model | None = None, contacts: bool = 
     """
     mujoco = _mujoco()
     model = robot.model if model is None else model
+    text = _urdf_text(robot, contacts)
     try:
-        spec = mujoco.MjSpec.from_string(_urdf_text(robot, contacts))
+        spec = mujoco.MjSpec.from_string(text)
     except ValueError as error:
         raise RobotError(f"MuJoCo could not read {robot.urdf}: {str(error).splitlines()[0]}") from None
     _lock(spec, robot)
@@ -168,6 +188,8 @@ def mujoco_model(robot: Robot, model: pin.Model | None = None, contacts: bool = 
         joint.damping = np.zeros_like(joint.damping)  # friction of eq. (2) carries the URDF's damping
         joint.frictionloss = 0.0
         joint.armature = float(model.armature[model.joints[model.getJointId(joint.name)].idx_v])
+    if contacts:
+        _exclude_adjacent(spec)
     disabled = mujoco.mjtDisableBit
     spec.option.disableflags |= disabled.mjDSBL_EQUALITY | disabled.mjDSBL_AUTORESET
     if not contacts:

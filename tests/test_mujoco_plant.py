@@ -1,0 +1,184 @@
+"""The MuJoCo plant: MuJoCo's dynamics of the same URDF against Pinocchio's, the same closed loop, bad input."""
+
+import json
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rise_arm import ConfigError, MujocoPlant, RobotError, Scenario, perturbed_model, simulate
+from rise_arm.cli import main
+from rise_arm.model.robot import prepare_robot
+from rise_arm.sim.mujoco_plant import JointMap, mujoco_model
+from rise_arm.sim.plant import make_plant
+from rise_arm.sim.sensors import PAPER_COUNTS_PER_REV
+
+ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
+COUNT = 2.0 * np.pi / PAPER_COUNTS_PER_REV
+
+
+def mujoco_acceleration(robot, model, m, q, v, tau):
+    """MuJoCo's joint acceleration in Pinocchio's order, under applied joint torques ``tau``."""
+    joints, data = JointMap(model, m), mujoco.MjData(m)
+    joints.to_mujoco(q, v, data)
+    data.qfrc_applied[joints.dof] = tau
+    mujoco.mj_forward(m, data)
+    return joints.velocity(data.qacc)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_mujoco_forward_dynamics_is_aba(robots, name):
+    """MuJoCo's qacc of the URDF with the perturbed inertias equals pin.aba of the true model, ≤ 1e-9 relative."""
+    robot = robots(name)
+    true = perturbed_model(robot.model, 0.3, np.random.default_rng(5))
+    m = mujoco_model(robot, true)
+    data, rng = true.createData(), np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(20):
+        q = robot.integrate(robot.q_home, rng.uniform(-0.2, 0.2, robot.nv))
+        v, tau = rng.normal(size=robot.nv), rng.normal(size=robot.nv)
+        expected = pin.aba(true, data, q, v, tau)
+        got = mujoco_acceleration(robot, true, m, q, v, tau)
+        worst = max(worst, np.linalg.norm(got - expected) / np.linalg.norm(expected))
+    # Measured: 1.5e-14 (kinova) and below.
+    assert worst <= 1e-9
+
+
+def test_locked_joint_is_fixed_at_its_home_angle(robots):
+    """A mid-chain joint locked at a nonzero angle turns MuJoCo's child body by it: dynamics still match."""
+    from rise_arm import load_robot
+
+    robot = load_robot("panda", lock=["panda_joint4", "panda_finger_joint1", "panda_finger_joint2"])
+    assert abs(robot.locked_q["panda_joint4"][0]) > 1.0
+    m = mujoco_model(robot)
+    assert m.nv == robot.nv == 6 and m.njnt == 6
+    rng = np.random.default_rng(1)
+    q, v, tau = robot.integrate(robot.q_home, rng.uniform(-0.2, 0.2, 6)), rng.normal(size=6), rng.normal(size=6)
+    expected = pin.aba(robot.model, robot.model.createData(), q, v, tau)
+    np.testing.assert_allclose(mujoco_acceleration(robot, robot.model, m, q, v, tau), expected, rtol=1e-9, atol=1e-9)
+
+
+def test_joint_map_round_trips_continuous_joints(robots):
+    """kinova's (cos, sin) joints become one MuJoCo angle each and come back unchanged."""
+    robot = robots("kinova")
+    m = mujoco_model(robot)
+    joints, data = JointMap(robot.model, m), mujoco.MjData(m)
+    assert (robot.nq, m.nq) == (9, 6)
+    q = robot.integrate(robot.q_home, np.full(robot.nv, 2.5))
+    v = np.arange(robot.nv, dtype=float)
+    joints.to_mujoco(q, v, data)
+    np.testing.assert_allclose(joints.configuration(data.qpos), q, atol=1e-15)
+    np.testing.assert_array_equal(joints.velocity(data.qvel), v)
+
+
+def test_mujoco_model_options():
+    """Damping and friction loss are zeroed (friction of eq. 2 carries them), armature is set, contacts are off."""
+    from rise_arm import load_robot
+
+    robot = load_robot("panda")
+    m = mujoco_model(robot)
+    assert np.all(m.dof_damping == 0.0) and np.all(m.dof_frictionloss == 0.0)
+    np.testing.assert_array_equal(m.dof_armature[JointMap(robot.model, m).dof], robot.model.armature)
+    assert m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_LIMIT
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    contact = mujoco_model(robot, contacts=True)
+    assert contact.ngeom > 0 and not contact.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+
+
+def largest_gap(scenario) -> float:
+    """Largest joint-angle difference between the scenario's run on MuJoCo and on Pinocchio [encoder counts]."""
+    pinocchio, on_mujoco = scenario.run(), replace(scenario, engine="mujoco").run()
+    assert pinocchio.success and on_mujoco.success and on_mujoco.plant == "mujoco"
+    return float(np.abs(on_mujoco.q - pinocchio.q).max() / COUNT)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_one_second_on_both_engines_agrees(name):
+    """The same controller for 1 s, no mismatch or disturbance: the engines agree to within a few encoder counts.
+
+    With exact sensing the gap is the engines' own (measured below 0.005 counts on every robot). With
+    the encoder a state difference far below a count can flip a reading, and the loop answers the
+    flip: measured 7.2 counts at most (double_pendulum), where Pinocchio against itself with
+    inertias moved by 1e-5 differs by 10.7 counts (kinova).
+    """
+    config = {"robot": {"name": name}, "run": {"duration": 1.0}, "plant": {"mismatch": 0.0, "disturbance_peak": 0.0}}
+    scenario = Scenario.from_config(config)
+    assert largest_gap(replace(scenario, counts_per_rev=None)) <= 0.1
+    assert largest_gap(scenario) <= 10.0
+
+
+def test_nan_torque_ends_the_run_without_a_mujoco_log(robots, tmp_path, monkeypatch):
+    """A NaN torque is a divergence of the run, and MuJoCo writes no MUJOCO_LOG.TXT."""
+    monkeypatch.chdir(tmp_path)
+    robot = robots("disc")
+    plant = MujocoPlant(robot)
+
+    class NotANumber:
+        def reset(self):
+            pass
+
+        def __call__(self, t, q, v):
+            return np.array([np.nan])
+
+        def signals(self):
+            return {}
+
+    from rise_arm.experiment.paper import PaperSetup
+
+    result = simulate(plant, NotANumber(), PaperSetup().trajectory, duration=0.1, dt=1e-3)
+    assert not result.success and "diverged" in result.message
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_mujoco_plant_errors_are_one_line(robots):
+    """Bad engine, contacts on Pinocchio, no URDF, bad substeps: each a one-line error naming it."""
+    robot = robots("disc")
+    with pytest.raises(ConfigError, match="plant engine 'bullet' is unknown; known: pinocchio, mujoco"):
+        make_plant("bullet", robot)
+    with pytest.raises(ConfigError, match="contacts need the MuJoCo plant"):
+        make_plant("pinocchio", robot, contacts=True)
+    with pytest.raises(ConfigError, match="substeps = 0; expected a whole number >= 1"):
+        MujocoPlant(robot, substeps=0)
+    built = pin.buildSampleModelManipulator()
+    python_robot = prepare_robot(built, None, None, pin.neutral(built), name="sample")
+    with pytest.raises(RobotError, match="sample was not loaded from a URDF file"):
+        MujocoPlant(python_robot)
+    kinova = robots("kinova")
+    with pytest.raises(RobotError, match=r"MuJoCo cannot read the collision mesh .*base\.dae"):
+        mujoco_model(kinova, contacts=True)
+
+
+@pytest.mark.parametrize(
+    ("plant", "message"),
+    [
+        ({"engine": "bullet"}, "plant.engine = 'bullet'; known: pinocchio, mujoco"),
+        ({"contacts": "yes"}, "plant.contacts = 'yes'; expected true or false"),
+        ({"contacts": True}, "plant.contacts = true needs plant.engine = 'mujoco'"),
+    ],
+)
+def test_plant_config_is_validated(plant, message):
+    """plant.engine and plant.contacts refuse bad values with the key's name."""
+    with pytest.raises(ConfigError, match=message):
+        Scenario.from_config({"robot": {"name": "disc"}, "run": {"duration": 0.1}, "plant": plant})
+
+
+def test_cli_plant_option(capsys):
+    """track --plant mujoco --json names the engine; an unknown engine is a one-line usage error."""
+    assert main(["track", "--robot", "disc", "--plant", "mujoco", "--duration", "0.5", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plant"] == "mujoco"
+    with pytest.raises(SystemExit) as exit_info:
+        main(["compare", "--robot", "disc", "--plant", "bullet"])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and "invalid choice: 'bullet'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_mujoco_robot_error_is_one_line(capsys, tmp_path):
+    """A URDF MuJoCo cannot build contacts for gives one line on stderr, no traceback."""
+    config = tmp_path / "kinova.toml"
+    config.write_text('[robot]\nname = "kinova"\n[plant]\nengine = "mujoco"\ncontacts = true\n[run]\nduration = 0.1\n')
+    assert main(["track", "--config", str(config)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("rise-arm: error: MuJoCo cannot read the collision mesh") and "Traceback" not in err
