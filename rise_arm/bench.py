@@ -3,7 +3,8 @@
 The floor of a control step is one joint-torque regressor evaluation (the desired regressor
 needs one per step); the floor of a simulated step adds the forward-dynamics calls the
 integrator makes. Everything above is Python overhead. Both are measured in the same process
-and run as the figures they are compared with, since these machines are shared and noisy.
+and run as the figures they are compared with, since these machines are shared and noisy. The
+same run on the MuJoCo plant, timed in the same process, is the peer engine's figure.
 """
 
 import json
@@ -12,6 +13,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -81,6 +83,9 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     start = time.perf_counter()
     result = scenario.run()
     wall = time.perf_counter() - start
+    start = time.perf_counter()
+    on_mujoco = replace(scenario, engine="mujoco").run()  # MuJoCo's model compiled inside, as a user runs it
+    mujoco_wall = time.perf_counter() - start
     sim_steps = len(result.t)
     sim_step_us = 1e6 * wall / sim_steps
     aba_per_step = 4 * plant.substeps
@@ -99,7 +104,9 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
         "sim_step_us": sim_step_us,
         "sim_floor_us": sim_floor_us,
         "sim_ratio": sim_step_us / sim_floor_us,
-        "success": bool(result.success),
+        "mujoco_realtime_factor": float(on_mujoco.t[-1] / mujoco_wall),
+        "mujoco_sim_step_us": 1e6 * mujoco_wall / len(on_mujoco.t),
+        "success": bool(result.success and on_mujoco.success),
     }
 
 
@@ -151,13 +158,14 @@ def format_table(results: dict) -> str:
     """The per-robot table ``rise-arm bench`` prints."""
     lines = [
         f"{'robot':16s}{'nv':>4s}{'ctrl µs':>9s}{'floor':>8s}{'ratio':>7s}{'sim µs':>9s}{'floor':>8s}{'ratio':>7s}"
-        f"{'aba/step':>9s}{'× real time':>13s}",
+        f"{'aba/step':>9s}{'× real time':>13s}{'MuJoCo µs':>11s}{'MuJoCo × real':>15s}",
     ]
     for name, r in results.items():
         lines.append(
             f"{name:16s}{r['nv']:4d}{r['controller_step_us']:9.1f}{r['controller_floor_us']:8.1f}"
             f"{r['controller_ratio']:7.1f}{r['sim_step_us']:9.1f}{r['sim_floor_us']:8.1f}{r['sim_ratio']:7.1f}"
-            f"{r['aba_per_step']:9d}{r['realtime_factor']:13.1f}"
+            f"{r['aba_per_step']:9d}{r['realtime_factor']:13.1f}{r['mujoco_sim_step_us']:11.1f}"
+            f"{r['mujoco_realtime_factor']:15.1f}"
         )
     return "\n".join(lines)
 

@@ -13,6 +13,8 @@ KEYS = (
     "sim_step_us",
     "sim_floor_us",
     "sim_ratio",
+    "mujoco_realtime_factor",
+    "mujoco_sim_step_us",
 )
 
 

@@ -11,6 +11,7 @@ ARGUMENTS = {
     "all_robots_table.py": ["--duration", "0.3"],
     "disc_meshcat_live.py": ["--headless", "--duration", "1", "--out", "{tmp}/out"],
     "disc_paper_experiment.py": ["--headless"],
+    "mujoco_own_loop.py": ["--duration", "0.3"],
     "panda_tracking.py": ["--headless"],
     "ur5_meshcat_recording.py": ["--headless", "--duration", "1", "--out", "{tmp}/out"],
 }

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rise_arm import ConfigError, MujocoPlant, RobotError, Scenario, perturbed_model, simulate
+from rise_arm import ConfigError, MujocoPlant, RobotError, Scenario, SmoothDisturbance, perturbed_model, simulate
 from rise_arm.cli import main
 from rise_arm.model.robot import prepare_robot
 from rise_arm.sim.mujoco_plant import JointMap, mujoco_model
@@ -108,6 +108,19 @@ def test_one_second_on_both_engines_agrees(name):
     scenario = Scenario.from_config(config)
     assert largest_gap(replace(scenario, counts_per_rev=None)) <= 0.1
     assert largest_gap(scenario) <= 10.0
+
+
+@pytest.mark.parametrize("t", [0.25, 0.25037])
+def test_disturbance_is_held_at_each_substep_midpoint(robots, t):
+    """On and off the control grid, one disc step from rest gains -h Σ τ_d(midpoints) / J (J q̈ = τ - τ_d)."""
+    robot = robots("disc")
+    disturbance = SmoothDisturbance.random([3.0], np.random.default_rng(4))
+    plant = MujocoPlant(robot, disturbance=disturbance, substeps=3)
+    _, v = plant.step(t, robot.q_home, np.zeros(1), np.zeros(1), 1e-3)
+    h = 1e-3 / 3
+    J = pin.crba(robot.model, robot.model.createData(), robot.q_home)[0, 0]
+    expected = -h * disturbance.at(t + h * (np.arange(3) + 0.5)).sum() / J
+    np.testing.assert_allclose(v, [expected], rtol=1e-12)
 
 
 def test_nan_torque_ends_the_run_without_a_mujoco_log(robots, tmp_path, monkeypatch):

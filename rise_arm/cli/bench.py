@@ -21,7 +21,8 @@ def add_parser(commands) -> None:
         "bench",
         help="speed and memory against Pinocchio's own cost",
         description="Median µs of a rise-adaptive control step and of a simulated step, each with its "
-        "Pinocchio floor (regressor and aba calls) measured in the same run; realtime factor of track; "
+        "Pinocchio floor (regressor and aba calls) measured in the same run; realtime factor of track, "
+        "on Pinocchio's plant and on MuJoCo's; "
         "peak memory of panda runs; wall time of the default rise-arm paper.",
     )
     bench.add_argument(

@@ -21,6 +21,8 @@ from .plant import SmoothDisturbance, stable_substeps
 
 __all__ = ["MujocoPlant", "JointMap", "mujoco_model"]
 
+# Control steps of disturbance computed at once.
+_DISTURBANCE_BLOCK = 250
 # Mesh files MuJoCo reads; URDF collision meshes of other kinds need converting for contacts.
 _MESH_SUFFIXES = (".stl", ".obj", ".msh")
 
@@ -202,6 +204,13 @@ def mujoco_model(robot: Robot, model: pin.Model | None = None, contacts: bool = 
         raise RobotError(f"MuJoCo could not compile {robot.urdf}: {str(error).splitlines()[0]}") from None
 
 
+def _index(positions) -> np.ndarray | slice:
+    """``positions`` as a slice when they are consecutive (cheaper to index with), else an array."""
+    positions = np.array(positions, dtype=int)
+    consecutive = positions.size and np.array_equal(positions, np.arange(positions[0], positions[0] + positions.size))
+    return slice(int(positions[0]), int(positions[0]) + positions.size) if consecutive else positions
+
+
 class JointMap:
     """Pinocchio's ``q, v`` and MuJoCo's ``qpos, qvel``, matched by joint name.
 
@@ -218,22 +227,24 @@ class JointMap:
             dof[joint.idx_v] = mj_model.jnt_dofadr[k]
             (circle_q if joint.nq == 2 else angle_q).append(joint.idx_q)
             (circle_adr if joint.nq == 2 else angle_adr).append(mj_model.jnt_qposadr[k])
-        self.dof = dof
-        self.angle_q, self.angle_adr = np.array(angle_q, dtype=int), np.array(angle_adr, dtype=int)
+        self.dof = _index(dof)
+        self.angle_q, self.angle_adr = _index(angle_q), _index(angle_adr)
         self.circle_q, self.circle_adr = np.array(circle_q, dtype=int), np.array(circle_adr, dtype=int)
 
     def to_mujoco(self, q: np.ndarray, v: np.ndarray, data) -> None:
         """Write Pinocchio's ``q`` and ``v`` [rad, rad/s] into ``data.qpos`` and ``data.qvel``."""
         data.qpos[self.angle_adr] = q[self.angle_q]
-        data.qpos[self.circle_adr] = np.arctan2(q[self.circle_q + 1], q[self.circle_q])
+        if self.circle_q.size:
+            data.qpos[self.circle_adr] = np.arctan2(q[self.circle_q + 1], q[self.circle_q])
         data.qvel[self.dof] = v
 
     def configuration(self, qpos: np.ndarray) -> np.ndarray:
         """Pinocchio's ``q``, shape ``(nq,)``, of MuJoCo's ``qpos``."""
         q = np.empty(self.nq)
         q[self.angle_q] = qpos[self.angle_adr]
-        angles = qpos[self.circle_adr]
-        q[self.circle_q], q[self.circle_q + 1] = np.cos(angles), np.sin(angles)
+        if self.circle_q.size:
+            angles = qpos[self.circle_adr]
+            q[self.circle_q], q[self.circle_q + 1] = np.cos(angles), np.sin(angles)
         return q
 
     def velocity(self, qvel: np.ndarray) -> np.ndarray:
@@ -290,6 +301,23 @@ class MujocoPlant:
         self.joints = JointMap(self.model, self.mj_model)
         self._step = mujoco.mj_step
         self._period = None
+        self._disturbance_block = (0, 0.0, None)
+
+    def _disturbance_at_midpoints(self, t: float, dt: float) -> np.ndarray:
+        """τ_d at the midpoints of the substeps of the step from ``t`` [N·m], shape ``(substeps, nv)``.
+
+        τ_d is known ahead, so on the control grid it is computed for a block of steps at once.
+        """
+        midpoints = (np.arange(self.substeps) + 0.5) / self.substeps
+        step = round(t / dt)
+        if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)):
+            return self.disturbance.at(t + dt * midpoints)
+        start, block_dt, block = self._disturbance_block
+        if block is None or block_dt != dt or not start <= step < start + _DISTURBANCE_BLOCK:
+            times = ((step + np.arange(_DISTURBANCE_BLOCK))[:, None] + midpoints).ravel() * dt
+            self._disturbance_block = start, block_dt, block = step, dt, self.disturbance.at(times)
+        i = (step - start) * self.substeps
+        return block[i : i + self.substeps]
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float):
         """State at ``t + dt`` from ``(q, v)`` at ``t``, holding ``tau`` [N·m] constant.
@@ -303,10 +331,9 @@ class MujocoPlant:
         if dt != self._period:
             m.opt.timestep, self._period = dt / self.substeps, dt
         joints.to_mujoco(q, v, d)
-        h = dt / self.substeps
         held = np.broadcast_to(tau, (self.substeps, self.robot.nv))
         if self.disturbance is not None:
-            held = held - self.disturbance.at(t + h * (np.arange(self.substeps) + 0.5))
+            held = held - self._disturbance_at_midpoints(t, dt)
         for i in range(self.substeps):
             applied = held[i] if self.friction is None else held[i] - self.friction.torque(d.qvel[joints.dof])
             d.qfrc_applied[joints.dof] = applied
