@@ -11,8 +11,8 @@ import pytest
 from rise_arm import ConfigError, MujocoPlant, RobotError, Scenario, SmoothDisturbance, perturbed_model, simulate
 from rise_arm.cli import main
 from rise_arm.model.robot import prepare_robot
+from rise_arm.sim.engine import make_plant
 from rise_arm.sim.mujoco_plant import JointMap, mujoco_model
-from rise_arm.sim.plant import make_plant
 from rise_arm.sim.sensors import PAPER_COUNTS_PER_REV
 
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]

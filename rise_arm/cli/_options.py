@@ -81,7 +81,7 @@ def add_robot_arguments(parser, required: bool = True) -> None:
 
 def add_plant_argument(parser) -> None:
     """``--plant``, the physics engine of the simulated arm (``plant.engine``)."""
-    from ..sim.plant import ENGINES
+    from ..sim.engine import ENGINES
 
     parser.add_argument(
         "--plant", choices=ENGINES, default=None, help="physics engine of the simulated arm (default pinocchio)"

@@ -20,7 +20,8 @@ from ..model.friction import Friction, FrictionGuess
 from ..model.regressor import Regressor
 from ..model.robot import load_robot
 from ..model.trajectory import SoftStartSinusoid
-from ..sim.plant import ENGINES, SmoothDisturbance, make_plant
+from ..sim.engine import ENGINES, make_plant
+from ..sim.plant import SmoothDisturbance
 from ..sim.sensors import PAPER_COUNTS_PER_REV, Encoder
 from ..sim.simulate import SimulationResult, simulate
 from .metrics import TTest, rms, t_test

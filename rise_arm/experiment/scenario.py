@@ -25,8 +25,9 @@ from ..model.friction import Friction, FrictionGuess
 from ..model.regressor import Regressor
 from ..model.robot import Robot, load_robot
 from ..model.trajectory import Trajectory, Waypoints
+from ..sim.engine import ENGINES, make_plant
 from ..sim.mujoco_plant import MujocoPlant
-from ..sim.plant import ENGINES, Plant, SmoothDisturbance, make_plant, perturbed_model
+from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
 from ..sim.sensors import Encoder
 from ..sim.simulate import SimulationResult, initial_state, simulate
 from .config import config_number, config_vector, merge_config

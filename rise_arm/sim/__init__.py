@@ -1,7 +1,8 @@
 """The simulation layer: the simulated arm on either engine, its sensors, and the fixed-rate closed loop."""
 
+from .engine import ENGINES, make_plant
 from .mujoco_plant import MujocoPlant
-from .plant import ENGINES, Plant, SmoothDisturbance, make_plant, perturbed_model
+from .plant import Plant, SmoothDisturbance, perturbed_model
 from .sensors import Encoder
 from .simulate import SimulationResult, simulate
 

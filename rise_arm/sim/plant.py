@@ -15,10 +15,7 @@ from ..errors import ConfigError
 from ..model.friction import Friction
 from ..model.robot import Robot
 
-__all__ = ["ENGINES", "Plant", "SmoothDisturbance", "make_plant", "perturbed_model", "stable_substeps"]
-
-#: The physics engines a simulated arm runs on.
-ENGINES = ("pinocchio", "mujoco")
+__all__ = ["Plant", "SmoothDisturbance", "friction_stiffness", "perturbed_model", "stable_substeps"]
 
 # Control steps of disturbance computed at once.
 _DISTURBANCE_BLOCK = 250
@@ -206,39 +203,3 @@ class Plant:
             rk4_combine(v, v2, v3, v4, a1, a2, a3, a4, h, dq, v_next)
             q, v = integrate(q, dq), v_next
         return q, v
-
-
-def make_plant(
-    engine: str,
-    robot: Robot,
-    model: pin.Model | None = None,
-    friction: Friction | None = None,
-    disturbance: SmoothDisturbance | None = None,
-    substeps: int | None = 2,
-    dt: float = 1e-3,
-    contacts: bool = False,
-):
-    """The true arm on ``engine``: :class:`Plant`, or :class:`~rise_arm.sim.mujoco_plant.MujocoPlant`.
-
-    Args:
-        engine: One of :data:`ENGINES`.
-        robot: The nominal robot.
-        model: The true model; ``robot.model`` when None.
-        friction: True friction of eq. (2); none when None.
-        disturbance: ``τ_d``; none when None.
-        substeps: Integration steps per control period; None applies :func:`stable_substeps`.
-        dt: Control period [s].
-        contacts: Self-collision, which only the MuJoCo plant has.
-
-    Raises:
-        ConfigError: An unknown engine, or contacts asked of Pinocchio's plant.
-    """
-    if engine == "mujoco":
-        from .mujoco_plant import MujocoPlant
-
-        return MujocoPlant(robot, model, friction, disturbance, substeps, dt, contacts)
-    if engine != "pinocchio":
-        raise ConfigError(f"plant engine {engine!r} is unknown; known: {', '.join(ENGINES)}")
-    if contacts:
-        raise ConfigError("contacts need the MuJoCo plant (plant.engine = 'mujoco'); Pinocchio's plant has none")
-    return Plant(robot, model, friction, disturbance, substeps, dt)
