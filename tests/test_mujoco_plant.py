@@ -178,9 +178,15 @@ def test_plant_config_is_validated(plant, message):
         Scenario.from_config({"robot": {"name": "disc"}, "run": {"duration": 0.1}, "plant": plant})
 
 
-def test_cli_plant_option(capsys):
-    """track --plant mujoco --json names the engine; an unknown engine is a one-line usage error."""
+def test_cli_plant_option(capsys, tmp_path):
+    """track, compare and paper --plant mujoco --json name the engine; an unknown engine is a one-line usage error."""
     assert main(["track", "--robot", "disc", "--plant", "mujoco", "--duration", "0.5", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plant"] == "mujoco"
+    compare = ["compare", "--robot", "disc", "--plant", "mujoco", "--duration", "0.3", "--runs", "1", "--jobs", "1"]
+    assert main([*compare, "--controllers", "rise", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plant"] == "mujoco"
+    paper = ["paper", "--plant", "mujoco", "--duration", "0.3", "--runs", "2", "--jobs", "1", "--out", str(tmp_path)]
+    assert main([*paper, "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["plant"] == "mujoco"
     with pytest.raises(SystemExit) as exit_info:
         main(["compare", "--robot", "disc", "--plant", "bullet"])

@@ -98,9 +98,8 @@ def _lock(spec, robot: Robot) -> None:
                 body.pos, body.quat = value[:3], np.roll(value[3:], 1)
                 continue
             raise RobotError(f"locked joint {name!r} of {robot.name} is not a joint MuJoCo found in {robot.urdf}")
+        # MuJoCo's URDF import puts each joint at its child body's origin, its axis in that body's frame.
         body = joint.parent
-        rotation = np.empty(9)
-        mujoco.mju_quat2Mat(rotation, np.asarray(body.quat, dtype=float))
         axis = np.asarray(joint.axis, dtype=float) / np.linalg.norm(joint.axis)
         if joint.type == mujoco.mjtJoint.mjJNT_HINGE:
             angle = float(np.arctan2(value[1], value[0])) if value.size == 2 else float(value[0])
@@ -109,6 +108,8 @@ def _lock(spec, robot: Robot) -> None:
             mujoco.mju_mulQuat(quat, np.asarray(body.quat, dtype=float), turn)
             body.quat = quat
         else:
+            rotation = np.empty(9)
+            mujoco.mju_quat2Mat(rotation, np.asarray(body.quat, dtype=float))
             body.pos = np.asarray(body.pos) + rotation.reshape(3, 3) @ axis * float(value[0])
         for equality in list(spec.equalities):
             if name in (equality.name1, equality.name2):
