@@ -45,7 +45,7 @@ _INERTIA_SAMPLES = 40
 
 
 def _reference(scenario, with_regressor: bool = False) -> DesiredRegressor:
-    return DesiredRegressor(scenario.regressor, scenario.trajectory, scenario.dt, with_regressor=with_regressor)
+    return scenario.desired(with_regressor)
 
 
 def _rise(scenario, table: dict, adaptive: bool) -> RiseController:

@@ -20,7 +20,7 @@ from ..control.rise_gains import (
     gain_conditions,
 )
 from ..errors import ConfigError, RiseArmError
-from ..model.desired import DesiredRegressor
+from ..model.desired import DesiredRegressor, DesiredTable
 from ..model.friction import Friction, FrictionGuess
 from ..model.regressor import Regressor
 from ..model.robot import Robot, load_robot
@@ -30,6 +30,7 @@ from ..sim.mujoco_plant import MujocoPlant
 from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
 from ..sim.sensors import Encoder
 from ..sim.simulate import SimulationResult, initial_state, simulate
+from .cache import BuildCache
 from .config import config_number, config_vector, merge_config
 from .controllers import CONTROLLERS, build_controller
 from .truth import DISTURBANCE_FRACTION, check_trajectory, default_trajectory, fit_torque, torque_scale, true_friction
@@ -64,14 +65,20 @@ class Scenario:
     engine: str = "pinocchio"
     contacts: bool = False
     config: dict = field(default_factory=dict)
+    cache: BuildCache | None = field(default=None, repr=False, compare=False)
+    keys: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
-    def from_config(cls, config: dict | None = None, robot: Robot | None = None) -> "Scenario":
+    def from_config(
+        cls, config: dict | None = None, robot: Robot | None = None, cache: BuildCache | None = None
+    ) -> "Scenario":
         """Resolve a configuration into a scenario.
 
         Args:
             config: Sections and keys as in :data:`DEFAULTS`; missing ones take defaults.
             robot: An already loaded robot, used instead of ``[robot]``.
+            cache: Where the robot, its regressor, the trajectory and the desired regressor along
+                it are looked up before being built, and kept; unused when ``robot`` is given.
 
         Raises:
             ConfigError: A key is unknown or holds a bad value (the message names the key).
@@ -80,8 +87,11 @@ class Scenario:
             GainError: A gain breaks the paper's conditions.
         """
         c = merge_config(config or {})
-        if robot is None:
-            robot = _robot_from(c["robot"])
+        if robot is None and cache is not None:
+            robot = cache.get("robot", c["robot"], lambda: _robot_from(c["robot"]))
+        else:
+            cache = None
+            robot = robot or _robot_from(c["robot"])
         nv = robot.nv
         ctrl = c["controller"]
         if ctrl["kind"] not in CONTROLLERS:
@@ -108,10 +118,12 @@ class Scenario:
         if contacts and engine != "mujoco":
             raise ConfigError("plant.contacts = true needs plant.engine = 'mujoco'; Pinocchio's plant has no contacts")
         gamma_bar = config_vector(ctrl["gamma_bar"], 3, "controller.gamma_bar", nonnegative=True)
-        regressor = Regressor(robot, FrictionGuess(*gamma_bar))
+        keys = _keys(c, gamma_bar, duration, dt)
+        regressor = _cached(cache, "regressor", keys, lambda: Regressor(robot, FrictionGuess(*gamma_bar)))
 
-        trajectory = _trajectory_from(c["trajectory"], robot, duration)
-        scale_of_torque = torque_scale(robot, trajectory, duration)
+        trajectory, scale_of_torque = _cached(
+            cache, "trajectory", keys, lambda: _trajectory_and_scale(c["trajectory"], robot, duration)
+        )
         friction = true_friction(plant_c["friction"], robot, trajectory, duration, scale_of_torque)
         peak = plant_c["disturbance_peak"]
         peak = (
@@ -140,7 +152,9 @@ class Scenario:
             adaptation = config_number(ctrl["adaptation"], "controller.adaptation", 0.0)
             if adaptation <= 0:
                 raise ConfigError("controller.adaptation must be positive")
-            Y_d, Y_d_dot = _regressor_samples(regressor, trajectory, dt, duration)
+            Y_d, Y_d_dot = _cached(
+                cache, "desired samples", keys, lambda: _regressor_samples(regressor, trajectory, dt, duration)
+            )
             feedback = scale * (gains.for_joints(nv).k_s + 1.0)
             Gamma = default_adaptation_gains(Y_d, Y_d_dot, feedback, adaptation)
         else:
@@ -182,7 +196,22 @@ class Scenario:
             engine=engine,
             contacts=contacts,
             config=c,
+            cache=cache,
+            keys=keys,
         )
+
+    def desired(self, with_regressor: bool = True) -> DesiredRegressor | DesiredTable:
+        """The desired motion (and regressor) along the trajectory, a controller's reference.
+
+        With a cache, and the regressor asked for, a :class:`DesiredTable` of every step, shared
+        by the runs on the same arm and trajectory; otherwise a fresh :class:`DesiredRegressor`.
+        """
+        stream = DesiredRegressor(self.regressor, self.trajectory, self.dt, with_regressor=with_regressor)
+        if self.cache is None or not with_regressor:
+            return stream
+        steps = int(round(self.duration / self.dt)) + 1
+        size = DesiredTable.nbytes(steps, self.robot.nq, self.robot.nv, self.regressor.n_base)
+        return self.cache.get("desired table", self.keys["desired"], lambda: DesiredTable(stream, steps), size)
 
     def true_model(self, seed: int | None = None) -> pin.Model:
         """The simulated arm's inertias: the nominal ones perturbed by ``mismatch``."""
@@ -267,6 +296,30 @@ class Scenario:
         tau_d = disturbance.at(times)
         N_d = np.gradient(W_d + tau_d, self.dt, axis=0)
         return gain_conditions(self.gains, self.robot.nv, self.joint_scale, N_d, self.dt)
+
+
+def _keys(c: dict, gamma_bar: np.ndarray, duration: float, dt: float) -> dict:
+    """The configuration each cached piece depends on, by the name it is cached under.
+
+    The robot depends on ``[robot]``, its regressor also on the friction guesses; the
+    trajectory (sized to the run by default) on ``[trajectory]`` and the duration; the desired
+    regressor on all of these and the control period. Gains, controller, plant mismatch and
+    seed are resolved per run.
+    """
+    regressor = {"robot": c["robot"], "gamma_bar": gamma_bar}
+    trajectory = {"robot": c["robot"], "trajectory": c["trajectory"], "duration": duration}
+    return {"regressor": regressor, "trajectory": trajectory, "desired": regressor | trajectory | {"dt": dt}}
+
+
+def _cached(cache: BuildCache | None, kind: str, keys: dict, build):
+    if cache is None:
+        return build()
+    return cache.get(kind, keys["desired" if kind == "desired samples" else kind], build)
+
+
+def _trajectory_and_scale(section: dict, robot: Robot, duration: float) -> tuple[Trajectory, np.ndarray]:
+    trajectory = _trajectory_from(section, robot, duration)
+    return trajectory, torque_scale(robot, trajectory, duration)
 
 
 def _robot_from(section: dict) -> Robot:

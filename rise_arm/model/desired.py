@@ -15,7 +15,7 @@ from .._kernels import desired_regressor
 from .regressor import Regressor, _joint_torque_regressor
 from .trajectory import Trajectory
 
-__all__ = ["DesiredRegressor", "Reference"]
+__all__ = ["DesiredRegressor", "DesiredTable", "Reference"]
 
 
 class Reference(NamedTuple):
@@ -141,3 +141,42 @@ class DesiredRegressor:
             return Reference(q[_HALO], d[_HALO, 1], d[_HALO, 2])
         window = np.stack([self._inertial(q[k], d[k], np.empty(self._window.shape[1])) for k in range(5)])
         return self._reference(q[_HALO], d[_HALO], window, self._stencils[0])
+
+
+class DesiredTable:
+    """The references of a :class:`DesiredRegressor` at every step of a run, evaluated once and kept.
+
+    Evaluated in grid order, as a run evaluates them, so a controller reading the table gets
+    the very values it would compute itself; runs on the same arm and trajectory share it. A
+    time off the table's grid falls back to the streaming regressor.
+
+    Args:
+        desired: A fresh streaming desired regressor, with the regressor.
+        steps: Grid steps of the run, ``t_k = k dt`` for ``k < steps``.
+    """
+
+    def __init__(self, desired: DesiredRegressor, steps: int):
+        self.dt = desired.dt
+        self._desired = desired
+        nv, p, nq = desired.robot.nv, desired.regressor.n_base, desired.robot.nq
+        self.q_d, self.v_d, self.a_d = np.empty((steps, nq)), np.empty((steps, nv)), np.empty((steps, nv))
+        self.Y = np.empty((steps, 3, nv, p))  # Y_d, Ẏ_d, Ÿ_d
+        for k, t in enumerate(np.arange(steps) * self.dt):
+            ref = desired(t)
+            self.q_d[k], self.v_d[k], self.a_d[k] = ref.q_d, ref.v_d, ref.a_d
+            self.Y[k] = ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot
+        for array in (self.q_d, self.v_d, self.a_d, self.Y):
+            array.setflags(write=False)
+
+    @staticmethod
+    def nbytes(steps: int, nq: int, nv: int, p: int) -> int:
+        """Memory of a table of ``steps`` steps [bytes]."""
+        return 8 * steps * (nq + 2 * nv + 3 * nv * p)
+
+    def __call__(self, t: float) -> Reference:
+        """Desired motion and regressor at time ``t`` [s]."""
+        k = round(t / self.dt)
+        if 0 <= k < len(self.Y) and abs(t - k * self.dt) <= 1e-9 * max(1.0, abs(t)):
+            Y = self.Y[k]
+            return Reference(self.q_d[k], self.v_d[k], self.a_d[k], Y[0], Y[1], Y[2])
+        return self._desired(t)
