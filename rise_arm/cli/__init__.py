@@ -3,7 +3,7 @@
 import sys
 
 from ..errors import RiseArmError
-from . import bench, compare, inspect, paper, track
+from . import bench, compare, inspect, paper, sweep, track
 from ._options import Parser
 from ._view import add_view_arguments, check_view_args, view_from_args
 
@@ -18,7 +18,7 @@ def build_parser() -> Parser:
     )
     commands = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
 
-    for command in (paper, track, inspect, bench, compare):
+    for command in (paper, track, inspect, bench, compare, sweep):
         command.add_parser(commands)
     return parser
 

@@ -1,0 +1,26 @@
+"""Sweeps: the Cartesian product of an experiment's swept keys, run on Dask, results as one table.
+
+:class:`Grid` reads the ``[sweep]`` table of an experiment file, :func:`run_sweep` runs the runs
+a folder lacks on a local or an existing Dask cluster, :class:`ResultStore` holds the rows and
+:func:`sweep_figures` plots them.
+"""
+
+from .grid import Grid, Point
+from .plots import sweep_figures
+from .runner import SCHEDULER_VARIABLE, SweepReport, check_points, run_sweep
+from .store import ResultStore
+from .worker import METRIC_COLUMNS, run_point, worker_cache
+
+__all__ = [
+    "Grid",
+    "METRIC_COLUMNS",
+    "Point",
+    "ResultStore",
+    "SCHEDULER_VARIABLE",
+    "SweepReport",
+    "check_points",
+    "run_point",
+    "run_sweep",
+    "sweep_figures",
+    "worker_cache",
+]

@@ -1,0 +1,171 @@
+"""The grid of a sweep: an experiment file whose ``[sweep]`` table lists values of dotted keys.
+
+The runs are the Cartesian product of the lists over the base experiment::
+
+    [robot]
+    name = "ur5"
+    [sweep]
+    "controller.kind" = ["rise", "rise-adaptive"]
+    "controller.bandwidth" = [100.0, 150.0]
+    "run.seed" = [0, 1, 2, 3]
+
+Each run is named by a hash of its values, so a folder of results knows which runs it holds.
+"""
+
+import copy
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+
+from ...errors import ConfigError
+from ..config import DEFAULTS
+from ..controllers import CONTROLLERS, GAIN_TABLES, check_gain_tables
+
+__all__ = ["Grid", "Point"]
+
+# Tables inside a section whose keys a sweep may reach: section.table.key.
+_TABLES = {("controller", name): keys for name, keys in GAIN_TABLES.items()} | {
+    ("plant", "friction"): tuple(f"gamma_{i}" for i in range(1, 7))
+}
+# Sections a sweep may not vary: where the results go is the sweep's own business.
+_FIXED = ("output",)
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep.
+
+    Attributes:
+        values: The swept values, by dotted key, in the grid's key order.
+        config: The run's experiment configuration: the base with ``values`` put in.
+        run_id: A hash of the base and ``values``; equal runs have equal ids.
+    """
+
+    values: dict
+    config: dict
+    run_id: str
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A base experiment and the values of each swept key.
+
+    Build it with :meth:`from_config`.
+
+    Attributes:
+        base: The experiment without its ``[sweep]`` table.
+        keys: The swept dotted keys, in the file's order.
+        values: Per key, its list of values.
+    """
+
+    base: dict
+    keys: tuple
+    values: dict
+
+    @classmethod
+    def from_config(cls, config: dict) -> "Grid":
+        """Split ``config`` into its base experiment and its ``[sweep]`` table, and check the keys.
+
+        Raises:
+            ConfigError: ``[sweep]`` is missing or empty; a key is unknown, not sweepable or given
+                twice; a value is not a non-empty list of distinct values.
+        """
+        if not isinstance(config, dict) or "sweep" not in config:
+            raise ConfigError('a sweep needs a [sweep] table of dotted keys and lists, e.g. "run.seed" = [0, 1]')
+        base = {k: v for k, v in config.items() if k != "sweep"}
+        table = config["sweep"]
+        if not isinstance(table, dict) or not table:
+            raise ConfigError('[sweep] is empty; give dotted keys and lists of values, e.g. "run.seed" = [0, 1]')
+        values = {}
+        for key, value in _flatten(table):
+            _check_key(key)
+            if not isinstance(value, list) or not value:
+                raise ConfigError(f"sweep key {key} = {value!r}; expected a non-empty list of values")
+            seen = [json.dumps(v, sort_keys=True) for v in value]
+            repeated = next((v for i, v in enumerate(value) if seen[i] in seen[:i]), None)
+            if repeated is not None:
+                raise ConfigError(f"sweep key {key} lists {repeated!r} twice; each value gives one run")
+            values[key] = value
+        for key in values:
+            parent = next((other for other in values if key.startswith(other + ".")), None)
+            if parent:
+                raise ConfigError(f"sweep keys {parent} and {key} both set {key}; sweep one of them")
+        grid = cls(base=base, keys=tuple(values), values=values)
+        section = _get(base, "controller") or {}
+        if not isinstance(section, dict):
+            raise ConfigError("config section [controller] must be a table of keys")
+        check_gain_tables(section, grid.controllers())
+        return grid
+
+    def __len__(self) -> int:
+        n = 1
+        for key in self.keys:
+            n *= len(self.values[key])
+        return n
+
+    def controllers(self) -> tuple:
+        """The controllers the runs use."""
+        if "controller.kind" in self.values:
+            return tuple(self.values["controller.kind"])
+        section = self.base.get("controller") or {}
+        return (section.get("kind", DEFAULTS["controller"]["kind"]),)
+
+    def points(self) -> list[Point]:
+        """Every run, the last key varying fastest."""
+        return [self.point(dict(zip(self.keys, combo))) for combo in itertools.product(*self.values.values())]
+
+    def point(self, values: dict) -> Point:
+        """The run of ``values`` (one value per swept key)."""
+        config = copy.deepcopy(self.base)
+        for key, value in values.items():
+            *path, last = key.split(".")
+            node = config
+            for part in path:
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise ConfigError(f"config section [{part}] must be a table of keys")
+            node[last] = copy.deepcopy(value)
+        controller = config.get("controller") or {}
+        kind = controller.get("kind", DEFAULTS["controller"]["kind"])
+        if kind not in CONTROLLERS:
+            raise ConfigError(f"controller.kind = {kind!r}; known: {', '.join(CONTROLLERS)}")
+        # The other controllers' gain tables stay out, as in rise-arm compare.
+        if controller:
+            config["controller"] = {k: v for k, v in controller.items() if k not in GAIN_TABLES or k == kind}
+        text = json.dumps({"base": self.base, "values": values}, sort_keys=True)
+        return Point(values=values, config=config, run_id=hashlib.sha1(text.encode()).hexdigest()[:16])
+
+    def as_dict(self) -> dict:
+        """The grid as its experiment file holds it, ``[sweep]`` included."""
+        return self.base | {"sweep": dict(self.values)}
+
+
+def _flatten(table: dict, prefix: str = ""):
+    """Dotted keys and values; ``robot.name = [...]`` written unquoted is a nested table in TOML."""
+    for key, value in table.items():
+        dotted = f"{prefix}{key}"
+        if isinstance(value, dict):
+            yield from _flatten(value, dotted + ".")
+        else:
+            yield dotted, value
+
+
+def _check_key(key: str) -> None:
+    parts = key.split(".")
+    section = parts[0]
+    if section not in DEFAULTS or section in _FIXED or len(parts) < 2:
+        known = ", ".join(s for s in DEFAULTS if s not in _FIXED)
+        raise ConfigError(f"unknown sweep key {key}; expected section.key with a section among {known}")
+    if parts[1] not in DEFAULTS[section]:
+        raise ConfigError(f"unknown sweep key {key}; known keys of [{section}]: {', '.join(DEFAULTS[section])}")
+    if len(parts) == 3 and (section, parts[1]) in _TABLES:
+        if parts[2] not in _TABLES[section, parts[1]]:
+            known = ", ".join(_TABLES[section, parts[1]])
+            raise ConfigError(f"unknown sweep key {key}; known keys of {section}.{parts[1]}: {known}")
+    elif len(parts) > 2:
+        raise ConfigError(f"unknown sweep key {key}; {section}.{parts[1]} is not a table")
+
+
+def _get(config: dict, section: str):
+    return config.get(section)

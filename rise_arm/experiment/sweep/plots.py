@@ -1,0 +1,124 @@
+"""Figures of a sweep's table: the final tracking error against the swept numbers, per controller.
+
+One swept number gives a line per controller, the mean over seeds with their spread; two give
+a heat map per controller. Any other swept key (the robot, a text value) gives one figure per
+value. Functions return figures; nothing is shown.
+"""
+
+import itertools
+import json
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .grid import Grid
+
+__all__ = ["numeric_keys", "sweep_figures"]
+
+#: The figure of merit the plots show.
+METRIC = "rms_error_final_norm"
+_LABEL = "final 25 % RMS ‖e‖ [rad]"
+# Keys that are not axes: the seed is the spread, the controller the line or the panel.
+_NOT_AXES = ("run.seed", "controller.kind")
+
+
+def numeric_keys(grid: Grid) -> list[str]:
+    """The swept keys whose values are all plain numbers, the seed aside."""
+    return [
+        k
+        for k in grid.keys
+        if k not in _NOT_AXES and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in grid.values[k])
+    ]
+
+
+def sweep_figures(table, grid: Grid) -> dict[str, Figure]:
+    """The figures of a sweep, by file stem; none when no number or more than two were swept.
+
+    Args:
+        table: The sweep's rows (``results.parquet`` as a pandas DataFrame).
+        grid: The sweep.
+    """
+    axes = numeric_keys(grid)
+    if not 1 <= len(axes) <= 2:
+        return {}
+    others = [k for k in grid.keys if k not in axes and k not in _NOT_AXES]
+    kinds = list(grid.controllers())
+    figures = {}
+    for combo in itertools.product(*(grid.values[k] for k in others)):
+        rows = table
+        for key, value in zip(others, combo):
+            rows = rows[rows[key] == _cell(value)]
+        title = ", ".join(f"{k} = {v}" for k, v in zip(others, combo))
+        stem = "_".join(["final_error", *(str(v) for v in combo)]).replace("/", "-").replace(" ", "")
+        if len(axes) == 1:
+            figures[stem] = _lines(rows, axes[0], grid.values[axes[0]], kinds, title)
+        else:
+            figures[stem] = _heat_maps(rows, axes, [grid.values[k] for k in axes], kinds, title)
+    return figures
+
+
+def _cell(value):
+    return json.dumps(value) if isinstance(value, (list, dict)) else value
+
+
+def _of_kind(rows, kind: str):
+    return rows[rows["controller.kind"] == kind] if "controller.kind" in rows else rows
+
+
+def _failed_note(rows) -> str:
+    failed = int((~rows["success"].astype(bool)).sum())
+    return f" ({failed} failed run{'s' if failed != 1 else ''} left out)" if failed else ""
+
+
+def _lines(rows, key: str, values: list, kinds: list, title: str) -> Figure:
+    fig = Figure(figsize=(7.0, 4.2), layout="constrained")
+    ax = fig.subplots()
+    x = np.array(sorted(values), dtype=float)
+    for kind in kinds:
+        good = _of_kind(rows, kind)
+        good = good[good["success"].astype(bool)]
+        groups = [good[good[key] == v][METRIC].to_numpy(dtype=float) for v in x]
+        mean = np.array([g.mean() if g.size else np.nan for g in groups])
+        low = np.array([g.min() if g.size else np.nan for g in groups])
+        high = np.array([g.max() if g.size else np.nan for g in groups])
+        (line,) = ax.plot(x, mean, marker="o", label=kind)
+        ax.fill_between(x, low, high, color=line.get_color(), alpha=0.2, lw=0)
+    ax.set_xlabel(key)
+    ax.set_ylabel(_LABEL)
+    ax.set_yscale("log")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(title="mean over seeds, band min-max", fontsize=8)
+    ax.set_title((title + "\n" if title else "") + f"final error against {key}{_failed_note(rows)}", fontsize=10)
+    return fig
+
+
+def _heat_maps(rows, keys: list, values: list, kinds: list, title: str) -> Figure:
+    y_values, x_values = (sorted(v) for v in values)
+    fig = Figure(figsize=(4.6 * len(kinds) + 0.8, 4.2), layout="constrained")
+    panels = np.atleast_1d(fig.subplots(1, len(kinds), squeeze=False).ravel())
+    means = []
+    for kind in kinds:
+        good = _of_kind(rows, kind)
+        good = good[good["success"].astype(bool)]
+        grid = np.full((len(y_values), len(x_values)), np.nan)
+        for i, y in enumerate(y_values):
+            for j, x in enumerate(x_values):
+                cell = good[(good[keys[0]] == y) & (good[keys[1]] == x)][METRIC]
+                if len(cell):
+                    grid[i, j] = cell.mean()
+        means.append(grid)
+    finite = np.concatenate([m[np.isfinite(m)] for m in means]) if means else np.array([])
+    low, high = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
+    for ax, kind, grid in zip(panels, kinds, means):
+        image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=low, vmax=high)
+        for i, j in itertools.product(range(grid.shape[0]), range(grid.shape[1])):
+            text = "failed" if not np.isfinite(grid[i, j]) else f"{grid[i, j]:.2e}"
+            ax.text(j, i, text, ha="center", va="center", fontsize=7, color="w")
+        ax.set_xticks(range(len(x_values)), [f"{v:g}" for v in x_values])
+        ax.set_yticks(range(len(y_values)), [f"{v:g}" for v in y_values])
+        ax.set_xlabel(keys[1])
+        ax.set_ylabel(keys[0])
+        ax.set_title(kind, fontsize=10)
+    fig.colorbar(image, ax=list(panels), label=f"{_LABEL}, mean over seeds")
+    fig.suptitle((title + ": " if title else "") + f"final error{_failed_note(rows)}", fontsize=10)
+    return fig

@@ -1,0 +1,80 @@
+"""One run of a sweep, as a Dask worker executes it: a row of figures, and its time series if asked.
+
+Each worker process keeps one :class:`~rise_arm.experiment.cache.BuildCache`, so the runs on the
+same robot and trajectory reuse its robot, regressor and desired regressor.
+"""
+
+import time
+
+import numpy as np
+
+from ..cache import BuildCache
+from ..compare import run_metrics
+from ..metrics import summarise
+from ..scenario import Scenario
+
+__all__ = ["METRIC_COLUMNS", "run_point", "worker_cache"]
+
+#: The columns of a row after the swept keys, in order.
+METRIC_COLUMNS = (
+    "success",
+    "message",
+    "nv",
+    "rms_error_norm",
+    "rms_error_final_max",
+    "rms_error_final_norm",
+    "rms_torque_norm",
+    "peak_torque_ratio",
+    "wall_s",
+)
+
+_CACHE = BuildCache()
+
+
+def worker_cache() -> BuildCache:
+    """This process's cache of built robots, regressors, trajectories and desired regressors."""
+    return _CACHE
+
+
+def run_point(config: dict, save_series: bool = False) -> tuple[dict, dict | None]:
+    """Build (from this process's cache) and simulate the run of ``config``.
+
+    A run that diverges or raises is a row with ``success`` False and the reason in ``message``:
+    one bad grid point does not stop a sweep.
+
+    Returns:
+        The metric columns of :data:`METRIC_COLUMNS`, and the time series (``t`` [s], then
+        per-joint ``e_1`` [rad] and ``tau`` [N·m] ...) as columns of arrays, or None.
+    """
+    start = time.perf_counter()
+    try:
+        result = Scenario.from_config(config, cache=_CACHE).run()
+    except Exception as error:  # noqa: BLE001 - a failed run is a row, whatever failed
+        row = dict.fromkeys(METRIC_COLUMNS, np.nan)
+        message = str(error).splitlines()[0] if str(error) else ""
+        row |= {"success": False, "message": f"{type(error).__name__}: {message}", "nv": None}
+        return row | {"wall_s": time.perf_counter() - start}, None
+    summary = summarise(result)
+    figures = run_metrics(summary)
+    row = {
+        "success": bool(summary["success"]),
+        "message": str(summary["message"]),
+        "nv": int(summary["nv"]),
+        "rms_error_norm": figures["rms_error"],
+        "rms_error_final_max": float(np.max(summary["rms_error_final"])),
+        "rms_error_final_norm": figures["rms_error_final"],
+        "rms_torque_norm": figures["rms_torque"],
+        "peak_torque_ratio": figures["peak_torque"],
+        "wall_s": time.perf_counter() - start,
+    }
+    return row, _series(result) if save_series else None
+
+
+def _series(result) -> dict:
+    names = result.meta.get("joint_names") or [str(i) for i in range(result.tau.shape[1])]
+    columns = {"t": np.asarray(result.t)}
+    for quantity in ("e_1", "v", "v_d", "tau", "mu", "feedforward"):
+        values = getattr(result, quantity)
+        if values is not None:
+            columns |= {f"{quantity}.{name}": np.asarray(values[:, i]) for i, name in enumerate(names)}
+    return columns
