@@ -10,6 +10,7 @@ that raised is resubmitted up to ``retries`` times.
 import json
 import logging
 import os
+import signal
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
@@ -126,14 +127,20 @@ def _client(scheduler: str | None, workers: int | None):
             except (OSError, TimeoutError, ValueError) as error:
                 raise ConfigError(f"cannot reach the Dask scheduler at {scheduler}: {error}") from None
         else:
-            cluster = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
-                threads_per_worker=1,
-                processes=True,
-                host="127.0.0.1",
-                dashboard_address=None,
-                silence_logs=logging.ERROR,
-            )
+            # Ctrl-C reaches every process of the terminal's group: the workers ignore it (an ignored
+            # signal stays ignored in a spawned process), and this process stops them in order.
+            handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            try:
+                cluster = LocalCluster(
+                    n_workers=workers or os.cpu_count() or 1,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address=None,
+                    silence_logs=logging.ERROR,
+                )
+            finally:
+                signal.signal(signal.SIGINT, handler)
             client = Client(cluster)
         try:
             yield client
@@ -194,52 +201,68 @@ def run_sweep(
         return _finish(store, report)
     check_points(todo)
     scheduler = scheduler or os.environ.get(SCHEDULER_VARIABLE) or None
-    computed, lost, interrupted, messages = 0, 0, False, []
+    tally = _Tally()
     with _client(scheduler, workers) as client:
-        from distributed import as_completed
-
-        n_workers = _check_workers(client)
-        start = time.perf_counter()
-        futures = {}
-        for point in todo:
-            key = f"rise-arm-run-{point.run_id}"
-            futures[client.submit(run_point, point.config, save_series, key=key, retries=retries)] = point
-        batch, flushed = [], time.perf_counter()
         try:
-            for future in as_completed(list(futures)):
-                point = futures.pop(future)
-                if future.status != "finished":
-                    lost += 1
-                    messages.append(f"{point.values}: {future.exception()!r}")
-                    continue
-                row, series = future.result()
-                future.release()
-                if series is not None:
-                    store.write_series(point, series)
-                batch.append((point, row))
-                computed += 1
-                progress and progress()
-                if time.perf_counter() - flushed > _FLUSH_PERIOD:
-                    store.write(batch)
-                    batch, flushed = [], time.perf_counter()
+            tally.workers = _check_workers(client)
+            _gather(client, todo, store, save_series, progress, retries, tally)
         except KeyboardInterrupt:
-            interrupted = True
-            client.cancel(list(futures))
+            tally.interrupted = True
+            client.cancel(list(tally.pending))
         finally:
-            store.write(batch)
-            wall = time.perf_counter() - start
+            store.write(tally.batch)
+            tally.wall_s = time.perf_counter() - tally.start
         address = client.scheduler.address
     report = replace(
         report,
-        computed=computed,
-        lost=lost,
-        interrupted=interrupted,
-        wall_s=wall,
-        workers=n_workers,
+        computed=tally.computed,
+        lost=len(tally.lost),
+        interrupted=tally.interrupted,
+        wall_s=tally.wall_s,
+        workers=tally.workers,
         scheduler=address,
-        lost_messages=tuple(messages),
+        lost_messages=tuple(tally.lost),
     )
     return _finish(store, report)
+
+
+@dataclass
+class _Tally:
+    """What a sweep has gathered so far, kept when it is interrupted."""
+
+    start: float = field(default_factory=time.perf_counter)
+    pending: dict = field(default_factory=dict)
+    batch: list = field(default_factory=list)
+    computed: int = 0
+    lost: list = field(default_factory=list)
+    interrupted: bool = False
+    workers: int = 0
+    wall_s: float = 0.0
+
+
+def _gather(client, todo: list[Point], store: ResultStore, save_series: bool, progress, retries: int, tally) -> None:
+    """Submit the runs and store each row as its run finishes, a batch at a time."""
+    from distributed import as_completed
+
+    for point in todo:
+        key = f"rise-arm-run-{point.run_id}"
+        tally.pending[client.submit(run_point, point.config, save_series, key=key, retries=retries)] = point
+    flushed = time.perf_counter()
+    for future in as_completed(list(tally.pending)):
+        point = tally.pending.pop(future)
+        if future.status != "finished":
+            tally.lost.append(f"{point.values}: {future.exception()!r}")
+            continue
+        row, series = future.result()
+        future.release()
+        if series is not None:
+            store.write_series(point, series)
+        tally.batch.append((point, row))
+        tally.computed += 1
+        progress and progress()
+        if time.perf_counter() - flushed > _FLUSH_PERIOD:
+            store.write(tally.batch)
+            tally.batch, flushed = [], time.perf_counter()
 
 
 def _finish(store: ResultStore, report: SweepReport) -> SweepReport:
