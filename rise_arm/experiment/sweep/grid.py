@@ -91,11 +91,21 @@ class Grid:
             parent = next((other for other in values if key.startswith(other + ".")), None)
             if parent:
                 raise ConfigError(f"sweep keys {parent} and {key} both set {key}; sweep one of them")
+        unknown = [k for k in values.get("controller.kind", []) if k not in CONTROLLERS]
+        if unknown:
+            raise ConfigError(f"sweep key controller.kind lists {unknown[0]!r}; known: {', '.join(CONTROLLERS)}")
         grid = cls(base=base, keys=tuple(values), values=values)
-        section = _get(base, "controller") or {}
+        section = base.get("controller") or {}
         if not isinstance(section, dict):
             raise ConfigError("config section [controller] must be a table of keys")
         check_gain_tables(section, grid.controllers())
+        for key in grid.keys:
+            table = key.split(".")[1]
+            if key.startswith("controller.") and table in GAIN_TABLES and table not in grid.controllers():
+                raise ConfigError(
+                    f"sweep key {key} is a gain of {table}, which this sweep does not run "
+                    f"(running {', '.join(grid.controllers())}); remove it or add {table} to controller.kind"
+                )
         return grid
 
     def __len__(self) -> int:
@@ -165,7 +175,3 @@ def _check_key(key: str) -> None:
             raise ConfigError(f"unknown sweep key {key}; known keys of {section}.{parts[1]}: {known}")
     elif len(parts) > 2:
         raise ConfigError(f"unknown sweep key {key}; {section}.{parts[1]} is not a table")
-
-
-def _get(config: dict, section: str):
-    return config.get(section)

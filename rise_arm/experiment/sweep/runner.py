@@ -109,7 +109,8 @@ def check_points(points: list[Point], cache: BuildCache | None = None) -> None:
             replace(scenario, cache=None).controller()
         except RiseArmError as error:
             shown = ", ".join(f"{k} = {v!r}" for k, v in point.values.items())
-            raise type(error)(f"run {shown}: {error}") from None
+            details = {"joint": error.joint, "t": error.t, "value": error.value, "limit": error.limit}
+            raise type(error)(f"run {shown}: {error}", **details) from None
 
 
 @contextmanager
