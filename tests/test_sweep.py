@@ -1,5 +1,7 @@
 """rise-arm sweep: the grid and its checks, built-once scenarios, the results folder, plots, and real Dask clusters."""
 
+import contextlib
+import io
 import json
 import os
 import re
@@ -360,15 +362,26 @@ def cluster_sweep(tmp_path_factory):
             thread = threading.Thread(target=kill_a_busy_worker)
             thread.start()
             config = write(tmp, SMALL)
-            code = main(["sweep", "--config", str(config), "--out", str(tmp / "out"), "--scheduler", address, "--json"])
+            printed = io.StringIO()
+            with contextlib.redirect_stdout(printed):
+                code = main(
+                    ["sweep", "--config", str(config), "--out", str(tmp / "out"), "--scheduler", address, "--json"]
+                )
             thread.join()
             start = time.perf_counter()
             again = main(
                 ["sweep", "--config", str(config), "--out", str(tmp / "out"), "--scheduler", address, "--json"]
             )
             rerun_s = time.perf_counter() - start
-        yield {"out": tmp / "out", "code": code, "again": again, "rerun_s": rerun_s, "killed": killed,
-               "worker_0": workers[0].wait(10)}  # fmt: skip
+        yield {
+            "out": tmp / "out",
+            "code": code,
+            "report": json.loads(printed.getvalue()),
+            "again": again,
+            "rerun_s": rerun_s,
+            "killed": killed,
+            "worker_0": workers[0].wait(10),
+        }
     finally:
         for process in reversed(processes):  # the workers first, while their scheduler is up
             if process.poll() is None:
@@ -391,6 +404,14 @@ def test_cluster_sweep_survives_a_killed_worker(cluster_sweep, capsys):
     assert set(table["run_id"]) == {p.run_id for p in grid.points()}
     assert list(table.columns) == ["run_id", *grid.keys, *METRIC_COLUMNS]
     assert (cluster_sweep["out"] / "final_error.png").exists()
+    report = cluster_sweep["report"]
+    assert report["computed"] == 12 and report["lost"] == 0 and report["workers"] == 2
+
+
+def test_cluster_workers_build_each_piece_once(cluster_sweep):
+    """The surviving worker built the robot, regressor, trajectory and desired table once for all its runs."""
+    (builds,) = cluster_sweep["report"]["builds_per_worker"].values()
+    assert builds == {"robot": 1, "regressor": 1, "trajectory": 1, "desired samples": 1, "desired table": 1}
 
 
 def test_cluster_rerun_computes_nothing(cluster_sweep):

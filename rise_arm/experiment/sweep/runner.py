@@ -21,7 +21,7 @@ from ..cache import BuildCache
 from ..scenario import Scenario
 from .grid import Grid, Point
 from .store import ResultStore
-from .worker import run_point
+from .worker import run_point, worker_cache
 
 __all__ = ["SweepReport", "check_points", "run_sweep", "SCHEDULER_VARIABLE"]
 
@@ -49,6 +49,8 @@ class SweepReport:
         scheduler: Address of the Dask scheduler used.
         results: The merged table, ``DIR/results.parquet``.
         lost_messages: Why each lost run's task failed.
+        builds: Per worker alive at the end, how many robots, regressors, trajectories and desired
+            tables it built (see :class:`~rise_arm.experiment.cache.BuildCache`).
     """
 
     out: Path
@@ -63,6 +65,7 @@ class SweepReport:
     scheduler: str | None = None
     results: Path | None = None
     lost_messages: tuple = field(default=())
+    builds: dict = field(default_factory=dict)
 
     @property
     def runs_per_s(self) -> float | None:
@@ -84,6 +87,7 @@ class SweepReport:
             "runs_per_s": self.runs_per_s,
             "workers": self.workers,
             "scheduler": self.scheduler,
+            "builds_per_worker": self.builds,
         }
 
 
@@ -152,6 +156,10 @@ def _client(scheduler: str | None, workers: int | None):
             cluster.close()
 
 
+def _worker_builds() -> dict:
+    return dict(worker_cache().builds)
+
+
 def _check_workers(client) -> int:
     """The number of workers; each must import this rise_arm."""
     from ... import __version__
@@ -213,6 +221,7 @@ def run_sweep(
         finally:
             store.write(tally.batch)
             tally.wall_s = time.perf_counter() - tally.start
+        builds = {} if tally.interrupted else client.run(_worker_builds, on_error="ignore")
         address = client.scheduler.address
     report = replace(
         report,
@@ -223,6 +232,7 @@ def run_sweep(
         workers=tally.workers,
         scheduler=address,
         lost_messages=tuple(tally.lost),
+        builds=builds,
     )
     return _finish(store, report)
 
