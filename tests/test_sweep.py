@@ -442,7 +442,7 @@ def test_sweep_row_equals_track_alone(cluster_sweep, capsys, tmp_path):
 
 
 def test_local_cluster_interrupted_then_resumed(tmp_path):
-    """Ctrl-C on a local sweep exits 130 with the finished rows saved; the same command then runs only the rest."""
+    """Ctrl-C on a local sweep exits 130 with finished rows and series saved; the same command runs only the rest."""
     config = write(tmp_path, SMALL.replace("duration = 3.0", "duration = 4.0"))
     command = [
         sys.executable,
@@ -454,7 +454,8 @@ def test_local_cluster_interrupted_then_resumed(tmp_path):
         "--out",
         str(tmp_path / "out"),
     ]
-    process = subprocess.Popen([*command, "--workers", "2"], stderr=subprocess.PIPE, text=True, start_new_session=True)
+    command += ["--workers", "2", "--save-series"]
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, start_new_session=True)
     parts = tmp_path / "out" / "parts"
     deadline = time.time() + 120
     while time.time() < deadline and not (parts.is_dir() and any(parts.glob("*.parquet"))):
@@ -465,7 +466,11 @@ def test_local_cluster_interrupted_then_resumed(tmp_path):
     assert "run the same command again to finish" in err and "Traceback" not in err
     saved = len(pd.read_parquet(tmp_path / "out" / "results.parquet"))
     assert 1 <= saved < 12
-    resumed = subprocess.run([*command, "--workers", "2", "--json"], capture_output=True, text=True, timeout=300)
+    resumed = subprocess.run([*command, "--json"], capture_output=True, text=True, timeout=300)
     report = json.loads(resumed.stdout)
     assert resumed.returncode == 0 and report["skipped"] == saved and report["computed"] == 12 - saved
-    assert len(pd.read_parquet(tmp_path / "out" / "results.parquet")) == 12
+    table = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert len(table) == 12 and table["run_id"].is_unique
+    series = pd.read_parquet(tmp_path / "out" / "series" / f"{table['run_id'].iloc[-1]}.parquet")
+    assert len(series) == 4001 and {"t", "e_1.joint1", "tau.joint2", "feedforward.joint1"} <= set(series.columns)
+    assert sorted(p.stem for p in (tmp_path / "out" / "series").glob("*.parquet")) == sorted(table["run_id"])

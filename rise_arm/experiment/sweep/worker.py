@@ -71,7 +71,7 @@ def run_point(config: dict, save_series: bool = False) -> tuple[dict, dict | Non
 
 
 def _series(result) -> dict:
-    names = result.meta.get("joint_names") or [str(i) for i in range(result.tau.shape[1])]
+    names = result.joint_names or [str(i) for i in range(result.tau.shape[1])]
     columns = {"t": np.asarray(result.t)}
     for quantity in ("e_1", "v", "v_d", "tau", "mu", "feedforward"):
         values = getattr(result, quantity)
