@@ -8,17 +8,20 @@ from pathlib import Path
 import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-# A block preceded by this comment needs a browser and is skipped, with the reason.
-NEEDS_BROWSER = "<!-- needs a browser -->"
+# A block preceded by one of these comments needs what this machine lacks and is skipped, with the reason.
+NEEDS = {
+    "<!-- needs a browser -->": "waits for a browser to open the live view",
+    "<!-- needs SLURM -->": "needs a SLURM cluster and dask-jobqueue",
+}
 
 
-def python_blocks() -> list[tuple[int, str, bool]]:
-    """``(line, code, needs_browser)`` of each ```python block of the README."""
+def python_blocks() -> list[tuple[int, str, str | None]]:
+    """``(line, code, why it is skipped or None)`` of each ```python block of the README."""
     text = README.read_text(encoding="utf-8")
     blocks = []
     for match in re.finditer(r"(?P<before>[^\n]*)\n```python\n(?P<code>.*?)\n```", text, re.S):
         line = text[: match.start("code")].count("\n") + 1
-        blocks.append((line, match["code"], match["before"].strip() == NEEDS_BROWSER))
+        blocks.append((line, match["code"], NEEDS.get(match["before"].strip())))
     return blocks
 
 
@@ -27,12 +30,10 @@ def test_readme_has_python_blocks():
     assert len(python_blocks()) >= 2
 
 
-@pytest.mark.parametrize(
-    "line, code, needs_browser", python_blocks(), ids=lambda x: f"line{x}" if isinstance(x, int) else ""
-)
-def test_readme_block_runs(line, code, needs_browser, tmp_path):
+@pytest.mark.parametrize("line, code, needs", python_blocks(), ids=lambda x: f"line{x}" if isinstance(x, int) else "")
+def test_readme_block_runs(line, code, needs, tmp_path):
     """The block exits 0 in a fresh interpreter, in an empty folder."""
-    if needs_browser:
-        pytest.skip(f"README block at line {line} waits for a browser to open the live view")
+    if needs:
+        pytest.skip(f"README block at line {line} {needs}")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert done.returncode == 0, f"README block at line {line} failed:\n{done.stderr[-3000:]}"
