@@ -286,11 +286,14 @@ def test_dry_run_checks_and_prints_without_writing(capsys, tmp_path):
             [],
             r"run controller\.kind = 'rise', controller\.bandwidth = 0\.5",
         ),
-        (SMALL, ["--scheduler", "tcp://127.0.0.1:9"], r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9"),
+        (SMALL, ["--scheduler", "tcp://127.0.0.1:9", "--workers", "2"], r"--workers sizes the local cluster"),
+        (SMALL, [], r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9"),
     ],
 )
-def test_cli_errors_are_one_line_and_leave_no_output(capsys, tmp_path, text, extra, match):
-    """A bad grid, value or scheduler: exit 1, one line on stderr, no traceback, no results folder."""
+def test_cli_errors_are_one_line_and_leave_no_output(capsys, tmp_path, monkeypatch, text, extra, match):
+    """A bad grid, value or scheduler ($DASK_SCHEDULER_ADDRESS): exit 1, one line on stderr, no results."""
+    if "cannot reach" in match:
+        monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://127.0.0.1:9")
     code, _, err = run(capsys, "sweep", "--config", write(tmp_path, text), "--out", tmp_path / "out", *extra)
     assert code == 1 and "Traceback" not in err
     assert err.strip().splitlines()[-1].startswith("rise-arm: error: ") and re.search(match, err), err

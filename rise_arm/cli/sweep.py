@@ -4,7 +4,7 @@ import json
 import os
 import sys
 
-from ..errors import SimulationError
+from ..errors import ConfigError, SimulationError
 from ._options import positive_int, progress
 
 _SHOWN_ROWS = 5
@@ -32,6 +32,8 @@ def _sweep(args) -> int:
     from ..experiment.sweep import Grid, ResultStore, check_points, run_sweep, sweep_figures
     from ..plots import save_figures
 
+    if args.workers is not None and args.scheduler:
+        raise ConfigError("--workers sizes the local cluster; with --scheduler the cluster's own workers run the sweep")
     grid = Grid.from_config(load_config(args.config))
     store = ResultStore(args.out, grid)
     missing = store.missing()
