@@ -61,6 +61,7 @@ def _sweep(args) -> int:
             workers=args.workers,
             save_series=args.save_series,
             progress=bar.update,
+            check=False,
         )
     paths = save_figures(sweep_figures(store.table(), grid), args.out)
     if args.json:

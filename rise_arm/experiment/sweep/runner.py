@@ -186,6 +186,7 @@ def run_sweep(
     save_series: bool = False,
     progress=None,
     retries: int = 2,
+    check: bool = True,
 ) -> SweepReport:
     """Run the runs of ``grid`` that ``out`` does not hold yet, and merge ``out/results.parquet``.
 
@@ -198,6 +199,7 @@ def run_sweep(
         save_series: Also store each run's time series.
         progress: Called with no argument after each finished run.
         retries: Resubmissions of a task that raised on a worker.
+        check: Check the missing runs with :func:`check_points` first; False when the caller has.
 
     Raises:
         ConfigError: A run's configuration is bad (checked before any run), ``out`` holds
@@ -208,7 +210,8 @@ def run_sweep(
     report = SweepReport(out=store.out, runs=len(grid), skipped=len(grid) - len(todo), computed=0, failed=0)
     if not todo:
         return _finish(store, report)
-    check_points(todo)
+    if check:
+        check_points(todo)
     scheduler = scheduler or os.environ.get(SCHEDULER_VARIABLE) or None
     tally = _Tally()
     with _client(scheduler, workers) as client:
