@@ -112,8 +112,10 @@ def _heat_maps(rows, keys: list, values: list, kinds: list, title: str) -> Figur
     for ax, kind, grid in zip(panels, kinds, means):
         image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=low, vmax=high)
         for i, j in itertools.product(range(grid.shape[0]), range(grid.shape[1])):
-            text = "failed" if not np.isfinite(grid[i, j]) else f"{grid[i, j]:.2e}"
-            ax.text(j, i, text, ha="center", va="center", fontsize=7, color="w")
+            value = grid[i, j]
+            light = np.isfinite(value) and (value - low) > 0.6 * (high - low)  # dark text on the bright end
+            text = "failed" if not np.isfinite(value) else f"{value:.2e}"
+            ax.text(j, i, text, ha="center", va="center", fontsize=7, color="k" if light else "w")
         ax.set_xticks(range(len(x_values)), [f"{v:g}" for v in x_values])
         ax.set_yticks(range(len(y_values)), [f"{v:g}" for v in y_values])
         ax.set_xlabel(keys[1])
