@@ -148,8 +148,8 @@ def test_model_without_movable_joints(tmp_path):
         load_robot(str(urdf))
 
 
-def test_mimic_joints_are_refused(tmp_path):
-    """Mimic joints are named in the error."""
+def test_mimic_joint_with_a_free_master_is_refused(tmp_path):
+    """A mimic joint whose master stays free is refused, naming both joints."""
     body = (
         '<link name="base"/>'
         + LINK.format(name="l1")
@@ -157,7 +157,7 @@ def test_mimic_joints_are_refused(tmp_path):
         + JOINT.format(name="j1", parent="base", child="l1", extra="")
         + JOINT.format(name="j2", parent="l1", child="l2", extra='<mimic joint="j1"/>')
     )
-    with pytest.raises(RobotError, match=r"mimic joints \(j2\)"):
+    with pytest.raises(RobotError, match=r"j2 mimics j1, which is not locked"):
         load_robot(str(write_urdf(tmp_path / "mimic.urdf", body)))
 
 

@@ -14,17 +14,31 @@ import pinocchio as pin
 from .._arrays import check_state
 from ..errors import RobotError
 from .catalog import known_robots, robot_name, shipped_robots
+from .limits import ROTOR_INERTIA_PER_EFFORT, default_limits, is_prismatic, reconcile_limits, set_armature
+from .posture import TORQUE_SHARE, holdable_home, home_posture
+from .tools import (
+    TOOL_PATTERNS,
+    check_mass_matrix,
+    locked_mimics,
+    massless_joints,
+    reduce_model,
+    restrict_configuration,
+    tool_joints,
+    unique_frame_names,
+)
 from .urdf import read_urdf
 
-__all__ = ["Robot", "load_robot", "shipped_robots", "known_robots", "DEFAULT_LOCK_PATTERNS"]
+__all__ = [
+    "Robot",
+    "load_robot",
+    "shipped_robots",
+    "known_robots",
+    "DEFAULT_LOCK_PATTERNS",
+    "ROTOR_INERTIA_PER_EFFORT",
+]
 
-#: Joints whose name contains one of these are tool joints, locked unless asked otherwise.
-DEFAULT_LOCK_PATTERNS = ("finger", "gripper")
-
-# Fraction of a joint's range kept free between the home posture and either limit.
-_HOME_MARGIN = 0.15
-#: Rotor inertia given per unit of effort limit to geared joints that declare none [kg·m²/(N·m)].
-ROTOR_INERTIA_PER_EFFORT = 1e-3
+#: Joints whose name contains one of these are tool joints when an arm carries them; see :func:`tool_joints`.
+DEFAULT_LOCK_PATTERNS = TOOL_PATTERNS
 
 
 @dataclass
@@ -43,6 +57,8 @@ class Robot:
         urdf: The URDF file the model was read from; None for a model built in Python.
         package_dirs: Folders holding the packages that the URDF's ``package://`` paths name.
         locked_q: Each locked joint's configuration, by name (its entries of the source's ``q0``).
+        defaulted: ``{"effort": names, "velocity": names}``: joints whose limit the model left
+            out and :func:`rise_arm.model.limits.default_limits` gave.
     """
 
     name: str
@@ -56,6 +72,7 @@ class Robot:
     urdf: Path | None = None
     package_dirs: tuple[str, ...] = ()
     locked_q: dict[str, np.ndarray] = field(default_factory=dict)
+    defaulted: dict = field(default_factory=dict)
     data: pin.Data = field(init=False, repr=False)
     euclidean: bool = field(init=False)
 
@@ -99,6 +116,24 @@ class Robot:
             if joint.nq == joint.nv:
                 out[joint.idx_v : joint.idx_v + joint.nv] = values[joint.idx_q : joint.idx_q + joint.nq]
         return out
+
+    @property
+    def prismatic(self) -> np.ndarray:
+        """True for each velocity coordinate of a prismatic joint: metres, m/s and newtons, not rad and N·m."""
+        mask = np.zeros(self.nv, dtype=bool)
+        for joint in self.model.joints[1:]:
+            mask[joint.idx_v : joint.idx_v + joint.nv] = is_prismatic(joint)
+        return mask
+
+    @property
+    def units(self) -> dict[str, tuple[str, ...]]:
+        """Unit of position, velocity and effort per velocity coordinate, by joint type."""
+        linear = self.prismatic
+        return {
+            "position": tuple("m" if p else "rad" for p in linear),
+            "velocity": tuple("m/s" if p else "rad/s" for p in linear),
+            "effort": tuple("N" if p else "N·m" for p in linear),
+        }
 
     def joint_angles(self, q: np.ndarray) -> np.ndarray:
         """Angle of each bounded joint [rad]; 0 for joints without a stored angle."""
@@ -191,7 +226,7 @@ def load_robot(
         text = text if is_path else text.lower()
         urdf = Path(text) if is_path else shipped[text]
         label = name or (urdf.stem if is_path else text)
-        model, visual, collision = read_urdf(urdf, package_dirs or [], notices)
+        model, visual, collision, mimics = read_urdf(urdf, package_dirs or [], notices)
         q0 = pin.neutral(model)
         package_dirs = [str(urdf.parent), *map(str, package_dirs or [])]
     else:
@@ -205,6 +240,7 @@ def load_robot(
         model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
         q0 = np.array(wrapper.q0, dtype=float)
         label = name or text
+        mimics = {}
         loader = example_robot_data.robots_loader
         urdf = Path(wrapper.urdf) if loader.ROBOTS[text].urdf_filename else None
         # The loaders' package folder: the one above the package example-robot-data.
@@ -220,13 +256,25 @@ def load_robot(
         notices=notices,
         armature=armature,
         home=home,
+        mimics=mimics,
     )
     robot.urdf, robot.package_dirs = urdf, tuple(package_dirs)
     return robot
 
 
 def prepare_robot(
-    model, visual, collision, q0, *, lock=None, name="robot", source="", notices=(), armature="auto", home=None
+    model,
+    visual,
+    collision,
+    q0,
+    *,
+    lock=None,
+    name="robot",
+    source="",
+    notices=(),
+    armature="auto",
+    home=None,
+    mimics=None,
 ):
     """Fix a floating root, lock joints, set rotor inertias and choose a home posture.
 
@@ -241,114 +289,82 @@ def prepare_robot(
         notices: Notices gathered so far.
         armature: ``"auto"``, ``"model"``, or rotor inertias [kg·m²]; see :func:`load_robot`.
         home: Home configuration of the prepared model, or None for ``q0``'s.
+        mimics: Mimic joints of the URDF, name → master; locked with their master.
 
     Raises:
-        RobotError: Unknown joint names, no movable joint left, or bad armature values.
+        RobotError: Unknown joint names, a mimic joint whose master is free, no movable
+            joint left, a singular mass matrix, no posture that can be held, or bad armature values.
     """
     notices = list(notices)
+    source_model, source_visual, source_collision, source_q0 = model, visual, collision, q0
     names = list(model.names)[1:]
+    changed = reconcile_limits(model)
+    if changed:
+        notices.append(f"lower {', '.join(changed)} limits above the upper ones set to minus the upper ones")
+    unique_frame_names(model)
     to_lock = []
     if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer":
         to_lock.append(names[0])
         notices.append(f"floating root joint {names[0]!r} fixed at its reference placement")
     if lock is None:
-        tools = [n for n in names if any(p in n.lower() for p in DEFAULT_LOCK_PATTERNS)]
+        tools = tool_joints(model)
         if tools:
             notices.append(f"tool joints locked: {', '.join(tools)} (--lock '' keeps them)")
         to_lock += tools
+        massless = [n for n in massless_joints(model, np.asarray(q0, dtype=float)) if n not in to_lock]
+        if massless:
+            notices.append(f"joints that move no inertia locked: {', '.join(massless)}")
+        to_lock += massless
     else:
         unknown = [n for n in lock if n not in names]
         if unknown:
             raise RobotError(f"cannot lock {', '.join(unknown)}: not joints of {name}; joints: {', '.join(names)}")
         to_lock += [n for n in lock if n not in to_lock]
+    followers = locked_mimics(mimics or {}, to_lock, name)
+    if followers:
+        notices.append(f"mimic joints locked with their master: {', '.join(followers)}")
+    to_lock += followers
+    locking_notices = list(notices)
     q0 = np.asarray(q0, dtype=float)
     locked_q = {n: q0[model.idx_qs[model.getJointId(n)] :][: model.nqs[model.getJointId(n)]].copy() for n in to_lock}
     if to_lock:
         full = model
         ids = [full.getJointId(n) for n in to_lock]
-        if visual is not None and collision is not None:
-            model, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q0)
-        else:
-            model = pin.buildReducedModel(full, ids, q0)
-        q0 = _restrict_configuration(full, model, q0)
+        model, visual, collision = reduce_model(full, visual, collision, ids, q0, notices)
+        q0 = restrict_configuration(full, model, q0)
     if model.nv == 0:
+        if to_lock == names[:1] and names and notices and "floating root" in notices[-1]:
+            raise RobotError(f"{name} has no joints besides its floating base (a drone?): nothing to track")
         raise RobotError(f"{name} has no movable joints left (locked: {', '.join(to_lock) or 'none'})")
-    _set_armature(model, armature, notices)
+    set_armature(model, armature, notices)
+    check_mass_matrix(model, q0, name)
     if home is not None:
         q0 = np.array(home, dtype=float)
         if q0.shape != (model.nq,) or not np.all(np.isfinite(q0)):
             raise RobotError(f"home has shape {q0.shape}; expected {model.nq} finite values (nq of {name})")
-    q_home = _home_posture(model, q0)
-    notices = tuple(dict.fromkeys(notices))
-    return Robot(name, model, visual, collision, q_home, tuple(to_lock), notices, source, locked_q=locked_q)
-
-
-def _restrict_configuration(full: pin.Model, reduced: pin.Model, q: np.ndarray) -> np.ndarray:
-    """The part of configuration ``q`` of ``full`` that belongs to the joints of ``reduced``."""
-    out = pin.neutral(reduced)
-    for joint_id in range(1, reduced.njoints):
-        joint = reduced.joints[joint_id]
-        source = full.joints[full.getJointId(reduced.names[joint_id])]
-        out[joint.idx_q : joint.idx_q + joint.nq] = q[source.idx_q : source.idx_q + source.nq]
-    return out
-
-
-def _home_posture(model: pin.Model, q0: np.ndarray) -> np.ndarray:
-    """``q0`` with each bounded joint moved inside its range by a margin, so trajectories fit."""
-    q = np.array(q0, dtype=float)
-    for joint in model.joints[1:]:
-        if joint.nq != joint.nv:
-            continue
-        for k in range(joint.nq):
-            i = joint.idx_q + k
-            lower, upper = model.lowerPositionLimit[i], model.upperPositionLimit[i]
-            if np.isfinite(lower) and np.isfinite(upper) and upper > lower:
-                margin = _HOME_MARGIN * (upper - lower)
-                q[i] = np.clip(q[i], lower + margin, upper - margin)
-    return q
-
-
-def default_armature(model: pin.Model) -> np.ndarray:
-    """Rotor inertia for joints that declare friction or damping but no armature [kg·m²].
-
-    URDF ``<dynamics>`` friction and damping describe a geared actuator, whose rotor inertia
-    seen at the joint dominates a light distal link; without it, a 1 N·m friction on a
-    1e-4 kg·m² link (xarm7's last joint) settles in microseconds, unlike any real joint.
-    Such joints get ``ROTOR_INERTIA_PER_EFFORT`` times their effort limit (0.02 kg·m² for a
-    20 N·m joint); others keep the model's value.
-    """
-    armature = np.array(model.armature, dtype=float)
-    effort = np.array(model.effortLimit, dtype=float)
-    geared = (np.array(model.friction) > 0) | (np.array(model.damping) > 0)
-    missing = geared & (armature == 0.0) & (effort > 0.0) & np.isfinite(effort)
-    armature[missing] = ROTOR_INERTIA_PER_EFFORT * effort[missing]
-    return armature
-
-
-def _set_armature(model: pin.Model, armature, notices: list) -> None:
-    if isinstance(armature, str):
-        if armature == "model":
-            return
-        if armature != "auto":
-            raise RobotError(f"armature = {armature!r}; expected 'auto', 'model' or rotor inertias [kg·m²]")
-        values = default_armature(model)
-        added = np.flatnonzero(values != np.array(model.armature))
-        if added.size:
-            joints = {
-                model.names[j]
-                for j in range(1, model.njoints)
-                for k in range(model.joints[j].nv)
-                if model.joints[j].idx_v + k in added
-            }
-            notices.append(
-                f"rotor inertia {ROTOR_INERTIA_PER_EFFORT:g} kg·m² per N·m of effort limit given to "
-                f"{', '.join(sorted(joints))} (friction or damping in the URDF, no armature; "
-                'armature = "model" in [robot] of --config keeps none)'
+    q_home = home_posture(model, q0)
+    given = default_limits(model, q_home)
+    for kind, joints in given.items():
+        if joints:
+            notices.append(f"no {kind} limit in the model for {', '.join(joints)}: default used (see inspect)")
+    if home is None:
+        q_home, overloaded = holdable_home(model, q_home, name, notices, may_lock=lock is None)
+        if overloaded:
+            locking_notices.append(
+                f"joints that no posture within their limits relieves to under {TORQUE_SHARE:.0%} of their "
+                f"effort limit against gravity locked: {', '.join(overloaded)}"
             )
-    else:
-        values = np.array(armature, dtype=float)
-        if values.ndim == 0:
-            values = np.full(model.nv, float(values))
-        if values.shape != (model.nv,) or not np.all(np.isfinite(values)) or np.any(values < 0):
-            raise RobotError(f"armature = {armature!r}; expected 'auto', 'model', or {model.nv} values >= 0 [kg·m²]")
-    model.armature = values
+            original = (source_model, source_visual, source_collision, source_q0)
+            return prepare_robot(
+                *original,
+                lock=to_lock + overloaded,
+                name=name,
+                source=source,
+                notices=locking_notices,
+                armature=armature,
+                mimics=mimics,
+            )
+    notices = tuple(dict.fromkeys(notices))
+    return Robot(
+        name, model, visual, collision, q_home, tuple(to_lock), notices, source, locked_q=locked_q, defaulted=given
+    )

@@ -1,27 +1,17 @@
 """Reading URDF files into Pinocchio models."""
 
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pinocchio as pin
 
 from ..errors import RobotError
+from .tools import mimic_joints
 
 __all__ = ["read_urdf"]
 
 
-def _mimic_joints(urdf: Path) -> list[str]:
-    try:
-        root = ET.parse(urdf).getroot()
-    except ET.ParseError as error:
-        raise RobotError(f"{urdf} is not valid URDF XML: {error}") from None
-    if root.tag != "robot":
-        raise RobotError(f"{urdf} is not a URDF file: its root element is <{root.tag}>, not <robot>")
-    return [joint.get("name", "?") for joint in root.iter("joint") if joint.find("mimic") is not None]
-
-
 def read_urdf(urdf: Path, package_dirs: list[str], notices: list):
-    """Pinocchio's model, visual and collision geometry of a URDF file.
+    """Pinocchio's model, visual and collision geometry of a URDF file, and its mimic joints.
 
     Args:
         urdf: The file.
@@ -29,18 +19,13 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list):
         notices: Gathers a notice when the meshes cannot be loaded (dynamics need none).
 
     Raises:
-        RobotError: A missing or malformed file, or mimic joints.
+        RobotError: A missing or malformed file.
     """
     if urdf.is_dir():
         raise RobotError(f"URDF path {urdf} is a directory; expected a .urdf file")
     if not urdf.is_file():
         raise RobotError(f"URDF file {urdf} does not exist")
-    mimic = _mimic_joints(urdf)
-    if mimic:
-        raise RobotError(
-            f"{urdf} has mimic joints ({', '.join(mimic)}), which rise_arm does not support; "
-            "remove the <mimic> tags or lock those joints in the URDF"
-        )
+    mimics = mimic_joints(urdf)
     dirs = [str(urdf.parent)] + [str(d) for d in package_dirs]
     try:
         model = pin.buildModelFromUrdf(str(urdf))
@@ -56,4 +41,4 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list):
             "holds the package named in the package:// paths"
         )
         visual = collision = None
-    return model, visual, collision
+    return model, visual, collision, mimics

@@ -86,7 +86,7 @@ def perturbed_model(model: pin.Model, mismatch: float, rng: np.random.Generator)
         scale_mass, scale_rotational = 1.0 + mismatch * rng.uniform(-1.0, 1.0, 2)
         scale_lever = 1.0 + mismatch * rng.uniform(-1.0, 1.0, 3)
         true.inertias[i] = pin.Inertia(
-            inertia.mass * scale_mass, inertia.lever * scale_lever, inertia.inertia * scale_rotational
+            inertia.mass * scale_mass, inertia.lever * scale_lever, _semidefinite(inertia.inertia * scale_rotational)
         )
     return true
 
@@ -107,6 +107,16 @@ def stable_substeps(robot: Robot, model: pin.Model, friction: Friction | None, d
     λ is :func:`friction_stiffness`; both engines take their substeps from this rule.
     """
     return max(1, int(np.ceil(friction_stiffness(robot, model, friction) * dt / _STABLE_STEP)))
+
+
+def _semidefinite(inertia: np.ndarray) -> np.ndarray:
+    """The rotational inertia with rounding-level negative eigenvalues set to zero [kg·m²].
+
+    URDF point masses (icub's ``r_hip_pitch``) come with eigenvalues of -5e-20, which
+    ``pin.Inertia`` rejects.
+    """
+    values, vectors = np.linalg.eigh(0.5 * (inertia + inertia.T))
+    return (vectors * np.maximum(values, 0.0)) @ vectors.T
 
 
 class Plant:
