@@ -309,10 +309,11 @@ def test_default_gains_share_the_rise_loop_stiffness_and_damping(scenarios):
     pd, ct, sl = (scenario.controller(kind).gains for kind in BASELINES)
     np.testing.assert_allclose(pd.Kd, K)
     np.testing.assert_allclose(pd.Kp, K * (g.alpha_1 + g.alpha_2))
-    np.testing.assert_allclose(ct.Kd, 150.0)
-    np.testing.assert_allclose(ct.Kp, 150.0 * 70.0)
+    omega = scenario.bandwidths.omega  # the capped per-joint bandwidths: the baselines follow them
+    np.testing.assert_allclose(ct.Kd, omega)
+    np.testing.assert_allclose(ct.Kp, omega * omega * 1.75 / 3.75)
     np.testing.assert_allclose(sl.K_D, K)
-    np.testing.assert_allclose(sl.Lambda, 70.0)
+    np.testing.assert_allclose(sl.Lambda, omega * 1.75 / 3.75)
 
 
 def test_default_adaptation_gain_meets_its_rule():
@@ -326,12 +327,20 @@ def test_default_adaptation_gain_meets_its_rule():
 
 def test_default_adaptation_is_capped_by_the_noise_drift(scenarios):
     """On the disc the noise-drift limit binds: the default Γ adds exactly DRIFT_SHARE · K_D of damping over a run."""
-    from rise_arm.experiment.controllers import _trajectory_regressor, _velocity_noise
+    from rise_arm.experiment.controllers import _trajectory_regressor
+    from rise_arm.sim.sensors import velocity_noise
 
     scenario = scenarios("disc")
     gains = scenario.controller("slotine-li").gains
     _, inertia = _trajectory_regressor(scenario)
-    drift = noise_drift(gains.Gamma, gains.K_D, gains.Lambda, inertia, _velocity_noise(scenario), scenario.duration)
+    drift = noise_drift(
+        gains.Gamma,
+        gains.K_D,
+        gains.Lambda,
+        inertia,
+        velocity_noise(scenario.counts_per_rev, scenario.dt),
+        scenario.duration,
+    )
     assert np.isclose(drift, DRIFT_SHARE)
 
 

@@ -61,10 +61,11 @@ def test_summary_has_the_track_json_keys(scenarios):
 
 
 def test_default_gains_follow_the_rule(scenarios):
-    """k_s = ω - 1, β = 1.15 ω, α1 = ω/3.75, α2 = 0.75 α1, D = effective inertia + damping / ω."""
+    """k_s = ω - 1, β = 1.15 ω, α1 = ω/3.75, α2 = 0.75 α1, D = effective inertia + damping / ω, ω uncapped on xarm7."""
     scenario = scenarios("xarm7")
     g = scenario.gains
-    w = DEFAULT_BANDWIDTH
+    w = scenario.bandwidths.omega
+    assert np.all(w == DEFAULT_BANDWIDTH) and scenario.bandwidths.reason == ("",) * 7
     np.testing.assert_allclose([g.k_s, g.beta, g.alpha_1, g.alpha_2], [w - 1, 1.15 * w, w / 3.75, 0.75 * w / 3.75])
     robot = scenario.robot
     np.testing.assert_allclose(scenario.joint_scale, effective_inertias(robot) + robot.model.damping / w)

@@ -42,6 +42,8 @@ from .rise import RiseGains
 
 __all__ = [
     "DEFAULT_BANDWIDTH",
+    "Bandwidths",
+    "capped_bandwidths",
     "joint_inertias",
     "effective_inertias",
     "default_rise_gains",
@@ -56,6 +58,12 @@ DEFAULT_BANDWIDTH = 150.0
 BETA_RATIO = 1.15
 #: Share of the adaptive feedback in the RISE feedback; see :func:`default_adaptation_gains`.
 DEFAULT_ADAPTATION = 0.3
+#: Fastest mode of the feedback loop, ``max eig M(q)⁻¹K``, allowed per control period: 0.8 / dt [rad/s].
+PERIOD_RATE = 0.8
+#: Share of a joint's effort limit its feedback may spend on encoder noise, ``K_i σ_v``.
+NOISE_SHARE = 0.05
+#: Lowest bandwidth a cap may set [rad/s]: (24) needs ω > 5 with the rule's α1, α2.
+MIN_BANDWIDTH = 7.5
 
 
 def joint_inertias(robot: Robot, q: np.ndarray | None = None) -> np.ndarray:
@@ -74,19 +82,97 @@ def _mass_matrix(robot: Robot, q: np.ndarray | None) -> np.ndarray:
     return np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
 
 
-def default_rise_gains(robot: Robot, bandwidth: float = DEFAULT_BANDWIDTH) -> tuple[RiseGains, np.ndarray]:
+def default_rise_gains(robot: Robot, bandwidth=DEFAULT_BANDWIDTH) -> tuple[RiseGains, np.ndarray]:
     """RISE gains and per-joint scale ``D`` from the nominal model, by the rule of this module.
 
     Args:
         robot: The nominal robot.
-        bandwidth: Velocity-loop bandwidth ω [rad/s]; above 7.5 for (24) to hold.
+        bandwidth: Velocity-loop bandwidth ω [rad/s], one or per joint (see
+            :func:`capped_bandwidths`); above 7.5 for (24) to hold.
 
     Returns:
         ``(gains, joint_scale)``.
     """
+    bandwidth = np.asarray(bandwidth, dtype=float) if np.ndim(bandwidth) else float(bandwidth)
     alpha_1 = bandwidth / 3.75
     gains = RiseGains(k_s=bandwidth - 1.0, beta=BETA_RATIO * bandwidth, alpha_1=alpha_1, alpha_2=0.75 * alpha_1)
     return gains, effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
+
+
+@dataclass(frozen=True)
+class Bandwidths:
+    """Per-joint bandwidth of the default gains, and what lowered it.
+
+    Attributes:
+        omega: Bandwidth ω_i per joint [rad/s].
+        requested: The bandwidth asked for [rad/s].
+        reason: Per joint, "" where ω_i is the requested one, else the cap that set it.
+        fastest_mode: Largest eigenvalue of ``M(q)⁻¹K`` over the postures, with the capped gains [rad/s].
+        period_limit: The limit on it, ``PERIOD_RATE / dt`` [rad/s].
+    """
+
+    omega: np.ndarray
+    requested: float
+    reason: tuple[str, ...]
+    fastest_mode: float
+    period_limit: float
+
+
+def capped_bandwidths(
+    robot: Robot, bandwidth: float, dt: float, postures: np.ndarray, velocity_noise: float = 0.0
+) -> Bandwidths:
+    r"""Per-joint bandwidths within what sampling, sensing, inertia and friction allow.
+
+    The rule's feedback gain is :math:`K_i = D_i\omega_i = m_i\omega_i + b_i` (``default_rise_gains``).
+
+    - **Encoder**: the velocity noise :math:`\sigma_v` of the backward difference reaches the
+      torque as :math:`K_i\sigma_v`; it may take ``NOISE_SHARE`` of the effort limit.
+    - **Control period, inertia (rotor included) and friction**: the loop's fastest mode,
+      the largest eigenvalue of :math:`M(q)^{-1}K` over ``postures``, must stay below
+      ``PERIOD_RATE / dt`` (with 1 kHz sampling, 800 rad/s): on coupled chains it is far above
+      :math:`\omega` (human's thorax: 2300 rad/s at ω = 150), and a damping :math:`b_i` large
+      against the inertia raises it whatever ω is. The joints that carry the fastest mode
+      (squared eigenvector entry over a fifth of its largest) are lowered in turn.
+
+    No cap goes below ``MIN_BANDWIDTH``.
+
+    Args:
+        robot: The nominal robot (armature included in its inertia).
+        bandwidth: Requested bandwidth ω [rad/s].
+        dt: Control period [s].
+        postures: Configurations along the desired trajectory, shape ``(N, nq)``.
+        velocity_noise: Standard deviation of the measured velocity [rad/s]; 0 for none.
+    """
+    m = effective_inertias(robot)
+    b = np.array(robot.model.damping, dtype=float)
+    omega = np.full(robot.nv, float(bandwidth))
+    reason = [""] * robot.nv
+    if velocity_noise > 0.0:
+        cap = (NOISE_SHARE * robot.effort_limit / velocity_noise - b) / m
+        for i in np.flatnonzero(cap < omega):
+            omega[i], reason[i] = max(cap[i], MIN_BANDWIDTH), "encoder"
+    limit = PERIOD_RATE / dt
+    inverses = [np.linalg.inv(_mass_matrix(robot, q)) for q in postures]
+    for _ in range(50):
+        fastest, mode = _fastest_mode(inverses, m * omega + b)
+        carriers = (mode**2 >= 0.2 * np.max(mode**2)) & (omega > MIN_BANDWIDTH)
+        if fastest <= limit or not np.any(carriers):
+            break
+        omega[carriers] = np.maximum(omega[carriers] * limit / fastest, MIN_BANDWIDTH)
+        for i in np.flatnonzero(carriers):
+            reason[i] = "friction" if b[i] > m[i] * omega[i] else "control period"
+    return Bandwidths(omega, float(bandwidth), tuple(reason), fastest, limit)
+
+
+def _fastest_mode(inverses, K: np.ndarray) -> tuple[float, np.ndarray]:
+    """Largest eigenvalue of ``M⁻¹K`` over the inverses given, and its eigenvector in ``K^½`` coordinates."""
+    root = np.sqrt(K)
+    best, vector = -np.inf, None
+    for M_inv in inverses:
+        values, vectors = np.linalg.eigh(root[:, None] * M_inv * root[None, :])
+        if values[-1] > best:
+            best, vector = values[-1], vectors[:, -1]
+    return float(best), vector
 
 
 def default_adaptation_gains(

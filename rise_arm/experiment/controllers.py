@@ -28,6 +28,7 @@ from ..control.slotine_li import SlotineLiController, default_slotine_li_gains, 
 from ..errors import ConfigError
 from ..model.desired import DesiredRegressor
 from ..model.friction import Friction
+from ..sim.sensors import velocity_noise
 from .config import config_vector
 
 __all__ = ["CONTROLLERS", "GAIN_TABLES", "build_controller", "check_gain_tables", "config_for"]
@@ -95,17 +96,6 @@ def _trajectory_regressor(scenario) -> tuple[np.ndarray, np.ndarray]:
     return Y, inertia
 
 
-def _velocity_noise(scenario) -> float:
-    """Standard deviation of the backward-difference velocity of the scenario's encoder [rad/s].
-
-    Two independent quantisation errors, uniform over a count ``δ``, over one period:
-    ``σ = δ / (√6 dt)``; 0 with exact positions.
-    """
-    if scenario.counts_per_rev is None:
-        return 0.0
-    return 2.0 * np.pi / scenario.counts_per_rev / (np.sqrt(6.0) * scenario.dt)
-
-
 def _slotine_li(scenario, table: dict) -> SlotineLiController:
     nv, p = scenario.robot.nv, scenario.regressor.n_base
     given = _overrides(table, ("K_D", "Lambda"), nv, "slotine-li")
@@ -125,7 +115,7 @@ def _slotine_li(scenario, table: dict) -> SlotineLiController:
         K_D=given.get("K_D"),
         Lambda=given.get("Lambda"),
         inertia=inertia,
-        sigma=_velocity_noise(scenario),
+        sigma=velocity_noise(scenario.counts_per_rev, scenario.dt),
         duration=scenario.duration,
     )
     gains = replace(gains, **given)

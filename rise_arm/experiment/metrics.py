@@ -109,6 +109,7 @@ def summarise(result: SimulationResult) -> dict:
         "nv": int(result.tau.shape[1]),
         "n_base_params": None if result.theta_hat is None else int(result.theta_hat.shape[1]),
         "joint_names": list(result.joint_names),
+        "units": {k: list(v) for k, v in result.units.items()},
         "duration": float(result.t[-1]),
         "rms_error": rms(result.e_1).tolist(),
         "rms_error_first": rms(first).tolist(),

@@ -14,7 +14,9 @@ import pinocchio as pin
 
 from ..control import PAPER_DEAD_BAND, RiseGains
 from ..control.rise_gains import (
+    Bandwidths,
     GainConditions,
+    capped_bandwidths,
     default_adaptation_gains,
     default_rise_gains,
     gain_conditions,
@@ -28,7 +30,7 @@ from ..model.trajectory import Trajectory, Waypoints
 from ..sim.engine import ENGINES, make_plant
 from ..sim.mujoco_plant import MujocoPlant
 from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
-from ..sim.sensors import Encoder
+from ..sim.sensors import Encoder, velocity_noise
 from ..sim.simulate import SimulationResult, initial_state, simulate
 from .cache import BuildCache
 from .config import config_number, config_vector, merge_config
@@ -64,6 +66,7 @@ class Scenario:
     initial_offset: np.ndarray
     engine: str = "pinocchio"
     contacts: bool = False
+    bandwidths: Bandwidths | None = None
     config: dict = field(default_factory=dict)
     cache: BuildCache | None = field(default=None, repr=False, compare=False)
     keys: dict = field(default_factory=dict, repr=False, compare=False)
@@ -132,7 +135,14 @@ class Scenario:
             else config_vector(peak, nv, "plant.disturbance_peak", nonnegative=True)
         )
 
-        gains, scale = default_rise_gains(robot, config_number(ctrl["bandwidth"], "controller.bandwidth", 2.5))
+        bandwidths = capped_bandwidths(
+            robot,
+            config_number(ctrl["bandwidth"], "controller.bandwidth", 2.5),
+            dt,
+            robot.configurations(trajectory.sample(np.linspace(0.0, duration, 30))[:, 0]),
+            velocity_noise(counts, dt),
+        )
+        gains, scale = default_rise_gains(robot, bandwidths.omega)
         overrides = {
             k: config_vector(ctrl[k], nv, f"controller.{k}")
             for k in ("k_s", "beta", "alpha_1", "alpha_2")
@@ -195,6 +205,7 @@ class Scenario:
             initial_offset=initial_offset,
             engine=engine,
             contacts=contacts,
+            bandwidths=bandwidths,
             config=c,
             cache=cache,
             keys=keys,

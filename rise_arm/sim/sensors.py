@@ -8,7 +8,7 @@ import pinocchio as pin
 from ..errors import ConfigError
 from ..model.robot import Robot
 
-__all__ = ["Encoder", "PAPER_COUNTS_PER_REV"]
+__all__ = ["Encoder", "PAPER_COUNTS_PER_REV", "velocity_noise"]
 
 #: Resolution of the paper's motor resolver (section V) [counts/rev].
 PAPER_COUNTS_PER_REV = 614_400
@@ -59,3 +59,14 @@ class Encoder:
             v_measured = self.robot.difference(self._previous, q_measured) / self.dt
         self._previous = q_measured
         return q_measured, v_measured
+
+
+def velocity_noise(counts_per_rev: float | None, dt: float) -> float:
+    """Standard deviation of the backward-difference velocity of an encoder [rad/s].
+
+    Two independent quantisation errors, uniform over a count ``δ``, over one period:
+    ``σ = δ / (√6 dt)``; 0 with exact positions (``counts_per_rev`` None).
+    """
+    if counts_per_rev is None:
+        return 0.0
+    return 2.0 * np.pi / counts_per_rev / (np.sqrt(6.0) * dt)

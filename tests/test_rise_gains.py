@@ -1,0 +1,107 @@
+"""Per-joint bandwidth caps of the default gains: period and inertia, encoder, and what the baselines inherit."""
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import scipy.linalg
+from helpers import run_cli
+
+from rise_arm import Scenario
+from rise_arm.control.pd import default_pd_gains
+from rise_arm.control.rise_gains import (
+    MIN_BANDWIDTH,
+    NOISE_SHARE,
+    PERIOD_RATE,
+    capped_bandwidths,
+    default_rise_gains,
+    effective_inertias,
+)
+from rise_arm.sim.sensors import velocity_noise
+
+
+def _postures(robot, count=5):
+    rng = np.random.default_rng(3)
+    return robot.configurations(rng.uniform(-0.3, 0.3, (count, robot.nv)))
+
+
+def _fastest_mode(robot, postures, omega):
+    """Largest generalised eigenvalue of (K, M(q)) over the postures, by scipy: independent of the rule's own."""
+    K = effective_inertias(robot) * omega + np.array(robot.model.damping)
+    data = robot.model.createData()
+    worst = 0.0
+    for q in postures:
+        M = pin.crba(robot.model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        worst = max(worst, float(np.max(scipy.linalg.eigh(np.diag(K), M, eigvals_only=True))))
+    return worst
+
+
+def test_single_joint_keeps_the_requested_bandwidth(robots):
+    """The disc's one mode is K/m = ω (no damping): below the limit, nothing is capped."""
+    robot = robots("disc")
+    bandwidths = capped_bandwidths(robot, 150.0, 1e-3, _postures(robot))
+    assert bandwidths.omega.tolist() == [150.0] and bandwidths.reason == ("",)
+    assert bandwidths.fastest_mode == pytest.approx(150.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["double_pendulum", "ur5"])
+def test_caps_bring_the_fastest_mode_within_the_period_limit(robots, name):
+    """Coupled chains whose fastest mode exceeds 0.8/dt at ω = 150 are lowered until it does not."""
+    robot = robots(name)
+    postures = _postures(robot)
+    assert _fastest_mode(robot, postures, np.full(robot.nv, 150.0)) > PERIOD_RATE / 1e-3
+    bandwidths = capped_bandwidths(robot, 150.0, 1e-3, postures)
+    assert _fastest_mode(robot, postures, bandwidths.omega) <= PERIOD_RATE / 1e-3 * (1 + 1e-9)
+    assert bandwidths.fastest_mode == pytest.approx(_fastest_mode(robot, postures, bandwidths.omega), rel=1e-9)
+    capped = np.array([r != "" for r in bandwidths.reason])
+    assert capped.any() and np.all(bandwidths.omega[capped] < 150.0) and np.all(bandwidths.omega[~capped] == 150.0)
+    assert set(bandwidths.reason) <= {"", "control period", "friction"}
+
+
+def test_faster_sampling_allows_more(robots):
+    """At 4 kHz the same chain keeps more of its bandwidth than at 1 kHz."""
+    robot = robots("double_pendulum")
+    slow = capped_bandwidths(robot, 150.0, 1e-3, _postures(robot))
+    fast = capped_bandwidths(robot, 150.0, 2.5e-4, _postures(robot))
+    assert np.all(fast.omega >= slow.omega) and np.any(fast.omega > slow.omega)
+
+
+def test_coarse_encoder_caps_by_noise(robots):
+    """With 2000 counts/rev the velocity noise would take over 5 % of ur5's effort limits: ω is lowered to that."""
+    robot = robots("ur5")
+    sigma = velocity_noise(2000, 1e-3)
+    bandwidths = capped_bandwidths(robot, 150.0, 1e-3, _postures(robot), sigma)
+    encoder = np.array([r == "encoder" for r in bandwidths.reason])
+    assert encoder.any()
+    m, b = effective_inertias(robot), np.array(robot.model.damping)
+    expected = np.maximum((NOISE_SHARE * robot.effort_limit / sigma - b) / m, MIN_BANDWIDTH)
+    np.testing.assert_allclose(bandwidths.omega[encoder], expected[encoder])
+
+
+def test_baselines_follow_the_capped_bandwidths():
+    """The scenario's per-joint gains come from the capped ω, and the PD baseline's stiffness with them."""
+    scenario = Scenario.from_config({"robot": {"name": "double_pendulum"}, "run": {"duration": 1.0}})
+    omega = scenario.bandwidths.omega
+    gains, scale = default_rise_gains(scenario.robot, omega)
+    np.testing.assert_allclose(scenario.gains.for_joints(2).k_s, omega - 1.0)
+    np.testing.assert_allclose(scenario.joint_scale, scale)
+    pd = default_pd_gains(scenario.gains, scenario.joint_scale, 2)
+    np.testing.assert_allclose(pd.Kd, scale * omega)
+    np.testing.assert_allclose(pd.Kp, scale * omega * (omega / 3.75) * 1.75)
+
+
+def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):
+    """inspect prints the per-joint bandwidth and its cap, the units, and marks default limits."""
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum")
+    assert code == 0
+    assert "capped by" in out and "control period" in out and "fastest mode of M⁻¹K" in out
+    assert "home posture q_home = [" in out
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json")
+
+    info = json.loads(out)
+    joint = info["joints"][1]
+    assert joint["units"] == {"position": "rad", "velocity": "rad/s", "effort": "N·m"}
+    assert joint["bandwidth_cap"] == "control period" and joint["bandwidth"] < 150.0
+    assert info["fastest_mode"] <= info["fastest_mode_limit"] * (1 + 1e-9)
