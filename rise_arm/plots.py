@@ -46,7 +46,7 @@ def plot_joint_series(
         quantity: Name of a ``(N, nv)`` field of :class:`SimulationResult`.
         labels: Legend entry per run.
         title: Figure title.
-        ylabel: Unit label of the y axes.
+        ylabel: Unit label of the y axes, one for all or one per joint.
         scale: Factor applied to the values (e.g. 180/π for degrees).
     """
     joints = results[0].joint_names or [f"joint {i}" for i in range(results[0].tau.shape[1])]
@@ -55,8 +55,9 @@ def plot_joint_series(
         values = getattr(result, quantity)
         for i, ax in enumerate(axes):
             ax.plot(result.t, scale * values[:, i], lw=0.8, label=None if labels is None else labels[r])
+    ylabels = [ylabel] * len(joints) if isinstance(ylabel, str) else list(ylabel)
     for i, ax in enumerate(axes):
-        ax.set_ylabel(ylabel)
+        ax.set_ylabel(ylabels[i])
         ax.set_title(joints[i], fontsize=9, loc="left")
         ax.grid(alpha=0.3)
     for ax in axes[-2:]:
@@ -218,9 +219,12 @@ def plot_parameter_convergence(result: SimulationResult, title: str = "Parameter
 def track_figures(result: SimulationResult) -> dict[str, Figure]:
     """The figures ``rise-arm track`` saves: tracking error, torque, and parameter estimates."""
     name = f"{result.robot}, {result.controller}, seed {result.seed}"
+    nv = result.tau.shape[1]
+    position = [f"[{u}]" for u in result.units.get("position", ("rad",) * nv)]
+    effort = [f"[{u}]" for u in result.units.get("effort", ("N·m",) * nv)]
     figures = {
-        "tracking_error": plot_joint_series([result], "e_1", title=f"Tracking error e_1 ({name})", ylabel="[rad]"),
-        "torque": plot_joint_series([result], "tau", title=f"Joint torque ({name})", ylabel="[N·m]"),
+        "tracking_error": plot_joint_series([result], "e_1", title=f"Tracking error e_1 ({name})", ylabel=position),
+        "torque": plot_joint_series([result], "tau", title=f"Joint effort ({name})", ylabel=effort),
     }
     effort = result.effort_limit
     if effort is not None:

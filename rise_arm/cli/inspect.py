@@ -4,6 +4,9 @@ import json
 
 import numpy as np
 
+from ..control.rise_gains import NOISE_SHARE, PERIOD_RATE
+from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
+from ..model.posture import gravity_load
 from ._options import add_robot_arguments, config_from_args
 
 
@@ -16,19 +19,31 @@ def _inspect(args) -> int:
     residual = regressor.identity_residual()
     conditions = scenario.conditions()
     g = scenario.gains.for_joints(robot.nv)
+    bandwidths = scenario.bandwidths
+    units = robot.units
+    defaulted = {kind: set(names) for kind, names in robot.defaulted.items()}
+    load = gravity_load(robot.model, robot.q_home, robot.effort_limit)
     joints = []
     for i, name in enumerate(robot.joint_names):
         joints.append(
             {
                 "name": name,
+                "type": "prismatic" if robot.prismatic[i] else "revolute",
+                "units": {kind: units[kind][i] for kind in units},
                 "bounded": bool(robot.bounded[i]),
                 "lower": _finite(robot.lower_limit[i]),
                 "upper": _finite(robot.upper_limit[i]),
                 "velocity_limit": _finite(robot.velocity_limit[i]),
+                "velocity_limit_default": name in defaulted.get("velocity", ()),
                 "effort_limit": _finite(robot.effort_limit[i]),
+                "effort_limit_default": name in defaulted.get("effort", ()),
+                "home": float(robot.joint_angles(robot.q_home)[i]),
+                "home_gravity_load": float(load[i]),
                 "damping": float(robot.model.damping[i]),
                 "friction": float(robot.model.friction[i]),
                 "armature": float(robot.model.armature[i]),
+                "bandwidth": float(bandwidths.omega[i]),
+                "bandwidth_cap": bandwidths.reason[i] or None,
                 "k_s": float(g.k_s[i]),
                 "beta": float(g.beta[i]),
                 "alpha_1": float(g.alpha_1[i]),
@@ -47,9 +62,13 @@ def _inspect(args) -> int:
         "nv": robot.nv,
         "locked_joints": list(robot.locked_joints),
         "notices": list(robot.notices),
+        "q_home": robot.q_home.tolist(),
         "n_full_params": regressor.n_full,
         "n_base_params": regressor.n_base,
         "identity_residual": residual,
+        "bandwidth_requested": bandwidths.requested,
+        "fastest_mode": bandwidths.fastest_mode,
+        "fastest_mode_limit": bandwidths.period_limit,
         "joints": joints,
     }
     if args.json:
@@ -61,27 +80,38 @@ def _inspect(args) -> int:
         *[f"note: {n}" for n in robot.notices],
         f"parameters: {regressor.n_full} full (10 per body, armature, 3 friction per joint), {regressor.n_base} base",
         f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
+        f"home posture q_home = [{', '.join(f'{x:.4g}' for x in robot.q_home)}]: gravity takes at most "
+        f"{np.max(load):.0%} of an effort limit there ({robot.joint_names[int(np.argmax(load))]})",
         "",
-        f"{'joint':24s}{'range [rad]':>18s}{'v max':>8s}{'τ max':>8s}{'damp':>7s}{'fric':>7s}{'armat':>8s}",
+        "limits (* a default: the model gives none; effort "
+        f"{EFFORT_FACTOR:g} × max(|G_i| + M_ii · {EFFORT_ACCELERATION:g}) within {EFFORT_REACH:g} of home, "
+        f"velocity {DEFAULT_VELOCITY_LIMIT['revolute']:g} rad/s or {DEFAULT_VELOCITY_LIMIT['prismatic']:g} m/s)",
+        f"{'joint':24s}{'unit':>5s}{'range':>17s}{'home':>8s}{'v max':>9s}{'τ max':>10s}{'G/τmax':>7s}"
+        f"{'damp':>7s}{'fric':>7s}{'armat':>8s}",
     ]
     for j in joints:
         span = "continuous" if j["lower"] is None else f"[{j['lower']:.2f}, {j['upper']:.2f}]"
+        v_max = _show(j["velocity_limit"]) + ("*" if j["velocity_limit_default"] else "")
+        t_max = _show(j["effort_limit"]) + ("*" if j["effort_limit_default"] else "")
         lines.append(
-            f"{j['name'][:23]:24s}{span:>18s}{_show(j['velocity_limit']):>8s}{_show(j['effort_limit']):>8s}"
-            f"{j['damping']:7.3g}{j['friction']:7.3g}{j['armature']:8.3g}"
+            f"{j['name'][:23]:24s}{j['units']['position']:>5s}{span:>17s}{j['home']:8.3g}{v_max:>9s}{t_max:>10s}"
+            f"{j['home_gravity_load']:7.0%}{j['damping']:7.3g}{j['friction']:7.3g}{j['armature']:8.3g}"
         )
     lines += [
         "",
-        f"default gains (bandwidth {scenario.config['controller']['bandwidth']:g} rad/s): "
-        f"k_s {g.k_s[0]:g}, β {g.beta[0]:g}, α1 {g.alpha_1[0]:g}, α2 {g.alpha_2[0]:g}, "
-        "μ scaled per joint by D",
+        f"default gains: bandwidth ω {bandwidths.requested:g} rad/s asked, capped per joint; k_s = ω - 1, "
+        "β = 1.15 ω, α1 = ω / 3.75, α2 = 0.75 α1, μ scaled per joint by D",
+        f"caps: encoder noise K σ_v within {NOISE_SHARE:.0%} of the effort limit; fastest mode of M⁻¹K "
+        f"{bandwidths.fastest_mode:.4g} rad/s, limit {bandwidths.period_limit:.4g} rad/s ({PERIOD_RATE:g} / dt)",
         "conditions: (24) α1 > 1/2, α2 > 1; (25) D β > ζ_Nd + ζ_Nd2/α2, with N_d of eq. (19) from the "
         "default simulated truth",
-        f"{'joint':24s}{'D [kg·m²]':>11s}{'(24)':>7s}{'D β':>10s}{'bound':>10s}{'(25)':>7s}",
+        f"{'joint':24s}{'ω [rad/s]':>10s}{'capped by':>16s}{'D':>11s}{'(24)':>7s}{'D β':>10s}{'bound':>10s}"
+        f"{'(25)':>7s}",
     ]
     for j in joints:
         lines.append(
-            f"{j['name'][:23]:24s}{j['joint_scale']:11.4g}{'holds' if j['condition_24'] else 'fails':>7s}"
+            f"{j['name'][:23]:24s}{j['bandwidth']:10.4g}{j['bandwidth_cap'] or '-':>16s}{j['joint_scale']:11.4g}"
+            f"{'holds' if j['condition_24'] else 'fails':>7s}"
             f"{j['applied_beta']:10.4g}{j['beta_bound']:10.4g}{'holds' if j['condition_25'] else 'fails':>7s}"
         )
     print("\n".join(lines))
@@ -101,8 +131,9 @@ def add_parser(commands) -> None:
     inspect = commands.add_parser(
         "inspect",
         help="what rise_arm makes of a robot model",
-        description="Joints, limits, parameter counts, the regressor identity, default gains and "
-        "the conditions (24)-(25). Run it first on your own URDF.",
+        description="Joints, units and limits (with the defaults used where the model gives none), the home "
+        "posture and its gravity load, parameter counts, the regressor identity, per-joint bandwidths and "
+        "their caps, default gains and the conditions (24)-(25). Run it first on your own URDF.",
     )
     add_robot_arguments(inspect)
     inspect.add_argument("--json", action="store_true", help="print one JSON object")

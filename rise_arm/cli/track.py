@@ -21,16 +21,16 @@ def _track_table(summary: dict, scenario) -> str:
     )
     rows = [
         head,
-        f"{'joint':24s}{'RMS e [rad]':>13s}{'final 25% [rad]':>17s}{'RMS τ [N·m]':>13s}"
-        f"{'peak |τ| [N·m]':>16s}{'limit [N·m]':>13s}",
+        f"{'joint':24s}{'RMS e':>11s}{'final 25%':>11s}{'':5s}{'RMS τ':>10s}{'peak |τ|':>10s}{'limit':>10s}",
     ]
+    units = summary["units"]
     for i, name in enumerate(summary["joint_names"]):
         limit = summary["effort_limit"][i]
         flag = " EXCEEDED" if limit is not None and summary["max_abs_torque"][i] > limit else ""
         rows.append(
-            f"{name[:23]:24s}{summary['rms_error'][i]:13.3e}{summary['rms_error_final'][i]:17.3e}"
-            f"{summary['rms_torque'][i]:13.4g}{summary['max_abs_torque'][i]:16.4g}"
-            f"{'-' if limit is None else f'{limit:g}':>13s}{flag}"
+            f"{name[:23]:24s}{summary['rms_error'][i]:11.3e}{summary['rms_error_final'][i]:11.3e}"
+            f" {units['position'][i]:4s}{summary['rms_torque'][i]:10.4g}{summary['max_abs_torque'][i]:10.4g}"
+            f"{'-' if limit is None else f'{limit:g}':>10s} {units['effort'][i]}{flag}"
         )
     verdict = "yes" if summary["success"] else f"no ({summary['message']})"
     rows.append(f"success: {verdict}")

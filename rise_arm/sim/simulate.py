@@ -46,6 +46,8 @@ class SimulationResult:
         controller: Name of the controller.
         seed: Seed of the simulated arm's draws, or None.
         joint_names: Names of the ``nv`` joints.
+        units: ``{"position", "velocity", "effort"}`` → unit per joint (rad, rad/s, N·m, or m, m/s, N
+            for a prismatic joint); the units above are a revolute joint's.
         effort_limit: Effort limit per joint, shape ``(nv,)`` [N·m]; inf where there is none.
         parameter_names: Names of the ``p`` estimated parameters.
         theta_true: The simulated arm's parameters in the estimate's basis, shape ``(p,)``, or None.
@@ -69,6 +71,7 @@ class SimulationResult:
     controller: str = ""
     seed: int | None = None
     joint_names: tuple[str, ...] = ()
+    units: dict = field(default_factory=dict)
     effort_limit: np.ndarray | None = None
     parameter_names: tuple[str, ...] = ()
     theta_true: np.ndarray | None = field(default=None, repr=False)
@@ -203,6 +206,7 @@ def simulate(
         controller=controller_name or type(controller).__name__,
         seed=seed,
         joint_names=tuple(robot.joint_names),
+        units=robot.units,
         effort_limit=read_only(np.array(robot.effort_limit, dtype=float)),
         parameter_names=tuple(parameter_names),
         theta_true=None if theta_true is None else read_only(np.array(theta_true, dtype=float)),
