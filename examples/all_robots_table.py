@@ -2,7 +2,9 @@
 
 Runs ``rise-arm track --robot R --controller C --duration 20 --plant P`` for each robot, controller and
 engine (defaults otherwise: 20 % mismatch, friction, disturbance, encoder) and prints the markdown table
-of the README. ``--duration`` shortens the runs for a quick look.
+of the README. ``--all`` runs every name example-robot-data knows (and the shipped disc) on the Pinocchio
+plant and prints the corpus table, listing the models that cannot be simulated with the reason.
+``--duration`` shortens the runs for a quick look.
 """
 
 import argparse
@@ -11,26 +13,80 @@ from dataclasses import replace
 
 import numpy as np
 
-from rise_arm import Scenario, summarise
+from rise_arm import RiseArmError, Scenario, known_robots, summarise
 
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
 KINDS = ("rise", "rise-adaptive")
 
 
-def measure(robot: str, duration: float) -> dict:
-    scenario = Scenario.from_config({"robot": {"name": robot}, "run": {"duration": duration}})
-    return {
-        engine: {kind: summarise(replace(scenario, engine=engine).run(kind)) for kind in KINDS}
-        for engine in ("pinocchio", "mujoco")
-    }
+def measure(robot: str, duration: float, engines=("pinocchio", "mujoco")) -> dict | str:
+    """Both RISE runs' summaries per engine, or the one-line reason the robot cannot be simulated."""
+    try:
+        scenario = Scenario.from_config({"robot": {"name": robot}, "run": {"duration": duration}})
+        return {
+            engine: {kind: summarise(replace(scenario, engine=engine).run(kind)) for kind in KINDS}
+            for engine in engines
+        }
+    except RiseArmError as error:
+        return str(error)
+
+
+def corpus_row(robot: str, by_kind: dict) -> str:
+    """One markdown row of the corpus table: sizes, worst final error per controller, ratio, peak effort / limit."""
+    rise, adaptive = by_kind["rise"], by_kind["rise-adaptive"]
+    worst = [max(s["rms_error_final"]) for s in (rise, adaptive)]
+    limits = np.array([e if e is not None else np.inf for e in adaptive["effort_limit"]])
+    ratio = max(np.max(np.array(s["max_abs_torque"]) / limits) for s in (rise, adaptive))
+    failed = [f"{kind}: {s['message']}" for kind, s in by_kind.items() if not s["success"]]
+    flag = f" ({'; '.join(failed)})" if failed else ""
+    prismatic = " [m on prismatic joints]" if "m" in adaptive["units"]["position"] else ""
+    return (
+        f"| {robot}{flag}{prismatic} | {adaptive['nv']} | {adaptive['n_base_params']} | {worst[0]:.2e} "
+        f"| {worst[1]:.2e} | {worst[1] / worst[0]:.2f} | {ratio:.2f} |"
+    )
+
+
+def corpus_table(results: dict, duration: float) -> None:
+    """Print the corpus table, the models not simulated, and the counts the README quotes."""
+    print(
+        f"Final-window (last 25 % of {duration:g} s) RMS error of the worst joint [rad, or m on a prismatic "
+        "joint], RISE alone and RISE + adaptive; peak |τ| / effort limit over both runs"
+    )
+    print()
+    print("| robot | nv | base params | RISE | RISE + adaptive | adaptive / RISE | peak τ / limit |")
+    print("|---|---|---|---|---|---|---|")
+    tracked = {r: v["pinocchio"] for r, v in results.items() if not isinstance(v, str)}
+    for robot, by_kind in tracked.items():
+        print(corpus_row(robot, by_kind))
+    print()
+    print("Not simulated:")
+    for robot, reason in results.items():
+        if isinstance(reason, str):
+            print(f"- {robot}: {reason}")
+    lower = sum(
+        max(r["rise-adaptive"]["rms_error_final"]) < max(r["rise"]["rms_error_final"]) for r in tracked.values()
+    )
+    within = sum(all(s["success"] and max(s["rms_error_final"]) <= 1e-3 for s in r.values()) for r in tracked.values())
+    print()
+    print(
+        f"{within} of {len(tracked)} models within 1e-3 on every joint and within the effort limits under both; "
+        f"RISE + adaptive below RISE alone on {lower} of {len(tracked)}."
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time per run [s]")
+    parser.add_argument("--all", action="store_true", help="every robot rise_arm knows: the corpus table")
+    parser.add_argument("--jobs", type=int, default=2, help="processes to run at once (default 2)")
     args = parser.parse_args()
-    with ProcessPoolExecutor() as pool:
-        results = dict(zip(ROBOTS, pool.map(measure, ROBOTS, [args.duration] * len(ROBOTS))))
+    robots = known_robots() if args.all else ROBOTS
+    engines = [("pinocchio",) if args.all else ("pinocchio", "mujoco")] * len(robots)
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        results = dict(zip(robots, pool.map(measure, robots, [args.duration] * len(robots), engines)))
+    if args.all:
+        corpus_table(results, args.duration)
+        return
     print(f"Final-window (last 25 % of {args.duration:g} s) RMS error [rad]: worst joint, and norm over joints")
     print()
     print(
