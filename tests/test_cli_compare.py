@@ -82,16 +82,12 @@ def test_a_diverged_run_is_shown_with_its_reason(capsys, tmp_path):
     assert "pd: no t-test, pd has 0 completed run(s) of 2; a t-test needs two" in out
 
 
-def test_no_effort_limits_shows_a_dash_and_no_empty_panel(capsys, tmp_path):
-    """Without effort limits the peak-torque ratio is '—', said once, and its plot panel is left out."""
+def test_model_without_effort_limits_is_compared_against_its_defaults(capsys, tmp_path):
+    """double_pendulum declares no effort limits: the documented defaults stand in, so the ratio is a number."""
     code, out, err = run(
         capsys, "compare", "--robot", "double_pendulum", "--runs", "1", "--duration", "0.5", "--controllers",
         "pd,rise", "--jobs", "1", "--out", str(tmp_path),
     )  # fmt: skip
     assert code == 0, err
-    assert "nan" not in out
-    assert "peak |τ|/limit: — (double_pendulum declares no effort limits)" in out
-    import matplotlib.image
-
-    height, width = matplotlib.image.imread(tmp_path / "compare_metrics.png").shape[:2]
-    assert height < 0.7 * width  # one row of two panels: errors; no third row for the torque ratio
+    assert "nan" not in out and "declares no effort limits" not in out
+    assert "no effort limit in the model for joint1, joint2: default used" in err + out
