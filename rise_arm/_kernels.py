@@ -7,13 +7,16 @@ regressor call on panda). They hold the only implementation of the law they comp
 
 import math
 
+import numpy as np
 from numba import njit, vectorize
 
 __all__ = [
     "sgn",
     "friction_columns",
     "desired_regressor",
-    "rise_update",
+    "rise_law",
+    "desired_block",
+    "quantise",
     "friction_torque",
     "driven_torque",
     "rk4_stage",
@@ -39,45 +42,75 @@ def sgn(x, dead_band):
     return _sgn(x, dead_band)
 
 
-@njit(cache=True)
-def rise_update(
-    e_1, v_d, v, alpha_1, alpha_2, K, K_alpha_2, beta, dead_band, D, half_dt, first,
-    e_2_0, rise_rate, rise_integral, e_2, mu,
-    Y, Y_dot, Y_ddot, Gamma, theta_0, drive_0, law_rate, law_integral, theta, feedforward,
-):  # fmt: skip
-    """One step of eqs. (5), (12), (14) and (11), trapezoid rule, state updated in place.
+# Rows of a RISE controller's per-joint state ``W`` (rows, nv): the inputs and outputs of a call,
+# the gains, and the memory of eq. (12). The fused loop of rise_arm.sim extends the same array.
+E_1, V_D, V_M, E_2, MU, FEEDFORWARD, TAU = range(7)
+ALPHA_1, ALPHA_2, K, K_ALPHA_2, BETA, DEAD_BAND, D = range(7, 14)
+E_2_0, RISE_RATE, RISE_INTEGRAL = range(14, 17)
+LAW_ROWS = 17
+# Rows of its per-parameter state ``P`` (rows, p): Γ, θ̂(0), the memory of eq. (14), θ̂.
+GAMMA, THETA_0, DRIVE_0, LAW_RATE, LAW_INTEGRAL, THETA = range(6)
+PARAMETER_ROWS = 6
 
-    With ``Y`` of zero columns, only μ is computed (RISE alone).
+
+@njit(cache=True)
+def _quantise(x: float, resolution: float) -> float:
+    return np.round(x / resolution) * resolution
+
+
+@vectorize(["float64(float64, float64)"], cache=True)
+def quantise(x, resolution):
+    """``x`` rounded to a whole number of ``resolution`` (an encoder's count), elementwise."""
+    return _quantise(x, resolution)
+
+
+@njit(cache=True)
+def rise_law(W, P, e_1, v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
+    """One step of eqs. (5), (12), (14) and (11), trapezoid rule, state in ``W`` and ``P`` updated in place.
+
+    With ``Y`` of zero columns, only μ is computed (RISE alone) and τ = D μ.
+
+    Returns:
+        False, with nothing updated, if ``e_1`` or ``v`` holds a NaN or infinite value.
     """
     n, p = Y.shape
     for i in range(n):
-        e_2[i] = (v_d[i] - v[i]) + alpha_1[i] * e_1[i]  # eq. (5)
-        rate = K_alpha_2[i] * e_2[i] + beta[i] * _sgn(e_2[i], dead_band)
+        if not (math.isfinite(e_1[i]) and math.isfinite(v[i])):
+            return False
+    for i in range(n):
+        W[E_1, i] = e_1[i]
+        W[V_D, i] = v_d[i]
+        W[V_M, i] = v[i]
+        e_2 = (v_d[i] - v[i]) + W[ALPHA_1, i] * e_1[i]  # eq. (5)
+        W[E_2, i] = e_2
+        rate = W[K_ALPHA_2, i] * e_2 + W[BETA, i] * _sgn(e_2, W[DEAD_BAND, i])
         if first:
-            e_2_0[i] = e_2[i]
-            rise_integral[i] = 0.0
+            W[E_2_0, i] = e_2
+            W[RISE_INTEGRAL, i] = 0.0
         else:
-            rise_integral[i] += half_dt * (rate + rise_rate[i])
-        rise_rate[i] = rate
-        mu[i] = D[i] * (K[i] * (e_2[i] - e_2_0[i]) + rise_integral[i])  # eq. (12)
+            W[RISE_INTEGRAL, i] += half_dt * (rate + W[RISE_RATE, i])
+        W[RISE_RATE, i] = rate
+        W[MU, i] = W[D, i] * (W[K, i] * (e_2 - W[E_2_0, i]) + W[RISE_INTEGRAL, i])  # eq. (12)
     for j in range(p):
         drive = 0.0
         rate = 0.0
         for i in range(n):
-            drive += Y_dot[i, j] * e_2[i]
-            rate += (Y_ddot[i, j] - alpha_2[i] * Y_dot[i, j]) * e_2[i]
+            drive += Y_dot[i, j] * W[E_2, i]
+            rate += (Y_ddot[i, j] - W[ALPHA_2, i] * Y_dot[i, j]) * W[E_2, i]
         if first:
-            drive_0[j] = drive
-            law_integral[j] = 0.0
+            P[DRIVE_0, j] = drive
+            P[LAW_INTEGRAL, j] = 0.0
         else:
-            law_integral[j] += half_dt * (rate + law_rate[j])
-        law_rate[j] = rate
-        theta[j] = theta_0[j] + Gamma[j] * (drive - drive_0[j] - law_integral[j])  # eq. (14)
+            P[LAW_INTEGRAL, j] += half_dt * (rate + P[LAW_RATE, j])
+        P[LAW_RATE, j] = rate
+        P[THETA, j] = P[THETA_0, j] + P[GAMMA, j] * (drive - P[DRIVE_0, j] - P[LAW_INTEGRAL, j])  # eq. (14)
     for i in range(n):
         total = 0.0
         for j in range(p):
-            total += Y[i, j] * theta[j]
-        feedforward[i] = total
+            total += Y[i, j] * P[THETA, j]
+        W[FEEDFORWARD, i] = total
+        W[TAU, i] = total + W[MU, i]  # eq. (11)
+    return True
 
 
 @njit(cache=True)
@@ -158,20 +191,27 @@ def friction_columns(v, a, j, G, out):
 
 
 @njit(cache=True)
-def desired_regressor(window, stencil, d, G, exact_columns, n_inertial, out):
+def desired_regressor(window, first, stencil, d, G, inertial_columns, exact_columns, out):
     """``Y_d``, ``Ẏ_d``, ``Ÿ_d`` into ``out`` ``(3, nv, p)``, zeroed by the caller.
 
-    The inertial columns come from ``stencil @ window`` (value, first and second derivative
-    over five grid samples); the exact ones, armature and friction, from ``d`` = (δ, δ̇, δ̈, δ⃛, δ⁗)
-    at this instant. ``exact_columns`` index the layout ``[armature (nv) | friction (3 per joint)]``.
+    The inertial columns come from ``stencil`` (value, first and second derivative over five
+    grid samples, oldest first) applied to the ``inertial_columns`` of Pinocchio's regressor at
+    rows ``first, first + 1, ...`` of ``window`` ``(R, nv, 10 bodies)``, counted modulo ``R`` (a
+    ring of five, or a block). The exact ones, armature and friction, come from ``d`` =
+    (δ, δ̇, δ̈, δ⃛, δ⁗) at this instant; ``exact_columns`` index the layout
+    ``[armature (nv) | friction (3 per joint)]``.
     """
-    nv = d.shape[1]
-    for order in range(3):
-        for c in range(window.shape[1]):
-            total = 0.0
-            for w in range(5):
-                total += stencil[order, w] * window[w, c]
-            out[order, c // n_inertial, c % n_inertial] = total
+    rows, nv = window.shape[0], d.shape[1]
+    n_inertial = inertial_columns.shape[0]
+    taps = (first % rows, (first + 1) % rows, (first + 2) % rows, (first + 3) % rows, (first + 4) % rows)
+    for i in range(nv):
+        for c in range(n_inertial):
+            column = inertial_columns[c]
+            for order in range(3):
+                total = 0.0
+                for w in range(5):
+                    total += stencil[order, w] * window[taps[w], i, column]
+                out[order, i, c] = total
     for e in range(exact_columns.shape[0]):
         x = exact_columns[e]
         column = n_inertial + e
@@ -185,3 +225,14 @@ def desired_regressor(window, stencil, d, G, exact_columns, n_inertial, out):
             )
             for order in range(3):
                 out[order, joint, column] = values[order]
+
+
+@njit(cache=True)
+def desired_block(window, stencil, d, G, inertial_columns, exact_columns, out):
+    """:func:`desired_regressor` at each sample of a block, into ``out`` ``(B, 3, nv, p)``, zeroed.
+
+    ``window`` ``(B + 4, nv, 10 bodies)`` and ``d`` ``(B + 4, 5, nv)`` hold the regressor and the
+    trajectory at the block's samples and two more on each side.
+    """
+    for k in range(out.shape[0]):
+        desired_regressor(window, k, stencil, d[k + 2], G, inertial_columns, exact_columns, out[k])

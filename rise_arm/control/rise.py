@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import _kernels as kernels
 from .._arrays import as_vector, check_state, positive_gain, read_only
-from .._kernels import rise_update, sgn
+from .._kernels import sgn
 from ..errors import GainError
 
 __all__ = ["RiseGains", "RiseController", "sgn"]
@@ -115,7 +116,7 @@ class RiseController:
     n_params: int = 0
     difference: Callable | None = None
     joint_scale: np.ndarray | float = 1.0
-    _last: dict = field(default_factory=dict, init=False, repr=False)
+    _W: np.ndarray = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
         self.gains = self.gains.for_joints(self.nv)
@@ -134,19 +135,27 @@ class RiseController:
             theta = np.zeros(self.n_params) if self.theta_hat_0 is None else self.theta_hat_0
             self.theta_hat_0 = read_only(check_state(theta, self.n_params, "theta_hat_0").copy())
         g = self.gains
-        # Per-step constants of eqs. (12) and (14), computed once: the call runs in the control loop.
-        self._K = read_only(g.k_s + 1.0)
-        self._K_alpha_2 = read_only((g.k_s + 1.0) * g.alpha_2)
+        # The gains, the per-step constants of eqs. (12) and (14) and the law's memory live in
+        # the rows of two arrays, so that one compiled call does a step (see rise_arm._kernels).
+        self._W = np.zeros((kernels.LAW_ROWS, self.nv))
+        self._W[kernels.ALPHA_1], self._W[kernels.ALPHA_2], self._W[kernels.BETA] = g.alpha_1, g.alpha_2, g.beta
+        self._W[kernels.K] = g.k_s + 1.0
+        self._W[kernels.K_ALPHA_2] = (g.k_s + 1.0) * g.alpha_2
+        self._W[kernels.DEAD_BAND] = g.dead_band
+        self._W[kernels.D] = self.joint_scale
+        p = self.n_params if self.adaptive else 0
+        self._P = np.zeros((kernels.PARAMETER_ROWS, p))
+        if self.adaptive:
+            self._P[kernels.GAMMA], self._P[kernels.THETA_0] = self.Gamma, self.theta_hat_0
         self._no_regressor = np.zeros((self.nv, 0))
         self.reset()
 
     def reset(self) -> None:
         """Forget the history: the next call is t = 0 of eqs. (12) and (14)."""
-        p = self.n_params if self.adaptive else 0
         self._t = None
-        self._last = {}
-        self._rise_state = np.zeros((3, self.nv))  # e_2(0), last integrand, integral of eq. (12)
-        self._law_state = np.zeros((3, p))  # Ẏ_dᵀ e_2(0), last integrand, integral of eq. (14)
+        self._W[kernels.E_1 : kernels.TAU + 1] = 0.0
+        self._W[kernels.E_2_0 :] = 0.0  # e_2(0), last integrand, integral of eq. (12)
+        self._P[kernels.DRIVE_0 :] = 0.0  # Ẏ_dᵀ e_2(0), last integrand, integral of eq. (14), θ̂
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
@@ -156,33 +165,34 @@ class RiseController:
         """
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         ref = self.reference(t)
-        if q.shape != ref.q_d.shape or v.shape != (self.nv,) or not np.isfinite(q.sum() + v.sum()):
+        if q.shape != ref.q_d.shape or v.shape != (self.nv,):
             check_state(v, self.nv, "v")
             check_state(q, ref.q_d.size, "q")
-        g = self.gains
         e_1 = ref.q_d - q if self.difference is None else self.difference(q, ref.q_d)  # eq. (4)
         first = self._t is None
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
-        self._t = t
-        e_2, mu = np.empty(self.nv), np.empty(self.nv)
         if self.adaptive:
             Y, Y_dot, Y_ddot = ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot
-            theta_hat, feedforward = np.empty(self.n_params), np.empty(self.nv)
         else:
             Y = Y_dot = Y_ddot = self._no_regressor
-            theta_hat, feedforward = np.empty(0), np.zeros(self.nv)
-        rise, law = self._rise_state, self._law_state
-        rise_update(  # eqs. (5), (12), (14), (11)
-            e_1, ref.v_d, v, g.alpha_1, g.alpha_2, self._K, self._K_alpha_2, g.beta, g.dead_band,
-            self.joint_scale, half_dt, first, rise[0], rise[1], rise[2], e_2, mu,
-            Y, Y_dot, Y_ddot, self.Gamma if self.adaptive else theta_hat,
-            self.theta_hat_0 if self.adaptive else theta_hat, law[0], law[1], law[2], theta_hat, feedforward,
-        )  # fmt: skip
-        self._last = {"e_1": e_1, "e_2": e_2, "mu": mu}
-        if not self.adaptive:
-            return mu.copy()
-        self._last.update(theta_hat=theta_hat, feedforward=feedforward)
-        return feedforward + mu  # eq. (11)
+        # eqs. (5), (12), (14), (11); False leaves the state as it was.
+        if not kernels.rise_law(self._W, self._P, e_1, ref.v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
+            check_state(v, self.nv, "v")
+            check_state(q, ref.q_d.size, "q")
+        self._t = t
+        return self._W[kernels.TAU].copy()
+
+    def law_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The arrays the compiled law works on, ``(W, P)``, for a loop that runs it in place.
+
+        Their rows are laid out in :mod:`rise_arm._kernels`. A loop that steps the law there
+        (the fused simulation) leaves them as its calls would have, then calls :meth:`mark_called`.
+        """
+        return self._W, self._P
+
+    def mark_called(self, t: float) -> None:
+        """Record that the law in :meth:`law_state` has been stepped, last at time ``t`` [s]."""
+        self._t = t
 
     def signals(self) -> dict[str, np.ndarray]:
         """μ of the last call, and with adaptation θ̂ and ``Y_d θ̂``, for the log."""
@@ -190,33 +200,33 @@ class RiseController:
             return {"mu": self.mu}
         return {"mu": self.mu, "feedforward": self.feedforward, "theta_hat": self.theta_hat}
 
-    def _get(self, key: str) -> np.ndarray | None:
-        value = self._last.get(key)
-        return None if value is None else read_only(value)
+    def _row(self, row: int) -> np.ndarray | None:
+        return None if self._t is None else read_only(self._W[row].copy())
 
     @property
     def e_1(self) -> np.ndarray | None:
         """Position error of the last call (eq. 4) [rad]."""
-        return self._get("e_1")
+        return self._row(kernels.E_1)
 
     @property
     def e_2(self) -> np.ndarray | None:
         """Filtered error of the last call (eq. 5) [rad/s]."""
-        return self._get("e_2")
+        return self._row(kernels.E_2)
 
     @property
     def mu(self) -> np.ndarray | None:
         """RISE feedback of the last call, ``D μ`` of eq. (12) [N·m]."""
-        return self._get("mu")
+        return self._row(kernels.MU)
 
     @property
     def theta_hat(self) -> np.ndarray | None:
         """Parameter estimate of the last call (eq. 14); None without adaptation."""
         if not self.adaptive:
             return None
-        return self._get("theta_hat") if self._last else self.theta_hat_0
+        theta = self.theta_hat_0 if self._t is None else self._P[kernels.THETA]
+        return read_only(theta.copy())
 
     @property
     def feedforward(self) -> np.ndarray | None:
         """Adaptive feedforward ``Y_d θ̂`` of the last call [N·m]; None without adaptation."""
-        return self._get("feedforward")
+        return self._row(kernels.FEEDFORWARD) if self.adaptive else None

@@ -124,6 +124,23 @@ def _disc(guess: FrictionGuess):
     return _DISC[key]
 
 
+_REFERENCES = {}
+
+
+def _reference(setup: PaperSetup, adaptive: bool) -> DesiredRegressor:
+    """The desired motion of eq. (28), and its regressor when ``adaptive``, one per process and setup.
+
+    Every run of an experiment follows the same trajectory, so they share its blocks.
+    """
+    guess = setup.guess
+    key = (float(guess.gamma_2), float(guess.gamma_3), float(guess.gamma_5))
+    key += (setup.amplitude, setup.omega, setup.soft_start, setup.dt, adaptive)
+    if key not in _REFERENCES:
+        _, regressor = _disc(guess)
+        _REFERENCES[key] = DesiredRegressor(regressor, setup.trajectory, setup.dt, with_regressor=adaptive)
+    return _REFERENCES[key]
+
+
 def true_friction(setup: PaperSetup, seed: int) -> Friction:
     """The disc's friction in run ``seed``: the nominal load scaled by that run's draw."""
     rng = np.random.default_rng([seed, 1])
@@ -138,8 +155,8 @@ def run_disc(setup: PaperSetup, adaptive: bool, seed: int) -> SimulationResult:
     friction = true_friction(setup, seed)
     disturbance = SmoothDisturbance.random([setup.disturbance_peak], np.random.default_rng([seed, 2]))
     plant = make_plant(setup.plant, robot, None, friction, disturbance, setup.substeps, setup.dt)
-    trajectory = setup.trajectory
-    reference = DesiredRegressor(regressor, trajectory, setup.dt, with_regressor=adaptive)
+    reference = _reference(setup, adaptive)
+    trajectory = reference.trajectory
     controller = RiseController(
         setup.gains,
         reference,

@@ -70,6 +70,8 @@ class Scenario:
     config: dict = field(default_factory=dict)
     cache: BuildCache | None = field(default=None, repr=False, compare=False)
     keys: dict = field(default_factory=dict, repr=False, compare=False)
+    # Without a cache, the desired motion of each kind, shared by the copies dataclasses.replace makes.
+    _references: dict = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def from_config(
@@ -215,14 +217,23 @@ class Scenario:
         """The desired motion (and regressor) along the trajectory, a controller's reference.
 
         With a cache, and the regressor asked for, a :class:`DesiredTable` of every step, shared
-        by the runs on the same arm and trajectory; otherwise a fresh :class:`DesiredRegressor`.
+        by the runs on the same arm and trajectory in the process. Otherwise one
+        :class:`DesiredRegressor` per scenario (and the copies ``dataclasses.replace`` makes),
+        trajectory and kind, so that every run on it (the seeds of ``compare``) shares the blocks
+        a simulation computes.
         """
-        stream = DesiredRegressor(self.regressor, self.trajectory, self.dt, with_regressor=with_regressor)
-        if self.cache is None or not with_regressor:
-            return stream
-        steps = int(round(self.duration / self.dt)) + 1
-        size = DesiredTable.nbytes(steps, self.robot.nq, self.robot.nv, self.regressor.n_base)
-        return self.cache.get("desired table", self.keys["desired"], lambda: DesiredTable(stream, steps), size)
+        if self.cache is not None and with_regressor:
+            steps = int(round(self.duration / self.dt)) + 1
+            size = DesiredTable.nbytes(steps, self.robot.nq, self.robot.nv, self.regressor.n_base)
+            # The table keeps what it needs; its streaming regressor keeps no blocks of its own.
+            stream = DesiredRegressor(self.regressor, self.trajectory, self.dt, memory=0)
+            return self.cache.get("desired table", self.keys["desired"], lambda: DesiredTable(stream, steps), size)
+        key = (with_regressor, id(self.regressor), id(self.trajectory), self.dt)
+        if key not in self._references:
+            self._references[key] = DesiredRegressor(
+                self.regressor, self.trajectory, self.dt, with_regressor=with_regressor
+            )
+        return self._references[key]
 
     def true_model(self, seed: int | None = None) -> pin.Model:
         """The simulated arm's inertias: the nominal ones perturbed by ``mismatch``."""
@@ -250,6 +261,10 @@ class Scenario:
 
     def _base_parameters_of(self, model: pin.Model) -> np.ndarray:
         return self.regressor.base_parameters(self.regressor.full_parameters(model, self.friction))
+
+    def __getstate__(self) -> dict:
+        """The scenario without its desired motions, which a process builds again (for pickling)."""
+        return self.__dict__ | {"_references": {}}
 
     def controller(self, kind: str | None = None):
         """A fresh controller of ``kind`` (the scenario's by default) for this arm and trajectory.

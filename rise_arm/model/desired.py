@@ -10,12 +10,15 @@ References:
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
-from .._kernels import desired_regressor
-from .regressor import Regressor, _joint_torque_regressor
+from .._arrays import read_only
+from .._kernels import desired_block, desired_regressor
+from ..errors import ConfigError
+from .regressor import Regressor
 from .trajectory import Trajectory
 
-__all__ = ["DesiredRegressor", "DesiredTable", "Reference"]
+__all__ = ["DesiredRegressor", "DesiredTable", "Reference", "ReferenceBlock"]
 
 
 class Reference(NamedTuple):
@@ -45,6 +48,23 @@ _STENCIL = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [1.0, -8.0, 0.0, 8.0, -1.0], [-1
     [12.0],
 ]
 _HALO = 2
+# Size a ReferenceBlock aims at: small arms get long blocks, so that the trajectory's per-call cost
+# does not dominate; large ones short blocks, which stay in cache.
+_BLOCK_BYTES = 4 * 2**20
+
+
+class ReferenceBlock(NamedTuple):
+    """The reference at ``B`` consecutive grid steps, read-only.
+
+    Attributes:
+        d: Offsets and their derivatives 1 to 4, shape ``(B, 5, nv)`` (see :meth:`Trajectory.sample`).
+        q_d: Desired configurations, shape ``(B, nq)``.
+        Y: ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` stacked, shape ``(B, 3, nv, p)``; ``p = 0`` without the regressor.
+    """
+
+    d: np.ndarray
+    q_d: np.ndarray
+    Y: np.ndarray
 
 
 class DesiredRegressor:
@@ -57,12 +77,17 @@ class DesiredRegressor:
     are exact. The trajectory is sampled a block of ``block`` steps at a time, which is cheap
     and vectorised. A time off the grid, or a jump on it, rebuilds the window.
 
+    A simulation asks instead for whole blocks (:meth:`block_at`), computed outside its
+    control steps and kept, up to ``memory`` bytes, for every later run along the same
+    trajectory: the same numbers, by the same kernel.
+
     Args:
         regressor: The robot's regressor.
         trajectory: Desired joint offsets around ``robot.q_home``.
         dt: Control period [s]; the spacing of the grid and of the differences.
         with_regressor: False gives only ``q_d``, ``v_d``, ``a_d`` (RISE alone needs no regressor).
-        block: Steps of the trajectory sampled at once.
+        block: Steps of the trajectory sampled at once by a call.
+        memory: Bytes of blocks kept for later runs [B].
     """
 
     def __init__(
@@ -72,6 +97,7 @@ class DesiredRegressor:
         dt: float,
         with_regressor: bool = True,
         block: int = 250,
+        memory: int = 32 * 2**20,
     ):
         self.regressor = regressor
         self.robot = regressor.robot
@@ -79,21 +105,29 @@ class DesiredRegressor:
         self.dt = float(dt)
         self.with_regressor = with_regressor
         self.block = max(1, int(block))
+        self.memory = int(memory)
+        p = regressor.n_base if with_regressor else 0
+        per_step = 8 * (3 * self.robot.nv * p + 5 * self.robot.nv + self.robot.nq)
+        #: Grid steps of a block of :meth:`block_at`.
+        self.block_steps = int(np.clip(_BLOCK_BYTES // per_step, 16, 4000))
+        self._block_bytes = per_step * self.block_steps
+        self._scratch = None  # the block beyond memory, and the regressor window of a block
+        self._kept_bytes = 0
         kinds = regressor.column_kinds()
         # Base columns are sorted: Pinocchio's inertial ones first, then armature and friction.
-        self._n_inertial = int(np.sum(kinds == 0))
-        self._inertial_columns = regressor.independent[: self._n_inertial]
-        self._exact_columns = np.ascontiguousarray(regressor.independent[self._n_inertial :] - regressor.n_inertial)
+        n_inertial = int(np.sum(kinds == 0))
+        self._inertial_columns = np.ascontiguousarray(regressor.independent[:n_inertial])
+        self._exact_columns = np.ascontiguousarray(regressor.independent[n_inertial:] - regressor.n_inertial)
         self._model, self._data = regressor._model, regressor._model.createData()
         self._slopes = regressor.guess.slopes(self.robot.nv)
-        # Ring buffer of the inertial columns at five grid steps; _STENCIL rotated to its layout.
-        self._window = np.zeros((5, self.robot.nv * self._n_inertial))
-        scaled = _STENCIL / [[1.0], [self.dt], [self.dt**2]]
-        self._stencils = np.stack([np.roll(scaled, shift, axis=1) for shift in range(5)])
+        # Ring of Pinocchio's regressor at five grid steps; the slot of the oldest follows the newest.
+        self._window = np.zeros((5, self.robot.nv, regressor.n_inertial))
+        self._stencil = _STENCIL / [[1.0], [self.dt], [self.dt**2]]
         self._newest = None  # grid step of the newest window sample, and its slot
         self._slot = 0
         self._block_start = None
         self._block = None
+        self._blocks = {}
 
     def __call__(self, t: float) -> Reference:
         """Desired motion and regressor at time ``t`` [s]."""
@@ -102,7 +136,8 @@ class DesiredRegressor:
             return self._off_grid(t)
         index = None if self._block_start is None else step - self._block_start
         if index is None or not 0 <= index < self.block:
-            self._block = self._samples(step * self.dt + self.dt * np.arange(-_HALO, self.block + _HALO))
+            # Grid times are k dt whatever the block, as in a simulation's log.
+            self._block = self._samples((step + np.arange(-_HALO, self.block + _HALO)) * self.dt)
             self._block_start, index = step, 0
         d, q = self._block
         i = index + _HALO
@@ -110,28 +145,72 @@ class DesiredRegressor:
             return Reference(q[i], d[i, 1], d[i, 2])
         if self._newest == step + 1:
             self._slot = (self._slot + 1) % 5
-            self._inertial(q[i + 2], d[i + 2], self._window[self._slot])
+            self._window[self._slot] = self._pinocchio(q[i + 2], d[i + 2])
         elif self._newest != step + 2:
             for k in range(5):
-                self._inertial(q[i + k - 2], d[i + k - 2], self._window[k])
+                self._window[k] = self._pinocchio(q[i + k - 2], d[i + k - 2])
             self._slot = 4
         self._newest = step + 2
-        return self._reference(q[i], d[i], self._window, self._stencils[(self._slot + 1) % 5])
+        return self._reference(q[i], d[i], self._window, (self._slot + 1) % 5)
 
-    def _inertial(self, q: np.ndarray, d: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Write the inertial base columns of Y(q, v, a) into ``out``, shape ``(nv · n_inertial,)``."""
-        Y = _joint_torque_regressor(self._model, self._data, q, d[1], d[2])
-        np.take(Y, self._inertial_columns, axis=1, out=out.reshape(Y.shape[0], -1))
-        return out
+    def block_at(self, start: int, count: int | None = None) -> ReferenceBlock:
+        """The reference at the ``count`` grid steps from ``start``, computed once and kept.
+
+        Blocks are kept up to ``memory`` bytes; one beyond is written into a buffer that the next
+        call beyond reuses.
+
+        Args:
+            start: First grid step, a multiple of ``block_steps``.
+            count: Steps, at most ``block_steps`` (the default); the end of a run asks for fewer.
+
+        Raises:
+            ConfigError: ``start`` is not a multiple of ``block_steps``, or ``count`` not in 1 ... ``block_steps``.
+        """
+        B = self.block_steps
+        count = B if count is None else int(count)
+        if start % B or not 0 < count <= B:
+            raise ConfigError(
+                f"block of {count} steps from step {start}; expected a start that is a multiple of the block "
+                f"length {B} and 1 to {B} steps"
+            )
+        kept = self._blocks.get((start, count)) or self._blocks.get((start, B))
+        if kept is not None:
+            return kept
+        d, q = self._samples((start + np.arange(-_HALO, count + _HALO)) * self.dt)
+        keep = self._kept_bytes + self._block_bytes <= self.memory
+        if keep or self._scratch is None:
+            p = self.regressor.n_base if self.with_regressor else 0
+            Y, window = np.zeros((B, 3, self.robot.nv, p)), np.empty((B + 2 * _HALO, *self._window.shape[1:]))
+        else:  # the kernel writes every entry that is not structurally zero
+            Y, window = self._scratch
+        Y = Y[:count]
+        if self.with_regressor:
+            for k in range(count + 2 * _HALO):
+                window[k] = self._pinocchio(q[k], d[k])
+            desired_block(window, self._stencil, d, self._slopes, self._inertial_columns, self._exact_columns, Y)
+        block = ReferenceBlock(*(read_only(x) for x in (d[_HALO:-_HALO], q[_HALO:-_HALO], Y)))
+        if keep:
+            self._blocks[start, count] = block
+            self._kept_bytes += self._block_bytes
+        else:
+            self._scratch = Y.base if Y.base is not None else Y, window
+        return block
+
+    def _pinocchio(self, q: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """Pinocchio's regressor at the desired state ``(q, d[1], d[2])``, to store in a window row.
+
+        Shape ``(nv, 10 bodies)``, or ``(10,)`` when nv = 1, which a row takes as well.
+        """
+        return pin.computeJointTorqueRegressor(self._model, self._data, q, d[1], d[2])
 
     def _samples(self, times: np.ndarray):
         """Trajectory offsets with their derivatives, and configurations, at ``times``."""
         d = self.trajectory.sample(times)
         return d, self.robot.configurations(d[:, 0])
 
-    def _reference(self, q, d, window: np.ndarray, stencil: np.ndarray) -> Reference:
+    def _reference(self, q, d, window: np.ndarray, first: int) -> Reference:
         Y = np.zeros((3, self.robot.nv, self.regressor.n_base))
-        desired_regressor(window, stencil, d, self._slopes, self._exact_columns, self._n_inertial, Y)
+        desired_regressor(window, first, self._stencil, d, self._slopes, self._inertial_columns, self._exact_columns, Y)
         Y.setflags(write=False)
         return Reference(q, d[1], d[2], Y[0], Y[1], Y[2])
 
@@ -139,16 +218,19 @@ class DesiredRegressor:
         d, q = self._samples(t + self.dt * np.arange(-_HALO, 1 + _HALO))
         if not self.with_regressor:
             return Reference(q[_HALO], d[_HALO, 1], d[_HALO, 2])
-        window = np.stack([self._inertial(q[k], d[k], np.empty(self._window.shape[1])) for k in range(5)])
-        return self._reference(q[_HALO], d[_HALO], window, self._stencils[0])
+        window = np.empty((5, *self._window.shape[1:]))
+        for k in range(5):
+            window[k] = self._pinocchio(q[k], d[k])
+        return self._reference(q[_HALO], d[_HALO], window, 0)
 
 
 class DesiredTable:
     """The references of a :class:`DesiredRegressor` at every step of a run, evaluated once and kept.
 
-    Evaluated in grid order, as a run evaluates them, so a controller reading the table gets
-    the very values it would compute itself; runs on the same arm and trajectory share it. A
-    time off the table's grid falls back to the streaming regressor.
+    Built from the regressor's blocks, the very values it gives a controller call by call, so a
+    controller reading the table gets what it would compute itself; runs on the same arm and
+    trajectory share it, the fused simulation loop too (:meth:`block_at`). A time off the table's
+    grid falls back to the streaming regressor.
 
     Args:
         desired: A fresh streaming desired regressor, with the regressor.
@@ -157,21 +239,28 @@ class DesiredTable:
 
     def __init__(self, desired: DesiredRegressor, steps: int):
         self.dt = desired.dt
+        self.block_steps = desired.block_steps
         self._desired = desired
         nv, p, nq = desired.robot.nv, desired.regressor.n_base, desired.robot.nq
-        self.q_d, self.v_d, self.a_d = np.empty((steps, nq)), np.empty((steps, nv)), np.empty((steps, nv))
-        self.Y = np.empty((steps, 3, nv, p))  # Y_d, Ẏ_d, Ÿ_d
-        for k, t in enumerate(np.arange(steps) * self.dt):
-            ref = desired(t)
-            self.q_d[k], self.v_d[k], self.a_d[k] = ref.q_d, ref.v_d, ref.a_d
-            self.Y[k] = ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot
-        for array in (self.q_d, self.v_d, self.a_d, self.Y):
+        self.d, self.q_d, self.Y = np.empty((steps, 5, nv)), np.empty((steps, nq)), np.empty((steps, 3, nv, p))
+        B = self.block_steps
+        for start in range(0, steps, B):
+            block = desired.block_at(start, min(B, steps - start))
+            end = start + len(block.Y)
+            self.d[start:end], self.q_d[start:end], self.Y[start:end] = block
+        for array in (self.d, self.q_d, self.Y):
             array.setflags(write=False)
+        self.v_d, self.a_d = self.d[:, 1], self.d[:, 2]
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The trajectory the table follows."""
+        return self._desired.trajectory
 
     @staticmethod
     def nbytes(steps: int, nq: int, nv: int, p: int) -> int:
         """Memory of a table of ``steps`` steps [bytes]."""
-        return 8 * steps * (nq + 2 * nv + 3 * nv * p)
+        return 8 * steps * (nq + 5 * nv + 3 * nv * p)
 
     def __call__(self, t: float) -> Reference:
         """Desired motion and regressor at time ``t`` [s]."""
@@ -180,3 +269,18 @@ class DesiredTable:
             Y = self.Y[k]
             return Reference(self.q_d[k], self.v_d[k], self.a_d[k], Y[0], Y[1], Y[2])
         return self._desired(t)
+
+    def block_at(self, start: int, count: int | None = None) -> ReferenceBlock:
+        """The table's rows ``start ... start + count - 1`` as a block (see :meth:`DesiredRegressor.block_at`).
+
+        Raises:
+            ConfigError: ``start`` is not a multiple of ``block_steps``, or the rows leave the table.
+        """
+        count = self.block_steps if count is None else int(count)
+        if start % self.block_steps or not 0 < count <= self.block_steps or start + count > len(self.Y):
+            raise ConfigError(
+                f"block of {count} steps from step {start}; expected a start that is a multiple of "
+                f"{self.block_steps} and steps within the table's {len(self.Y)}"
+            )
+        rows = slice(start, start + count)
+        return ReferenceBlock(self.d[rows], self.q_d[rows], self.Y[rows])

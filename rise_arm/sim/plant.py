@@ -171,6 +171,18 @@ class Plant:
         """Joint acceleration [rad/s²] of eq. (1) under torque ``tau`` [N·m]."""
         return pin.aba(self.model, self.data, q, v, tau - self.external_torque(t, v))
 
+    def disturbance_block(self, start: int, count: int, dt: float) -> np.ndarray:
+        """τ_d at the Runge-Kutta stage times of ``count`` control steps from step ``start``.
+
+        Returns:
+            Shape ``(2 substeps count + 1, nv)`` [N·m]: step ``start + i`` spans rows
+            ``2 substeps i`` to ``2 substeps (i + 1)``; zeros without a disturbance.
+        """
+        stages = 2 * self.substeps
+        if self.disturbance is None:
+            return np.zeros((count * stages + 1, self.robot.nv))
+        return self.disturbance.at((start + np.arange(count * stages + 1) / stages) * dt)
+
     def _disturbance_at_stages(self, t: float, dt: float) -> np.ndarray:
         """τ_d at the Runge-Kutta stage times of the step from ``t``, shape ``(2 substeps + 1, nv)``.
 
@@ -184,8 +196,8 @@ class Plant:
             return self.disturbance.at(t + (dt / stages) * np.arange(stages + 1))
         start, block_dt, block = self._disturbance_block
         if block is None or block_dt != dt or not start <= step < start + _DISTURBANCE_BLOCK:
-            times = (step + np.arange(_DISTURBANCE_BLOCK * stages + 1) / stages) * dt
-            self._disturbance_block = start, block_dt, block = step, dt, self.disturbance.at(times)
+            block = self.disturbance_block(step, _DISTURBANCE_BLOCK, dt)
+            self._disturbance_block = start, block_dt, block = step, dt, block
         i = (step - start) * stages
         return block[i : i + stages + 1]
 

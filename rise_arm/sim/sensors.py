@@ -5,6 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .._kernels import quantise
 from ..errors import ConfigError
 from ..model.robot import Robot
 
@@ -41,12 +42,17 @@ class Encoder:
         """Forget the previous sample; the next velocity is zero, as the states start at rest."""
         self._previous = None
 
+    @property
+    def resolution(self) -> float | None:
+        """One encoder count [rad]; None when positions are exact."""
+        return self._resolution
+
     def quantise(self, q: np.ndarray) -> np.ndarray:
         """Configuration as the encoders report it."""
         if self._resolution is None:
             return np.array(q, dtype=float)
         angles = self.robot.difference(self._origin, q)
-        return self.robot.integrate(self._origin, np.round(angles / self._resolution) * self._resolution)
+        return self.robot.integrate(self._origin, quantise(angles, self._resolution))
 
     def measure(self, q: np.ndarray, v: np.ndarray):
         """Measured ``(q, v)`` from the true state at this sample."""

@@ -9,6 +9,7 @@ import numpy as np
 from .._arrays import read_only
 from ..errors import ConfigError
 from ..model.trajectory import Trajectory
+from . import _fused
 from .plant import Plant
 from .sensors import Encoder
 
@@ -144,49 +145,23 @@ def simulate(
     robot = plant.robot
     steps = int(round(duration / dt)) + 1
     t = np.arange(steps) * dt
-    log = {
-        "q": np.empty((steps, robot.nq)),
-        "v": np.empty((steps, robot.nv)),
-        "q_d": np.empty((steps, robot.nq)),
-        "v_d": np.empty((steps, robot.nv)),
-        "e_1": np.empty((steps, robot.nv)),
-        "tau": np.empty((steps, robot.nv)),
-    }
-    signals = {}
     controller.reset()
     if encoder is not None:
         encoder.reset()
 
     q, v = initial_state(robot, trajectory, initial_offset)
-    success, message, last = True, "completed", steps
-    for k in range(steps):
-        if k % _BLOCK == 0:  # the trajectory a block at a time, so memory does not grow with duration
-            offsets = trajectory.sample(t[k : k + _BLOCK])
-        q_d = robot.integrate(robot.q_home, offsets[k % _BLOCK, 0])
-        log["v_d"][k] = offsets[k % _BLOCK, 1]
-        q_m, v_m = (q, v) if encoder is None else encoder.measure(q, v)
-        tau = controller(t[k], q_m, v_m)
-        log["q"][k], log["v"][k], log["q_d"][k], log["tau"][k] = q, v, q_d, tau
-        log["e_1"][k] = robot.difference(q, q_d)
-        if k == 0:  # what the controller logs, and its shapes, are known after its first call
-            signals = {name: np.empty((steps, np.size(value))) for name, value in controller.signals().items()}
-        for name, value in controller.signals().items():
-            signals[name][k] = value
-        if k + 1 == steps:
-            break
-        q, v = plant.step(t[k], q, v, tau, dt)
-        # One comparison catches NaN (it compares False) and a runaway alike.
-        if not (np.abs(v).max() < DIVERGENCE_VELOCITY and np.isfinite(q.sum())):
-            worst = int(np.nanargmax(np.where(np.isfinite(v), np.abs(v), np.inf)))
-            success = False
-            message = (
-                f"diverged at t = {t[k + 1]:.3f} s: joint {robot.joint_names[worst]!r} velocity {v[worst]:.3g} rad/s"
-            )
-            last = k + 1
-            break
-        if progress is not None and (k + 1) % 1000 == 0:
-            progress(1000)
-    arrays = {key: read_only(value[:last]) for key, value in (log | signals).items()}
+    if _fused.fusable(plant, controller, trajectory, dt, encoder):
+        log, theta_hat, last, v = _fused.run(plant, controller, q, steps, dt, encoder, DIVERGENCE_VELOCITY, progress)
+        log = {name: log[:, i] for i, name in enumerate(_fused.LOGGED)} | {"theta_hat": theta_hat}
+        log = {name: log[name] for name in ("q", "v", "q_d", "v_d", "e_1", "tau", *controller.signals())}
+    else:
+        log, last, v = _loop(plant, controller, trajectory, q, v, t, dt, encoder, progress)
+    success, message = True, "completed"
+    if last < steps:
+        worst = int(np.nanargmax(np.where(np.isfinite(v), np.abs(v), np.inf)))
+        success = False
+        message = f"diverged at t = {t[last]:.3f} s: joint {robot.joint_names[worst]!r} velocity {v[worst]:.3g} rad/s"
+    arrays = {key: read_only(value[:last]) for key, value in log.items()}
     return SimulationResult(
         t=read_only(t[:last]),
         q=arrays["q"],
@@ -211,3 +186,39 @@ def simulate(
         parameter_names=tuple(parameter_names),
         theta_true=None if theta_true is None else read_only(np.array(theta_true, dtype=float)),
     )
+
+
+def _loop(plant, controller, trajectory: Trajectory, q, v, t: np.ndarray, dt: float, encoder, progress):
+    """The loop for any plant and controller: ``(log, last, v)``, as :func:`_fused.run`'s."""
+    robot = plant.robot
+    steps = t.size
+    log = {
+        "q": np.empty((steps, robot.nq)),
+        "v": np.empty((steps, robot.nv)),
+        "q_d": np.empty((steps, robot.nq)),
+        "v_d": np.empty((steps, robot.nv)),
+        "e_1": np.empty((steps, robot.nv)),
+        "tau": np.empty((steps, robot.nv)),
+    }
+    for k in range(steps):
+        if k % _BLOCK == 0:  # the trajectory a block at a time, so memory does not grow with duration
+            offsets = trajectory.sample(t[k : k + _BLOCK])
+        q_d = robot.integrate(robot.q_home, offsets[k % _BLOCK, 0])
+        log["v_d"][k] = offsets[k % _BLOCK, 1]
+        q_m, v_m = (q, v) if encoder is None else encoder.measure(q, v)
+        tau = controller(t[k], q_m, v_m)
+        log["q"][k], log["v"][k], log["q_d"][k], log["tau"][k] = q, v, q_d, tau
+        log["e_1"][k] = robot.difference(q, q_d)
+        if k == 0:  # what the controller logs, and its shapes, are known after its first call
+            log |= {name: np.empty((steps, np.size(value))) for name, value in controller.signals().items()}
+        for name, value in controller.signals().items():
+            log[name][k] = value
+        if k + 1 == steps:
+            break
+        q, v = plant.step(t[k], q, v, tau, dt)
+        # One comparison catches NaN (it compares False) and a runaway alike.
+        if not (np.abs(v).max() < DIVERGENCE_VELOCITY and np.isfinite(q.sum())):
+            return log, k + 1, v
+        if progress is not None and (k + 1) % 1000 == 0:
+            progress(1000)
+    return log, steps, v
