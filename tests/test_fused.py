@@ -1,0 +1,145 @@
+"""The fused loop of a RISE controller on the Pinocchio plant against the general loop it replaces."""
+
+import numpy as np
+import pytest
+
+from rise_arm import ConfigError
+from rise_arm.experiment.scenario import Scenario
+from rise_arm.sim import _fused
+from rise_arm.sim.sensors import Encoder
+from rise_arm.sim.simulate import simulate
+
+FIELDS = ("t", "q", "v", "q_d", "v_d", "e_1", "tau", "mu", "feedforward", "theta_hat")
+
+
+class StepOnly:
+    """A plant known only by ``robot``, ``engine`` and ``step``: the general loop's contract, nothing fused."""
+
+    def __init__(self, plant):
+        self.robot, self.step, self.engine = plant.robot, plant.step, plant.engine
+
+
+_SCENARIOS = {}
+
+
+def scenario(name: str, **run) -> Scenario:
+    """The default scenario of ``name`` for 1 s, built once per session."""
+    key = (name, tuple(sorted(run.items())))
+    if key not in _SCENARIOS:
+        _SCENARIOS[key] = Scenario.from_config({"robot": {"name": name}, "run": {"duration": 1.0} | run})
+    return _SCENARIOS[key]
+
+
+def both(s: Scenario, kind: str, seed: int = 0, encoder: bool = True):
+    """The same run through the fused loop and through the general one, and their controllers."""
+    runs = []
+    for wrap in (lambda p: p, StepOnly):
+        controller, plant = s.controller(kind), s.plant(seed)
+        sensing = Encoder(s.robot, s.dt, s.counts_per_rev) if encoder else None
+        assert _fused.fusable(wrap(plant), controller, s.trajectory, s.dt, sensing) == (wrap is not StepOnly)
+        result = simulate(
+            wrap(plant), controller, s.trajectory, duration=s.duration, dt=s.dt, encoder=sensing,
+            initial_offset=s.initial_offset,
+        )  # fmt: skip
+        runs.append((result, controller))
+    return runs
+
+
+@pytest.mark.parametrize("name", ["disc", "panda"])
+@pytest.mark.parametrize("kind", ["rise", "rise-adaptive"])
+def test_fused_run_equals_the_general_loop(name, kind):
+    """Over 1 s, every logged array of the fused loop equals the general loop's to 1e-12, and so do the signals."""
+    (fused, fused_controller), (general, general_controller) = both(scenario(name), kind)
+    assert fused.success and general.success and len(fused.t) == 1001
+    for field in FIELDS:
+        a, b = getattr(fused, field), getattr(general, field)
+        if b is None:
+            assert a is None, field
+            continue
+        assert a.shape == b.shape, field
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * max(1.0, np.max(np.abs(b))), err_msg=field)
+    for key, value in general_controller.signals().items():
+        np.testing.assert_allclose(fused_controller.signals()[key], value, rtol=0.0, atol=1e-12, err_msg=key)
+
+
+def test_fused_run_with_exact_sensing_equals_the_general_loop():
+    """Without an encoder (exact states) the two loops agree too."""
+    (fused, _), (general, _) = both(scenario("disc"), "rise-adaptive", encoder=False)
+    np.testing.assert_allclose(fused.tau, general.tau, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(fused.q, general.q, rtol=0.0, atol=1e-12)
+
+
+def test_fused_divergence_stops_where_the_general_loop_does():
+    """Absurd gains diverge at the same sample with the same message in both loops."""
+    s = Scenario.from_config(
+        {"robot": {"name": "disc"}, "run": {"duration": 0.5}, "controller": {"k_s": 1e6, "beta": 1e6}}
+    )
+    (fused, _), (general, _) = both(s, "rise")
+    assert not fused.success and not general.success
+    assert fused.message == general.message and "diverged at t = " in fused.message
+    assert len(fused.t) == len(general.t)
+    np.testing.assert_allclose(fused.tau, general.tau, rtol=0.0, atol=1e-12 * np.max(np.abs(general.tau)))
+
+
+def test_blocks_are_shared_between_runs_on_a_scenario():
+    """Two seeds on one scenario use one desired regressor and the same blocks, computed once."""
+    s = scenario("disc")
+    first, second = s.controller("rise-adaptive"), s.controller("rise-adaptive")
+    assert first.reference is second.reference
+    s.run("rise-adaptive", seed=1)
+    block = first.reference.block_at(0)
+    s.run("rise-adaptive", seed=2)
+    assert first.reference.block_at(0) is block
+    assert not block.Y.flags.writeable
+    assert first.reference.block_at(0, 10) is block  # a shorter block is the start of a kept one
+
+
+def test_a_pickled_scenario_leaves_its_blocks_behind():
+    """Pickling a scenario (to a worker) carries no desired regressor or block, and it runs the same after."""
+    import pickle
+
+    s = scenario("disc")
+    s.run("rise-adaptive", seed=1)
+    assert s._references
+    copy = pickle.loads(pickle.dumps(s))
+    assert copy._references == {} and s._references
+    np.testing.assert_array_equal(copy.run("rise-adaptive", seed=1).tau, s.run("rise-adaptive", seed=1).tau)
+
+
+@pytest.mark.parametrize("name", ["disc", "panda"])
+def test_block_memory_bound_keeps_nothing_beyond_it(name):
+    """Beyond the memory bound a block is computed anew into one buffer, with the numbers of a kept one."""
+    s = scenario(name)
+    kept = type(s.desired(True))(s.regressor, s.trajectory, s.dt)
+    desired = type(s.desired(True))(s.regressor, s.trajectory, s.dt, memory=0)
+    B = desired.block_steps
+    first = desired.block_at(B).Y.copy()
+    desired.block_at(0)
+    again = desired.block_at(B)
+    assert not desired._blocks
+    np.testing.assert_array_equal(again.Y, first)
+    np.testing.assert_array_equal(again.Y, kept.block_at(B).Y)
+
+
+def test_blocks_match_the_per_call_reference():
+    """A block holds what the controller's own per-call reference gives at each of its steps."""
+    s = scenario("panda")
+    desired = type(s.desired(True))(s.regressor, s.trajectory, s.dt)
+    start = desired.block_steps
+    block = desired.block_at(start)
+    for i in (0, 1, 137, start - 1):
+        ref = desired((start + i) * s.dt)
+        np.testing.assert_array_equal(block.q_d[i], ref.q_d)
+        np.testing.assert_array_equal(block.d[i, 1], ref.v_d)
+        for order, Y in enumerate((ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot)):
+            np.testing.assert_allclose(block.Y[i, order], Y, rtol=0.0, atol=1e-12 * np.max(np.abs(Y)))
+
+
+def test_block_off_the_block_grid_is_refused():
+    """A block starts at a multiple of the block length and holds 1 to block_steps steps."""
+    desired = scenario("disc").desired(True)
+    B = desired.block_steps
+    with pytest.raises(ConfigError, match=f"block of {B} steps from step 3; expected a start that is a multiple"):
+        desired.block_at(3)
+    with pytest.raises(ConfigError, match=f"block of 0 steps from step 0; .* and 1 to {B} steps"):
+        desired.block_at(0, 0)
