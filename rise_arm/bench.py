@@ -21,8 +21,9 @@ import pinocchio as pin
 
 __all__ = ["DEFAULT_ROBOTS", "bench_robot", "bench_memory", "bench_paper", "format_table"]
 
-#: Robots of the benchmark: the disc, arms from 2 to 7 joints, and baxter's 19.
-DEFAULT_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "talos_arm", "baxter")
+#: Robots of the benchmark: the disc, arms from 2 to 7 joints, baxter's 19 and the humanoid talos's 30
+#: (romeo's 39 do not build a scenario: its default gains meet a singular matrix).
+DEFAULT_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "talos_arm", "baxter", "talos")
 #: Robots benchmarked with every joint, tool joints included, and a home posture they can hold:
 #: baxter's neutral posture holds its arms out, beyond the shoulders' 50 N·m.
 _ROBOT_SETTINGS = {
@@ -80,14 +81,15 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     controller_us = float(np.median(per_step) / 1e3)
 
     plant = scenario.plant()
-    start = time.perf_counter()
-    result = scenario.run()
-    wall = time.perf_counter() - start
-    start = time.perf_counter()
-    on_mujoco = replace(scenario, engine="mujoco").run()  # MuJoCo's model compiled inside, as a user runs it
-    mujoco_wall = time.perf_counter() - start
+    replace(scenario, duration=10 * scenario.dt, _references={}).run()  # load the loop's kernels before timing
+    (_, general_cpu), _ = _timed(lambda: _general_run(scenario))
+    (wall, cpu), result = _timed(scenario.run)  # the first run computes the reference blocks
+    (_, shared_cpu), _ = _timed(scenario.run)  # a later run on the scenario shares them
+    # MuJoCo's model compiled inside, as a user runs it
+    (mujoco_wall, mujoco_cpu), on_mujoco = _timed(lambda: replace(scenario, engine="mujoco").run())
     sim_steps = len(result.t)
-    sim_step_us = 1e6 * wall / sim_steps
+    (_, blocks_cpu), _ = _timed(lambda: _blocks(scenario, sim_steps))
+    sim_step_us = 1e6 * cpu / sim_steps
     aba_per_step = 4 * plant.substeps
     sim_floor_us = regressor_us + aba_per_step * aba_us
     return {
@@ -101,13 +103,84 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
         "aba_us": aba_us,
         "aba_per_step": aba_per_step,
         "realtime_factor": float(result.t[-1] / wall),
+        "realtime_factor_cpu": float(result.t[-1] / cpu),
         "sim_step_us": sim_step_us,
         "sim_floor_us": sim_floor_us,
         "sim_ratio": sim_step_us / sim_floor_us,
         "mujoco_realtime_factor": float(on_mujoco.t[-1] / mujoco_wall),
-        "mujoco_sim_step_us": 1e6 * mujoco_wall / len(on_mujoco.t),
+        "mujoco_sim_step_us": 1e6 * mujoco_cpu / len(on_mujoco.t),
+        "sim_step_shared_us": 1e6 * shared_cpu / sim_steps,
+        "sim_step_general_us": 1e6 * general_cpu / sim_steps,
+        "blocks_us": 1e6 * blocks_cpu / sim_steps,
+        "profile": profile(scenario),
         "success": bool(result.success and on_mujoco.success),
     }
+
+
+def _timed(call):
+    """``((wall, cpu), call())``: the wall time and this thread's CPU time of the call [s].
+
+    On a shared machine the CPU time is what the step costs; the wall time adds the waits
+    for a core, which the floors' medians of short calls do not see.
+    """
+    wall, cpu = time.perf_counter(), time.thread_time()
+    out = call()
+    return (time.perf_counter() - wall, time.thread_time() - cpu), out
+
+
+class _StepOnly:
+    """The plant known only by ``robot``, ``engine`` and ``step``: the general loop, as another engine gets."""
+
+    def __init__(self, plant):
+        self.robot, self.step, self.engine = plant.robot, plant.step, plant.engine
+
+
+def _general_run(scenario):
+    """``scenario.run()`` through the general loop (per-call controller, ``Plant.step``)."""
+    from .sim.sensors import Encoder
+    from .sim.simulate import simulate
+
+    return simulate(
+        _StepOnly(scenario.plant()),
+        scenario.controller("rise-adaptive"),
+        scenario.trajectory,
+        duration=scenario.duration,
+        dt=scenario.dt,
+        encoder=Encoder(scenario.robot, scenario.dt, scenario.counts_per_rev),
+        initial_offset=scenario.initial_offset,
+    )
+
+
+def _blocks(scenario, steps: int) -> None:
+    """The reference blocks of a run of ``steps``, computed anew (nothing kept)."""
+    from .model.desired import DesiredRegressor
+
+    desired = DesiredRegressor(scenario.regressor, scenario.trajectory, scenario.dt, memory=0)
+    B = desired.block_steps
+    for start in range(0, steps, B):
+        desired.block_at(start, min(B, steps - start))
+
+
+def profile(scenario, top: int = 5) -> list[dict]:
+    """The functions that take most of a run's own time, by cProfile.
+
+    A Pinocchio call counts in the Python function that makes it; a compiled kernel on its own.
+
+    Returns:
+        Up to ``top`` entries: ``function`` (file:line name), ``own_ms`` and ``share`` of the run.
+    """
+    import cProfile
+    import pstats
+
+    profiler = cProfile.Profile()
+    profiler.runcall(scenario.run)
+    stats = pstats.Stats(profiler).stats
+    total = sum(entry[2] for entry in stats.values())
+    rows = sorted(stats.items(), key=lambda item: -item[1][2])[:top]
+    return [
+        {"function": f"{Path(f).name}:{line} {name}", "own_ms": 1e3 * entry[2], "share": entry[2] / total}
+        for (f, line, name), entry in rows
+    ]
 
 
 _MEMORY_SCRIPT = """
@@ -158,14 +231,14 @@ def format_table(results: dict) -> str:
     """The per-robot table ``rise-arm bench`` prints."""
     lines = [
         f"{'robot':16s}{'nv':>4s}{'ctrl µs':>9s}{'floor':>8s}{'ratio':>7s}{'sim µs':>9s}{'floor':>8s}{'ratio':>7s}"
-        f"{'aba/step':>9s}{'× real time':>13s}{'MuJoCo µs':>11s}{'MuJoCo × real':>15s}",
+        f"{'aba/step':>9s}{'× real time':>13s}{'(CPU)':>7s}{'MuJoCo µs':>11s}{'MuJoCo × real':>15s}",
     ]
     for name, r in results.items():
         lines.append(
             f"{name:16s}{r['nv']:4d}{r['controller_step_us']:9.1f}{r['controller_floor_us']:8.1f}"
             f"{r['controller_ratio']:7.1f}{r['sim_step_us']:9.1f}{r['sim_floor_us']:8.1f}{r['sim_ratio']:7.1f}"
-            f"{r['aba_per_step']:9d}{r['realtime_factor']:13.1f}{r['mujoco_sim_step_us']:11.1f}"
-            f"{r['mujoco_realtime_factor']:15.1f}"
+            f"{r['aba_per_step']:9d}{r['realtime_factor']:13.1f}{r['realtime_factor_cpu']:7.0f}"
+            f"{r['mujoco_sim_step_us']:11.1f}{r['mujoco_realtime_factor']:15.1f}"
         )
     return "\n".join(lines)
 
@@ -235,6 +308,12 @@ def run(robots, out: str | None, as_json: bool, memory: bool = True, paper: bool
                 f"panda {duration} s run: peak {m['peak_mb']:.0f} MB, added by the run {m['run_mb']:.0f} MB, "
                 f"log {m['log_mb']:.1f} MB"
             )
+    for name, r in results.items():
+        print(
+            f"{name}: CPU µs/step: general loop {r['sim_step_general_us']:.1f}; fused {r['sim_step_us']:.1f}, "
+            f"of which the reference blocks {r['blocks_us']:.1f}; sharing them {r['sim_step_shared_us']:.1f}; "
+            "own time: " + ", ".join(f"{p['function']} {100 * p['share']:.0f} %" for p in r["profile"])
+        )
     if paper:
         print(f"default rise-arm paper: {report['paper_wall_s']:.1f} s wall")
     if out:

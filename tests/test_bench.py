@@ -10,6 +10,10 @@ KEYS = (
     "controller_floor_us",
     "controller_ratio",
     "realtime_factor",
+    "realtime_factor_cpu",
+    "sim_step_shared_us",
+    "sim_step_general_us",
+    "blocks_us",
     "sim_step_us",
     "sim_floor_us",
     "sim_ratio",
@@ -25,6 +29,7 @@ def test_bench_robot_reports_figures_and_consistent_ratios():
     assert abs(r["controller_ratio"] - r["controller_step_us"] / r["controller_floor_us"]) < 1e-9
     assert abs(r["sim_ratio"] - r["sim_step_us"] / r["sim_floor_us"]) < 1e-9
     assert r["aba_per_step"] == 4 * r["substeps"]
+    assert r["profile"] and all(0.0 < p["share"] <= 1.0 and p["function"] for p in r["profile"])
 
 
 def test_bench_json_is_keyed_by_robot(capsys, tmp_path):

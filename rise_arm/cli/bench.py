@@ -20,17 +20,18 @@ def add_parser(commands) -> None:
     bench = commands.add_parser(
         "bench",
         help="speed and memory against Pinocchio's own cost",
-        description="Median µs of a rise-adaptive control step and of a simulated step, each with its "
-        "Pinocchio floor (regressor and aba calls) measured in the same run; realtime factor of track, "
-        "on Pinocchio's plant and on MuJoCo's; "
-        "peak memory of panda runs; wall time of the default rise-arm paper.",
+        description="Median µs of a rise-adaptive control step and CPU µs of a simulated step, each with "
+        "its Pinocchio floor (regressor and aba calls) measured in the same run, beside the general loop's "
+        "and a run sharing the reference blocks; the profile's top items; realtime factor of track (wall "
+        "and CPU), on Pinocchio's plant and on MuJoCo's; peak memory of panda runs; wall time of the "
+        "default rise-arm paper.",
     )
     bench.add_argument(
         "--robots",
         type=names,
         default=None,
         metavar="A,B",
-        help="robots to measure (default disc,double_pendulum,ur5,panda,talos_arm,baxter)",
+        help="robots to measure (default disc,double_pendulum,ur5,panda,talos_arm,baxter,talos)",
     )
     bench.add_argument("--out", default=None, help="folder for the cost-against-joints plot")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
