@@ -446,7 +446,8 @@ def test_sweep_row_equals_track_alone(cluster_sweep, capsys, tmp_path):
 
 def test_local_cluster_interrupted_then_resumed(tmp_path):
     """Ctrl-C on a local sweep exits 130 with finished rows and series saved; the same command runs only the rest."""
-    config = write(tmp_path, SMALL.replace("duration = 3.0", "duration = 4.0"))
+    # Runs long enough that the first rows are flushed (every 2 s) while others still run.
+    config = write(tmp_path, SMALL.replace("duration = 3.0", "duration = 60.0"))
     command = [
         sys.executable,
         "-c",
@@ -475,5 +476,5 @@ def test_local_cluster_interrupted_then_resumed(tmp_path):
     table = pd.read_parquet(tmp_path / "out" / "results.parquet")
     assert len(table) == 12 and table["run_id"].is_unique
     series = pd.read_parquet(tmp_path / "out" / "series" / f"{table['run_id'].iloc[-1]}.parquet")
-    assert len(series) == 4001 and {"t", "e_1.joint1", "tau.joint2", "feedforward.joint1"} <= set(series.columns)
+    assert len(series) == 60001 and {"t", "e_1.joint1", "tau.joint2", "feedforward.joint1"} <= set(series.columns)
     assert sorted(p.stem for p in (tmp_path / "out" / "series").glob("*.parquet")) == sorted(table["run_id"])
