@@ -21,12 +21,12 @@ from ..control.rise_gains import (
     default_rise_gains,
     gain_conditions,
 )
-from ..errors import ConfigError, RiseArmError
+from ..errors import ConfigError
 from ..model.desired import DesiredRegressor, DesiredTable
 from ..model.friction import Friction, FrictionGuess
 from ..model.regressor import Regressor
 from ..model.robot import Robot, load_robot
-from ..model.trajectory import Trajectory, Waypoints
+from ..model.trajectory import Trajectory
 from ..sim.engine import ENGINES, make_plant
 from ..sim.mujoco_plant import MujocoPlant
 from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
@@ -35,7 +35,7 @@ from ..sim.simulate import SimulationResult, initial_state, simulate
 from .cache import BuildCache
 from .config import config_number, config_vector, merge_config
 from .controllers import CONTROLLERS, build_controller
-from .truth import DISTURBANCE_FRACTION, check_trajectory, default_trajectory, fit_torque, torque_scale, true_friction
+from .truth import DISTURBANCE_FRACTION, torque_scale, trajectory_from_config, true_friction
 
 __all__ = ["Scenario"]
 
@@ -344,7 +344,7 @@ def _cached(cache: BuildCache | None, kind: str, keys: dict, build):
 
 
 def _trajectory_and_scale(section: dict, robot: Robot, duration: float) -> tuple[Trajectory, np.ndarray]:
-    trajectory = _trajectory_from(section, robot, duration)
+    trajectory = trajectory_from_config(section, robot, duration)
     return trajectory, torque_scale(robot, trajectory, duration)
 
 
@@ -368,39 +368,6 @@ def _robot_from(section: dict) -> Robot:
         armature=section["armature"],
         home=section["home"],
     )
-
-
-def _trajectory_from(section: dict, robot: Robot, duration: float) -> Trajectory:
-    nv = robot.nv
-    kind = section["kind"]
-    if kind == "sinusoid":
-        amplitude = (
-            None if section["amplitude"] is None else config_vector(section["amplitude"], nv, "trajectory.amplitude")
-        )
-        omega = (
-            None
-            if section["omega"] is None
-            else config_vector(section["omega"], nv, "trajectory.omega", nonnegative=True)
-        )
-        phase = config_vector(section["phase"], nv, "trajectory.phase")
-        soft = config_number(section["soft_start"], "trajectory.soft_start", 1e-9)
-        trajectory = default_trajectory(robot, amplitude, omega, phase, soft)
-        if section["amplitude"] is None:
-            trajectory = fit_torque(robot, trajectory, duration)
-    elif kind == "waypoints":
-        if section["points"] is None or section["times"] is None:
-            raise ConfigError("trajectory.kind = 'waypoints' needs trajectory.points and trajectory.times")
-        points = np.array(section["points"], dtype=float)
-        if points.ndim != 2 or points.shape[1] != nv:
-            raise ConfigError(f"trajectory.points has shape {points.shape}; expected (m, {nv}) joint offsets [rad]")
-        try:
-            trajectory = Waypoints(points, section["times"])
-        except RiseArmError as error:
-            raise ConfigError(f"trajectory: {error}") from None
-    else:
-        raise ConfigError(f"trajectory.kind = {kind!r}; known: sinusoid, waypoints")
-    check_trajectory(robot, trajectory, duration)
-    return trajectory
 
 
 def _regressor_samples(regressor: Regressor, trajectory: Trajectory, dt: float, duration: float):

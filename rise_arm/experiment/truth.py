@@ -13,11 +13,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..control.rise_gains import joint_inertias
-from ..errors import ConfigError
+from ..errors import ConfigError, RiseArmError
 from ..model.friction import Friction
 from ..model.robot import Robot
-from ..model.trajectory import SoftStartSinusoid, Trajectory, check_limits
-from .config import config_vector
+from ..model.trajectory import SoftStartSinusoid, Trajectory, Waypoints, check_limits
+from .config import config_number, config_vector
 
 __all__ = [
     "DISTURBANCE_FRACTION",
@@ -25,6 +25,7 @@ __all__ = [
     "default_trajectory",
     "fit_torque",
     "torque_scale",
+    "trajectory_from_config",
     "true_friction",
 ]
 
@@ -115,3 +116,42 @@ def true_friction(value, robot: Robot, trajectory: Trajectory, duration: float, 
                 raise ConfigError(f"unknown config key plant.friction.{key}; known: {', '.join(sorted(defaults))}")
             defaults[key] = config_vector(entry, nv, f"plant.friction.{key}", nonnegative=True)
     return Friction(**{k: defaults[k] for k in sorted(defaults)})
+
+
+def trajectory_from_config(section: dict, robot: Robot, duration: float) -> Trajectory:
+    """The desired trajectory of a ``[trajectory]`` section, defaults sized to the robot, checked against its limits.
+
+    Raises:
+        ConfigError: A key of the section holds a bad value (the message names it).
+        TrajectoryError: The trajectory leaves a position or velocity limit within ``duration``.
+    """
+    nv = robot.nv
+    kind = section["kind"]
+    if kind == "sinusoid":
+        amplitude = (
+            None if section["amplitude"] is None else config_vector(section["amplitude"], nv, "trajectory.amplitude")
+        )
+        omega = (
+            None
+            if section["omega"] is None
+            else config_vector(section["omega"], nv, "trajectory.omega", nonnegative=True)
+        )
+        phase = config_vector(section["phase"], nv, "trajectory.phase")
+        soft = config_number(section["soft_start"], "trajectory.soft_start", 1e-9)
+        trajectory = default_trajectory(robot, amplitude, omega, phase, soft)
+        if section["amplitude"] is None:
+            trajectory = fit_torque(robot, trajectory, duration)
+    elif kind == "waypoints":
+        if section["points"] is None or section["times"] is None:
+            raise ConfigError("trajectory.kind = 'waypoints' needs trajectory.points and trajectory.times")
+        points = np.array(section["points"], dtype=float)
+        if points.ndim != 2 or points.shape[1] != nv:
+            raise ConfigError(f"trajectory.points has shape {points.shape}; expected (m, {nv}) joint offsets [rad]")
+        try:
+            trajectory = Waypoints(points, section["times"])
+        except RiseArmError as error:
+            raise ConfigError(f"trajectory: {error}") from None
+    else:
+        raise ConfigError(f"trajectory.kind = {kind!r}; known: sinusoid, waypoints")
+    check_trajectory(robot, trajectory, duration)
+    return trajectory

@@ -141,7 +141,7 @@ def _client(scheduler: str | None, workers: int | None):
                     threads_per_worker=1,
                     processes=True,
                     host="127.0.0.1",
-                    dashboard_address=None,
+                    dashboard_address=":0",  # a free port: 8787 may be taken on a shared machine
                     silence_logs=logging.ERROR,
                 )
             finally:
