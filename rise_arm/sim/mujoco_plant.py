@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ConfigError, RobotError
+from ..errors import RobotError
 from ..model.friction import Friction
 from ..model.robot import Robot
 from .plant import SmoothDisturbance, stable_substeps
@@ -289,14 +289,12 @@ class MujocoPlant:
         contacts: bool = False,
     ):
         mujoco = _mujoco()
-        if substeps is not None and int(substeps) < 1:
-            raise ConfigError(f"substeps = {substeps}; expected a whole number >= 1")
         self.robot = robot
         self.model = robot.model if model is None else model
         self.friction = friction
         self.disturbance = disturbance
         self.contacts = bool(contacts)
-        self.substeps = stable_substeps(robot, self.model, friction, dt) if substeps is None else int(substeps)
+        self.substeps = stable_substeps(robot, self.model, friction, dt, substeps)
         self.mj_model = mujoco_model(robot, self.model, self.contacts)
         self.mj_data = mujoco.MjData(self.mj_model)
         self.joints = JointMap(self.model, self.mj_model)

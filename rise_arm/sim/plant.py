@@ -101,11 +101,20 @@ def friction_stiffness(robot: Robot, model: pin.Model, friction: Friction | None
     return float(np.max(slope / inertia))
 
 
-def stable_substeps(robot: Robot, model: pin.Model, friction: Friction | None, dt: float) -> int:
-    """Integration steps per control period ``dt`` [s] that keep ``λ h <= 0.3``, at least one.
+def stable_substeps(
+    robot: Robot, model: pin.Model, friction: Friction | None, dt: float, substeps: int | None = None
+) -> int:
+    """Integration steps per control period ``dt`` [s]: ``substeps`` if given, else enough for ``λ h <= 0.3``.
 
     λ is :func:`friction_stiffness`; both engines take their substeps from this rule.
+
+    Raises:
+        ConfigError: ``substeps`` is given and is not a whole number of at least one.
     """
+    if substeps is not None:
+        if int(substeps) != substeps or substeps < 1:
+            raise ConfigError(f"substeps = {substeps}; expected a whole number >= 1")
+        return int(substeps)
     return max(1, int(np.ceil(friction_stiffness(robot, model, friction) * dt / _STABLE_STEP)))
 
 
@@ -145,14 +154,12 @@ class Plant:
         substeps: int | None = 2,
         dt: float = 1e-3,
     ):
-        if substeps is not None and int(substeps) < 1:
-            raise ConfigError(f"substeps = {substeps}; expected a whole number >= 1")
         self.robot = robot
         self.model = robot.model if model is None else model
         self.data = self.model.createData()
         self.friction = friction
         self.disturbance = disturbance
-        self.substeps = stable_substeps(robot, self.model, friction, dt) if substeps is None else int(substeps)
+        self.substeps = stable_substeps(robot, self.model, friction, dt, substeps)
         self._zero = np.zeros(robot.nv)
         self._no_friction = np.zeros((6, robot.nv))
         self._buffers = np.zeros((4, robot.nv))  # accelerating torque and stage velocities, reused
