@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 from rise_arm import (
     ConfigError,
     DesiredRegressor,
+    DimensionError,
     Encoder,
     Friction,
     Plant,
@@ -345,3 +346,26 @@ def test_simulate_arguments_are_validated(duration, dt, match, robots):
     plant = Plant(robots("disc"), disturbance=quiet(1))
     with pytest.raises(ConfigError, match=match):
         simulate(plant, Constant([0.0]), PaperSetup().trajectory, duration=duration, dt=dt)
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda robot: Plant(robot, substeps="x"), r"substeps = 'x'; expected a whole number >= 1"),
+        (lambda robot: Plant(robot, substeps=float("inf")), r"substeps = inf; expected a whole number >= 1"),
+        (lambda robot: Plant(robot, substeps=None, dt=float("nan")), r"dt = nan; expected a positive control period"),
+        (lambda robot: Encoder(robot, 1e-3, "a"), r"counts_per_rev = 'a'; expected a positive number or none"),
+        (lambda robot: Encoder(robot, 0.0), r"dt = 0.0; expected a positive sampling period"),
+    ],
+)
+def test_plant_and_encoder_settings_are_validated(robots, make, match):
+    """Bad substeps, periods or encoder resolutions are one-line ConfigErrors, not raw TypeErrors."""
+    with pytest.raises(ConfigError, match=match):
+        make(robots("disc"))
+
+
+def test_initial_offset_of_the_wrong_shape_is_refused(robots):
+    """An initial offset that is not one entry per joint is a DimensionError naming it."""
+    plant = Plant(robots("disc"), disturbance=quiet(1))
+    with pytest.raises(DimensionError, match=r"initial_offset has shape \(2,\); expected \(1,\)"):
+        simulate(plant, Constant([0.0]), PaperSetup().trajectory, duration=0.01, initial_offset=[0.1, 0.2])

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _kernels as kernels
-from .._arrays import as_vector, check_state, positive_gain, read_only
+from .._arrays import as_vector, check_state, positive_gain, read_only, show
 from .._kernels import sgn
 from ..errors import GainError
 
@@ -62,9 +62,6 @@ class RiseGains:
         return RiseGains(**values, dead_band=self.dead_band)
 
     def __repr__(self) -> str:
-        def show(x):
-            return np.array2string(x, precision=4) if np.ndim(x) else f"{float(x):.6g}"
-
         return (
             f"RiseGains(k_s={show(self.k_s)}, beta={show(self.beta)}, alpha_1={show(self.alpha_1)}, "
             f"alpha_2={show(self.alpha_2)}, dead_band={self.dead_band:g})"

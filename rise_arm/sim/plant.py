@@ -5,6 +5,7 @@ armature inside ``M``, by classical Runge-Kutta substeps between control samples
 torque is held (zero-order hold).
 """
 
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,9 +113,12 @@ def stable_substeps(
         ConfigError: ``substeps`` is given and is not a whole number of at least one.
     """
     if substeps is not None:
-        if int(substeps) != substeps or substeps < 1:
-            raise ConfigError(f"substeps = {substeps}; expected a whole number >= 1")
+        whole = isinstance(substeps, numbers.Integral) or (isinstance(substeps, float) and substeps.is_integer())
+        if isinstance(substeps, bool) or not whole or substeps < 1:
+            raise ConfigError(f"substeps = {substeps!r}; expected a whole number >= 1")
         return int(substeps)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ConfigError(f"dt = {dt!r}; expected a positive control period [s]")
     return max(1, int(np.ceil(friction_stiffness(robot, model, friction) * dt / _STABLE_STEP)))
 
 

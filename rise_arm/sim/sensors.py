@@ -1,5 +1,6 @@
 """Joint sensing: encoder quantisation and backward-difference velocity at the control rate."""
 
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,8 +33,15 @@ class Encoder:
     exact_velocity: bool = False
 
     def __post_init__(self):
-        if self.counts_per_rev is not None and not self.counts_per_rev > 0:
-            raise ConfigError(f"counts_per_rev = {self.counts_per_rev}; expected a positive number or none")
+        counts = self.counts_per_rev
+        if counts is not None and (isinstance(counts, bool) or not isinstance(counts, numbers.Real) or not counts > 0):
+            raise ConfigError(f"counts_per_rev = {counts!r}; expected a positive number or none")
+        if (
+            isinstance(self.dt, bool)
+            or not isinstance(self.dt, numbers.Real)
+            or not (np.isfinite(self.dt) and self.dt > 0)
+        ):
+            raise ConfigError(f"dt = {self.dt!r}; expected a positive sampling period [s]")
         self._origin = pin.neutral(self.robot.model)
         self._resolution = None if self.counts_per_rev is None else 2.0 * np.pi / self.counts_per_rev
         self.reset()
@@ -76,3 +84,8 @@ def velocity_noise(counts_per_rev: float | None, dt: float) -> float:
     if counts_per_rev is None:
         return 0.0
     return 2.0 * np.pi / counts_per_rev / (np.sqrt(6.0) * dt)
+
+
+def _positive(x) -> bool:
+    """``x`` is a finite positive real number (not a bool)."""
+    return isinstance(x, numbers.Real) and not isinstance(x, bool) and bool(np.isfinite(x) and x > 0)

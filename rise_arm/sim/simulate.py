@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._arrays import read_only
+from .._arrays import check_state, read_only
 from ..errors import ConfigError
 from ..model.trajectory import Trajectory
 from . import _fused
@@ -91,7 +91,7 @@ def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | No
     """
     q = robot.integrate(robot.q_home, trajectory.derivatives(0.0)[0])
     if initial_offset is not None:
-        q = robot.integrate(q, -np.asarray(initial_offset, dtype=float))
+        q = robot.integrate(q, -check_state(initial_offset, robot.nv, "initial_offset"))
     return q, np.zeros(robot.nv)
 
 
