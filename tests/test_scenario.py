@@ -117,6 +117,7 @@ def test_waypoints_trajectory_runs():
         ({"controller": {"theta_hat_0": "best"}}, ConfigError, "controller.theta_hat_0"),
         ({"controller": {"Gamma": -1.0}}, ConfigError, "controller.Gamma"),
         ({"trajectory": {"amplitude": [0.1] * 5}}, ConfigError, r"trajectory.amplitude has shape \(5,\)"),
+        ({"robot": {"name": "ur5", "home": ["a"]}}, ConfigError, r"robot.home = \['a'\]; expected a list of numbers"),
         ({"trajectory": {"kind": "spline"}}, ConfigError, "trajectory.kind = 'spline'"),
         ({"trajectory": {"kind": "waypoints"}}, ConfigError, "needs trajectory.points"),
         ({"plant": {"mismatch": 1.5}}, ConfigError, r"plant.mismatch = 1.5; expected a finite number in \[0.0, 0.9\]"),

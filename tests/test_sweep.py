@@ -225,6 +225,8 @@ def test_store_refuses_another_sweeps_folder(tmp_path):
     (tmp_path / "file").write_text("")
     with pytest.raises(OutputError, match=r"is a file; expected a folder"):
         ResultStore(tmp_path / "file", grid)
+    with pytest.raises(OutputError, match=r"cannot write the sweep folder .*file is not a folder"):
+        ResultStore(tmp_path / "file" / "sub", grid)  # found before any run, not after the sweep
 
 
 # Plots

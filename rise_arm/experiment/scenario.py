@@ -361,12 +361,20 @@ def _robot_from(section: dict) -> Robot:
     source = urdf if urdf is not None else name
     if not isinstance(source, str):
         raise ConfigError(f"robot {'urdf' if urdf is not None else 'name'} = {source!r}; expected a string")
+    home = section["home"]
+    if home is not None:
+        try:
+            home = np.array(home, dtype=float)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"robot.home = {home!r}; expected a list of numbers, one per configuration entry"
+            ) from None
     return load_robot(
         Path(source) if urdf is not None else source,
         package_dirs=dirs,
         lock=lock,
         armature=section["armature"],
-        home=section["home"],
+        home=home,
     )
 
 

@@ -48,6 +48,10 @@ class ResultStore:
         stored = self.out / "sweep.json"
         if self.out.exists() and not self.out.is_dir():
             raise OutputError(f"--out {self.out} is a file; expected a folder")
+        existing = next(p for p in (self.out, *self.out.resolve().parents) if p.exists())
+        if not (existing.is_dir() and os.access(existing, os.W_OK | os.X_OK)):
+            what = "is not a folder" if not existing.is_dir() else "is not writable"
+            raise OutputError(f"cannot write the sweep folder {self.out}: {existing} {what}")
         if stored.exists():
             try:
                 same = json.loads(stored.read_text()) == self._definition
