@@ -10,13 +10,13 @@ References:
     Patre et al., IEEE TCST 2008, section V, Tables I and II.
 """
 
-import json
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .._parallel import fan_out
 from ..errors import ConfigError
+from .cache import BuildCache
 from .controllers import CONTROLLERS, check_gain_tables, config_for
 from .metrics import FINAL_WINDOW, TTest, summarise, t_test
 from .scenario import Scenario
@@ -173,14 +173,11 @@ def _float(x) -> float | None:
 
 
 # Scenarios built by this process, by configuration: workers build each one once.
-_SCENARIOS: dict[str, Scenario] = {}
+_CACHE = BuildCache()
 
 
 def _scenario(config: dict) -> Scenario:
-    key = json.dumps(config, sort_keys=True, default=str)
-    if key not in _SCENARIOS:
-        _SCENARIOS[key] = Scenario.from_config(config)
-    return _SCENARIOS[key]
+    return _CACHE.get("scenario", config, lambda: Scenario.from_config(config))
 
 
 def _for_controller(scenario: Scenario, kind: str) -> Scenario:
