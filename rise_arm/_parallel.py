@@ -6,7 +6,7 @@ from concurrent.futures import FIRST_EXCEPTION, ProcessPoolExecutor, wait
 
 from .errors import RiseArmError, SimulationError
 
-__all__ = ["fan_out"]
+__all__ = ["fan_out", "named"]
 
 
 def fan_out(
@@ -48,7 +48,7 @@ def fan_out(
                 if error is not None:
                     for other in pending:
                         other.cancel()
-                    raise _named(error, label(tasks[index[future]])) from None
+                    raise named(error, label(tasks[index[future]])) from None
                 results[index[future]] = future.result()
                 progress and progress()
     return results
@@ -58,11 +58,12 @@ def _call(function: Callable, task: tuple, label: Callable[[tuple], str]):
     try:
         return function(*task)
     except Exception as error:
-        raise _named(error, label(task)) from None
+        raise named(error, label(task)) from None
 
 
-def _named(error: BaseException, name: str) -> RiseArmError:
+def named(error: BaseException, name: str) -> RiseArmError:
     """``error`` as a one-line RiseArmError that names the task it came from."""
-    kind = type(error) if isinstance(error, RiseArmError) else SimulationError
-    text = str(error) if isinstance(error, RiseArmError) else f"{type(error).__name__}: {error}"
-    return kind(f"{name}: {text}")
+    if isinstance(error, RiseArmError):
+        details = {"joint": error.joint, "t": error.t, "value": error.value, "limit": error.limit}
+        return type(error)(f"{name}: {error}", **details)
+    return SimulationError(f"{name}: {type(error).__name__}: {error}")

@@ -16,6 +16,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..._parallel import named
 from ...errors import ConfigError, RiseArmError
 from ..cache import BuildCache
 from ..scenario import Scenario
@@ -113,8 +114,7 @@ def check_points(points: list[Point], cache: BuildCache | None = None) -> None:
             replace(scenario, cache=None).controller()
         except RiseArmError as error:
             shown = ", ".join(f"{k} = {v!r}" for k, v in point.values.items())
-            details = {"joint": error.joint, "t": error.t, "value": error.value, "limit": error.limit}
-            raise type(error)(f"run {shown}: {error}", **details) from None
+            raise named(error, f"run {shown}") from None
 
 
 @contextmanager
