@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from ...errors import ConfigError
 from ..config import DEFAULTS
-from ..controllers import CONTROLLERS, GAIN_TABLES, check_gain_tables
+from ..controllers import CONTROLLERS, GAIN_TABLES, check_gain_tables, config_for
 
 __all__ = ["Grid", "Point"]
 
@@ -142,7 +142,7 @@ class Grid:
             raise ConfigError(f"controller.kind = {kind!r}; known: {', '.join(CONTROLLERS)}")
         # The other controllers' gain tables stay out, as in rise-arm compare.
         if controller:
-            config["controller"] = {k: v for k, v in controller.items() if k not in GAIN_TABLES or k == kind}
+            config = config_for(config, kind)
         text = json.dumps({"base": self.base, "values": values}, sort_keys=True)
         return Point(values=values, config=config, run_id=hashlib.sha1(text.encode()).hexdigest()[:16])
 
