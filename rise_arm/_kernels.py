@@ -191,27 +191,30 @@ def friction_columns(v, a, j, G, out):
 
 
 @njit(cache=True)
-def desired_regressor(window, first, stencil, d, G, inertial_columns, exact_columns, out):
+def desired_regressor(window, first, stencil, d, G, inertial_entries, exact_columns, out):
     """``Y_d``, ``Ẏ_d``, ``Ÿ_d`` into ``out`` ``(3, nv, p)``, zeroed by the caller.
 
-    The inertial columns come from ``stencil`` (value, first and second derivative over five
-    grid samples, oldest first) applied to the ``inertial_columns`` of Pinocchio's regressor at
-    rows ``first, first + 1, ...`` of ``window`` ``(R, nv, 10 bodies)``, counted modulo ``R`` (a
-    ring of five, or a block). The exact ones, armature and friction, come from ``d`` =
+    The inertial entries come from ``stencil`` (value, first and second derivative over five
+    grid samples, oldest first) applied to Pinocchio's regressor at rows ``first, first + 1, ...``
+    of ``window`` ``(R, nv, 10 bodies)``, counted modulo ``R`` (a ring of five, or a block).
+    ``inertial_entries`` rows are ``(joint, base column, Pinocchio column)``: only the entries
+    that are not structurally zero, which are left as the caller zeroed them. The value's stencil
+    is the middle sample and the first derivative's skips it, so only nonzero taps are summed,
+    in the order of the full sum. The exact columns, armature and friction, come from ``d`` =
     (δ, δ̇, δ̈, δ⃛, δ⁗) at this instant; ``exact_columns`` index the layout
-    ``[armature (nv) | friction (3 per joint)]``.
+    ``[armature (nv) | friction (3 per joint)]``, after the inertial base columns.
     """
     rows, nv = window.shape[0], d.shape[1]
-    n_inertial = inertial_columns.shape[0]
-    taps = (first % rows, (first + 1) % rows, (first + 2) % rows, (first + 3) % rows, (first + 4) % rows)
-    for i in range(nv):
-        for c in range(n_inertial):
-            column = inertial_columns[c]
-            for order in range(3):
-                total = 0.0
-                for w in range(5):
-                    total += stencil[order, w] * window[taps[w], i, column]
-                out[order, i, c] = total
+    n_inertial = out.shape[2] - exact_columns.shape[0]
+    t0, t1, t2, t3, t4 = first % rows, (first + 1) % rows, (first + 2) % rows, (first + 3) % rows, (first + 4) % rows
+    s1, s2 = stencil[1], stencil[2]
+    for e in range(inertial_entries.shape[0]):
+        i, c, column = inertial_entries[e, 0], inertial_entries[e, 1], inertial_entries[e, 2]
+        y0, y1, y2 = window[t0, i, column], window[t1, i, column], window[t2, i, column]
+        y3, y4 = window[t3, i, column], window[t4, i, column]
+        out[0, i, c] = y2
+        out[1, i, c] = s1[0] * y0 + s1[1] * y1 + s1[3] * y3 + s1[4] * y4
+        out[2, i, c] = s2[0] * y0 + s2[1] * y1 + s2[2] * y2 + s2[3] * y3 + s2[4] * y4
     for e in range(exact_columns.shape[0]):
         x = exact_columns[e]
         column = n_inertial + e
@@ -228,11 +231,11 @@ def desired_regressor(window, first, stencil, d, G, inertial_columns, exact_colu
 
 
 @njit(cache=True)
-def desired_block(window, stencil, d, G, inertial_columns, exact_columns, out):
+def desired_block(window, stencil, d, G, inertial_entries, exact_columns, out):
     """:func:`desired_regressor` at each sample of a block, into ``out`` ``(B, 3, nv, p)``, zeroed.
 
     ``window`` ``(B + 4, nv, 10 bodies)`` and ``d`` ``(B + 4, 5, nv)`` hold the regressor and the
     trajectory at the block's samples and two more on each side.
     """
     for k in range(out.shape[0]):
-        desired_regressor(window, k, stencil, d[k + 2], G, inertial_columns, exact_columns, out[k])
+        desired_regressor(window, k, stencil, d[k + 2], G, inertial_entries, exact_columns, out[k])

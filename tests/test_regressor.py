@@ -70,6 +70,24 @@ def test_disc_base_parameters_fold_the_armature_into_J(regressors):
     assert theta[0] == pytest.approx(2.497 + 0.3, rel=1e-14)
 
 
+def test_regressor_is_zero_outside_its_support(matrix_robot, regressors):
+    """Pinocchio's regressor is exactly zero wherever ``inertial_support`` says it cannot be nonzero."""
+    regressor = regressors(matrix_robot)
+    robot, support = regressor.robot, regressor.inertial_support()
+    data = robot.model.createData()
+    for q, v, a in random_states(robot, np.random.default_rng(5), 20):
+        Y = pin.computeJointTorqueRegressor(robot.model, data, q, v, a).reshape(robot.nv, -1)
+        assert not np.any(Y[~support])
+        assert np.all(np.any(Y != 0.0, axis=1))
+
+
+def test_support_of_a_chain_is_the_joint_and_the_bodies_after_it(regressors):
+    """On panda's serial chain, joint i's torque depends on bodies i, i + 1, ... only."""
+    support = regressors("panda").inertial_support()
+    bodies = np.repeat(np.arange(support.shape[1] // 10), 10)
+    np.testing.assert_array_equal(support, bodies[None, :] >= np.arange(support.shape[0])[:, None])
+
+
 # --- the identity Y_b θ_b = rnea + f on every robot -------------------------------------------------
 
 

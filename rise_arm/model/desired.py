@@ -116,7 +116,9 @@ class DesiredRegressor:
         kinds = regressor.column_kinds()
         # Base columns are sorted: Pinocchio's inertial ones first, then armature and friction.
         n_inertial = int(np.sum(kinds == 0))
-        self._inertial_columns = np.ascontiguousarray(regressor.independent[:n_inertial])
+        columns = regressor.independent[:n_inertial]
+        joints, base_columns = np.nonzero(regressor.inertial_support()[:, columns])
+        self._inertial_entries = np.ascontiguousarray(np.stack([joints, base_columns, columns[base_columns]], axis=1))
         self._exact_columns = np.ascontiguousarray(regressor.independent[n_inertial:] - regressor.n_inertial)
         self._model, self._data = regressor._model, regressor._model.createData()
         self._slopes = regressor.guess.slopes(self.robot.nv)
@@ -185,9 +187,11 @@ class DesiredRegressor:
             Y, window = self._scratch
         Y = Y[:count]
         if self.with_regressor:
+            regressor, model, data = pin.computeJointTorqueRegressor, self._model, self._data
+            v, a = d[:, 1].copy(), d[:, 2].copy()  # rows contiguous, as Pinocchio takes them without a copy
             for k in range(count + 2 * _HALO):
-                window[k] = self._pinocchio(q[k], d[k])
-            desired_block(window, self._stencil, d, self._slopes, self._inertial_columns, self._exact_columns, Y)
+                window[k] = regressor(model, data, q[k], v[k], a[k])
+            desired_block(window, self._stencil, d, self._slopes, self._inertial_entries, self._exact_columns, Y)
         block = ReferenceBlock(*(read_only(x) for x in (d[_HALO:-_HALO], q[_HALO:-_HALO], Y)))
         if keep:
             self._blocks[start, count] = block
@@ -210,7 +214,7 @@ class DesiredRegressor:
 
     def _reference(self, q, d, window: np.ndarray, first: int) -> Reference:
         Y = np.zeros((3, self.robot.nv, self.regressor.n_base))
-        desired_regressor(window, first, self._stencil, d, self._slopes, self._inertial_columns, self._exact_columns, Y)
+        desired_regressor(window, first, self._stencil, d, self._slopes, self._inertial_entries, self._exact_columns, Y)
         Y.setflags(write=False)
         return Reference(q, d[1], d[2], Y[0], Y[1], Y[2])
 

@@ -143,6 +143,21 @@ class Regressor:
             worst = max(worst, gap / max(np.max(np.abs(expected)), 1e-300))
         return worst
 
+    def inertial_support(self) -> np.ndarray:
+        """Where Pinocchio's joint-torque regressor can be nonzero, shape ``(nv, 10 bodies)``.
+
+        Joint ``i``'s torque depends on a body's parameters only when the joint supports the body
+        (lies on its path to the root); every other entry is zero in every state.
+        """
+        model = self._model
+        support = np.zeros((model.nv, self.n_inertial), dtype=bool)
+        for body in range(1, model.njoints):
+            for joint in model.supports[body]:
+                if joint > 0:
+                    rows = slice(model.idx_vs[joint], model.idx_vs[joint] + model.nvs[joint])
+                    support[rows, 10 * (body - 1) : 10 * body] = True
+        return support
+
     def column_kinds(self) -> np.ndarray:
         """Kind of each base column: 0 inertial (Pinocchio), 1 armature, 2 friction."""
         edges = [self.n_inertial, self.n_inertial + self.robot.nv]
