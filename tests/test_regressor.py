@@ -111,6 +111,22 @@ def test_base_regressor_reproduces_rnea_plus_friction(matrix_robot, regressors):
     assert_identity(regressor, regressor.robot.model, friction, rng)
 
 
+def test_identity_holds_on_a_model_with_columns_at_rounding_level(regressors):
+    """icub_reduced, whose hip joints leave inertial columns at 1e-15 to 1e-48, keeps the identity."""
+    regressor = regressors("icub_reduced")
+    rng = np.random.default_rng(4)
+    friction = friction_with_guessed_slopes(regressor.robot.nv, regressor.guess, rng)
+    assert_identity(regressor, regressor.robot.model, friction, rng, count=10)
+
+
+def test_no_base_column_is_a_rounding_level_one(matrix_robot, regressors):
+    """Every base column is excited along random motion: none is a structural zero blurred by rounding."""
+    regressor = regressors(matrix_robot)
+    states = random_states(regressor.robot, np.random.default_rng(6), 20)
+    norms = np.linalg.norm(np.vstack([regressor(q, v, a) for q, v, a in states]), axis=0)
+    assert norms.min() > 1e-6 * norms.max()
+
+
 def test_base_regressor_includes_a_nonzero_armature(matrix_robot, regressors):
     """With model.armature set nonzero, Y_b θ_b still equals rnea (which adds armature·a) + f(v)."""
     regressor = regressors(matrix_robot)

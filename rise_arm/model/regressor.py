@@ -28,8 +28,12 @@ __all__ = ["Regressor", "INERTIAL_PARAMETER_NAMES"]
 #: Order of Pinocchio's dynamic parameters of one body (inertia about the joint frame).
 INERTIAL_PARAMETER_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
-# Columns whose sample norm is below this fraction of the largest norm are structurally zero.
+# Pivots of the column-scaled QR below this fraction of the first are dependent columns.
 _RANK_TOLERANCE = 1e-9
+# A regressor column is kinematic, its size independent of the body's inertia: one whose sample norm
+# is below this fraction of the largest is a structural zero blurred by rounding (a body's parameter
+# that its joint's axis cannot excite), which scaling would otherwise promote to a base parameter.
+_ZERO_COLUMN = 1e-10
 
 
 class Regressor:
@@ -75,13 +79,17 @@ class Regressor:
             stacked.append(self.full(q, v, a))
         W = np.vstack(stacked)
         norms = np.linalg.norm(W, axis=0)
-        scaled = W / np.where(norms > 0.0, norms, 1.0)
+        norms[norms <= _ZERO_COLUMN * np.max(norms)] = 0.0
+        scaled = W * np.divide(1.0, norms, out=np.zeros_like(norms), where=norms > 0.0)
         _, R, pivots = scipy.linalg.qr(scaled, mode="economic", pivoting=True)
         diagonal = np.abs(np.diag(R))
         rank = int(np.sum(diagonal > _RANK_TOLERANCE * diagonal[0]))
         independent = np.sort(pivots[:rank])
         dependent = np.setdiff1d(np.arange(self.n_full), independent)
-        K = np.linalg.lstsq(W[:, independent], W[:, dependent], rcond=None)[0]
+        # Solved on the scaled columns, whose conditioning the rank decision has bounded; unscaled,
+        # column norms spanning many decades make lstsq truncate real directions.
+        scaled_K = np.linalg.lstsq(scaled[:, independent], scaled[:, dependent], rcond=None)[0]
+        K = scaled_K * norms[dependent] / norms[independent][:, None]
         K[np.abs(K) < 1e-10] = 0.0
         self.independent = read_only(independent)
         self.dependent = read_only(dependent)
