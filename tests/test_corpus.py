@@ -17,11 +17,13 @@ REFUSED = {
 }
 #: Models that still miss the goal with the defaults, as measured (2 s runs), and why: expected to fail, strictly.
 _COUPLED = "coupled chain: the diagonal gain rule lowers the bandwidth of the joints that carry the fastest mode"
+_DAMPED = (
+    "finger joints whose URDF damping (10 N·m·s/rad) dwarfs their inertia: the gain rule's feedback exceeds the "
+    "damping, faster than 1 kHz sampling carries, and the cap lowers the bandwidth instead"
+)
 SHORTFALL = {
-    "allegro_left_hand": "RISE alone 2.2e-3: the URDF's Coulomb friction (10-12 N·m of a 15 N·m limit) is left "
-    "to RISE's integral",
-    "allegro_right_hand": "RISE alone 2.2e-3: the URDF's Coulomb friction (10-12 N·m of a 15 N·m limit) is left "
-    "to RISE's integral",
+    "allegro_left_hand": f"RISE alone 1.7e-3: {_DAMPED}",
+    "allegro_right_hand": f"RISE alone 1.7e-3: {_DAMPED}",
     "borinot": "Slotine–Li diverges at 1.5 s",
     "centauro": f"RISE 1.1e-2, RISE + adaptive 1.7e-3: {_COUPLED}",
     "g1": f"RISE 1.0e-3, RISE + adaptive 1.4e-3: {_COUPLED}",

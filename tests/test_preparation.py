@@ -114,6 +114,27 @@ def test_massless_joints_are_locked(tmp_path):
     assert any("move no inertia locked: elbow" in n for n in robot.notices)
 
 
+def test_default_trajectory_leaves_room_for_the_urdfs_damping(tmp_path):
+    """The default motion is sized with the URDF's damping in the torque, within 60 % of the effort limits."""
+    text = GRIPPER_ARM.read_text().replace(
+        '<limit lower="-2.5" upper="2.5" effort="30" velocity="3"/>',
+        '<limit lower="-2.5" upper="2.5" effort="30" velocity="3"/><dynamics damping="80"/>',
+    )
+    urdf = tmp_path / "damped.urdf"
+    urdf.write_text(text)
+    scenario = Scenario.from_config({"robot": {"urdf": str(urdf)}, "run": {"duration": 10.0}})
+    robot = scenario.robot
+    assert robot.model.damping[1] == 80.0
+    d = scenario.trajectory.sample(np.linspace(0.0, 10.0, 2001))
+    data = robot.model.createData()
+    rnea = np.array([pin.rnea(robot.model, data, q, x[1], x[2]) for q, x in zip(robot.configurations(d[:, 0]), d)])
+    damped = np.max(np.abs(rnea + robot.model.damping * d[:, 1]), axis=0)
+    assert np.all(damped <= 0.61 * robot.effort_limit), damped / robot.effort_limit
+    # Sized on rnea alone, the elbow's damping would take more than its limit at the default speed.
+    undamped = Scenario.from_config({"robot": {"urdf": str(GRIPPER_ARM)}, "run": {"duration": 10.0}})
+    assert 80.0 * np.max(np.abs(undamped.trajectory.sample(np.linspace(0.0, 10.0, 2001))[:, 1, 1])) > 30.0
+
+
 def test_drones_and_cassie_are_refused_in_one_line():
     """Models without joints, and SDF-only models, are refused with the cause."""
     with pytest.raises(RobotError, match="hector has no joints besides its floating base"):

@@ -68,12 +68,14 @@ def check_trajectory(robot: Robot, trajectory: Trajectory, duration: float) -> N
     check_limits(angles, d[:, 1], robot.lower_limit, robot.upper_limit, robot.velocity_limit, robot.joint_names, times)
 
 
-def _nominal_torques(robot: Robot, trajectory: Trajectory, duration: float) -> np.ndarray:
+def _nominal_torques(robot: Robot, trajectory: Trajectory, duration: float, friction: bool = False) -> np.ndarray:
+    """``rnea`` along the trajectory, with ``friction`` plus the URDF's own (``Friction.nominal``) [N·m]."""
     times = _samples(duration)
     d = trajectory.sample(times)
     q = robot.configurations(d[:, 0])
     data = robot.model.createData()
-    return np.array([pin.rnea(robot.model, data, q[k], d[k, 1], d[k, 2]) for k in range(len(times))])
+    torques = np.array([pin.rnea(robot.model, data, q[k], d[k, 1], d[k, 2]) for k in range(len(times))])
+    return torques + Friction.nominal(robot.model).torque(d[:, 1]) if friction else torques
 
 
 def torque_scale(robot: Robot, trajectory: Trajectory, duration: float) -> np.ndarray:
@@ -87,9 +89,14 @@ def torque_scale(robot: Robot, trajectory: Trajectory, duration: float) -> np.nd
 
 
 def fit_torque(robot: Robot, trajectory: SoftStartSinusoid, duration: float) -> SoftStartSinusoid:
-    """Shrink a default trajectory until its nominal torque stays within a share of the effort limits."""
+    """Shrink a default trajectory until its nominal torque stays within a share of the effort limits.
+
+    The nominal torque includes the URDF's damping and Coulomb friction, which the simulated arm has
+    (see :func:`true_friction`): on some models (icub's wrists, allegro's fingers) they alone take
+    most of an effort limit at the default speed.
+    """
     for _ in range(20):
-        peak = np.max(np.abs(_nominal_torques(robot, trajectory, duration)), axis=0)
+        peak = np.max(np.abs(_nominal_torques(robot, trajectory, duration, friction=True)), axis=0)
         if np.all(peak <= _TORQUE_SHARE * robot.effort_limit):
             return trajectory
         trajectory = replace(trajectory, amplitude=0.7 * trajectory.amplitude)
