@@ -20,6 +20,7 @@ from rise_arm.control import (
     inertia_columns,
     noise_drift,
 )
+from rise_arm.control.rise_gains import NOISE_SHARE
 from rise_arm.control.slotine_li import DRIFT_SHARE
 from rise_arm.experiment.controllers import CONTROLLERS, GAIN_TABLES
 
@@ -314,6 +315,25 @@ def test_default_gains_share_the_rise_loop_stiffness_and_damping(scenarios):
     np.testing.assert_allclose(ct.Kp, omega * omega * 1.75 / 3.75)
     np.testing.assert_allclose(sl.K_D, K)
     np.testing.assert_allclose(sl.Lambda, omega * 1.75 / 3.75)
+
+
+@pytest.mark.parametrize("robot", ["talos_arm", "simple_humanoid"])
+def test_computed_torque_gains_keep_encoder_noise_within_the_share(scenarios, robot):
+    """Quantised positions through the backward difference and M̂ K_d put under NOISE_SHARE of each limit on torque."""
+    scenario = scenarios(robot)
+    model, nv = scenario.robot.model, scenario.robot.nv
+    ct = scenario.controller("computed-torque").gains
+    uncapped = scenario.bandwidths.omega
+    assert np.any(ct.Kd < uncapped) and np.all(ct.Kd <= uncapped)  # these robots need the cap
+    np.testing.assert_allclose(ct.Kp / ct.Kd**2, 1.75 / 3.75)  # the loop's damping ratio kept
+    M = pin.crba(model, model.createData(), scenario.robot.q_home)
+    M = np.triu(M) + np.triu(M, 1).T
+    count = 2 * np.pi / scenario.counts_per_rev
+    rng = np.random.default_rng(0)
+    # Two independent quantisation errors, uniform over a count, a period apart, per joint and sample.
+    eps = count * (rng.uniform(-0.5, 0.5, (20000, nv)) - rng.uniform(-0.5, 0.5, (20000, nv))) / scenario.dt
+    noise = np.std(eps @ (M * ct.Kd[None, :]).T, axis=0)
+    assert np.all(noise <= 1.05 * NOISE_SHARE * scenario.robot.effort_limit), noise / scenario.robot.effort_limit
 
 
 def test_default_adaptation_gain_meets_its_rule():

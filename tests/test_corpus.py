@@ -30,8 +30,7 @@ SHORTFALL = {
     "g1_with_hands": f"RISE 1.3e-3: {_COUPLED}",
     "hextilt": "RISE alone 1.04e-3",
     "human": f"RISE 1.2e-2, RISE + adaptive 6.7e-3: spherical joints as three revolute joints; {_COUPLED}",
-    "simple_humanoid": "computed torque exceeds the 30 N·m waist limit at 0.07 s",
-    "simple_humanoid_classical": "computed torque exceeds the waist limit; Slotine–Li diverges at 1.8 s",
+    "simple_humanoid_classical": "Slotine–Li diverges at 1.8 s",
     "tiago_dual": "RISE alone 1.6e-3",
     "tiago_pro": "RISE alone 1.8e-3",
 }

@@ -32,6 +32,7 @@ from ..model.friction import Friction
 from ..model.robot import Robot
 from ._tracking import StiffnessDamping, TrackingController
 from .rise import RiseGains
+from .rise_gains import NOISE_SHARE
 
 __all__ = ["ComputedTorqueGains", "ComputedTorqueController", "default_computed_torque_gains"]
 
@@ -49,15 +50,36 @@ class ComputedTorqueGains(StiffnessDamping):
     """
 
 
-def default_computed_torque_gains(rise_gains: RiseGains, nv: int) -> ComputedTorqueGains:
-    """Outer-loop gains with the RISE loop's stiffness and damping per unit inertia.
+def default_computed_torque_gains(
+    rise_gains: RiseGains, robot: Robot, velocity_noise: float = 0.0
+) -> ComputedTorqueGains:
+    r"""Outer-loop gains with the RISE loop's stiffness and damping per unit inertia, within the encoder cap.
+
+    The velocity noise :math:`\sigma_v` reaches joint :math:`i`'s torque as
+    :math:`\sum_k \hat M_{ik} K_{d,k}\,\varepsilon_k`: through the full inertia matrix, so that on a
+    trunk the arms' gains add to the trunk's own (simple_humanoid's waist: 23 % of its limit at
+    the RISE bandwidths). Each joint's :math:`K_d` is lowered until every term it adds stays within
+    ``NOISE_SHARE`` :math:`\tau_{max,i}/\sqrt{n_i}` (:math:`n_i` joints coupled to :math:`i`, at home),
+    so that each joint's noise torque stays within ``NOISE_SHARE`` of its limit, as RISE's encoder
+    cap (:func:`~rise_arm.control.rise_gains.capped_bandwidths`); :math:`K_p` follows with the square,
+    which keeps the loop's damping ratio.
 
     Args:
         rise_gains: The RISE gains the comparison uses.
-        nv: Number of joints.
+        robot: The nominal robot (inertia at home, effort limits).
+        velocity_noise: Standard deviation of the measured velocity [rad/s]; 0 for none (no cap).
     """
-    g = rise_gains.for_joints(nv)
-    return ComputedTorqueGains(Kp=(g.k_s + 1.0) * (g.alpha_1 + g.alpha_2), Kd=g.k_s + 1.0)
+    g = rise_gains.for_joints(robot.nv)
+    Kd, Kp = g.k_s + 1.0, (g.k_s + 1.0) * (g.alpha_1 + g.alpha_2)
+    if velocity_noise > 0.0:
+        M = pin.crba(robot.model, robot.model.createData(), robot.q_home)
+        M = np.abs(np.triu(M) + np.triu(M, 1).T)
+        coupled = np.sqrt(np.count_nonzero(M, axis=1))
+        budget = NOISE_SHARE * robot.effort_limit / (coupled * velocity_noise)
+        cap = np.min(np.divide(budget[:, None], M, out=np.full_like(M, np.inf), where=M > 0.0), axis=0)
+        scale = np.minimum(1.0, cap / Kd)
+        Kd, Kp = scale * Kd, scale**2 * Kp
+    return ComputedTorqueGains(Kp=Kp, Kd=Kd)
 
 
 @dataclass

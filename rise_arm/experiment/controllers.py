@@ -76,7 +76,8 @@ def _pd(scenario, table: dict) -> PDController:
 
 def _computed_torque(scenario, table: dict) -> ComputedTorqueController:
     nv = scenario.robot.nv
-    gains = default_computed_torque_gains(scenario.gains, nv)
+    sigma = velocity_noise(scenario.counts_per_rev, scenario.dt)
+    gains = default_computed_torque_gains(scenario.gains, scenario.robot, sigma)
     gains = replace(gains, **_overrides(table, ("Kp", "Kd"), nv, "computed-torque"))
     friction = table.get("friction", "nominal")
     if friction not in ("nominal", "none"):
