@@ -13,6 +13,7 @@ from helpers import friction_with_guessed_slopes
 
 from rise_arm import DesiredRegressor, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
 from rise_arm.experiment.paper import PaperSetup
+from rise_arm.model.desired import DesiredTable
 
 #: The paper's disc and a spread of example-robot-data arms (nq ≠ nv: kinova; armature: talos_arm).
 
@@ -259,6 +260,21 @@ def test_desired_regressor_without_regressor_gives_only_the_motion(regressors):
     got = reference(1.5)
     np.testing.assert_allclose(np.concatenate([got.q_d, got.v_d, got.a_d]), trajectory.derivatives(1.5)[:3, 0])
     assert got.Y_d is None and got.Y_d_dot is None and got.Y_d_ddot is None
+
+
+@pytest.mark.parametrize("with_regressor", [True, False])
+def test_desired_table_holds_what_the_streaming_regressor_gives(regressors, with_regressor):
+    """A run's table gives, at each grid step, the very reference the streaming regressor computes."""
+    regressor = regressors("ur5")
+    trajectory = SoftStartSinusoid(np.full(6, 0.3), np.full(6, 1.1), 0.2, soft_start=0.05)
+    desired = DesiredRegressor(regressor, trajectory, DT, with_regressor=with_regressor, memory=0)
+    table = DesiredTable(desired, 700)
+    stream = DesiredRegressor(regressor, trajectory, DT, with_regressor=with_regressor)
+    for k in (0, 1, 249, 250, 699, 3, 700):
+        for got, expected in zip(table(k * DT), stream(k * DT)):
+            assert (got is None) == (expected is None)
+            if got is not None:
+                np.testing.assert_array_equal(got, expected)
 
 
 def test_desired_regressor_blocks_are_read_only(regressors):

@@ -245,7 +245,8 @@ class DesiredTable:
         self.dt = desired.dt
         self.block_steps = desired.block_steps
         self._desired = desired
-        nv, p, nq = desired.robot.nv, desired.regressor.n_base, desired.robot.nq
+        nv, nq = desired.robot.nv, desired.robot.nq
+        p = desired.regressor.n_base if desired.with_regressor else 0
         self.d, self.q_d, self.Y = np.empty((steps, 5, nv)), np.empty((steps, nq)), np.empty((steps, 3, nv, p))
         B = self.block_steps
         for start in range(0, steps, B):
@@ -270,6 +271,8 @@ class DesiredTable:
         """Desired motion and regressor at time ``t`` [s]."""
         k = round(t / self.dt)
         if 0 <= k < len(self.Y) and abs(t - k * self.dt) <= 1e-9 * max(1.0, abs(t)):
+            if not self._desired.with_regressor:
+                return Reference(self.q_d[k], self.v_d[k], self.a_d[k])
             Y = self.Y[k]
             return Reference(self.q_d[k], self.v_d[k], self.a_d[k], Y[0], Y[1], Y[2])
         return self._desired(t)
