@@ -34,11 +34,11 @@ _ROBOT_SETTINGS = {
 }
 
 
-def _scenario(name: str, duration: float):
+def _scenario(name: str, duration: float, cache=None):
     from .experiment.scenario import Scenario
 
     robot = {"name": name} | _ROBOT_SETTINGS.get(name, {})
-    return Scenario.from_config({"robot": robot, "run": {"duration": duration}})
+    return Scenario.from_config({"robot": robot, "run": {"duration": duration}}, cache=cache)
 
 
 def _median_us(call, repeat: int) -> float:
@@ -84,7 +84,12 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     replace(scenario, duration=10 * scenario.dt, _references={}).run()  # load the loop's kernels before timing
     (_, general_cpu), _ = _timed(lambda: _general_run(scenario))
     (wall, cpu), result = _timed(scenario.run)  # the first run computes the reference blocks
-    (_, shared_cpu), _ = _timed(scenario.run)  # a later run on the scenario shares them
+    from .experiment.cache import BuildCache
+
+    # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table
+    shared = _scenario(name, sim_duration, BuildCache())
+    shared.run()
+    (_, shared_cpu), _ = _timed(shared.run)
     # MuJoCo's model compiled inside, as a user runs it
     (mujoco_wall, mujoco_cpu), on_mujoco = _timed(lambda: replace(scenario, engine="mujoco").run())
     sim_steps = len(result.t)
@@ -311,7 +316,8 @@ def run(robots, out: str | None, as_json: bool, memory: bool = True, paper: bool
     for name, r in results.items():
         print(
             f"{name}: CPU µs/step: general loop {r['sim_step_general_us']:.1f}; fused {r['sim_step_us']:.1f}, "
-            f"of which the reference blocks {r['blocks_us']:.1f}; sharing them {r['sim_step_shared_us']:.1f}; "
+            f"of which the reference blocks {r['blocks_us']:.1f}; "
+            f"sharing the desired table {r['sim_step_shared_us']:.1f}; "
             "own time: " + ", ".join(f"{p['function']} {100 * p['share']:.0f} %" for p in r["profile"])
         )
     if paper:

@@ -22,9 +22,9 @@ def add_parser(commands) -> None:
         help="speed and memory against Pinocchio's own cost",
         description="Median µs of a rise-adaptive control step and CPU µs of a simulated step, each with "
         "its Pinocchio floor (regressor and aba calls) measured in the same run, beside the general loop's "
-        "and a run sharing the reference blocks; the profile's top items; realtime factor of track (wall "
-        "and CPU), on Pinocchio's plant and on MuJoCo's; peak memory of panda runs; wall time of the "
-        "default rise-arm paper.",
+        "and a run sharing the desired table (as compare and sweep runs do); the profile's top items; "
+        "realtime factor of track (wall and CPU), on Pinocchio's plant and on MuJoCo's; peak memory of "
+        "panda runs; wall time of the default rise-arm paper.",
     )
     bench.add_argument(
         "--robots",
