@@ -78,6 +78,18 @@ def test_both_experiments_see_the_same_draws():
     np.testing.assert_array_equal(run_disc(setup, False, seed=7).theta_true, run_disc(setup, True, seed=7).theta_true)
 
 
+@pytest.mark.parametrize("kind", ["rise-adaptive", "pd"])
+def test_progress_counts_every_step(kind):
+    """The progress callback adds up to the run's steps, on the fused loop (RISE) and the general one (PD)."""
+    from rise_arm import Scenario
+
+    scenario = Scenario.from_config({"robot": {"name": "double_pendulum"}, "run": {"duration": 9.0}})
+    counts = []
+    result = scenario.run(kind, progress=counts.append)
+    assert result.success and sum(counts) == len(result.t)
+    assert len(counts) > 1
+
+
 def test_result_layout():
     """The log is time-major on the control grid, read-only, starts on the trajectory, e_1 = q_d - q."""
     result = run_disc(PaperSetup(duration=0.5), True, seed=0)

@@ -189,8 +189,8 @@ class DesiredRegressor:
         if self.with_regressor:
             regressor, model, data = pin.computeJointTorqueRegressor, self._model, self._data
             v, a = d[:, 1].copy(), d[:, 2].copy()  # rows contiguous, as Pinocchio takes them without a copy
-            for k in range(count + 2 * _HALO):
-                window[k] = regressor(model, data, q[k], v[k], a[k])
+            for k, (q_k, v_k, a_k) in enumerate(zip(q, v, a)):
+                window[k] = regressor(model, data, q_k, v_k, a_k)
             desired_block(window, self._stencil, d, self._slopes, self._inertial_entries, self._exact_columns, Y)
         block = ReferenceBlock(*(read_only(x) for x in (d[_HALO:-_HALO], q[_HALO:-_HALO], Y)))
         if keep:

@@ -211,20 +211,21 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     stages = range(4 * substeps - 1)
     a, last, status = W[V], steps, 0
     for start in range(0, steps, B):
-        block = desired.block_at(start, min(B, steps - start))
+        end = min(start + B, steps)
+        d, q_d, Y = desired.block_at(start, end - start)
         tau_d = plant.disturbance_block(start, B, dt)
-        for k in range(start, min(start + B, steps)):
-            status = control(k, a, W, P, C, block.d, block.q_d, block.Y, tau_d, log, theta_hat)
+        for k in range(start, end):
+            status = control(k, a, W, P, C, d, q_d, Y, tau_d, log, theta_hat)
             if status or k + 1 == steps:
                 break
             for s in stages:
                 stage(W, aba(model, data, q_s, v_s, driven), s, h)
             a = aba(model, data, q_s, v_s, driven)
-            if progress is not None and (k + 1) % 1000 == 0:
-                progress(1000)
         if status:
             last = k
             break
+        if progress is not None:
+            progress(end - start)
     if status == 2:
         check_state(W[Q_M], nv, "q")
         check_state(W[V_M], nv, "v")

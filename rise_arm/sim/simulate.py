@@ -221,4 +221,6 @@ def _loop(plant, controller, trajectory: Trajectory, q, v, t: np.ndarray, dt: fl
             return log, k + 1, v
         if progress is not None and (k + 1) % 1000 == 0:
             progress(1000)
+    if progress is not None:  # the samples since the last report, the final one included
+        progress(steps - (steps - 1) // 1000 * 1000)
     return log, steps, v
