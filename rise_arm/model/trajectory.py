@@ -80,12 +80,13 @@ class SoftStartSinusoid(Trajectory):
         # Derivatives of u = -c t³ and of g = exp(u) by Faà di Bruno's formula.
         u1, u2, u3 = -3.0 * c * t**2, -6.0 * c * t, -6.0 * c
         g = np.exp(-c * t**3)
+        u1_2 = u1**2  # powers of u1 < 0 by products: pow of a negative base is ten times slower
         ramp = [
             1.0 - g,
             -u1 * g,
-            -(u2 + u1**2) * g,
-            -(u3 + 3.0 * u1 * u2 + u1**3) * g,
-            -(4.0 * u1 * u3 + 3.0 * u2**2 + 6.0 * u1**2 * u2 + u1**4) * g,
+            -(u2 + u1_2) * g,
+            -(u3 + 3.0 * u1 * u2 + u1_2 * u1) * g,
+            -(4.0 * u1 * u3 + 3.0 * u2**2 + 6.0 * u1_2 * u2 + u1_2 * u1_2) * g,
         ]
         angle = self.omega * t + self.phase
         wave = [self.amplitude * self.omega**k * np.sin(angle + k * np.pi / 2) for k in range(5)]
