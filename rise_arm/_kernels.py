@@ -197,10 +197,10 @@ def desired_regressor(window, first, stencil, d, G, inertial_entries, exact_colu
     The inertial entries come from ``stencil`` (value, first and second derivative over five
     grid samples, oldest first) applied to Pinocchio's regressor at rows ``first, first + 1, ...``
     of ``window`` ``(R, nv, 10 bodies)``, counted modulo ``R`` (a ring of five, or a block).
-    ``inertial_entries`` rows are ``(joint, base column, Pinocchio column)``: only the entries
-    that are not structurally zero, which are left as the caller zeroed them. The value's stencil
-    is the middle sample and the first derivative's skips it, so only nonzero taps are summed,
-    in the order of the full sum. The exact columns, armature and friction, come from ``d`` =
+    ``inertial_entries`` rows are ``(joint, base column, Pinocchio column)``, the entries that are
+    not structurally zero; the others stay as the caller zeroed them. Only the stencil's nonzero
+    taps are summed (the value's is the middle sample, the first derivative's skips it), in the
+    order of the full sum. The exact columns, armature and friction, come from ``d`` =
     (δ, δ̇, δ̈, δ⃛, δ⁗) at this instant; ``exact_columns`` index the layout
     ``[armature (nv) | friction (3 per joint)]``, after the inertial base columns.
     """

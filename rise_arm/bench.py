@@ -58,6 +58,9 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
         sim_duration: Simulated time of the realtime-factor run [s].
         steps: Control steps timed one by one.
     """
+    from .experiment.cache import TABLE_BUDGET, BuildCache
+    from .model.desired import DesiredTable
+
     scenario = _scenario(name, sim_duration)
     robot = scenario.robot
     model, data = robot.model, robot.model.createData()
@@ -84,10 +87,11 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     replace(scenario, duration=10 * scenario.dt, _references={}).run()  # load the loop's kernels before timing
     (_, general_cpu), _ = _timed(lambda: _general_run(scenario))
     (wall, cpu), result = _timed(scenario.run)  # the first run computes the reference blocks
-    from .experiment.cache import BuildCache
-
-    # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table
-    shared = _scenario(name, sim_duration, BuildCache())
+    # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
+    # this cache keeps it whatever its size (talos's 5 s table is 1.1 GB, beyond the default budget).
+    steps_run = int(round(sim_duration / scenario.dt)) + 1
+    table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, scenario.regressor.n_base)
+    shared = _scenario(name, sim_duration, BuildCache(budget=max(TABLE_BUDGET, table_bytes)))
     shared.run()
     (_, shared_cpu), _ = _timed(shared.run)
     # MuJoCo's model compiled inside, as a user runs it

@@ -22,8 +22,8 @@ _DAMPED = (
     "damping, faster than 1 kHz sampling carries, and the cap lowers the bandwidth instead"
 )
 SHORTFALL = {
-    "allegro_left_hand": f"RISE alone 1.7e-3: {_DAMPED}",
-    "allegro_right_hand": f"RISE alone 1.7e-3: {_DAMPED}",
+    "allegro_left_hand": f"RISE alone 2.3e-3: {_DAMPED}",
+    "allegro_right_hand": f"RISE alone 2.3e-3: {_DAMPED}",
     "borinot": "Slotine–Li diverges at 1.5 s",
     "centauro": f"RISE 1.1e-2, RISE + adaptive 1.7e-3: {_COUPLED}",
     "g1": f"RISE 1.0e-3, RISE + adaptive 1.4e-3: {_COUPLED}",

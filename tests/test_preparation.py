@@ -130,9 +130,12 @@ def test_default_trajectory_leaves_room_for_the_urdfs_damping(tmp_path):
     rnea = np.array([pin.rnea(robot.model, data, q, x[1], x[2]) for q, x in zip(robot.configurations(d[:, 0]), d)])
     damped = np.max(np.abs(rnea + robot.model.damping * d[:, 1]), axis=0)
     assert np.all(damped <= 0.61 * robot.effort_limit), damped / robot.effort_limit
-    # Sized on rnea alone, the elbow's damping would take more than its limit at the default speed.
+    # Sized on rnea alone, the elbow's damping would take more than its limit at the default speed;
+    # only the elbow is slowed, the shoulder keeps its motion.
     undamped = Scenario.from_config({"robot": {"urdf": str(GRIPPER_ARM)}, "run": {"duration": 10.0}})
     assert 80.0 * np.max(np.abs(undamped.trajectory.sample(np.linspace(0.0, 10.0, 2001))[:, 1, 1])) > 30.0
+    assert scenario.trajectory.amplitude[0] == undamped.trajectory.amplitude[0]
+    assert scenario.trajectory.amplitude[1] < undamped.trajectory.amplitude[1]
 
 
 def test_drones_and_cassie_are_refused_in_one_line():

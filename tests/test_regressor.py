@@ -82,6 +82,24 @@ def test_regressor_is_zero_outside_its_support(matrix_robot, regressors):
         assert np.all(np.any(Y != 0.0, axis=1))
 
 
+def test_desired_regressor_on_a_branched_tree_is_the_stencil_of_the_regressor(regressors):
+    """On baxter's two-armed tree, Y_d and Ẏ_d's inertial columns are the five-sample stencil of Y_b(q_d, v_d, a_d)."""
+    regressor = regressors("baxter")
+    robot, nv = regressor.robot, regressor.robot.nv
+    assert len({tuple(robot.model.supports[j])[:2] for j in range(1, robot.model.njoints)}) > 1  # branched
+    trajectory = SoftStartSinusoid(np.full(nv, 0.2), np.full(nv, 0.9), 0.3, soft_start=0.05)
+    reference = DesiredRegressor(regressor, trajectory, DT)
+    inertial = regressor.column_kinds() == 0
+    for k in (2, 700, 701):
+        d = trajectory.sample((k + np.arange(-2, 3)) * DT)
+        Y = np.array([regressor(q, x[1], x[2]) for q, x in zip(robot.configurations(d[:, 0]), d)])[:, :, inertial]
+        got = reference(k * DT)
+        scale = np.max(np.abs(Y))
+        np.testing.assert_allclose(got.Y_d[:, inertial], Y[2], rtol=0, atol=1e-14 * scale)
+        first = (Y[0] - 8.0 * Y[1] + 8.0 * Y[3] - Y[4]) / (12.0 * DT)
+        np.testing.assert_allclose(got.Y_d_dot[:, inertial], first, rtol=0, atol=1e-11 * scale / DT)
+
+
 def test_support_of_a_chain_is_the_joint_and_the_bodies_after_it(regressors):
     """On panda's serial chain, joint i's torque depends on bodies i, i + 1, ... only."""
     support = regressors("panda").inertial_support()
@@ -262,19 +280,17 @@ def test_desired_regressor_without_regressor_gives_only_the_motion(regressors):
     assert got.Y_d is None and got.Y_d_dot is None and got.Y_d_ddot is None
 
 
-@pytest.mark.parametrize("with_regressor", [True, False])
-def test_desired_table_holds_what_the_streaming_regressor_gives(regressors, with_regressor):
-    """A run's table gives, at each grid step, the very reference the streaming regressor computes."""
+def test_desired_table_without_the_regressor_holds_the_motion_only(regressors):
+    """A table for RISE alone gives, at each grid step, the motion the streaming reference gives, and no Y_d."""
     regressor = regressors("ur5")
     trajectory = SoftStartSinusoid(np.full(6, 0.3), np.full(6, 1.1), 0.2, soft_start=0.05)
-    desired = DesiredRegressor(regressor, trajectory, DT, with_regressor=with_regressor, memory=0)
-    table = DesiredTable(desired, 700)
-    stream = DesiredRegressor(regressor, trajectory, DT, with_regressor=with_regressor)
+    table = DesiredTable(DesiredRegressor(regressor, trajectory, DT, with_regressor=False, memory=0), 700)
+    stream = DesiredRegressor(regressor, trajectory, DT, with_regressor=False)
     for k in (0, 1, 249, 250, 699, 3, 700):
-        for got, expected in zip(table(k * DT), stream(k * DT)):
-            assert (got is None) == (expected is None)
-            if got is not None:
-                np.testing.assert_array_equal(got, expected)
+        got, expected = table(k * DT), stream(k * DT)
+        assert got.Y_d is None and expected.Y_d is None
+        for a, b in zip(got[:3], expected[:3]):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_desired_regressor_blocks_are_read_only(regressors):

@@ -19,7 +19,8 @@ Default gains (:func:`default_computed_torque_gains`): the PD rule of
 :mod:`rise_arm.control.pd` per unit inertia, :math:`K_d = k_s + 1 = \omega`,
 :math:`K_p = \omega(\alpha_1 + \alpha_2)`; with the model's own inertia in front they give the same
 nominal error poles as the PD loop, :math:`-75 \pm 70j` rad/s at ω = 150 rad/s, on every joint and
-without the decoupling approximation.
+without the decoupling approximation, except where the encoder's noise through :math:`\hat M` caps
+them (a humanoid's waist).
 """
 
 from collections.abc import Callable
@@ -32,7 +33,7 @@ from ..model.friction import Friction
 from ..model.robot import Robot
 from ._tracking import StiffnessDamping, TrackingController
 from .rise import RiseGains
-from .rise_gains import NOISE_SHARE
+from .rise_gains import NOISE_SHARE, _mass_matrix
 
 __all__ = ["ComputedTorqueGains", "ComputedTorqueController", "default_computed_torque_gains"]
 
@@ -57,9 +58,9 @@ def default_computed_torque_gains(
 
     The velocity noise :math:`\sigma_v` reaches joint :math:`i`'s torque as
     :math:`\sum_k \hat M_{ik} K_{d,k}\,\varepsilon_k`: through the full inertia matrix, so that on a
-    trunk the arms' gains add to the trunk's own (simple_humanoid's waist: 23 % of its limit at
-    the RISE bandwidths). Each joint's :math:`K_d` is lowered until every term it adds stays within
-    ``NOISE_SHARE`` :math:`\tau_{max,i}/\sqrt{n_i}` (:math:`n_i` joints coupled to :math:`i`, at home),
+    trunk the arms' gains add to the trunk's own. Each joint's :math:`K_d` is capped so that every
+    term it adds stays within ``NOISE_SHARE`` :math:`\tau_{max,i}/\sqrt{n_i}` (:math:`n_i` joints
+    coupled to :math:`i`, at home),
     so that each joint's noise torque stays within ``NOISE_SHARE`` of its limit, as RISE's encoder
     cap (:func:`~rise_arm.control.rise_gains.capped_bandwidths`); :math:`K_p` follows with the square,
     which keeps the loop's damping ratio.
@@ -72,8 +73,7 @@ def default_computed_torque_gains(
     g = rise_gains.for_joints(robot.nv)
     Kd, Kp = g.k_s + 1.0, (g.k_s + 1.0) * (g.alpha_1 + g.alpha_2)
     if velocity_noise > 0.0:
-        M = pin.crba(robot.model, robot.model.createData(), robot.q_home)
-        M = np.abs(np.triu(M) + np.triu(M, 1).T)
+        M = np.abs(_mass_matrix(robot, robot.q_home))
         coupled = np.sqrt(np.count_nonzero(M, axis=1))
         budget = NOISE_SHARE * robot.effort_limit / (coupled * velocity_noise)
         cap = np.min(np.divide(budget[:, None], M, out=np.full_like(M, np.inf), where=M > 0.0), axis=0)

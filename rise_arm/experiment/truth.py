@@ -69,7 +69,7 @@ def check_trajectory(robot: Robot, trajectory: Trajectory, duration: float) -> N
 
 
 def _nominal_torques(robot: Robot, trajectory: Trajectory, duration: float, friction: bool = False) -> np.ndarray:
-    """``rnea`` along the trajectory, with ``friction`` plus the URDF's own (``Friction.nominal``) [N·m]."""
+    """``rnea`` along the trajectory [N·m], plus the URDF's friction (``Friction.nominal``) when ``friction``."""
     times = _samples(duration)
     d = trajectory.sample(times)
     q = robot.configurations(d[:, 0])
@@ -93,16 +93,27 @@ def fit_torque(robot: Robot, trajectory: SoftStartSinusoid, duration: float) -> 
 
     The nominal torque includes the URDF's damping and Coulomb friction, which the simulated arm has
     (see :func:`true_friction`): on some models (icub's wrists, allegro's fingers) they alone take
-    most of an effort limit at the default speed.
+    most of an effort limit at the default speed. Only the joints over the share are slowed, so that
+    the others keep their motion; when that stops helping (a joint loaded by the others' motion),
+    every joint is.
+
+    Raises:
+        ConfigError: No amplitude keeps the nominal torque within the share (gravity at home alone
+            takes more, say); the message names the joints.
     """
-    for _ in range(20):
+    worst = np.inf
+    for _ in range(40):
         peak = np.max(np.abs(_nominal_torques(robot, trajectory, duration, friction=True)), axis=0)
-        if np.all(peak <= _TORQUE_SHARE * robot.effort_limit):
+        over = peak / (_TORQUE_SHARE * robot.effort_limit)
+        if np.all(over <= 1.0):
             return trajectory
-        trajectory = replace(trajectory, amplitude=0.7 * trajectory.amplitude)
+        shrink = np.where(over > 1.0, 0.7, 1.0) if np.max(over) < worst else 0.7
+        worst = min(worst, float(np.max(over)))
+        trajectory = replace(trajectory, amplitude=shrink * trajectory.amplitude)
+    joints = ", ".join(np.array(robot.joint_names)[over > 1.0])
     raise ConfigError(
-        f"{robot.name} needs more than {_TORQUE_SHARE:.0%} of its effort limits to hold its home posture; "
-        "give trajectory.amplitude and a home posture it can hold"
+        f"{robot.name}: no default trajectory keeps {joints} within {_TORQUE_SHARE:.0%} of the effort limits "
+        "(gravity at home and the URDF's friction included); give trajectory.amplitude and a home posture it can hold"
     )
 
 

@@ -42,6 +42,7 @@ class Reference(NamedTuple):
 
 
 # Fourth-order central differences on five equally spaced samples: value, first and second derivative.
+# The value's row is the middle sample and the first derivative's skips it: the kernel sums only the others.
 _STENCIL = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [1.0, -8.0, 0.0, 8.0, -1.0], [-1.0, 16.0, -30.0, 16.0, -1.0]]) / [
     [1.0],
     [12.0],
@@ -237,7 +238,7 @@ class DesiredTable:
     grid falls back to the streaming regressor.
 
     Args:
-        desired: A fresh streaming desired regressor, with the regressor.
+        desired: A fresh streaming desired regressor, with or without the regressor (then ``Y`` has p = 0).
         steps: Grid steps of the run, ``t_k = k dt`` for ``k < steps``.
     """
 
