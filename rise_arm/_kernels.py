@@ -44,8 +44,9 @@ def sgn(x, dead_band):
 
 # Rows of a RISE controller's per-joint state ``W`` (rows, nv): the inputs and outputs of a call,
 # the gains, and the memory of eq. (12). The fused loop of rise_arm.sim extends the same array.
+# Rows K to RISE_INTEGRAL are per coordinate of z = S q, where eq. (12) is run (see rise_law).
 E_1, V_D, V_M, E_2, MU, FEEDFORWARD, TAU = range(7)
-ALPHA_1, ALPHA_2, K, K_ALPHA_2, BETA, DEAD_BAND, D = range(7, 14)
+ALPHA_1, ALPHA_2, K, K_ALPHA_2, BETA, DEAD_BAND, MU_Z = range(7, 14)
 E_2_0, RISE_RATE, RISE_INTEGRAL = range(14, 17)
 LAW_ROWS = 17
 # Rows of its per-parameter state ``P`` (rows, p): Γ, θ̂(0), the memory of eq. (14), θ̂.
@@ -65,10 +66,22 @@ def quantise(x, resolution):
 
 
 @njit(cache=True)
-def rise_law(W, P, e_1, v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
+def _row_times(S, i: int, x) -> float:
+    """Row ``i`` of ``S`` times ``x``."""
+    total = 0.0
+    for j in range(x.shape[0]):
+        total += S[i, j] * x[j]
+    return total
+
+
+@njit(cache=True)
+def rise_law(W, P, S, e_1, v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
     """One step of eqs. (5), (12), (14) and (11), trapezoid rule, state in ``W`` and ``P`` updated in place.
 
-    With ``Y`` of zero columns, only μ is computed (RISE alone) and τ = D μ.
+    μ is eq. (12) in the coordinates ``z = S q`` of a joint scale ``D = S²``, mapped back:
+    ``μ = S μ_z(S e_2)``, with ``S`` ``(nv, nv)`` symmetric positive definite. Of a diagonal ``D``,
+    ``S`` is ``(1, nv)`` holding ``D``'s diagonal itself, and the same law is run joint by joint
+    as ``μ = D μ(e_2)`` (``z_i = √D_ii q_i``). With ``Y`` of zero columns, only μ is computed (RISE alone).
 
     Returns:
         False, with nothing updated, if ``e_1`` or ``v`` holds a NaN or infinite value.
@@ -81,8 +94,10 @@ def rise_law(W, P, e_1, v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
         W[E_1, i] = e_1[i]
         W[V_D, i] = v_d[i]
         W[V_M, i] = v[i]
-        e_2 = (v_d[i] - v[i]) + W[ALPHA_1, i] * e_1[i]  # eq. (5)
-        W[E_2, i] = e_2
+        W[E_2, i] = (v_d[i] - v[i]) + W[ALPHA_1, i] * e_1[i]  # eq. (5)
+    diagonal = S.shape[0] == 1
+    for i in range(n):
+        e_2 = W[E_2, i] if diagonal else _row_times(S, i, W[E_2])  # e_2 in z, or scaled below
         rate = W[K_ALPHA_2, i] * e_2 + W[BETA, i] * _sgn(e_2, W[DEAD_BAND, i])
         if first:
             W[E_2_0, i] = e_2
@@ -90,7 +105,9 @@ def rise_law(W, P, e_1, v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
         else:
             W[RISE_INTEGRAL, i] += half_dt * (rate + W[RISE_RATE, i])
         W[RISE_RATE, i] = rate
-        W[MU, i] = W[D, i] * (W[K, i] * (e_2 - W[E_2_0, i]) + W[RISE_INTEGRAL, i])  # eq. (12)
+        W[MU_Z, i] = W[K, i] * (e_2 - W[E_2_0, i]) + W[RISE_INTEGRAL, i]  # eq. (12)
+    for i in range(n):
+        W[MU, i] = S[0, i] * W[MU_Z, i] if diagonal else _row_times(S, i, W[MU_Z])
     for j in range(p):
         drive = 0.0
         rate = 0.0

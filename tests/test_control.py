@@ -230,6 +230,68 @@ def test_matrix_gamma_equals_its_diagonal():
     np.testing.assert_array_equal(as_matrix["theta_hat"], as_vector["theta_hat"])
 
 
+def _spd_scale() -> np.ndarray:
+    """A full symmetric positive-definite joint scale D for the two joints [kg·m²]."""
+    return np.array([[2.0, 0.7], [0.7, 0.5]])
+
+
+class ZReference:
+    """``AnalyticReference`` in ``z = S q``: ``q_d`` and its derivatives times ``S``, ``Y_d``'s ``S⁻¹ Y``."""
+
+    def __init__(self, S):
+        self.S, self.S_inv = S, np.linalg.inv(S)
+
+    def __call__(self, t: float) -> Reference:
+        r = AnalyticReference()(t)
+        S, S_inv = self.S, self.S_inv
+        return Reference(S @ r.q_d, S @ r.v_d, S @ r.a_d, S_inv @ r.Y_d, S_inv @ r.Y_d_dot, S_inv @ r.Y_d_ddot)
+
+
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_matrix_joint_scale_is_the_papers_law_in_z_coordinates(adaptive):
+    """With a full SPD D, τ equals S τ_z of the paper's law run on z = S q (S = sqrtm D, β_z,i = S_ii β)."""
+    from scipy.linalg import sqrtm
+
+    times, q, v = measured_sequence(seed=10, steps=200)
+    D = _spd_scale()
+    S = np.real(sqrtm(D))
+    scalar = dict(k_s=20.0, alpha_1=2.0, alpha_2=1.5, dead_band=0.0)
+    ours = run(make_controller(adaptive, RiseGains(beta=4.0, **scalar), joint_scale=D), times, q, v)
+    gains_z = RiseGains(beta=4.0 * np.diag(S), **scalar)
+    kwargs = dict(Gamma=[0.5, 2.0, 1.5], n_params=3) if adaptive else {}
+    paper_in_z = RiseController(gains_z, ZReference(S), nv=2, adaptive=adaptive, **kwargs)
+    in_z = run(paper_in_z, times, q @ S, v @ S)  # S is symmetric: rows of q @ S are S q
+    np.testing.assert_allclose(ours["tau"], in_z["tau"] @ S, rtol=0.0, atol=1e-12 * np.max(np.abs(ours["tau"])))
+    if adaptive:
+        np.testing.assert_allclose(ours["theta_hat"], in_z["theta_hat"], rtol=1e-12, atol=1e-14)
+
+
+def test_diagonal_joint_scale_scales_mu_joint_by_joint():
+    """Per-joint factors d, or the diagonal matrix of them, give μ = d ⊙ μ of the paper's law, dead band included."""
+    times, q, v = measured_sequence(seed=11, steps=200)
+    d = np.array([2.5, 0.04])
+    paper = run(make_controller(adaptive=False), times, q, v)["mu"]
+    for scale in (d, np.diag(d)):
+        scaled = run(make_controller(adaptive=False, joint_scale=scale), times, q, v)["mu"]
+        np.testing.assert_allclose(scaled, d * paper, rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "scale, error, match",
+    [
+        (np.array([[2.0, 0.7], [0.6, 0.5]]), GainError, r"joint_scale must be a symmetric matrix"),
+        (np.array([[1.0, 2.0], [2.0, 1.0]]), GainError, r"joint_scale must be positive definite; .* -1"),
+        (np.eye(3), DimensionError, r"joint_scale has shape \(3, 3\); expected a scalar, \(2,\) or \(2, 2\)"),
+        ([1.0, 0.0], DimensionError, r"joint_scale must be positive"),
+    ],
+)
+def test_joint_scale_is_validated(scale, error, match):
+    """A non-symmetric, non-positive-definite or misshapen D, or a non-positive factor, is one line."""
+    with pytest.raises(error, match=match) as raised:
+        make_controller(adaptive=False, joint_scale=scale)
+    assert "\n" not in str(raised.value)
+
+
 def test_repr_shows_the_gains():
     """repr(RiseGains) names every gain with its value."""
     text = repr(RiseGains(k_s=100.0, beta=115.0, alpha_1=40.0, alpha_2=30.0))

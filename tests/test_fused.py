@@ -1,6 +1,9 @@
 """The fused loop of a RISE controller on the Pinocchio plant against the general loop it replaces."""
 
+from dataclasses import replace
+
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from rise_arm import ConfigError
@@ -60,6 +63,21 @@ def test_fused_run_equals_the_general_loop(name, kind):
         np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12 * max(1.0, np.max(np.abs(b))), err_msg=field)
     for key, value in general_controller.signals().items():
         np.testing.assert_allclose(fused_controller.signals()[key], value, rtol=0.0, atol=1e-12, err_msg=key)
+
+
+@pytest.mark.parametrize("kind", ["rise", "rise-adaptive"])
+def test_fused_run_with_a_matrix_joint_scale_equals_the_general_loop(kind):
+    """With a full SPD joint scale (panda's inertia at home), the two loops agree to 1e-12."""
+    s = scenario("panda")
+    M = pin.crba(s.robot.model, s.robot.model.createData(), s.robot.q_home)
+    D = np.triu(M) + np.triu(M, 1).T
+    (fused, _), (general, _) = both(replace(s, joint_scale=D), kind)
+    assert fused.success and general.success
+    for field in ("q", "tau", "mu", "theta_hat"):
+        b = getattr(general, field)
+        if b is None:
+            continue
+        np.testing.assert_allclose(getattr(fused, field), b, rtol=0.0, atol=1e-12 * max(1.0, np.max(np.abs(b))))
 
 
 def test_fused_run_with_exact_sensing_equals_the_general_loop():

@@ -17,9 +17,9 @@ import numpy as np
 from .. import _kernels as kernels
 from .._arrays import as_vector, check_state, positive_gain, read_only, show
 from .._kernels import sgn
-from ..errors import GainError
+from ..errors import DimensionError, GainError
 
-__all__ = ["RiseGains", "RiseController", "sgn"]
+__all__ = ["RiseGains", "RiseController", "joint_scale_matrix", "sgn"]
 
 #: Half-width of the paper's dead band of sgn(e_2) (section V) [rad/s].
 PAPER_DEAD_BAND = 0.0005
@@ -68,6 +68,43 @@ class RiseGains:
         )
 
 
+def joint_scale_matrix(value, nv: int) -> np.ndarray:
+    """A joint scale ``D`` as the symmetric positive-definite ``(nv, nv)`` matrix it stands for.
+
+    Args:
+        value: A scalar, ``nv`` positive per-joint factors (a diagonal ``D``) or an ``(nv, nv)`` matrix.
+        nv: Number of joints.
+
+    Raises:
+        DimensionError: Neither a scalar, nor ``(nv,)``, nor ``(nv, nv)``; non-finite entries; a
+            per-joint factor not positive.
+        GainError: A matrix not symmetric or not positive definite.
+    """
+    D = np.array(value, dtype=float)
+    if D.ndim < 2:
+        return np.diag(as_vector(D, nv, "joint_scale", positive=True))
+    if D.shape != (nv, nv) or not np.all(np.isfinite(D)):
+        raise DimensionError(f"joint_scale has shape {D.shape}; expected a scalar, ({nv},) or ({nv}, {nv}), finite")
+    if not np.allclose(D, D.T, rtol=0.0, atol=1e-12 * np.max(np.abs(D))):
+        raise GainError("joint_scale must be a symmetric matrix; D differs from its transpose")
+    lowest = np.linalg.eigvalsh(D)[0]
+    if not lowest > 0.0:
+        raise GainError(f"joint_scale must be positive definite; its lowest eigenvalue is {lowest:.4g}")
+    return D
+
+
+def scale_root(D: np.ndarray) -> np.ndarray:
+    """``S = D^{1/2}``, the symmetric root of a joint scale matrix; of a diagonal one, ``D``'s diagonal ``(1, nv)``.
+
+    The second is the form :func:`rise_arm._kernels.rise_law` runs a diagonal scale in.
+    """
+    if np.count_nonzero(D - np.diag(np.diag(D))) == 0:
+        return np.diag(D)[None, :].copy()
+    values, vectors = np.linalg.eigh(D)
+    S = (vectors * np.sqrt(values)) @ vectors.T
+    return 0.5 * (S + S.T)
+
+
 @dataclass
 class RiseController:
     r"""The controller of eqs. (11), (12) and (14); RISE alone (experiment 1) without adaptation.
@@ -92,10 +129,22 @@ class RiseController:
         theta_hat_0: Initial estimate θ̂(0), shape ``(p,)``; zero by default as in the paper.
         n_params: Number of parameters p; needed when adaptive.
         difference: ``difference(q, q_d)`` gives e_1 = q_d ⊖ q; ``q_d - q`` by default.
-        joint_scale: Positive per-joint factors ``D`` applied to μ, so that τ = Y_d θ̂ + D μ.
-            This is the paper's controller in the coordinates ``D^{1/2} q``, where the
-            theorem holds as stated; it lets one gain set serve joints whose inertias differ
-            by orders of magnitude. 1 (the paper) by default.
+        joint_scale: The joint scale ``D``: positive per-joint factors (a diagonal ``D``) or a
+            symmetric positive-definite ``(nv, nv)`` matrix. μ is eq. (12) run in the coordinates
+            ``z = S q``, ``S = D^{1/2}``, where the arm is an Euler–Lagrange system of inertia
+            ``S⁻¹ M S⁻¹`` driven by ``S⁻¹ τ``, and mapped back:
+
+            .. math::
+                \mu = (k_s+1) D \big(e_2 - e_2(0)\big)
+                 + \int_0^t \big[(k_s+1)\alpha_2 D e_2 + S\,\beta_z\,\mathrm{sgn}(S e_2)\big]\,d\sigma
+
+            with, per coordinate of z, :math:`\beta_{z,i} = S_{ii}\beta_i` and the dead band
+            :math:`S_{ii}` times the given one, so that a diagonal ``D`` applies ``D β`` within the
+            same dead band. Eq. (14) is unchanged by the coordinates (:math:`\dot Y_{d,z}^T r_z =
+            \dot Y_d^T r`). With a full ``D`` the identity needs scalar α1 and α2, as the paper's;
+            per-joint ones filter e_2 (eq. 5) joint by joint before the change of coordinates.
+            One gain set then serves joints whose inertias differ by orders of magnitude.
+            1 (the paper) by default.
 
     Example:
         >>> tau = controller(t, q, v)   # measured q, v at time t
@@ -117,7 +166,11 @@ class RiseController:
 
     def __post_init__(self):
         self.gains = self.gains.for_joints(self.nv)
-        self.joint_scale = read_only(as_vector(self.joint_scale, self.nv, "joint_scale", positive=True))
+        D = joint_scale_matrix(self.joint_scale, self.nv)
+        self.joint_scale = read_only(D if np.ndim(self.joint_scale) == 2 else np.diag(D).copy())
+        self._S = scale_root(D)
+        # β and the dead band of eq. (12) in z; a diagonal D runs in the joints' own coordinates.
+        z = np.ones(self.nv) if self._S.shape[0] == 1 else np.diag(self._S)
         if self.adaptive:
             if self.n_params <= 0:
                 raise GainError("an adaptive RiseController needs n_params > 0")
@@ -135,11 +188,10 @@ class RiseController:
         # The gains, the per-step constants of eqs. (12) and (14) and the law's memory live in
         # the rows of two arrays, so that one compiled call does a step (see rise_arm._kernels).
         self._W = np.zeros((kernels.LAW_ROWS, self.nv))
-        self._W[kernels.ALPHA_1], self._W[kernels.ALPHA_2], self._W[kernels.BETA] = g.alpha_1, g.alpha_2, g.beta
+        self._W[kernels.ALPHA_1], self._W[kernels.ALPHA_2], self._W[kernels.BETA] = g.alpha_1, g.alpha_2, z * g.beta
         self._W[kernels.K] = g.k_s + 1.0
         self._W[kernels.K_ALPHA_2] = (g.k_s + 1.0) * g.alpha_2
-        self._W[kernels.DEAD_BAND] = g.dead_band
-        self._W[kernels.D] = self.joint_scale
+        self._W[kernels.DEAD_BAND] = z * g.dead_band
         p = self.n_params if self.adaptive else 0
         self._P = np.zeros((kernels.PARAMETER_ROWS, p))
         if self.adaptive:
@@ -151,7 +203,7 @@ class RiseController:
         """Forget the history: the next call is t = 0 of eqs. (12) and (14)."""
         self._t = None
         self._W[kernels.E_1 : kernels.TAU + 1] = 0.0
-        self._W[kernels.E_2_0 :] = 0.0  # e_2(0), last integrand, integral of eq. (12)
+        self._W[kernels.MU_Z :] = 0.0  # μ_z, e_2(0), last integrand, integral of eq. (12)
         self._P[kernels.DRIVE_0 :] = 0.0  # Ẏ_dᵀ e_2(0), last integrand, integral of eq. (14), θ̂
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -173,19 +225,19 @@ class RiseController:
         else:
             Y = Y_dot = Y_ddot = self._no_regressor
         # eqs. (5), (12), (14), (11); False leaves the state as it was.
-        if not kernels.rise_law(self._W, self._P, e_1, ref.v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
+        if not kernels.rise_law(self._W, self._P, self._S, e_1, ref.v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
             check_state(v, self.nv, "v")
             check_state(q, ref.q_d.size, "q")
         self._t = t
         return self._W[kernels.TAU].copy()
 
-    def law_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """The arrays the compiled law works on, ``(W, P)``, for a loop that runs it in place.
+    def law_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The arrays the compiled law works on, ``(W, P, S)``, for a loop that runs it in place.
 
         Their rows are laid out in :mod:`rise_arm._kernels`. A loop that steps the law there
         (the fused simulation) leaves them as its calls would have, then calls :meth:`mark_called`.
         """
-        return self._W, self._P
+        return self._W, self._P, self._S
 
     def mark_called(self, t: float) -> None:
         """Record that the law in :meth:`law_state` has been stepped, last at time ``t`` [s]."""

@@ -85,7 +85,7 @@ def stage(W, a, index, h):
 
 
 @njit(cache=True)
-def control(k, a_4, W, P, C, d, q_d, Y, tau_d, log, log_theta):
+def control(k, a_4, W, P, S, C, d, q_d, Y, tau_d, log, log_theta):
     """Sample ``k``: combine the step that reached it, check it, sense, control, log, begin the next step.
 
     Args:
@@ -94,6 +94,7 @@ def control(k, a_4, W, P, C, d, q_d, Y, tau_d, log, log_theta):
         a_4: Acceleration of the last stage of the previous step (unused at ``k = 0``).
         W: The workspace: the controller's rows, then the loop's.
         P: The law's parameter rows.
+        S: The law's ``D^{1/2}``, ``(nv, nv)``.
         C: Constants: period, substep, encoder resolution (0: exact positions), sensing, velocity
             limit, block length.
         d: Trajectory offsets and derivatives of the reference block
@@ -136,7 +137,7 @@ def control(k, a_4, W, P, C, d, q_d, Y, tau_d, log, log_theta):
         W[Q_PREVIOUS, j] = W[Q_M, j]
         W[kernels.E_1, j] = q_d[i, j] - W[Q_M, j]  # eq. (4)
     half_dt = 0.0 if k == 0 else 0.5 * (k * dt - (k - 1) * dt)  # as the controller's 0.5 (t_k - t_k-1)
-    if not rise_law(W, P, W[kernels.E_1], d[i, 1], W[V_M], Y[i, 0], Y[i, 1], Y[i, 2], half_dt, k == 0):
+    if not rise_law(W, P, S, W[kernels.E_1], d[i, 1], W[V_M], Y[i, 0], Y[i, 1], Y[i, 2], half_dt, k == 0):
         return 2
     for j in range(nv):
         log[k, 0, j] = W[Q, j]
@@ -193,7 +194,7 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     h = dt / substeps
     desired = controller.reference
     B = desired.block_steps
-    W_law, P = controller.law_state()
+    W_law, P, S = controller.law_state()
     W = np.zeros((HELD + 2 * substeps + 1, nv))
     W[: kernels.LAW_ROWS] = W_law
     W[ORIGIN] = pin.neutral(plant.robot.model)
@@ -215,7 +216,7 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         d, q_d, Y = desired.block_at(start, end - start)
         tau_d = plant.disturbance_block(start, B, dt)
         for k in range(start, end):
-            status = control(k, a, W, P, C, d, q_d, Y, tau_d, log, theta_hat)
+            status = control(k, a, W, P, S, C, d, q_d, Y, tau_d, log, theta_hat)
             if status or k + 1 == steps:
                 break
             for s in stages:
