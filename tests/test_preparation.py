@@ -160,6 +160,18 @@ def test_missing_limits_get_documented_defaults():
     assert given["velocity"] == robot.joint_names
 
 
+def test_missing_effort_limit_covers_the_joints_own_friction():
+    """A joint's default effort grows by 3 × (URDF friction + damping × velocity limit) over the same model without."""
+    bare = pin.buildModelFromUrdf(str(PENDULUM))
+    rubbing = pin.buildModelFromUrdf(str(PENDULUM))
+    rubbing.friction = np.full(rubbing.nv, 0.2)
+    rubbing.damping = np.linspace(0.01, 0.05, rubbing.nv)
+    for model in (bare, rubbing):
+        default_limits(model, pin.neutral(model), np.random.default_rng(0))
+    own = 0.2 + rubbing.damping * DEFAULT_VELOCITY_LIMIT["revolute"]
+    np.testing.assert_allclose(rubbing.effortLimit - bare.effortLimit, EFFORT_FACTOR * own, rtol=1e-12)
+
+
 def test_pendulum_without_limits_tracks_within_them():
     """The five-link pendulum with continuous joints and no limits runs without divergence or exceeded effort."""
     scenario = Scenario.from_config({"robot": {"urdf": str(PENDULUM)}, "run": {"duration": 2.0}})

@@ -11,13 +11,16 @@ from helpers import run_cli
 from rise_arm import Scenario
 from rise_arm.control.pd import default_pd_gains
 from rise_arm.control.rise_gains import (
+    BETA_RATIO,
     MIN_BANDWIDTH,
     NOISE_SHARE,
     PERIOD_RATE,
     capped_bandwidths,
     default_rise_gains,
     effective_inertias,
+    friction_rate,
 )
+from rise_arm.model.friction import Friction
 from rise_arm.sim.sensors import velocity_noise
 
 
@@ -90,6 +93,39 @@ def test_baselines_follow_the_capped_bandwidths():
     pd = default_pd_gains(scenario.gains, scenario.joint_scale, 2)
     np.testing.assert_allclose(pd.Kd, scale * omega)
     np.testing.assert_allclose(pd.Kp, scale * omega * (omega / 3.75) * 1.75)
+
+
+def test_friction_rate_is_the_largest_rate_of_the_urdf_friction(robots):
+    """friction_rate equals the largest |Δf/Δt| of the URDF's friction along q̇_d, by central differences of f."""
+    robot = robots("xarm7")
+    scenario = Scenario.from_config({"robot": {"name": "xarm7"}, "run": {"duration": 10.0}})
+    h = 1e-6
+    t = np.arange(0.0, 10.0, 1e-3)
+    v_plus, v_minus = (scenario.trajectory.sample(t + s)[:, 1] for s in (h, -h))
+    friction = Friction.nominal(robot.model)
+    by_difference = np.max(np.abs(friction.torque(v_plus) - friction.torque(v_minus)) / (2 * h), axis=0)
+    d = scenario.trajectory.sample(t)
+    rate = friction_rate(robot, d[:, 1], d[:, 2])
+    assert np.all(rate[np.array(robot.model.friction) > 0] > 0)
+    np.testing.assert_allclose(rate, by_difference, rtol=1e-5, atol=1e-9)
+
+
+def test_beta_reaches_the_friction_rate_where_the_urdf_states_friction():
+    """The default applied β D_i β_i reaches the friction rate within its per-period bound, and is 1.15 ω without."""
+    scenario = Scenario.from_config({"robot": {"name": "xarm7"}, "run": {"duration": 10.0}})
+    robot, nv = scenario.robot, scenario.robot.nv
+    d = scenario.trajectory.sample(np.arange(0.0, 10.0 + 5e-4, 1e-3))
+    rate = friction_rate(robot, d[:, 1], d[:, 2])
+    beta = scenario.gains.for_joints(nv).beta
+    plain = BETA_RATIO * scenario.bandwidths.omega
+    reach = np.minimum(rate, NOISE_SHARE * robot.effort_limit / scenario.dt)
+    assert np.all(scenario.joint_scale * beta >= reach * (1 - 1e-12))
+    np.testing.assert_allclose(beta, np.maximum(plain, reach / scenario.joint_scale))
+    assert np.any(beta > plain) and np.any(beta == plain)
+    frictionless = default_rise_gains(robot, scenario.bandwidths.omega, np.zeros(nv))[0]
+    np.testing.assert_array_equal(frictionless.beta, plain)
+    bounded = default_rise_gains(robot, scenario.bandwidths.omega, np.full(nv, 1e9), scenario.dt)
+    np.testing.assert_allclose(bounded[1] * bounded[0].beta * scenario.dt, NOISE_SHARE * robot.effort_limit)
 
 
 def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from ..control.rise_gains import NOISE_SHARE, PERIOD_RATE
+from ..control.rise_gains import BETA_RATIO, NOISE_SHARE, PERIOD_RATE
 from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
 from ..model.posture import gravity_load
 from ._options import add_robot_arguments, config_from_args
@@ -51,6 +51,7 @@ def _inspect(args) -> int:
                 "joint_scale": float(scenario.joint_scale[i]),
                 "condition_24": bool(conditions.alpha_1_ok[i] and conditions.alpha_2_ok[i]),
                 "applied_beta": float(conditions.beta[i]),
+                "friction_rate": float(scenario.friction_rate[i]),
                 "beta_bound": float(conditions.beta_bound[i]),
                 "condition_25": bool(conditions.beta_ok[i]),
             }
@@ -84,7 +85,8 @@ def _inspect(args) -> int:
         f"{np.max(load):.0%} of an effort limit there ({robot.joint_names[int(np.argmax(load))]})",
         "",
         "limits (* a default: the model gives none; effort "
-        f"{EFFORT_FACTOR:g} × max(|G_i| + M_ii · {EFFORT_ACCELERATION:g}) within {EFFORT_REACH:g} of home, "
+        f"{EFFORT_FACTOR:g} × (max(|G_i| + M_ii · {EFFORT_ACCELERATION:g}) within {EFFORT_REACH:g} of home "
+        "+ friction + damping · v max), "
         f"velocity {DEFAULT_VELOCITY_LIMIT['revolute']:g} rad/s or {DEFAULT_VELOCITY_LIMIT['prismatic']:g} m/s)",
         f"{'joint':24s}{'unit':>5s}{'range':>17s}{'home':>8s}{'v max':>9s}{'τ max':>10s}{'G/τmax':>7s}"
         f"{'damp':>7s}{'fric':>7s}{'armat':>8s}",
@@ -100,7 +102,10 @@ def _inspect(args) -> int:
     lines += [
         "",
         f"default gains: bandwidth ω {bandwidths.requested:g} rad/s asked, capped per joint; k_s = ω - 1, "
-        "β = 1.15 ω, α1 = ω / 3.75, α2 = 0.75 α1, μ scaled per joint by D",
+        f"β = {BETA_RATIO:g} ω (* raised until D β reaches the URDF friction's largest rate along q̇_d, "
+        f"with a step D β dt within {NOISE_SHARE:.0%} of the effort limit), "
+        "α1 = ω / 3.75, "
+        "α2 = 0.75 α1, μ scaled per joint by D",
         f"caps: encoder noise K σ_v within {NOISE_SHARE:.0%} of the effort limit; fastest mode of M⁻¹K "
         f"{bandwidths.fastest_mode:.4g} rad/s, limit {bandwidths.period_limit:.4g} rad/s ({PERIOD_RATE:g} / dt)",
         "conditions: (24) α1 > 1/2, α2 > 1; (25) D β > ζ_Nd + ζ_Nd2/α2, with N_d of eq. (19) from the "
@@ -112,7 +117,8 @@ def _inspect(args) -> int:
         lines.append(
             f"{j['name'][:23]:24s}{j['bandwidth']:10.4g}{j['bandwidth_cap'] or '-':>16s}{j['joint_scale']:11.4g}"
             f"{'holds' if j['condition_24'] else 'fails':>7s}"
-            f"{j['applied_beta']:10.4g}{j['beta_bound']:10.4g}{'holds' if j['condition_25'] else 'fails':>7s}"
+            f"{j['applied_beta']:9.4g}{'*' if j['beta'] > BETA_RATIO * j['bandwidth'] * (1 + 1e-12) else ' '}"
+            f"{j['beta_bound']:10.4g}{'holds' if j['condition_25'] else 'fails':>7s}"
         )
     print("\n".join(lines))
     return 0

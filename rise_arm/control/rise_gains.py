@@ -25,8 +25,15 @@ At the default :math:`\omega = 150` rad/s, :math:`\alpha_1 = 40`, :math:`\alpha_
 paper's own gains on its disc put :math:`K/m` at 40 rad/s, poles :math:`-20`, :math:`-10 \pm 48j`
 (damping ratio 0.2): the spikes at direction changes of its Fig. 3. With 1 kHz sampling
 and a backward-difference velocity, :math:`\omega` = 150 rad/s costs under 9° of phase.
-β keeps the paper's ratio to :math:`k_s + 1` (115 / 101). The dead band of sgn(e_2) is set
-by the scenario from the sensing: one encoder count per period.
+β keeps the paper's ratio to :math:`k_s + 1` (115 / 101), and on a joint whose URDF states
+friction or damping it is raised until the applied :math:`d_i\beta_i` reaches the largest rate of
+that friction along the desired motion, :math:`\max_t |\tfrac{d}{dt} f_i(\dot q_{d,i})|`: the part of
+:math:`\zeta_{N_d}` in (25) the model states (``friction_rate``), as far as a step of
+:math:`d_i\beta_i\,dt` per period stays within ``NOISE_SHARE`` of the joint's effort limit (centauro's
+velodyne joint, 10 N·m of Coulomb friction on 0.035 kg·m², would take 8 N·m steps). Without it RISE alone swings a
+Coulomb level through its integral at the pace of :math:`d_i\beta_i`, far too slowly where the
+level is large against the link's inertia (tiago's arm: 1 N·m on 0.03 kg·m²). The dead band of
+sgn(e_2) is set by the scenario from the sensing: one encoder count per period.
 
 References:
     Patre et al., IEEE TCST 2008, eqs. (12), (24), (25), (29).
@@ -37,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..model.friction import Friction, FrictionGuess
 from ..model.robot import Robot
 from .rise import RiseGains
 
@@ -47,6 +55,7 @@ __all__ = [
     "joint_inertias",
     "effective_inertias",
     "default_rise_gains",
+    "friction_rate",
     "default_adaptation_gains",
     "GainConditions",
     "gain_conditions",
@@ -82,21 +91,54 @@ def _mass_matrix(robot: Robot, q: np.ndarray | None) -> np.ndarray:
     return np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
 
 
-def default_rise_gains(robot: Robot, bandwidth=DEFAULT_BANDWIDTH) -> tuple[RiseGains, np.ndarray]:
+def default_rise_gains(
+    robot: Robot, bandwidth=DEFAULT_BANDWIDTH, friction_rate: np.ndarray | None = None, dt: float = 1e-3
+) -> tuple[RiseGains, np.ndarray]:
     """RISE gains and per-joint scale ``D`` from the nominal model, by the rule of this module.
 
     Args:
         robot: The nominal robot.
         bandwidth: Velocity-loop bandwidth ω [rad/s], one or per joint (see
             :func:`capped_bandwidths`); above 7.5 for (24) to hold.
+        friction_rate: Largest rate of the URDF's friction along the desired motion per joint
+            [N·m/s] (:func:`friction_rate`); the applied β ``D_i β_i`` is raised to it, but no further
+            than a step ``D_i β_i dt`` of ``NOISE_SHARE`` of the effort limit per period. None: β = 1.15 ω.
+        dt: Control period [s], for that bound.
 
     Returns:
         ``(gains, joint_scale)``.
     """
     bandwidth = np.asarray(bandwidth, dtype=float) if np.ndim(bandwidth) else float(bandwidth)
     alpha_1 = bandwidth / 3.75
-    gains = RiseGains(k_s=bandwidth - 1.0, beta=BETA_RATIO * bandwidth, alpha_1=alpha_1, alpha_2=0.75 * alpha_1)
-    return gains, effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
+    scale = effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
+    beta = BETA_RATIO * bandwidth
+    if friction_rate is not None:
+        reach = np.minimum(np.asarray(friction_rate, dtype=float), NOISE_SHARE * robot.effort_limit / dt)
+        beta = np.maximum(beta, reach / scale)
+    gains = RiseGains(k_s=bandwidth - 1.0, beta=beta, alpha_1=alpha_1, alpha_2=0.75 * alpha_1)
+    return gains, scale
+
+
+def friction_rate(robot: Robot, v_d: np.ndarray, a_d: np.ndarray) -> np.ndarray:
+    r"""Largest rate of the URDF's friction along a desired motion, per joint [N·m/s].
+
+    .. math::
+        \max_t \Big|\frac{d}{dt} f_i\big(\dot q_{d,i}(t)\big)\Big|
+
+    with :math:`f` eq. (2) of :meth:`Friction.nominal` (``<dynamics friction>`` as Coulomb,
+    ``damping`` as viscous): the part of :math:`\zeta_{N_d}` of (23) that the model states.
+
+    Args:
+        robot: The nominal robot.
+        v_d: Desired velocities at instants close enough to resolve the Coulomb term's
+            switch (the control grid), shape ``(N, nv)`` [rad/s].
+        a_d: Desired accelerations at the same instants, shape ``(N, nv)`` [rad/s²].
+    """
+    f = Friction.nominal(robot.model)
+    slopes = FrictionGuess(f.gamma_2, f.gamma_3, f.gamma_5)
+    rates = slopes.columns(v_d, a_d, np.zeros_like(v_d), order=2)[1]  # (N, nv, 3): d/dt of each column
+    levels = np.stack([f.gamma_1, f.gamma_4, f.gamma_6], axis=-1)
+    return np.max(np.abs(np.sum(rates * levels, axis=-1)), axis=0)
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from ..control.rise_gains import (
     capped_bandwidths,
     default_adaptation_gains,
     default_rise_gains,
+    friction_rate,
     gain_conditions,
 )
 from ..errors import ConfigError
@@ -67,6 +68,8 @@ class Scenario:
     engine: str = "pinocchio"
     contacts: bool = False
     bandwidths: Bandwidths | None = None
+    #: Largest rate of the URDF's friction along the desired motion per joint [N·m/s], which the default β reaches.
+    friction_rate: np.ndarray | None = None
     config: dict = field(default_factory=dict)
     cache: BuildCache | None = field(default=None, repr=False, compare=False)
     keys: dict = field(default_factory=dict, repr=False, compare=False)
@@ -144,7 +147,9 @@ class Scenario:
             robot.configurations(trajectory.sample(np.linspace(0.0, duration, 30))[:, 0]),
             velocity_noise(counts, dt),
         )
-        gains, scale = default_rise_gains(robot, bandwidths.omega)
+        grid = trajectory.sample(np.arange(0.0, duration + dt / 2, dt))
+        rate = friction_rate(robot, grid[:, 1], grid[:, 2])
+        gains, scale = default_rise_gains(robot, bandwidths.omega, rate, dt)
         overrides = {
             k: config_vector(ctrl[k], nv, f"controller.{k}")
             for k in ("k_s", "beta", "alpha_1", "alpha_2")
@@ -208,6 +213,7 @@ class Scenario:
             engine=engine,
             contacts=contacts,
             bandwidths=bandwidths,
+            friction_rate=rate,
             config=c,
             cache=cache,
             keys=keys,

@@ -66,9 +66,11 @@ def default_limits(model: pin.Model, q_home: np.ndarray, rng=None) -> dict[str, 
     """Give joints without an effort or velocity limit (0 or infinite) a default, in place.
 
     The effort default is ``EFFORT_FACTOR`` times the largest ``|G_i(q)| + M_ii(q) a`` at 64
-    postures within ``EFFORT_REACH`` of home (``a = EFFORT_ACCELERATION``): what holding the
-    arm and accelerating the joint's own inertia need there. The velocity default is
-    :data:`DEFAULT_VELOCITY_LIMIT`.
+    postures within ``EFFORT_REACH`` of home (``a = EFFORT_ACCELERATION``), plus the joint's own
+    URDF friction and damping at its velocity limit: what holding the arm, accelerating the
+    joint's own inertia and moving against its friction need there (a caster wheel of tiago_dual,
+    5e-5 kg·m² with a 0.005 N·m·s/rad damping, would otherwise get 1.6e-3 N·m, less than its
+    damping takes at 1 rad/s). The velocity default is :data:`DEFAULT_VELOCITY_LIMIT`.
 
     Returns:
         ``{"effort": names, "velocity": names}``: the joints given a default.
@@ -79,6 +81,14 @@ def default_limits(model: pin.Model, q_home: np.ndarray, rng=None) -> dict[str, 
     missing_effort = ~(np.isfinite(effort) & (effort > 0) & (effort < 1e300))
     missing_velocity = ~(np.isfinite(velocity) & (velocity > 0) & (velocity < 1e300))
     given = {"effort": [], "velocity": []}
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        span = slice(joint.idx_v, joint.idx_v + joint.nv)
+        if np.any(missing_velocity[span]):
+            velocity[span] = DEFAULT_VELOCITY_LIMIT["prismatic" if is_prismatic(joint) else "revolute"]
+            given["velocity"].append(model.names[j])
+        if np.any(missing_effort[span]):
+            given["effort"].append(model.names[j])
     if np.any(missing_effort):
         data = model.createData()
         need = np.zeros(model.nv)
@@ -87,16 +97,9 @@ def default_limits(model: pin.Model, q_home: np.ndarray, rng=None) -> dict[str, 
             M = pin.crba(model, data, q)
             gravity = np.abs(pin.computeGeneralizedGravity(model, data, q))
             need = np.maximum(need, gravity + np.diag(M) * EFFORT_ACCELERATION)
+        need += np.array(model.friction) + np.array(model.damping) * velocity
         effort[missing_effort] = EFFORT_FACTOR * need[missing_effort]
         _set_symmetric(model, "Effort", effort)
-    for j in range(1, model.njoints):
-        joint = model.joints[j]
-        span = slice(joint.idx_v, joint.idx_v + joint.nv)
-        if np.any(missing_effort[span]):
-            given["effort"].append(model.names[j])
-        if np.any(missing_velocity[span]):
-            velocity[span] = DEFAULT_VELOCITY_LIMIT["prismatic" if is_prismatic(joint) else "revolute"]
-            given["velocity"].append(model.names[j])
     _set_symmetric(model, "Velocity", velocity)
     return given
 
