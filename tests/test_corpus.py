@@ -17,22 +17,13 @@ REFUSED = {
 }
 #: Models that still miss the goal with the defaults, as measured (2 s runs), and why: expected to fail, strictly.
 _COUPLED = "coupled chain: the diagonal gain rule lowers the bandwidth of the joints that carry the fastest mode"
-_DAMPED = (
-    "finger joints whose URDF damping (10 N·m·s/rad) dwarfs their inertia: the gain rule's feedback exceeds the "
-    "damping, faster than 1 kHz sampling carries, and the cap lowers the bandwidth instead"
-)
 SHORTFALL = {
-    "allegro_left_hand": f"RISE alone 2.3e-3: {_DAMPED}",
-    "allegro_right_hand": f"RISE alone 2.3e-3: {_DAMPED}",
     "borinot": "Slotine–Li diverges at 1.5 s",
-    "centauro": f"RISE 1.1e-2, RISE + adaptive 1.7e-3: {_COUPLED}",
+    "centauro": f"RISE 3.4e-3, RISE + adaptive 1.7e-3: {_COUPLED}",
     "g1": f"RISE 1.0e-3, RISE + adaptive 1.4e-3: {_COUPLED}",
     "g1_with_hands": f"RISE 1.3e-3: {_COUPLED}",
-    "hextilt": "RISE alone 1.04e-3",
     "human": f"RISE 1.2e-2, RISE + adaptive 6.7e-3: spherical joints as three revolute joints; {_COUPLED}",
     "simple_humanoid_classical": "Slotine–Li diverges at 1.8 s",
-    "tiago_dual": "RISE alone 1.6e-3",
-    "tiago_pro": "RISE alone 1.8e-3",
 }
 
 

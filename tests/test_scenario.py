@@ -61,14 +61,16 @@ def test_summary_has_the_track_json_keys(scenarios):
 
 
 def test_default_gains_follow_the_rule(scenarios):
-    """k_s = ω - 1, β = 1.15 ω, α1 = ω/3.75, α2 = 0.75 α1, D = effective inertia + damping / ω, ω uncapped on xarm7."""
+    """k_s = ω - 1, α1 = ω/3.75, α2 = 0.75 α1, D = effective inertia + damping / ω, ω uncapped on xarm7; β ≥ 1.15 ω."""
     scenario = scenarios("xarm7")
     g = scenario.gains
     w = scenario.bandwidths.omega
     assert np.all(w == DEFAULT_BANDWIDTH) and scenario.bandwidths.reason == ("",) * 7
-    np.testing.assert_allclose([g.k_s, g.beta, g.alpha_1, g.alpha_2], [w - 1, 1.15 * w, w / 3.75, 0.75 * w / 3.75])
+    np.testing.assert_allclose([g.k_s, g.alpha_1, g.alpha_2], [w - 1, w / 3.75, 0.75 * w / 3.75])
     robot = scenario.robot
     np.testing.assert_allclose(scenario.joint_scale, effective_inertias(robot) + robot.model.damping / w)
+    reach = np.minimum(scenario.friction_rate, 0.05 * robot.effort_limit / scenario.dt)
+    np.testing.assert_allclose(g.beta, np.maximum(1.15 * w, reach / scenario.joint_scale))
 
 
 def test_conditions_24_hold_and_25_is_reported(scenarios):
