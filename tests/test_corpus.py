@@ -17,10 +17,7 @@ REFUSED = {
 }
 #: Models that still miss the goal with the defaults, as measured (2 s runs), and why: expected to fail, strictly.
 _COUPLED = "coupled chain: the diagonal gain rule lowers the bandwidth of the joints that carry the fastest mode"
-_MIXED = "Slotine–Li cannot be built: its base parameters combine friction and inertial parameters"
 SHORTFALL = {
-    "bluevolta_bravo7_gripper": _MIXED,
-    "bluevolta_bravo7_no_ee": _MIXED,
     "borinot": "Slotine–Li diverges at 1.5 s",
     "centauro": f"RISE 3.4e-3, RISE + adaptive 1.7e-3: {_COUPLED}",
     "g1": f"RISE 1.0e-3, RISE + adaptive 1.4e-3: {_COUPLED}",

@@ -113,8 +113,9 @@ class SlotineLiRegressor:
         kept = regressor.independent >= first_friction
         dropped = regressor.dependent >= first_friction
         mixed = regressor.K[np.ix_(kept, ~dropped)], regressor.K[np.ix_(~kept, dropped)]
-        # QR leaves rounding-level entries (2e-9 of 470 on bravo7): only a real combination counts.
-        tolerance = 1e-9 * max(1.0, float(np.max(np.abs(regressor.K), initial=0.0)))
+        # The rank decision leaves rounding-level entries (2e-9 of 1 on bluevolta_bravo7, from columns
+        # dependent to 1e-11): only a real combination counts.
+        tolerance = 1e-7 * max(1.0, float(np.max(np.abs(regressor.K), initial=0.0)))
         if any(np.any(np.abs(block) > tolerance) for block in mixed):
             raise RobotError(
                 f"{self.robot.name}: its base parameters combine friction and inertial parameters; "
