@@ -108,7 +108,7 @@ class DesiredRegressor:
         self.block = max(1, int(block))
         self.memory = int(memory)
         p = regressor.n_base if with_regressor else 0
-        per_step = 8 * (3 * self.robot.nv * p + 5 * self.robot.nv + self.robot.nq)
+        per_step = DesiredTable.nbytes(1, self.robot.nq, self.robot.nv, p)
         #: Grid steps of a block of :meth:`block_at`.
         self.block_steps = int(np.clip(_BLOCK_BYTES // per_step, 16, 4000))
         self._block_bytes = per_step * self.block_steps
@@ -265,7 +265,7 @@ class DesiredTable:
 
     @staticmethod
     def nbytes(steps: int, nq: int, nv: int, p: int) -> int:
-        """Memory of a table of ``steps`` steps [bytes]."""
+        """Memory of a table of ``steps`` steps, or of a block of as many [bytes]: ``q_d``, ``d`` and ``Y``."""
         return 8 * steps * (nq + 5 * nv + 3 * nv * p)
 
     def __call__(self, t: float) -> Reference:
