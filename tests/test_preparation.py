@@ -138,6 +138,25 @@ def test_default_trajectory_leaves_room_for_the_urdfs_damping(tmp_path):
     assert scenario.trajectory.amplitude[1] < undamped.trajectory.amplitude[1]
 
 
+def test_default_trajectory_that_no_amplitude_fits_is_refused_naming_the_joint(robots):
+    """With effort limits below what gravity at home takes, fitting the default motion fails in one line."""
+    from dataclasses import replace
+
+    from rise_arm import ConfigError
+    from rise_arm.experiment.truth import default_trajectory, fit_torque
+
+    robot = robots("double_pendulum")
+    model = robot.model.copy()
+    q_tilted = robot.q_home + 0.5
+    gravity = np.abs(pin.computeGeneralizedGravity(model, model.createData(), q_tilted))
+    model.effortLimit = np.maximum(gravity, 1e-6) * np.array([2.0, 0.5])  # the second joint cannot hold it
+    weak = replace(robot, model=model, q_home=q_tilted)
+    trajectory = default_trajectory(weak, None, None, 0.0, 0.05)
+    with pytest.raises(ConfigError, match=r"no default trajectory keeps joint2 within 60% of the effort") as error:
+        fit_torque(weak, trajectory, 5.0)
+    assert "\n" not in str(error.value)
+
+
 def test_drones_and_cassie_are_refused_in_one_line():
     """Models without joints, and SDF-only models, are refused with the cause."""
     with pytest.raises(RobotError, match="hector has no joints besides its floating base"):
