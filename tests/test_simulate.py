@@ -14,6 +14,7 @@ from rise_arm import (
     Plant,
     RiseController,
     RiseGains,
+    Scenario,
     SmoothDisturbance,
     SoftStartSinusoid,
     perturbed_model,
@@ -81,8 +82,6 @@ def test_both_experiments_see_the_same_draws():
 @pytest.mark.parametrize("kind", ["rise-adaptive", "pd"])
 def test_progress_counts_every_step(kind):
     """The progress callback adds up to the run's steps, on the fused loop (RISE) and the general one (PD)."""
-    from rise_arm import Scenario
-
     scenario = Scenario.from_config({"robot": {"name": "double_pendulum"}, "run": {"duration": 9.0}})
     counts = []
     result = scenario.run(kind, progress=counts.append)

@@ -33,7 +33,7 @@ from ..model.friction import Friction
 from ..model.robot import Robot
 from ._tracking import StiffnessDamping, TrackingController
 from .rise import RiseGains
-from .rise_gains import NOISE_SHARE, _mass_matrix
+from .rise_gains import NOISE_SHARE, mass_matrix
 
 __all__ = ["ComputedTorqueGains", "ComputedTorqueController", "default_computed_torque_gains"]
 
@@ -73,7 +73,7 @@ def default_computed_torque_gains(
     g = rise_gains.for_joints(robot.nv)
     Kd, Kp = g.k_s + 1.0, (g.k_s + 1.0) * (g.alpha_1 + g.alpha_2)
     if velocity_noise > 0.0:
-        M = np.abs(_mass_matrix(robot, robot.q_home))
+        M = np.abs(mass_matrix(robot))
         coupled = np.sqrt(np.count_nonzero(M, axis=1))
         budget = NOISE_SHARE * robot.effort_limit / (coupled * velocity_noise)
         cap = np.min(np.divide(budget[:, None], M, out=np.full_like(M, np.inf), where=M > 0.0), axis=0)

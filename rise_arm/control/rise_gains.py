@@ -53,6 +53,7 @@ __all__ = [
     "Bandwidths",
     "capped_bandwidths",
     "joint_inertias",
+    "mass_matrix",
     "effective_inertias",
     "default_rise_gains",
     "friction_rate",
@@ -77,16 +78,17 @@ MIN_BANDWIDTH = 7.5
 
 def joint_inertias(robot: Robot, q: np.ndarray | None = None) -> np.ndarray:
     """Diagonal of the joint-space inertia ``M(q)`` with armature, at ``q`` (home by default) [kg·m²]."""
-    return np.diag(_mass_matrix(robot, q)).copy()
+    return np.diag(mass_matrix(robot, q)).copy()
 
 
 def effective_inertias(robot: Robot, q: np.ndarray | None = None) -> np.ndarray:
     """``sqrt(M_ii / (M⁻¹)_ii)`` per joint at ``q`` (home by default) [kg·m²]."""
-    M = _mass_matrix(robot, q)
+    M = mass_matrix(robot, q)
     return np.sqrt(np.diag(M) / np.diag(np.linalg.inv(M)))
 
 
-def _mass_matrix(robot: Robot, q: np.ndarray | None) -> np.ndarray:
+def mass_matrix(robot: Robot, q: np.ndarray | None = None) -> np.ndarray:
+    """Joint-space inertia ``M(q)`` with armature, both triangles, at ``q`` (home by default) [kg·m²]."""
     M = pin.crba(robot.model, robot.model.createData(), robot.q_home if q is None else q)
     return np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
 
@@ -194,7 +196,7 @@ def capped_bandwidths(
         for i in np.flatnonzero(cap < omega):
             omega[i], reason[i] = max(cap[i], MIN_BANDWIDTH), "encoder"
     limit = PERIOD_RATE / dt
-    inverses = [np.linalg.inv(_mass_matrix(robot, q)) for q in postures]
+    inverses = [np.linalg.inv(mass_matrix(robot, q)) for q in postures]
     for _ in range(50):
         fastest, mode = _fastest_mode(inverses, m * omega + b)
         carriers = (mode**2 >= 0.2 * np.max(mode**2)) & (omega > MIN_BANDWIDTH)
