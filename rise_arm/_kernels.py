@@ -21,6 +21,8 @@ __all__ = [
     "driven_torque",
     "rk4_stage",
     "rk4_combine",
+    "soft_start_sinusoid",
+    "sum_of_sinusoids",
 ]
 
 
@@ -49,9 +51,10 @@ E_1, V_D, V_M, E_2, MU, FEEDFORWARD, TAU = range(7)
 ALPHA_1, ALPHA_2, K, K_ALPHA_2, BETA, DEAD_BAND, MU_Z = range(7, 14)
 E_2_0, RISE_RATE, RISE_INTEGRAL = range(14, 17)
 LAW_ROWS = 17
-# Rows of its per-parameter state ``P`` (rows, p): Γ, θ̂(0), the memory of eq. (14), θ̂.
-GAMMA, THETA_0, DRIVE_0, LAW_RATE, LAW_INTEGRAL, THETA = range(6)
-PARAMETER_ROWS = 6
+# Rows of its per-parameter state ``P`` (rows, p): Γ, θ̂(0), the memory of eq. (14), θ̂, and
+# this call's Ẏ_dᵀ e_2 and integrand of eq. (14), summed entry by entry.
+GAMMA, THETA_0, DRIVE_0, LAW_RATE, LAW_INTEGRAL, THETA, DRIVE, RATE = range(8)
+PARAMETER_ROWS = 8
 
 
 @njit(cache=True)
@@ -75,18 +78,24 @@ def _row_times(S, i: int, x) -> float:
 
 
 @njit(cache=True)
-def rise_law(W, P, S, e_1, v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
+def rise_law(W, P, S, e_1, v_d, v, Y, entries, half_dt, first):
     """One step of eqs. (5), (12), (14) and (11), trapezoid rule, state in ``W`` and ``P`` updated in place.
 
     μ is eq. (12) in the coordinates ``z = S q`` of a joint scale ``D = S²``, mapped back:
     ``μ = S μ_z(S e_2)``, with ``S`` ``(nv, nv)`` symmetric positive definite. Of a diagonal ``D``,
     ``S`` is ``(1, nv)`` holding ``D``'s diagonal itself, and the same law is run joint by joint
-    as ``μ = D μ(e_2)`` (``z_i = √D_ii q_i``). With ``Y`` of zero columns, only μ is computed (RISE alone).
+    as ``μ = D μ(e_2)`` (``z_i = √D_ii q_i``).
+
+    ``Y`` ``(3, E)`` holds ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at the ``E`` entries ``(joint, column)`` of
+    ``entries``; every other entry is zero. A joint's entries come in ascending column order, a
+    column's in ascending joint order, and the products with ``Y`` sum them in that order: a
+    dense regressor given at every entry, row by row, and one given at its nonzero entries alone
+    give the same numbers. With no entries, only μ is computed (RISE alone).
 
     Returns:
         False, with nothing updated, if ``e_1`` or ``v`` holds a NaN or infinite value.
     """
-    n, p = Y.shape
+    n, p = W.shape[1], P.shape[1]
     for i in range(n):
         if not (math.isfinite(e_1[i]) and math.isfinite(v[i])):
             return False
@@ -109,24 +118,27 @@ def rise_law(W, P, S, e_1, v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
     for i in range(n):
         W[MU, i] = S[0, i] * W[MU_Z, i] if diagonal else _row_times(S, i, W[MU_Z])
     for j in range(p):
-        drive = 0.0
-        rate = 0.0
-        for i in range(n):
-            drive += Y_dot[i, j] * W[E_2, i]
-            rate += (Y_ddot[i, j] - W[ALPHA_2, i] * Y_dot[i, j]) * W[E_2, i]
+        P[DRIVE, j] = 0.0
+        P[RATE, j] = 0.0
+    for e in range(entries.shape[0]):
+        i, j = entries[e, 0], entries[e, 1]
+        P[DRIVE, j] += Y[1, e] * W[E_2, i]
+        P[RATE, j] += (Y[2, e] - W[ALPHA_2, i] * Y[1, e]) * W[E_2, i]
+    for j in range(p):
         if first:
-            P[DRIVE_0, j] = drive
+            P[DRIVE_0, j] = P[DRIVE, j]
             P[LAW_INTEGRAL, j] = 0.0
         else:
-            P[LAW_INTEGRAL, j] += half_dt * (rate + P[LAW_RATE, j])
-        P[LAW_RATE, j] = rate
-        P[THETA, j] = P[THETA_0, j] + P[GAMMA, j] * (drive - P[DRIVE_0, j] - P[LAW_INTEGRAL, j])  # eq. (14)
+            P[LAW_INTEGRAL, j] += half_dt * (P[RATE, j] + P[LAW_RATE, j])
+        P[LAW_RATE, j] = P[RATE, j]
+        P[THETA, j] = P[THETA_0, j] + P[GAMMA, j] * (P[DRIVE, j] - P[DRIVE_0, j] - P[LAW_INTEGRAL, j])  # eq. (14)
     for i in range(n):
-        total = 0.0
-        for j in range(p):
-            total += Y[i, j] * P[THETA, j]
-        W[FEEDFORWARD, i] = total
-        W[TAU, i] = total + W[MU, i]  # eq. (11)
+        W[FEEDFORWARD, i] = 0.0
+    for e in range(entries.shape[0]):
+        i, j = entries[e, 0], entries[e, 1]
+        W[FEEDFORWARD, i] += Y[0, e] * P[THETA, j]
+    for i in range(n):
+        W[TAU, i] = W[FEEDFORWARD, i] + W[MU, i]  # eq. (11)
     return True
 
 
@@ -208,51 +220,124 @@ def friction_columns(v, a, j, G, out):
 
 
 @njit(cache=True)
-def desired_regressor(window, first, stencil, d, G, inertial_entries, exact_columns, out):
-    """``Y_d``, ``Ẏ_d``, ``Ÿ_d`` into ``out`` ``(3, nv, p)``, zeroed by the caller.
+def _stencil(y0, y1, y2, y3, y4, stencil, out):
+    """The inertial entries' value and two derivatives from five grid samples (oldest first) into ``out`` rows.
 
-    The inertial entries come from ``stencil`` (value, first and second derivative over five
-    grid samples, oldest first) applied to Pinocchio's regressor at rows ``first, first + 1, ...``
-    of ``window`` ``(R, nv, 10 bodies)``, counted modulo ``R`` (a ring of five, or a block).
-    ``inertial_entries`` rows are ``(joint, base column, Pinocchio column)``, the entries that are
-    not structurally zero; the others stay as the caller zeroed them. Only the stencil's nonzero
-    taps are summed (the value's is the middle sample, the first derivative's skips it), in the
-    order of the full sum. The exact columns, armature and friction, come from ``d`` =
-    (δ, δ̇, δ̈, δ⃛, δ⁗) at this instant; ``exact_columns`` index the layout
-    ``[armature (nv) | friction (3 per joint)]``, after the inertial base columns.
+    Only the stencil's nonzero taps are summed (the value's is the middle sample, the first
+    derivative's skips it), in the order of the full sum.
     """
-    rows, nv = window.shape[0], d.shape[1]
-    n_inertial = out.shape[2] - exact_columns.shape[0]
-    t0, t1, t2, t3, t4 = first % rows, (first + 1) % rows, (first + 2) % rows, (first + 3) % rows, (first + 4) % rows
     s1, s2 = stencil[1], stencil[2]
-    for e in range(inertial_entries.shape[0]):
-        i, c, column = inertial_entries[e, 0], inertial_entries[e, 1], inertial_entries[e, 2]
-        y0, y1, y2 = window[t0, i, column], window[t1, i, column], window[t2, i, column]
-        y3, y4 = window[t3, i, column], window[t4, i, column]
-        out[0, i, c] = y2
-        out[1, i, c] = s1[0] * y0 + s1[1] * y1 + s1[3] * y3 + s1[4] * y4
-        out[2, i, c] = s2[0] * y0 + s2[1] * y1 + s2[2] * y2 + s2[3] * y3 + s2[4] * y4
-    for e in range(exact_columns.shape[0]):
-        x = exact_columns[e]
-        column = n_inertial + e
+    for e in range(y0.shape[0]):
+        out[0, e] = y2[e]
+        out[1, e] = s1[0] * y0[e] + s1[1] * y1[e] + s1[3] * y3[e] + s1[4] * y4[e]
+        out[2, e] = s2[0] * y0[e] + s2[1] * y1[e] + s2[2] * y2[e] + s2[3] * y3[e] + s2[4] * y4[e]
+
+
+@njit(cache=True)
+def _exact(d, G, exact_entries, out):
+    """The armature and friction entries and their derivatives at ``d`` = (δ, δ̇, δ̈, δ⃛, δ⁗) into ``out``.
+
+    ``exact_entries`` rows are ``(column, entry)``, the column in the layout ``[armature (nv) |
+    friction (3 per joint)]``.
+    """
+    nv = d.shape[1]
+    for e in range(exact_entries.shape[0]):
+        x, entry = exact_entries[e, 0], exact_entries[e, 1]
         if x < nv:  # armature of joint x multiplies its acceleration
             for order in range(3):
-                out[order, x, column] = d[order + 2, x]
+                out[order, entry] = d[order + 2, x]
         else:
             joint, kind = (x - nv) // 3, (x - nv) % 3
             values = _friction_column(
                 kind, G[0, joint], G[1, joint], G[2, joint], d[1, joint], d[2, joint], d[3, joint]
             )
             for order in range(3):
-                out[order, joint, column] = values[order]
+                out[order, entry] = values[order]
 
 
 @njit(cache=True)
-def desired_block(window, stencil, d, G, inertial_entries, exact_columns, out):
-    """:func:`desired_regressor` at each sample of a block, into ``out`` ``(B, 3, nv, p)``, zeroed.
+def _gather(regressor, inertial, out):
+    """The entries of Pinocchio's regressor at ``inertial`` (flat indices) into ``out``."""
+    flat = regressor.reshape(regressor.size)
+    for e in range(inertial.shape[0]):
+        out[e] = flat[inertial[e]]
 
-    ``window`` ``(B + 4, nv, 10 bodies)`` and ``d`` ``(B + 4, 5, nv)`` hold the regressor and the
-    trajectory at the block's samples and two more on each side.
+
+@njit(cache=True)
+def desired_regressor(regressor, ring, newest, stencil, d, G, inertial, exact_entries, out):
+    """``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at the entries that are not structurally zero, into ``out`` ``(3, E)``.
+
+    ``regressor``, Pinocchio's regressor two grid steps ahead (None: the ring holds it already),
+    goes into row ``newest`` of ``ring`` ``(5, E_inertial)``, the inertial entries (flat indices
+    ``inertial`` into it) at five grid samples. ``out``'s first ``E_inertial`` entries, the
+    inertial ones, are central differences over the ring, oldest first; the exact entries come
+    from ``d`` at this instant (see :func:`_exact`). Every entry is written.
     """
+    if regressor is not None:
+        _gather(regressor, inertial, ring[newest])
+    r = ring.shape[0]
+    rows = (newest + 1) % r, (newest + 2) % r, (newest + 3) % r, (newest + 4) % r, newest
+    _stencil(ring[rows[0]], ring[rows[1]], ring[rows[2]], ring[rows[3]], ring[rows[4]], stencil, out)
+    _exact(d, G, exact_entries, out)
+
+
+@njit(cache=True)
+def desired_block(window, stencil, d, G, inertial, exact_entries, out):
+    """:func:`desired_regressor` at each sample of a block, into ``out`` ``(B, 3, E)``.
+
+    ``window`` ``(B + 4, nv, 10 bodies)`` and ``d`` ``(B + 4, 5, nv)`` hold Pinocchio's regressor
+    and the trajectory at the block's samples and two more on each side.
+    """
+    compact = np.empty((window.shape[0], inertial.shape[0]))
+    for k in range(window.shape[0]):
+        _gather(window[k], inertial, compact[k])
     for k in range(out.shape[0]):
-        desired_regressor(window, k, stencil, d[k + 2], G, inertial_entries, exact_columns, out[k])
+        _stencil(compact[k], compact[k + 1], compact[k + 2], compact[k + 3], compact[k + 4], stencil, out[k])
+        _exact(d[k + 2], G, exact_entries, out[k])
+
+
+@njit(cache=True)
+def soft_start_sinusoid(times, amplitude, omega, phase, c, out):
+    """``A sin(ω t + φ)(1 - e^{-c t³})`` and its time derivatives 1 to 4 into ``out`` ``(N, 5, nv)``.
+
+    The ramp's derivatives are Faà di Bruno's formula for ``e^u``, ``u = -c t³``; the product's, Leibniz's rule.
+    """
+    for k in range(times.shape[0]):
+        t = times[k]
+        u1, u2, u3 = -3.0 * c * (t * t), -6.0 * c * t, -6.0 * c
+        g = math.exp(-c * (t * t * t))
+        u1_2 = u1 * u1
+        ramp = (
+            1.0 - g,
+            -u1 * g,
+            -(u2 + u1_2) * g,
+            -(u3 + 3.0 * u1 * u2 + u1_2 * u1) * g,
+            -(4.0 * u1 * u3 + 3.0 * (u2 * u2) + 6.0 * u1_2 * u2 + u1_2 * u1_2) * g,
+        )
+        for i in range(out.shape[2]):
+            w = omega[i]
+            sine, cosine = math.sin(w * t + phase[i]), math.cos(w * t + phase[i])
+            a = amplitude[i]
+            wave = (a * sine, a * w * cosine, -a * w * w * sine, -a * w * w * w * cosine, a * w * w * w * w * sine)
+            out[k, 0, i] = wave[0] * ramp[0]
+            out[k, 1, i] = wave[0] * ramp[1] + wave[1] * ramp[0]
+            out[k, 2, i] = wave[0] * ramp[2] + 2.0 * wave[1] * ramp[1] + wave[2] * ramp[0]
+            out[k, 3, i] = wave[0] * ramp[3] + 3.0 * wave[1] * ramp[2] + 3.0 * wave[2] * ramp[1] + wave[3] * ramp[0]
+            out[k, 4, i] = (
+                wave[0] * ramp[4]
+                + 4.0 * wave[1] * ramp[3]
+                + 6.0 * wave[2] * ramp[2]
+                + 4.0 * wave[3] * ramp[1]
+                + wave[4] * ramp[0]
+            )
+
+
+@njit(cache=True)
+def sum_of_sinusoids(times, amplitudes, frequencies, phases, out):
+    """``out[k, i] = Σ_j a_ij sin(ω_ij t_k + φ_ij)`` for ``times`` ``(N,)`` into ``out`` ``(N, nv)``."""
+    for k in range(times.shape[0]):
+        for i in range(amplitudes.shape[0]):
+            total = 0.0
+            for j in range(amplitudes.shape[1]):
+                total += amplitudes[i, j] * math.sin(frequencies[i, j] * times[k] + phases[i, j])
+            out[k, i] = total

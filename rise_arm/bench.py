@@ -90,7 +90,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
     # this cache keeps it whatever its size (talos's 5 s table is 1.1 GB, beyond the default budget).
     steps_run = int(round(sim_duration / scenario.dt)) + 1
-    table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, scenario.regressor.n_base)
+    table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, int(scenario.regressor.support().sum()))
     shared = _scenario(name, sim_duration, BuildCache(budget=max(TABLE_BUDGET, table_bytes)))
     shared.run()
     (_, shared_cpu), _ = _timed(shared.run)

@@ -13,6 +13,7 @@ from rise_arm import (
     RiseController,
     RiseGains,
     SmoothDisturbance,
+    SoftStartSinusoid,
     simulate,
 )
 from rise_arm.control import PAPER_DEAD_BAND, sgn
@@ -375,6 +376,18 @@ def test_q_of_the_wrong_shape_is_refused():
         controller(0.0, np.zeros(1), np.zeros(2))
 
 
+def test_a_configuration_longer_than_the_joints_needs_the_difference(regressors):
+    """On a robot with nq > nv, q_d - q is not e_1: without ``difference`` the call is refused."""
+    regressor = regressors("kinova")
+    robot = regressor.robot
+    desired = DesiredRegressor(regressor, SoftStartSinusoid(np.full(robot.nv, 0.1), 1.0), 1e-3)
+    controller = RiseController(
+        RiseGains(k_s=5.0, beta=1.0, alpha_1=2.0, alpha_2=2.0), desired, nv=robot.nv, adaptive=False
+    )
+    with pytest.raises(DimensionError, match=rf"shape \({robot.nq},\); expected \({robot.nv},\).*difference="):
+        controller(0.0, robot.q_home, np.zeros(robot.nv))
+
+
 def test_returned_torque_does_not_alias_internal_state():
     """Changing the returned τ in place does not change controller.mu (STYLE: never alias internal state)."""
     controller = make_controller(adaptive=False)
@@ -445,3 +458,39 @@ def test_eq_14_and_eq_13_converge_as_dt_squared(regressors):
     fine = np.max(np.abs(fine_13 - fine_result.theta_hat), axis=0)
     # Measured ratios 3.98-3.99 per parameter (2.0e-4..7.1e-4 at 1 kHz, 5.0e-5..1.8e-4 at 2 kHz).
     np.testing.assert_allclose(coarse / fine, 4.0, rtol=0.05)
+
+
+class DenseReference:
+    """A reference as a user writes one: the whole ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` matrices, no ``entries``."""
+
+    def __init__(self, desired):
+        self.desired = desired
+
+    def __call__(self, t: float) -> Reference:
+        return self.desired(t)
+
+
+def test_law_on_the_nonzero_entries_equals_the_law_on_dense_matrices(matrix_robot, regressors):
+    """The law summing a DesiredRegressor's nonzero entries gives, bit for bit, what it gives on dense Y_d."""
+    regressor = regressors(matrix_robot)
+    robot, nv = regressor.robot, regressor.robot.nv
+    trajectory = SoftStartSinusoid(np.full(nv, 0.3), np.linspace(0.5, 1.5, nv), soft_start=0.5)
+    gains = RiseGains(k_s=20.0, beta=2.0, alpha_1=2.0, alpha_2=1.5)
+    runs = []
+    for sparse in (True, False):
+        desired = DesiredRegressor(regressor, trajectory, 1e-3)
+        reference = desired if sparse else DenseReference(desired)
+        controller = RiseController(
+            gains, reference, nv=nv, Gamma=0.1, n_params=regressor.n_base, difference=robot.difference
+        )
+        assert (controller._nonzero is not None) == sparse
+        rng = np.random.default_rng(4)
+        taus = []
+        for k in range(300):
+            d = trajectory.derivatives(k * 1e-3)
+            q = robot.integrate(robot.q_home, d[0] + rng.normal(0.0, 1e-3, nv))
+            taus.append(controller(k * 1e-3, q, d[1] + rng.normal(0.0, 1e-2, nv)))
+        runs.append((np.array(taus), controller.theta_hat))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    assert np.any(runs[0][1] != 0.0)

@@ -100,16 +100,20 @@ def test_fused_divergence_stops_where_the_general_loop_does():
 
 
 def test_blocks_are_shared_between_runs_on_a_scenario():
-    """Two seeds on one scenario use one desired regressor and the same blocks, computed once."""
-    s = scenario("disc")
+    """Seeds on one scenario share one desired regressor; its blocks are kept from the second run on."""
+    s = replace(scenario("disc"), _references={})
     first, second = s.controller("rise-adaptive"), s.controller("rise-adaptive")
     assert first.reference is second.reference
-    s.run("rise-adaptive", seed=1)
-    block = first.reference.block_at(0)
+    steps = len(s.run("rise-adaptive", seed=1).t)
+    assert not first.reference._blocks  # a single run writes its blocks into one buffer
     s.run("rise-adaptive", seed=2)
-    assert first.reference.block_at(0) is block
+    block = first.reference.block_at(0, steps)
+    s.run("rise-adaptive", seed=3)
+    assert first.reference.block_at(0, steps) is block
     assert not block.Y.flags.writeable
-    assert first.reference.block_at(0, 10) is block  # a shorter block is the start of a kept one
+    first.reference.block_at(0)
+    whole = first.reference.block_at(0)  # asked for again: kept
+    assert first.reference.block_at(0, 10) is whole  # a shorter block is the start of a kept one
 
 
 def test_a_pickled_scenario_leaves_its_blocks_behind():
@@ -149,8 +153,9 @@ def test_blocks_match_the_per_call_reference():
         ref = desired((start + i) * s.dt)
         np.testing.assert_array_equal(block.q_d[i], ref.q_d)
         np.testing.assert_array_equal(block.d[i, 1], ref.v_d)
+        dense = desired.dense(block.Y[i])
         for order, Y in enumerate((ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot)):
-            np.testing.assert_allclose(block.Y[i, order], Y, rtol=0.0, atol=1e-12 * np.max(np.abs(Y)))
+            np.testing.assert_allclose(dense[order], Y, rtol=0.0, atol=1e-12 * np.max(np.abs(Y)))
 
 
 def test_block_off_the_block_grid_is_refused():

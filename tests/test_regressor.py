@@ -82,6 +82,34 @@ def test_regressor_is_zero_outside_its_support(matrix_robot, regressors):
         assert np.all(np.any(Y != 0.0, axis=1))
 
 
+def test_base_regressor_is_zero_outside_its_support(matrix_robot, regressors):
+    """The base regressor Y_b is exactly zero wherever ``support`` says it cannot be nonzero."""
+    regressor = regressors(matrix_robot)
+    support = regressor.support()
+    assert support.shape == (regressor.robot.nv, regressor.n_base)
+    for q, v, a in random_states(regressor.robot, np.random.default_rng(6), 20):
+        Y = regressor(q, v, a)
+        assert not np.any(Y[~support])
+        assert np.all(np.any(Y != 0.0, axis=0))  # every base column is somewhere inside it
+
+
+def test_desired_regressor_entries_are_the_dense_matrices(matrix_robot, regressors):
+    """``nonzero`` holds ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at ``entries``; the matrices are zero elsewhere."""
+    regressor = regressors(matrix_robot)
+    nv = regressor.robot.nv
+    trajectory = SoftStartSinusoid(np.full(nv, 0.3), np.linspace(0.5, 1.5, nv), soft_start=0.5)
+    desired = DesiredRegressor(regressor, trajectory, 1e-3)
+    rows, columns = desired.entries.T
+    outside = ~regressor.support()
+    for t in (0.0, 0.301, 0.302, 0.302, 0.31234):  # on the grid, the same step again, off it
+        _, _, values = desired.nonzero(t)
+        values = values.copy()
+        ref = desired(t)
+        for order, Y in enumerate((ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot)):
+            np.testing.assert_array_equal(Y[rows, columns], values[order])
+            assert not np.any(Y[outside])
+
+
 def test_desired_regressor_on_a_branched_tree_is_the_stencil_of_the_regressor(regressors):
     """On baxter's two-armed tree, Y_d and Ẏ_d's inertial columns are the five-sample stencil of Y_b(q_d, v_d, a_d)."""
     regressor = regressors("baxter")

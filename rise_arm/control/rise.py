@@ -122,7 +122,10 @@ class RiseController:
     Args:
         gains: RISE gains.
         reference: ``reference(t)`` returns an object with ``q_d``, ``v_d`` and, when
-            adaptive, ``Y_d``, ``Y_d_dot``, ``Y_d_ddot`` (see :class:`rise_arm.Reference`).
+            adaptive, ``Y_d``, ``Y_d_dot``, ``Y_d_ddot`` (see :class:`rise_arm.Reference`). A
+            reference with ``entries`` and ``nonzero(t)`` (:class:`rise_arm.DesiredRegressor`,
+            :class:`rise_arm.DesiredTable`) gives only the entries of ``Y_d`` that are not
+            structurally zero, and the law sums only those.
         nv: Number of joints (velocity coordinates).
         adaptive: Include the feedforward ``Y_d θ̂`` (eq. 11); False is τ = μ.
         Gamma: Diagonal of the adaptation gain Γ, scalar or shape ``(p,)``.
@@ -196,7 +199,18 @@ class RiseController:
         self._P = np.zeros((kernels.PARAMETER_ROWS, p))
         if self.adaptive:
             self._P[kernels.GAMMA], self._P[kernels.THETA_0] = self.Gamma, self.theta_hat_0
-        self._no_regressor = np.zeros((self.nv, 0))
+        self._nonzero = getattr(self.reference, "nonzero", None)
+        entries = getattr(self.reference, "entries", None)
+        if self._nonzero is None or entries is None:
+            self._nonzero, entries = None, np.argwhere(np.ones((self.nv, p), dtype=bool))
+        elif self.adaptive and len(entries) and (entries[:, 0].max() >= self.nv or entries[:, 1].max() >= p):
+            raise DimensionError(
+                f"the reference's regressor has entries up to joint {entries[:, 0].max()}, column "
+                f"{entries[:, 1].max()}; expected {self.nv} joints and n_params = {p} columns"
+            )
+        # The entries of Y_d the law sums: the reference's nonzero ones, or every one of a dense Y_d.
+        self._entries = np.ascontiguousarray(entries if self.adaptive else np.zeros((0, 2), dtype=np.int64))
+        self._no_regressor = np.zeros((3, 0))
         self.reset()
 
     def reset(self) -> None:
@@ -213,31 +227,44 @@ class RiseController:
             DimensionError: ``q`` or ``v`` has the wrong shape, or holds NaN or infinite values.
         """
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
-        ref = self.reference(t)
-        if q.shape != ref.q_d.shape or v.shape != (self.nv,):
+        if self._nonzero is not None:
+            q_d, v_d, Y = self._nonzero(t)
+        else:
+            ref = self.reference(t)
+            q_d, v_d, Y = ref.q_d, ref.v_d, self._no_regressor
+            if self.adaptive:
+                Y = np.stack((ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot)).reshape(3, -1)
+                if Y.shape[1] != len(self._entries):
+                    raise DimensionError(
+                        f"the reference's Y_d has shape {np.shape(ref.Y_d)}; expected ({self.nv}, {self.n_params})"
+                    )
+        if q.shape != q_d.shape or v.shape != (self.nv,):
             check_state(v, self.nv, "v")
-            check_state(q, ref.q_d.size, "q")
-        e_1 = ref.q_d - q if self.difference is None else self.difference(q, ref.q_d)  # eq. (4)
+            check_state(q, q_d.size, "q")
+        e_1 = q_d - q if self.difference is None else self.difference(q, q_d)  # eq. (4)
+        if e_1.shape != (self.nv,):
+            raise DimensionError(
+                f"q_d ⊖ q has shape {e_1.shape}; expected ({self.nv},): a robot with more configuration "
+                "entries than joints needs difference=robot.difference"
+            )
         first = self._t is None
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
-        if self.adaptive:
-            Y, Y_dot, Y_ddot = ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot
-        else:
-            Y = Y_dot = Y_ddot = self._no_regressor
         # eqs. (5), (12), (14), (11); False leaves the state as it was.
-        if not kernels.rise_law(self._W, self._P, self._S, e_1, ref.v_d, v, Y, Y_dot, Y_ddot, half_dt, first):
+        if not kernels.rise_law(self._W, self._P, self._S, e_1, v_d, v, Y, self._entries, half_dt, first):
             check_state(v, self.nv, "v")
-            check_state(q, ref.q_d.size, "q")
+            check_state(q, q_d.size, "q")
         self._t = t
         return self._W[kernels.TAU].copy()
 
-    def law_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The arrays the compiled law works on, ``(W, P, S)``, for a loop that runs it in place.
+    def law_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The arrays the compiled law works on, ``(W, P, S, entries)``, for a loop that runs it in place.
 
-        Their rows are laid out in :mod:`rise_arm._kernels`. A loop that steps the law there
-        (the fused simulation) leaves them as its calls would have, then calls :meth:`mark_called`.
+        Rows of ``W`` and ``P`` are laid out in :mod:`rise_arm._kernels`; ``entries`` are the
+        ``(joint, column)`` of ``Y_d`` the law sums, as the reference's blocks hold them. A loop
+        that steps the law there (the fused simulation) leaves them as its calls would have, then
+        calls :meth:`mark_called`.
         """
-        return self._W, self._P, self._S
+        return self._W, self._P, self._S, self._entries
 
     def mark_called(self, t: float) -> None:
         """Record that the law in :meth:`law_state` has been stepped, last at time ``t`` [s]."""

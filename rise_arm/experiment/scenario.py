@@ -230,7 +230,7 @@ class Scenario:
         """
         if self.cache is not None and with_regressor:
             steps = int(round(self.duration / self.dt)) + 1
-            size = DesiredTable.nbytes(steps, self.robot.nq, self.robot.nv, self.regressor.n_base)
+            size = DesiredTable.nbytes(steps, self.robot.nq, self.robot.nv, int(self.regressor.support().sum()))
             # The table keeps what it needs; its streaming regressor keeps no blocks of its own.
             stream = DesiredRegressor(self.regressor, self.trajectory, self.dt, memory=0)
             return self.cache.get("desired table", self.keys["desired"], lambda: DesiredTable(stream, steps), size)

@@ -60,7 +60,8 @@ class ReferenceBlock(NamedTuple):
     Attributes:
         d: Offsets and their derivatives 1 to 4, shape ``(B, 5, nv)`` (see :meth:`Trajectory.sample`).
         q_d: Desired configurations, shape ``(B, nq)``.
-        Y: ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` stacked, shape ``(B, 3, nv, p)``; ``p = 0`` without the regressor.
+        Y: ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` stacked at their :attr:`DesiredRegressor.entries`, shape
+            ``(B, 3, E)``; ``E = 0`` without the regressor.
     """
 
     d: np.ndarray
@@ -78,9 +79,14 @@ class DesiredRegressor:
     are exact. The trajectory is sampled a block of ``block`` steps at a time, which is cheap
     and vectorised. A time off the grid, or a jump on it, rebuilds the window.
 
+    Only the entries of ``Y_d`` that are not structurally zero (:attr:`entries`) are computed and
+    stored; :meth:`nonzero` gives them as they are, a call gives the whole matrices.
+
     A simulation asks instead for whole blocks (:meth:`block_at`), computed outside its
-    control steps and kept, up to ``memory`` bytes, for every later run along the same
-    trajectory: the same numbers, by the same kernel.
+    control steps; from the second run that asks for a block it is kept, up to ``memory``
+    bytes, for every later run along the same trajectory: the same numbers, by the same
+    kernel. A single run writes its blocks into one reused buffer, as memory written for the
+    first time costs more here than computing the block.
 
     Args:
         regressor: The robot's regressor.
@@ -107,33 +113,66 @@ class DesiredRegressor:
         self.with_regressor = with_regressor
         self.block = max(1, int(block))
         self.memory = int(memory)
-        p = regressor.n_base if with_regressor else 0
-        per_step = DesiredTable.nbytes(1, self.robot.nq, self.robot.nv, p)
+        support = regressor.support() & with_regressor  # no entries without the regressor
+        inertial = regressor.column_kinds() == 0
+        # Inertial entries first, the finite differences' contiguous run, then armature and friction.
+        entries = [np.argwhere(support & mask) for mask in (inertial, ~inertial)]
+        #: ``(joint, base column)`` of the entries of ``Y_d`` that are not structurally zero, ``(E, 2)``:
+        #: the inertial ones, then the armature and friction ones, each joint by joint and columns
+        #: ascending. The layout of :meth:`nonzero` and of the blocks.
+        self.entries = read_only(np.concatenate(entries))
+        per_step = DesiredTable.nbytes(1, self.robot.nq, self.robot.nv, len(self.entries))
         #: Grid steps of a block of :meth:`block_at`.
         self.block_steps = int(np.clip(_BLOCK_BYTES // per_step, 16, 4000))
         self._block_bytes = per_step * self.block_steps
         self._scratch = None  # the block beyond memory, and the regressor window of a block
         self._kept_bytes = 0
-        kinds = regressor.column_kinds()
-        # Base columns are sorted: Pinocchio's inertial ones first, then armature and friction.
-        n_inertial = int(np.sum(kinds == 0))
-        columns = regressor.independent[:n_inertial]
-        joints, base_columns = np.nonzero(regressor.inertial_support()[:, columns])
-        self._inertial_entries = np.ascontiguousarray(np.stack([joints, base_columns, columns[base_columns]], axis=1))
-        self._exact_columns = np.ascontiguousarray(regressor.independent[n_inertial:] - regressor.n_inertial)
+        # Each entry's source: an entry of Pinocchio's regressor (flat index), or one of the exact
+        # armature and friction columns ([armature (nv) | friction (3 per joint)]).
+        n_inertial = len(entries[0])
+        joints, columns = entries[0].T
+        self._inertial = np.ascontiguousarray(joints * regressor.n_inertial + regressor.independent[columns])
+        exact = regressor.independent[entries[1][:, 1]] - regressor.n_inertial
+        self._exact_entries = np.stack([exact, n_inertial + np.arange(len(exact))], axis=1)
+        self._values = np.zeros((3, len(self.entries)))  # what nonzero() returns
         self._model, self._data = regressor._model, regressor._model.createData()
         self._slopes = regressor.guess.slopes(self.robot.nv)
-        # Ring of Pinocchio's regressor at five grid steps; the slot of the oldest follows the newest.
-        self._window = np.zeros((5, self.robot.nv, regressor.n_inertial))
+        # Ring of the inertial entries at five grid steps; the slot of the oldest follows the newest.
+        self._ring = np.zeros((5, n_inertial))
+        self._window_shape = (self.robot.nv, regressor.n_inertial)  # of Pinocchio's regressor
         self._stencil = _STENCIL / [[1.0], [self.dt], [self.dt**2]]
         self._newest = None  # grid step of the newest window sample, and its slot
         self._slot = 0
         self._block_start = None
         self._block = None
         self._blocks = {}
+        self._asked = set()  # blocks asked for once: kept when asked for again
 
     def __call__(self, t: float) -> Reference:
         """Desired motion and regressor at time ``t`` [s]."""
+        q, d, values = self._at(t)
+        if not self.with_regressor:
+            return Reference(q, d[1], d[2])
+        Y = self.dense(values)
+        Y.setflags(write=False)
+        return Reference(q, d[1], d[2], Y[0], Y[1], Y[2])
+
+    def nonzero(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``q_d``, ``v_d`` [rad/s] and ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at :attr:`entries`, ``(3, E)``, at time ``t`` [s].
+
+        The last is a buffer the next call overwrites: a controller's step reads it at once.
+        """
+        q, d, values = self._at(t)
+        return q, d[1], values
+
+    def dense(self, values: np.ndarray) -> np.ndarray:
+        """Entries at :attr:`entries`, shape ``(..., E)``, as the matrices they are, ``(..., nv, p)``."""
+        out = np.zeros((*values.shape[:-1], self.robot.nv, self.regressor.n_base if self.with_regressor else 0))
+        out[..., self.entries[:, 0], self.entries[:, 1]] = values
+        return out
+
+    def _at(self, t: float):
+        """The desired configuration, offsets with derivatives, and the regressor's entries at ``t``."""
         step = round(t / self.dt)
         if abs(t - step * self.dt) > 1e-9 * max(1.0, abs(t)):
             return self._off_grid(t)
@@ -145,22 +184,24 @@ class DesiredRegressor:
         d, q = self._block
         i = index + _HALO
         if not self.with_regressor:
-            return Reference(q[i], d[i, 1], d[i, 2])
+            return q[i], d[i], self._values
         if self._newest == step + 1:
             self._slot = (self._slot + 1) % 5
-            self._window[self._slot] = self._pinocchio(q[i + 2], d[i + 2])
-        elif self._newest != step + 2:
+            self._entries_at(self._pinocchio(q[i + 2], d[i + 2]), self._ring, self._slot, d[i])
+        elif self._newest == step + 2:  # asked again: the ring holds the samples
+            self._entries_at(None, self._ring, self._slot, d[i])
+        else:
             for k in range(5):
-                self._window[k] = self._pinocchio(q[i + k - 2], d[i + k - 2])
+                self._entries_at(self._pinocchio(q[i + k - 2], d[i + k - 2]), self._ring, k, d[i])
             self._slot = 4
         self._newest = step + 2
-        return self._reference(q[i], d[i], self._window, (self._slot + 1) % 5)
+        return q[i], d[i], self._values
 
     def block_at(self, start: int, count: int | None = None) -> ReferenceBlock:
-        """The reference at the ``count`` grid steps from ``start``, computed once and kept.
+        """The reference at the ``count`` grid steps from ``start``; kept when asked for again.
 
-        Blocks are kept up to ``memory`` bytes; one beyond is written into a buffer that the next
-        call beyond reuses.
+        A block asked for the first time, or beyond ``memory`` bytes of kept blocks, is written
+        into a buffer that the next such call reuses; asked for again, it is kept.
 
         Args:
             start: First grid step, a multiple of ``block_steps``.
@@ -180,11 +221,11 @@ class DesiredRegressor:
         if kept is not None:
             return kept
         d, q = self._samples((start + np.arange(-_HALO, count + _HALO)) * self.dt)
-        keep = self._kept_bytes + self._block_bytes <= self.memory
+        keep = (start, count) in self._asked and self._kept_bytes + self._block_bytes <= self.memory
+        self._asked.add((start, count))
         if keep or self._scratch is None:
-            p = self.regressor.n_base if self.with_regressor else 0
-            Y, window = np.zeros((B, 3, self.robot.nv, p)), np.empty((B + 2 * _HALO, *self._window.shape[1:]))
-        else:  # the kernel writes every entry that is not structurally zero
+            Y, window = np.empty((B, 3, len(self.entries))), np.empty((B + 2 * _HALO, *self._window_shape))
+        else:
             Y, window = self._scratch
         Y = Y[:count]
         if self.with_regressor:
@@ -192,7 +233,7 @@ class DesiredRegressor:
             v, a = d[:, 1].copy(), d[:, 2].copy()  # rows contiguous, as Pinocchio takes them without a copy
             for k, (q_k, v_k, a_k) in enumerate(zip(q, v, a)):
                 window[k] = regressor(model, data, q_k, v_k, a_k)
-            desired_block(window, self._stencil, d, self._slopes, self._inertial_entries, self._exact_columns, Y)
+            desired_block(window, self._stencil, d, self._slopes, self._inertial, self._exact_entries, Y)
         block = ReferenceBlock(*(read_only(x) for x in (d[_HALO:-_HALO], q[_HALO:-_HALO], Y)))
         if keep:
             self._blocks[start, count] = block
@@ -213,20 +254,19 @@ class DesiredRegressor:
         d = self.trajectory.sample(times)
         return d, self.robot.configurations(d[:, 0])
 
-    def _reference(self, q, d, window: np.ndarray, first: int) -> Reference:
-        Y = np.zeros((3, self.robot.nv, self.regressor.n_base))
-        desired_regressor(window, first, self._stencil, d, self._slopes, self._inertial_entries, self._exact_columns, Y)
-        Y.setflags(write=False)
-        return Reference(q, d[1], d[2], Y[0], Y[1], Y[2])
+    def _entries_at(self, regressor: np.ndarray | None, ring: np.ndarray, newest: int, d: np.ndarray) -> None:
+        """The entries at the instant of ``d`` into the values, from ``ring`` with ``regressor`` added at ``newest``."""
+        desired_regressor(
+            regressor, ring, newest, self._stencil, d, self._slopes, self._inertial, self._exact_entries, self._values
+        )
 
-    def _off_grid(self, t: float) -> Reference:
+    def _off_grid(self, t: float):
         d, q = self._samples(t + self.dt * np.arange(-_HALO, 1 + _HALO))
-        if not self.with_regressor:
-            return Reference(q[_HALO], d[_HALO, 1], d[_HALO, 2])
-        window = np.empty((5, *self._window.shape[1:]))
-        for k in range(5):
-            window[k] = self._pinocchio(q[k], d[k])
-        return self._reference(q[_HALO], d[_HALO], window, 0)
+        if self.with_regressor:
+            ring = np.empty_like(self._ring)
+            for k in range(5):
+                self._entries_at(self._pinocchio(q[k], d[k]), ring, k, d[_HALO])
+        return q[_HALO], d[_HALO], self._values
 
 
 class DesiredTable:
@@ -247,8 +287,10 @@ class DesiredTable:
         self.block_steps = desired.block_steps
         self._desired = desired
         nv, nq = desired.robot.nv, desired.robot.nq
-        p = desired.regressor.n_base if desired.with_regressor else 0
-        self.d, self.q_d, self.Y = np.empty((steps, 5, nv)), np.empty((steps, nq)), np.empty((steps, 3, nv, p))
+        #: The entries of ``Y_d`` the table holds, as :attr:`DesiredRegressor.entries`.
+        self.entries = desired.entries
+        self.d, self.q_d = np.empty((steps, 5, nv)), np.empty((steps, nq))
+        self.Y = np.empty((steps, 3, len(self.entries)))
         B = self.block_steps
         for start in range(0, steps, B):
             block = desired.block_at(start, min(B, steps - start))
@@ -264,19 +306,39 @@ class DesiredTable:
         return self._desired.trajectory
 
     @staticmethod
-    def nbytes(steps: int, nq: int, nv: int, p: int) -> int:
-        """Memory of a table of ``steps`` steps, or of a block of as many [bytes]: ``q_d``, ``d`` and ``Y``."""
-        return 8 * steps * (nq + 5 * nv + 3 * nv * p)
+    def nbytes(steps: int, nq: int, nv: int, entries: int) -> int:
+        """Memory of a table of ``steps`` steps, or of a block of as many [bytes]: ``q_d``, ``d`` and ``Y``.
+
+        ``entries`` is the number of entries of ``Y_d`` kept, ``E`` of :attr:`DesiredRegressor.entries`.
+        """
+        return 8 * steps * (nq + 5 * nv + 3 * entries)
 
     def __call__(self, t: float) -> Reference:
         """Desired motion and regressor at time ``t`` [s]."""
+        k = self._row(t)
+        if k is None:
+            return self._desired(t)
+        if not self._desired.with_regressor:
+            return Reference(self.q_d[k], self.v_d[k], self.a_d[k])
+        Y = self._desired.dense(self.Y[k])
+        Y.setflags(write=False)
+        return Reference(self.q_d[k], self.v_d[k], self.a_d[k], Y[0], Y[1], Y[2])
+
+    def nonzero(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``q_d``, ``v_d`` [rad/s] and ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at :attr:`entries`, ``(3, E)``, at ``t`` [s]."""
+        k = self._row(t)
+        if k is None:
+            return self._desired.nonzero(t)
+        return self.q_d[k], self.v_d[k], self.Y[k]
+
+    def dense(self, values: np.ndarray) -> np.ndarray:
+        """Entries at :attr:`entries` as the matrices they are (see :meth:`DesiredRegressor.dense`)."""
+        return self._desired.dense(values)
+
+    def _row(self, t: float) -> int | None:
+        """The table's row at time ``t``, or None off its grid."""
         k = round(t / self.dt)
-        if 0 <= k < len(self.Y) and abs(t - k * self.dt) <= 1e-9 * max(1.0, abs(t)):
-            if not self._desired.with_regressor:
-                return Reference(self.q_d[k], self.v_d[k], self.a_d[k])
-            Y = self.Y[k]
-            return Reference(self.q_d[k], self.v_d[k], self.a_d[k], Y[0], Y[1], Y[2])
-        return self._desired(t)
+        return k if 0 <= k < len(self.Y) and abs(t - k * self.dt) <= 1e-9 * max(1.0, abs(t)) else None
 
     def block_at(self, start: int, count: int | None = None) -> ReferenceBlock:
         """The table's rows ``start ... start + count - 1`` as a block (see :meth:`DesiredRegressor.block_at`).

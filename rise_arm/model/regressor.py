@@ -166,6 +166,16 @@ class Regressor:
                     support[rows, 10 * (body - 1) : 10 * body] = True
         return support
 
+    def support(self) -> np.ndarray:
+        """Where the base regressor can be nonzero, shape ``(nv, n_base)``.
+
+        An inertial column where :meth:`inertial_support` says, an armature or friction column at
+        its own joint only.
+        """
+        nv = self.robot.nv
+        exact = np.hstack([np.eye(nv, dtype=bool), _block_diagonal(np.ones((nv, 3))) > 0.0])
+        return np.hstack([self.inertial_support(), exact])[:, self.independent]
+
     def column_kinds(self) -> np.ndarray:
         """Kind of each base column: 0 inertial (Pinocchio), 1 armature, 2 friction."""
         edges = [self.n_inertial, self.n_inertial + self.robot.nv]

@@ -7,11 +7,11 @@ places them around its home posture (``q_d = q_home ⊕ δ``).
 """
 
 from dataclasses import dataclass
-from math import comb
 
 import numpy as np
 
 from .._arrays import as_vector
+from .._kernels import soft_start_sinusoid
 from ..errors import TrajectoryError
 
 __all__ = ["Trajectory", "SoftStartSinusoid", "Waypoints", "check_limits"]
@@ -75,22 +75,10 @@ class SoftStartSinusoid(Trajectory):
         return self.amplitude.size
 
     def sample(self, times: np.ndarray) -> np.ndarray:
-        t = np.asarray(times, dtype=float)[:, None]
-        c = self.soft_start
-        # Derivatives of u = -c t³ and of g = exp(u) by Faà di Bruno's formula.
-        u1, u2, u3 = -3.0 * c * t**2, -6.0 * c * t, -6.0 * c
-        g = np.exp(-c * t**3)
-        u1_2 = u1**2  # powers of u1 < 0 by products: pow of a negative base is ten times slower
-        ramp = [
-            1.0 - g,
-            -u1 * g,
-            -(u2 + u1_2) * g,
-            -(u3 + 3.0 * u1 * u2 + u1_2 * u1) * g,
-            -(4.0 * u1 * u3 + 3.0 * u2**2 + 6.0 * u1_2 * u2 + u1_2 * u1_2) * g,
-        ]
-        angle = self.omega * t + self.phase
-        wave = [self.amplitude * self.omega**k * np.sin(angle + k * np.pi / 2) for k in range(5)]
-        return np.stack([sum(comb(n, k) * wave[k] * ramp[n - k] for k in range(n + 1)) for n in range(5)], axis=1)
+        t = np.ascontiguousarray(times, dtype=float)
+        out = np.empty((t.size, ORDER + 1, self.nv))
+        soft_start_sinusoid(t, self.amplitude, self.omega, self.phase, self.soft_start, out)
+        return out
 
 
 # Degree-9 smoothstep: σ(0) = 0, σ(1) = 1, derivatives 1 to 4 vanish at both ends.

@@ -85,7 +85,7 @@ def stage(W, a, index, h):
 
 
 @njit(cache=True)
-def control(k, a_4, W, P, S, C, d, q_d, Y, tau_d, log, log_theta):
+def control(k, a_4, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     """Sample ``k``: combine the step that reached it, check it, sense, control, log, begin the next step.
 
     Args:
@@ -95,12 +95,13 @@ def control(k, a_4, W, P, S, C, d, q_d, Y, tau_d, log, log_theta):
         W: The workspace: the controller's rows, then the loop's.
         P: The law's parameter rows.
         S: The law's ``D^{1/2}``, ``(nv, nv)``.
+        entries: The ``(joint, column)`` of ``Y_d`` the law sums, ``(E, 2)``.
         C: Constants: period, substep, encoder resolution (0: exact positions), sensing, velocity
             limit, block length.
         d: Trajectory offsets and derivatives of the reference block
             (:class:`~rise_arm.model.desired.ReferenceBlock`), ``(B, 5, nv)``.
         q_d: Its desired configurations, ``(B, nq)``.
-        Y: Its ``Y_d``, ``Ẏ_d``, ``Ÿ_d``, ``(B, 3, nv, p)``.
+        Y: Its ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at ``entries``, ``(B, 3, E)``.
         tau_d: Disturbance at the block's stage times, ``(2 substeps B + 1, nv)``
             (:meth:`~rise_arm.sim.plant.Plant.disturbance_block`).
         log: The run's log, ``(steps, 8, nv)`` in the order of ``LOGGED``.
@@ -137,7 +138,7 @@ def control(k, a_4, W, P, S, C, d, q_d, Y, tau_d, log, log_theta):
         W[Q_PREVIOUS, j] = W[Q_M, j]
         W[kernels.E_1, j] = q_d[i, j] - W[Q_M, j]  # eq. (4)
     half_dt = 0.0 if k == 0 else 0.5 * (k * dt - (k - 1) * dt)  # as the controller's 0.5 (t_k - t_k-1)
-    if not rise_law(W, P, S, W[kernels.E_1], d[i, 1], W[V_M], Y[i, 0], Y[i, 1], Y[i, 2], half_dt, k == 0):
+    if not rise_law(W, P, S, W[kernels.E_1], d[i, 1], W[V_M], Y[i], entries, half_dt, k == 0):
         return 2
     for j in range(nv):
         log[k, 0, j] = W[Q, j]
@@ -194,7 +195,7 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     h = dt / substeps
     desired = controller.reference
     B = desired.block_steps
-    W_law, P, S = controller.law_state()
+    W_law, P, S, entries = controller.law_state()
     W = np.zeros((HELD + 2 * substeps + 1, nv))
     W[: kernels.LAW_ROWS] = W_law
     W[ORIGIN] = pin.neutral(plant.robot.model)
@@ -216,7 +217,7 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         d, q_d, Y = desired.block_at(start, end - start)
         tau_d = plant.disturbance_block(start, B, dt)
         for k in range(start, end):
-            status = control(k, a, W, P, S, C, d, q_d, Y, tau_d, log, theta_hat)
+            status = control(k, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
             if status or k + 1 == steps:
                 break
             for s in stages:
