@@ -22,7 +22,6 @@ __all__ = [
     "rk4_stage",
     "rk4_combine",
     "soft_start_sinusoid",
-    "sum_of_sinusoids",
 ]
 
 
@@ -297,47 +296,24 @@ def desired_block(window, stencil, d, G, inertial, exact_entries, out):
 
 
 @njit(cache=True)
-def soft_start_sinusoid(times, amplitude, omega, phase, c, out):
+def soft_start_sinusoid(times, ramp, scale, omega, phase, out):
     """``A sin(ω t + φ)(1 - e^{-c t³})`` and its time derivatives 1 to 4 into ``out`` ``(N, 5, nv)``.
 
-    The ramp's derivatives are Faà di Bruno's formula for ``e^u``, ``u = -c t³``; the product's, Leibniz's rule.
+    ``ramp`` ``(N, 5)`` holds ``1 - e^{-c t³}`` and its derivatives at ``times``, ``scale`` ``(5, nv)``
+    ``A ω^k``; the wave's k-th derivative is ``A ω^k sin(ω t + φ + k π/2)``, and the product's
+    derivatives are Leibniz's rule, summed in the order of its terms.
     """
-    for k in range(times.shape[0]):
-        t = times[k]
-        u1, u2, u3 = -3.0 * c * (t * t), -6.0 * c * t, -6.0 * c
-        g = math.exp(-c * (t * t * t))
-        u1_2 = u1 * u1
-        ramp = (
-            1.0 - g,
-            -u1 * g,
-            -(u2 + u1_2) * g,
-            -(u3 + 3.0 * u1 * u2 + u1_2 * u1) * g,
-            -(4.0 * u1 * u3 + 3.0 * (u2 * u2) + 6.0 * u1_2 * u2 + u1_2 * u1_2) * g,
-        )
+    for n in range(times.shape[0]):
+        r = ramp[n]
         for i in range(out.shape[2]):
-            w = omega[i]
-            sine, cosine = math.sin(w * t + phase[i]), math.cos(w * t + phase[i])
-            a = amplitude[i]
-            wave = (a * sine, a * w * cosine, -a * w * w * sine, -a * w * w * w * cosine, a * w * w * w * w * sine)
-            out[k, 0, i] = wave[0] * ramp[0]
-            out[k, 1, i] = wave[0] * ramp[1] + wave[1] * ramp[0]
-            out[k, 2, i] = wave[0] * ramp[2] + 2.0 * wave[1] * ramp[1] + wave[2] * ramp[0]
-            out[k, 3, i] = wave[0] * ramp[3] + 3.0 * wave[1] * ramp[2] + 3.0 * wave[2] * ramp[1] + wave[3] * ramp[0]
-            out[k, 4, i] = (
-                wave[0] * ramp[4]
-                + 4.0 * wave[1] * ramp[3]
-                + 6.0 * wave[2] * ramp[2]
-                + 4.0 * wave[3] * ramp[1]
-                + wave[4] * ramp[0]
-            )
-
-
-@njit(cache=True)
-def sum_of_sinusoids(times, amplitudes, frequencies, phases, out):
-    """``out[k, i] = Σ_j a_ij sin(ω_ij t_k + φ_ij)`` for ``times`` ``(N,)`` into ``out`` ``(N, nv)``."""
-    for k in range(times.shape[0]):
-        for i in range(amplitudes.shape[0]):
-            total = 0.0
-            for j in range(amplitudes.shape[1]):
-                total += amplitudes[i, j] * math.sin(frequencies[i, j] * times[k] + phases[i, j])
-            out[k, i] = total
+            angle = omega[i] * times[n] + phase[i]
+            w0 = scale[0, i] * math.sin(angle)
+            w1 = scale[1, i] * math.sin(angle + 1 * math.pi / 2)
+            w2 = scale[2, i] * math.sin(angle + 2 * math.pi / 2)
+            w3 = scale[3, i] * math.sin(angle + 3 * math.pi / 2)
+            w4 = scale[4, i] * math.sin(angle + 4 * math.pi / 2)
+            out[n, 0, i] = w0 * r[0]
+            out[n, 1, i] = w0 * r[1] + w1 * r[0]
+            out[n, 2, i] = w0 * r[2] + 2.0 * w1 * r[1] + w2 * r[0]
+            out[n, 3, i] = w0 * r[3] + 3.0 * w1 * r[2] + 3.0 * w2 * r[1] + w3 * r[0]
+            out[n, 4, i] = w0 * r[4] + 4.0 * w1 * r[3] + 6.0 * w2 * r[2] + 4.0 * w3 * r[1] + w4 * r[0]

@@ -76,8 +76,24 @@ class SoftStartSinusoid(Trajectory):
 
     def sample(self, times: np.ndarray) -> np.ndarray:
         t = np.ascontiguousarray(times, dtype=float)
+        c = self.soft_start
+        # Derivatives of u = -c t³ and of the ramp 1 - exp(u) by Faà di Bruno's formula.
+        u1, u2, u3 = -3.0 * c * t**2, -6.0 * c * t, -6.0 * c
+        g = np.exp(-c * t**3)
+        u1_2 = u1**2  # powers of u1 < 0 by products: pow of a negative base is ten times slower
+        ramp = np.stack(
+            [
+                1.0 - g,
+                -u1 * g,
+                -(u2 + u1_2) * g,
+                -(u3 + 3.0 * u1 * u2 + u1_2 * u1) * g,
+                -(4.0 * u1 * u3 + 3.0 * u2**2 + 6.0 * u1_2 * u2 + u1_2 * u1_2) * g,
+            ],
+            axis=1,
+        )
+        scale = np.array([self.amplitude * self.omega**k for k in range(ORDER + 1)])
         out = np.empty((t.size, ORDER + 1, self.nv))
-        soft_start_sinusoid(t, self.amplitude, self.omega, self.phase, self.soft_start, out)
+        soft_start_sinusoid(t, ramp, scale, self.omega, self.phase, out)
         return out
 
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .._kernels import driven_torque, rk4_combine, rk4_stage, sum_of_sinusoids
+from .._kernels import driven_torque, rk4_combine, rk4_stage
 from ..errors import ConfigError
 from ..model.friction import Friction
 from ..model.robot import Robot
@@ -62,14 +62,12 @@ class SmoothDisturbance:
 
     def __call__(self, t: float) -> np.ndarray:
         """Disturbance torque τ_d(t) [N·m], shape ``(nv,)``."""
-        return self.at(np.array([t]))[0]
+        return np.einsum("ij,ij->i", self.amplitudes, np.sin(self.frequencies * t + self.phases))
 
     def at(self, times: np.ndarray) -> np.ndarray:
         """Disturbance at each of ``times`` [s], shape ``(len(times), nv)`` [N·m]."""
-        times = np.ascontiguousarray(times, dtype=float).reshape(-1)
-        out = np.empty((times.size, self.amplitudes.shape[0]))
-        sum_of_sinusoids(times, self.amplitudes, self.frequencies, self.phases, out)
-        return out
+        angles = self.frequencies * np.asarray(times)[:, None, None] + self.phases
+        return np.einsum("ij,tij->ti", self.amplitudes, np.sin(angles))
 
 
 def perturbed_model(model: pin.Model, mismatch: float, rng: np.random.Generator) -> pin.Model:
