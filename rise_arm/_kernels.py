@@ -223,13 +223,18 @@ def _stencil(y0, y1, y2, y3, y4, stencil, out):
     """The inertial entries' value and two derivatives from five grid samples (oldest first) into ``out`` rows.
 
     Only the stencil's nonzero taps are summed (the value's is the middle sample, the first
-    derivative's skips it), in the order of the full sum.
+    derivative's skips it), in the order of the full sum; one loop per row, which the compiler
+    vectorises.
     """
-    s1, s2 = stencil[1], stencil[2]
+    a0, a1, a3, a4 = stencil[1, 0], stencil[1, 1], stencil[1, 3], stencil[1, 4]
+    b0, b1, b2, b3, b4 = stencil[2, 0], stencil[2, 1], stencil[2, 2], stencil[2, 3], stencil[2, 4]
+    value, first, second = out[0], out[1], out[2]
     for e in range(y0.shape[0]):
-        out[0, e] = y2[e]
-        out[1, e] = s1[0] * y0[e] + s1[1] * y1[e] + s1[3] * y3[e] + s1[4] * y4[e]
-        out[2, e] = s2[0] * y0[e] + s2[1] * y1[e] + s2[2] * y2[e] + s2[3] * y3[e] + s2[4] * y4[e]
+        value[e] = y2[e]
+    for e in range(y0.shape[0]):
+        first[e] = a0 * y0[e] + a1 * y1[e] + a3 * y3[e] + a4 * y4[e]
+    for e in range(y0.shape[0]):
+        second[e] = b0 * y0[e] + b1 * y1[e] + b2 * y2[e] + b3 * y3[e] + b4 * y4[e]
 
 
 @njit(cache=True)

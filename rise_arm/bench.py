@@ -88,7 +88,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     (_, general_cpu), _ = _timed(lambda: _general_run(scenario))
     (wall, cpu), result = _timed(scenario.run)  # the first run computes the reference blocks
     # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
-    # this cache keeps it whatever its size (talos's 5 s table is 1.1 GB, beyond the default budget).
+    # this cache keeps it whatever its size (talos's 5 s table is 128 MB; a larger model's may exceed the budget).
     steps_run = int(round(sim_duration / scenario.dt)) + 1
     table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, int(scenario.regressor.support().sum()))
     shared = _scenario(name, sim_duration, BuildCache(budget=max(TABLE_BUDGET, table_bytes)))
