@@ -7,7 +7,18 @@ import pinocchio as pin
 import pytest
 from helpers import friction_with_guessed_slopes
 
-from rise_arm import ConfigError, DimensionError, Friction, GainError, Reference, RobotError, Scenario, summarise
+from rise_arm import (
+    ConfigError,
+    DimensionError,
+    Encoder,
+    Friction,
+    GainError,
+    Reference,
+    RobotError,
+    Scenario,
+    simulate,
+    summarise,
+)
 from rise_arm.control import (
     ComputedTorqueController,
     ComputedTorqueGains,
@@ -205,6 +216,48 @@ def test_slotine_li_integrates_the_estimate_by_the_trapezoid_rule(regressors):
     np.testing.assert_array_equal(controller.theta_hat, theta_0)
 
 
+def test_slotine_li_projects_the_estimate_onto_its_bounds(regressors):
+    """With bounds, θ̂ is the trapezoid step from the previous projected θ̂, clipped to them; θ̂(0) is clipped too."""
+    regressor = regressors("double_pendulum")
+    rng = np.random.default_rng(9)
+    q_d, v_d, a_d, _ = random_state(regressor.robot, rng)
+    p = regressor.n_base
+    Gamma, Lambda, K_D = rng.uniform(10.0, 20.0, p), np.array([3.0, 5.0]), np.array([2.0, 4.0])
+    theta_0 = rng.normal(size=p)
+    low, high = theta_0 - rng.uniform(0.0, 1e-4, p), theta_0 + rng.uniform(0.0, 1e-4, p)
+    low[0], high[0] = theta_0[0] + 0.1, theta_0[0] + 0.2
+    gains = SlotineLiGains(K_D, Lambda, Gamma)
+    controller = SlotineLiController(gains, FixedReference(q_d, v_d, a_d), regressor, theta_0, (low, high))
+    Y = SlotineLiRegressor(regressor)
+    expected, rate = None, None
+    for t, dq in ((0.0, 1e-2), (1e-3, 2e-2)):
+        q, v = q_d - dq, v_d - 3 * dq
+        s = np.full(2, 3 * dq) + Lambda * dq
+        new_rate = Gamma * (Y(q, v, v_d + Lambda * dq, a_d + Lambda * 3 * dq).T @ s)
+        unprojected = theta_0 if expected is None else expected + 0.5e-3 * (rate + new_rate)
+        expected, rate = np.clip(unprojected, low, high), new_rate
+        controller(t, q, v)
+        np.testing.assert_allclose(controller.theta_hat, expected, rtol=1e-12)
+    assert np.any(expected != unprojected) and expected[0] == low[0]
+
+
+@pytest.mark.parametrize(
+    "bounds, match",
+    [
+        ((np.zeros(3), np.ones(3)), r"bounds must be two vectors of 13 numbers \(one per base parameter\)"),
+        ((np.zeros(13), np.full(13, np.nan)), "bounds must be two vectors of 13 numbers"),
+        ((np.ones(13), np.zeros(13)), "bounds: a lower bound exceeds its upper bound"),
+    ],
+)
+def test_slotine_li_refuses_bad_bounds(regressors, bounds, match):
+    """Bounds of the wrong length, NaN or crossed raise GainError naming what is expected."""
+    regressor = regressors("double_pendulum")
+    with pytest.raises(GainError, match=match):
+        SlotineLiController(
+            SlotineLiGains(1.0, 1.0, 1.0), FixedReference([0, 0], [0, 0], [0, 0]), regressor, None, bounds
+        )
+
+
 def test_controllers_hand_out_read_only_state(regressors):
     """θ̂, s and e_1 are read-only views; θ̂(0) is a copy of the caller's array."""
     regressor = regressors("disc")
@@ -371,6 +424,9 @@ def test_gain_tables_override_the_defaults(scenarios):
     sl = scenarios("disc", **{"slotine-li": {"Gamma": [1.0, 2.0, 3.0, 4.0], "Lambda": 9.0}}).controller("slotine-li")
     np.testing.assert_array_equal(sl.gains.Gamma, [1.0, 2.0, 3.0, 4.0])
     assert np.all(sl.gains.Lambda == 9.0)
+    narrow = scenarios("disc", **{"slotine-li": {"uncertainty": 0.1}}).controller("slotine-li").bounds
+    wide = scenarios("disc").controller("slotine-li").bounds
+    assert np.all(narrow[0] >= wide[0]) and np.all(narrow[1] <= wide[1]) and np.any(narrow[1] < wide[1])
     assert scenarios("disc", **{"computed-torque": {"friction": "none"}}).controller("computed-torque").friction is None
     assert scenarios("disc").controller("computed-torque").friction is not None
 
@@ -401,6 +457,7 @@ def test_gain_tables_override_the_defaults(scenarios):
         ),
         ({"slotine-li": {"Gamma": 1.0, "adaptation": 2.0}}, "slotine-li", "give it or Gamma, not both"),
         ({"slotine-li": {"adaptation": "fast"}}, "slotine-li", r"controller\.slotine-li\.adaptation = 'fast'"),
+        ({"slotine-li": {"uncertainty": 0.0}}, "slotine-li", r"controller\.slotine-li\.uncertainty must be positive"),
     ],
 )
 def test_bad_gain_tables_name_the_key(scenarios, controller, kind, match):
@@ -432,3 +489,23 @@ def test_baselines_track_without_divergence(scenarios, robot, kind):
     assert np.linalg.norm(summary["rms_error_final"]) < 2e-3
     if kind == "slotine-li":
         assert result.theta_hat is not None and np.all(np.isfinite(result.theta_hat))
+
+
+def test_slotine_li_projection_keeps_a_light_arm_from_drifting_into_divergence():
+    """borinot, 2 s of defaults: θ̂ stays in its box, reaches it, and the run completes; unprojected it diverges."""
+    scenario = Scenario.from_config({"robot": {"name": "borinot"}, "run": {"duration": 2.0}})
+    controller = scenario.controller("slotine-li")
+    projected = scenario.run("slotine-li")
+    unprojected = simulate(
+        scenario.plant(scenario.seed),
+        replace(controller, bounds=None),
+        scenario.trajectory,
+        duration=scenario.duration,
+        dt=scenario.dt,
+        encoder=Encoder(scenario.robot, scenario.dt, scenario.counts_per_rev),
+    )
+    low, high = controller.bounds
+    assert summarise(projected)["success"], projected.message
+    assert np.all(projected.theta_hat >= low) and np.all(projected.theta_hat <= high)
+    assert np.any(projected.theta_hat[-1] == high)
+    assert not unprojected.success and "diverged" in unprojected.message

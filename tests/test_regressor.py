@@ -11,7 +11,8 @@ from analytic import disc_desired_regressor
 from conftest import MATRIX_ROBOTS
 from helpers import friction_with_guessed_slopes
 
-from rise_arm import DesiredRegressor, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
+from rise_arm import DesiredRegressor, Friction, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
+from rise_arm.control.slotine_li import DEFAULT_UNCERTAINTY
 from rise_arm.experiment.paper import PaperSetup
 from rise_arm.model.desired import DesiredTable
 
@@ -334,3 +335,58 @@ def test_friction_guess_sets_the_regressor_columns(robots):
     v = np.array([0.07])
     got = regressor(np.zeros(1), v, np.array([0.5]))[0]
     np.testing.assert_allclose(got[1:3], [np.tanh(20 * v[0]) - np.tanh(2 * v[0]), np.tanh(30 * v[0])], rtol=1e-14)
+
+
+# --- bounds on the parameters (the projection of Slotine–Li) -----------------------------------------------
+
+
+def test_base_bounds_are_the_interval_hull_of_the_full_box(matrix_robot, regressors):
+    """Every full vector of a box maps inside the base bounds, and each bound is reached at a vertex."""
+    regressor = regressors(matrix_robot)
+    rng = np.random.default_rng(3)
+    lower = rng.normal(size=regressor.n_full)
+    upper = lower + rng.uniform(0.0, 2.0, regressor.n_full)
+    low, high = regressor.base_bounds(lower, upper)
+    for theta in rng.uniform(lower, upper, (50, regressor.n_full)):
+        base = regressor.base_parameters(theta)
+        assert np.all(base >= low - 1e-12) and np.all(base <= high + 1e-12)
+    for j in range(regressor.n_base):
+        vertex = upper.copy()
+        dependent = regressor.dependent
+        vertex[dependent] = np.where(regressor.K[j] >= 0.0, upper[dependent], lower[dependent])
+        np.testing.assert_allclose(regressor.base_parameters(vertex)[j], high[j], rtol=1e-12, atol=1e-12)
+
+
+def test_base_bounds_take_infinite_bounds(regressors):
+    """An unbounded friction coefficient leaves its base parameter unbounded and no other (no 0·inf)."""
+    regressor = regressors("ur5")
+    lower, upper = np.zeros(regressor.n_full), np.ones(regressor.n_full)
+    upper[regressor.n_inertial + regressor.robot.nv :] = np.inf
+    low, high = regressor.base_bounds(lower, upper)
+    friction = regressor.column_kinds() == 2
+    assert np.all(np.isinf(high[friction])) and np.all(np.isfinite(high[~friction])) and np.all(np.isfinite(low))
+
+
+def test_plausible_box_holds_the_nominal_model_and_keeps_physical_signs(matrix_robot, regressors):
+    """The nominal parameters lie in the box; masses, diagonal inertias, armatures and friction stay ≥ 0."""
+    regressor = regressors(matrix_robot)
+    model = regressor.robot.model
+    nominal = regressor.full_parameters(model, Friction.nominal(model))
+    lower, upper = regressor.plausible_box(model, Friction.nominal(model), 0.5)
+    assert np.all(lower <= nominal) and np.all(nominal <= upper)
+    signed = [i for i, name in enumerate(regressor.names) if name.split("[")[0] in ("m", "Ixx", "Iyy", "Izz")]
+    assert np.all(lower[signed] >= 0.0) and np.all(lower[regressor.n_inertial :] >= 0.0)
+    assert np.all(np.isinf(upper[regressor.n_inertial + regressor.robot.nv :]))
+    wider = regressor.plausible_box(model, Friction.nominal(model), 1.0)
+    assert np.all(wider[0] <= lower) and np.all(wider[1] >= upper)
+
+
+def test_plausible_box_holds_the_simulated_arms_at_the_default_mismatch(matrix_robot, regressors):
+    """With the default uncertainty, the base parameters of arms perturbed by 20 % lie in the box."""
+    regressor = regressors(matrix_robot)
+    model = regressor.robot.model
+    low, high = regressor.base_bounds(*regressor.plausible_box(model, Friction.nominal(model), DEFAULT_UNCERTAINTY))
+    for seed in range(5):
+        true = perturbed_model(model, 0.2, np.random.default_rng(seed))
+        theta = regressor.base_parameters(regressor.full_parameters(true, Friction.nominal(model)))
+        assert np.all(theta >= low) and np.all(theta <= high)

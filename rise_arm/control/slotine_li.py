@@ -33,8 +33,25 @@ here with the default sensing: on the disc 9 1/s diverges within 2 s and the lim
 stably with about a quarter less error. The bias is structural: RISE's feedforward uses :math:`Y_d`,
 which holds no measurement.
 
+That limit alone does not hold: the loop's own high-frequency velocity error enters
+:math:`Y_j^T s` as the noise does (:math:`\dot e^T\Lambda\,\partial M/\partial\theta_j\,\dot e \ge 0` for an
+armature), more so as :math:`\hat M` grows. Measured with the defaults, the armature estimates of
+borinot and simple_humanoid_classical rise about three times as fast as :func:`noise_drift` says;
+:math:`\hat M` stays positive definite but grows to 13 times :math:`M` (largest generalised eigenvalue)
+by 1.4 s and 1.7 s, and the 1 ms loop breaks; on double_pendulum (seed 2, 20 s) the drift goes down,
+to a negative definite :math:`\hat M`.
+An integral has no restoring force against such a bias (parameter drift), so θ̂ is projected onto
+the box Ω of :meth:`rise_arm.Regressor.base_bounds` over :meth:`rise_arm.Regressor.plausible_box`
+at ρ = :data:`DEFAULT_UNCERTAINTY` (``uncertainty`` of ``[controller.slotine-li]``), which holds the
+simulated arms' parameters at the default 20 % mismatch. For Γ diagonal, clipping each coordinate
+is the projection in the metric Γ⁻¹: for θ in Ω it never increases :math:`\tilde\theta^T\Gamma^{-1}\tilde\theta`,
+so V keeps its decrease, and θ̂ stays bounded whatever drives it.
+
 References:
     J.-J. E. Slotine, W. Li, "On the adaptive control of robot manipulators", IJRR 6(3), 1987.
+    P. A. Ioannou, J. Sun, "Robust Adaptive Control", Prentice Hall, 1996, ch. 8 (drift, projection).
+    M. Krstić, I. Kanellakopoulos, P. Kokotović, "Nonlinear and Adaptive Control Design", Wiley,
+    1995, appendix E (parameter projection).
 """
 
 from collections.abc import Callable
@@ -58,6 +75,7 @@ __all__ = [
     "default_slotine_li_adaptation",
     "inertia_columns",
     "noise_drift",
+    "DEFAULT_UNCERTAINTY",
 ]
 
 
@@ -67,6 +85,8 @@ _UNEXCITED = 0.1
 RISE_ADAPTATION_SHARE = DEFAULT_ADAPTATION
 #: Largest damping, relative to K_D, that noise-driven drift of θ̂ may add over a run.
 DRIFT_SHARE = 1.0
+#: Default relative uncertainty ρ of the nominal model that sizes the projection's box Ω.
+DEFAULT_UNCERTAINTY = 0.5
 
 
 class SlotineLiRegressor:
@@ -292,11 +312,14 @@ def default_slotine_li_gains(
 
 @dataclass
 class SlotineLiController(TrackingController):
-    r"""The Slotine–Li adaptive controller; θ̂ integrated by the trapezoid rule.
+    r"""The Slotine–Li adaptive controller; θ̂ integrated by the trapezoid rule, projected onto Ω.
 
     .. math::
         \tau = Y(q, \dot q, \dot q_r, \ddot q_r)\,\hat\theta + K_D s,\qquad
-        \hat\theta(t) = \hat\theta(0) + \Gamma\int_0^t Y^T s\,d\sigma
+        \hat\theta_k = \mathrm{clip}_\Omega\big(\hat\theta_{k-1}
+            + \tfrac{t_k - t_{k-1}}2\,\Gamma(Y_k^T s_k + Y_{k-1}^T s_{k-1})\big)
+
+    with :math:`\hat\theta_0 = \mathrm{clip}_\Omega\,\hat\theta(0)`.
 
     Args:
         gains: Slotine–Li gains.
@@ -304,6 +327,11 @@ class SlotineLiController(TrackingController):
             (a :class:`rise_arm.DesiredRegressor` with ``with_regressor=False``).
         regressor: The nominal robot's regressor (base parameters, friction guesses).
         theta_hat_0: Initial estimate θ̂(0) of the base parameters; zero by default.
+        bounds: ``(lower, upper)`` of the box Ω that θ̂ is projected onto at every step (see the
+            module); None for the unprojected law.
+
+    Raises:
+        GainError: ``bounds`` not two vectors of one number per base parameter, or crossed.
 
     Example:
         >>> tau = controller(t, q, v)   # measured q, v at time t
@@ -313,6 +341,7 @@ class SlotineLiController(TrackingController):
     reference: Callable = field(repr=False)
     regressor: Regressor = field(repr=False)
     theta_hat_0: np.ndarray | None = field(default=None, repr=False)
+    bounds: tuple | None = field(default=None, repr=False)
     _state: dict = field(default_factory=dict, init=False, repr=False)
 
     def __post_init__(self):
@@ -321,6 +350,13 @@ class SlotineLiController(TrackingController):
         self.gains = self.gains.for_joints(self.robot.nv, self.n_params)
         theta = np.zeros(self.n_params) if self.theta_hat_0 is None else self.theta_hat_0
         self.theta_hat_0 = read_only(check_state(theta, self.n_params, "theta_hat_0").copy())
+        if self.bounds is not None:
+            low, high = (np.asarray(b, dtype=float) for b in self.bounds)
+            if low.shape != (self.n_params,) or high.shape != (self.n_params,) or np.any(np.isnan(low + high)):
+                raise GainError(f"bounds must be two vectors of {self.n_params} numbers (one per base parameter)")
+            if np.any(low > high):
+                raise GainError("bounds: a lower bound exceeds its upper bound")
+            self.bounds = (read_only(low), read_only(high))
         self._Y = SlotineLiRegressor(self.regressor)
         self.reset()
 
@@ -335,6 +371,8 @@ class SlotineLiController(TrackingController):
             theta_hat = self.theta_hat_0.copy()
         else:
             theta_hat = previous["theta_hat"] + 0.5 * (t - previous["t"]) * (rate + previous["rate"])
+        if self.bounds is not None:
+            theta_hat = np.clip(theta_hat, *self.bounds)
         feedforward = Y @ theta_hat
         self._state = dict(t=t, rate=rate, theta_hat=theta_hat, e_1=e_1, s=s, feedforward=feedforward)
         return feedforward + g.K_D * s

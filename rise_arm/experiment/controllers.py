@@ -11,6 +11,7 @@ named as the controller::
     [controller.slotine-li]
     Lambda = 50.0               # 1/s
     adaptation = 3.0            # 1/s, largest rate of the default Γ rule; or give Gamma itself
+    uncertainty = 1.0           # relative; θ̂ is kept within it of the nominal model (see slotine_li)
 
 Missing gains take the baselines' default rules, derived from the RISE gains in use (see
 :mod:`rise_arm.control.pd`), so retuning RISE retunes the baselines with it. A table for a
@@ -24,7 +25,12 @@ import numpy as np
 from ..control.computed_torque import ComputedTorqueController, default_computed_torque_gains
 from ..control.pd import PDController, default_pd_gains
 from ..control.rise import RiseController
-from ..control.slotine_li import SlotineLiController, default_slotine_li_gains, inertia_columns
+from ..control.slotine_li import (
+    DEFAULT_UNCERTAINTY,
+    SlotineLiController,
+    default_slotine_li_gains,
+    inertia_columns,
+)
 from ..errors import ConfigError
 from ..model.desired import DesiredRegressor
 from ..model.friction import Friction
@@ -37,7 +43,7 @@ __all__ = ["CONTROLLERS", "GAIN_TABLES", "build_controller", "check_gain_tables"
 GAIN_TABLES = {
     "pd": ("Kp", "Kd"),
     "computed-torque": ("Kp", "Kd", "friction"),
-    "slotine-li": ("K_D", "Lambda", "Gamma", "adaptation"),
+    "slotine-li": ("K_D", "Lambda", "Gamma", "adaptation", "uncertainty"),
 }
 
 # Instants of the desired trajectory sampled for the default adaptation gain, and of those for ∂M/∂θ.
@@ -120,7 +126,13 @@ def _slotine_li(scenario, table: dict) -> SlotineLiController:
         duration=scenario.duration,
     )
     gains = replace(gains, **given)
-    return SlotineLiController(gains, _reference(scenario), scenario.regressor, scenario.theta_hat_0)
+    uncertainty = config_vector(
+        table.get("uncertainty", DEFAULT_UNCERTAINTY), 1, "controller.slotine-li.uncertainty", positive=True
+    )
+    model = scenario.robot.model
+    box = scenario.regressor.plausible_box(model, Friction.nominal(model), float(uncertainty[0]))
+    bounds = scenario.regressor.base_bounds(*box)
+    return SlotineLiController(gains, _reference(scenario), scenario.regressor, scenario.theta_hat_0, bounds)
 
 
 _BUILDERS = {

@@ -129,6 +129,71 @@ class Regressor:
         theta_full = np.asarray(theta_full, dtype=float)
         return theta_full[self.independent] + self.K @ theta_full[self.dependent]
 
+    def plausible_box(self, model: pin.Model, friction: Friction, uncertainty: float) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds on the full parameters of any robot within ``uncertainty`` of ``model`` and ``friction``.
+
+        Each quantity may be off by ``uncertainty`` (ρ) times its own body's or joint's scale, so
+        that a component the model states as zero may still move: a body's mass by ρm, each first
+        moment by ρm‖c‖, each entry of its rotational inertia about the joint frame by ρ tr(I)/2,
+        which bounds every entry of a physical I (no principal moment exceeds the sum of the other
+        two); a joint's armature by ρ times itself plus its own body's tr(I)/2 (its mass for a
+        prismatic joint), not the whole subtree's inertia. Masses, the diagonal inertias, armatures
+        and the friction coefficients γ1, γ4, γ6 stay nonnegative; friction has no upper bound.
+
+        Args:
+            model: The nominal model (inertias and armature).
+            friction: The nominal friction.
+            uncertainty: The relative uncertainty ρ.
+
+        Returns:
+            ``(lower, upper)``, each of shape ``(n_full,)``.
+        """
+        rho = float(uncertainty)
+        nominal = self.full_parameters(model, friction)
+        scale = []
+        for inertia in model.inertias[1:]:
+            m, lever = inertia.mass, np.linalg.norm(inertia.lever)
+            rotational = inertia.toDynamicParameters()[4:]
+            half_trace = 0.5 * (rotational[0] + rotational[2] + rotational[5])
+            scale.append([m, m * lever, m * lever, m * lever] + [half_trace] * 6)
+        nv = self.robot.nv
+        rotor = np.array(model.armature, dtype=float)
+        prismatic = self.robot.prismatic
+        for joint in range(1, model.njoints):
+            dofs = slice(model.idx_vs[joint], model.idx_vs[joint] + model.nvs[joint])
+            rotor[dofs] += np.where(prismatic[dofs], scale[joint - 1][0], scale[joint - 1][4])
+        scale = np.concatenate([np.ravel(scale), rotor, np.full(3 * nv, np.inf)])
+        lower, upper = nominal - rho * scale, nominal + rho * scale
+        lower[np.isinf(scale)] = 0.0
+        physical = [name in ("m", "Ixx", "Iyy", "Izz") for name in INERTIAL_PARAMETER_NAMES]
+        floored = np.concatenate([np.tile(physical, model.njoints - 1), np.ones(4 * nv, dtype=bool)])
+        lower[floored] = np.maximum(lower[floored], 0.0)
+        return lower, upper
+
+    def base_bounds(self, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Interval hull of the base parameters ``θ_b = θ_I + K θ_D`` over a box of full parameters.
+
+        Args:
+            lower: Lower bounds of the full parameters, shape ``(n_full,)``; may be -inf.
+            upper: Upper bounds, shape ``(n_full,)``; may be inf.
+
+        Returns:
+            ``(lower, upper)`` of the base parameters, each of shape ``(n_base,)``, the smallest
+            box that holds ``base_parameters(θ)`` for every ``θ`` in the given one.
+        """
+        lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        positive, negative = np.maximum(self.K, 0.0), np.minimum(self.K, 0.0)
+        low_D, high_D = lower[self.dependent], upper[self.dependent]
+
+        def combined(weights, values):
+            # A zero weight on an infinite bound adds nothing (not 0·inf).
+            with np.errstate(invalid="ignore"):
+                return np.sum(np.where(weights != 0.0, weights * values, 0.0), axis=1)
+
+        low = lower[self.independent] + combined(positive, low_D) + combined(negative, high_D)
+        high = upper[self.independent] + combined(positive, high_D) + combined(negative, low_D)
+        return low, high
+
     def identity_residual(self, friction: Friction | None = None, samples: int = 20, seed: int = 1) -> float:
         """Largest relative gap between ``Y_b θ_b`` and ``rnea + f(v)`` at random states.
 
