@@ -11,7 +11,7 @@ named as the controller::
     [controller.slotine-li]
     Lambda = 50.0               # 1/s
     adaptation = 3.0            # 1/s, largest rate of the default Γ rule; or give Gamma itself
-    uncertainty = 1.0           # relative; θ̂ is kept within it of the nominal model (see slotine_li)
+    uncertainty = 0.5           # relative; θ̂ is kept within it of the nominal model (see slotine_li)
 
 Missing gains take the baselines' default rules, derived from the RISE gains in use (see
 :mod:`rise_arm.control.pd`), so retuning RISE retunes the baselines with it. A table for a
