@@ -86,14 +86,15 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     plant = scenario.plant()
     replace(scenario, duration=10 * scenario.dt, _references={}).run()  # load the loop's kernels before timing
     (_, general_cpu), _ = _timed(lambda: _general_run(scenario))
-    (wall, cpu), result = _timed(scenario.run)  # the first run computes the reference blocks
+    # Each a first run: its reference blocks computed anew, as a single track run computes them.
+    (wall, cpu), result = _median_of(lambda: replace(scenario, _references={}).run())
     # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
     # this cache keeps it whatever its size (talos's 5 s table is 128 MB; a larger model's may exceed the budget).
     steps_run = int(round(sim_duration / scenario.dt)) + 1
     table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, int(scenario.regressor.support().sum()))
     shared = _scenario(name, sim_duration, BuildCache(budget=max(TABLE_BUDGET, table_bytes)))
     shared.run()
-    (_, shared_cpu), _ = _timed(shared.run)
+    (_, shared_cpu), _ = _median_of(shared.run)
     # MuJoCo's model compiled inside, as a user runs it
     (mujoco_wall, mujoco_cpu), on_mujoco = _timed(lambda: replace(scenario, engine="mujoco").run())
     sim_steps = len(result.t)
@@ -135,6 +136,20 @@ def _timed(call):
     wall, cpu = time.perf_counter(), time.thread_time()
     out = call()
     return (time.perf_counter() - wall, time.thread_time() - cpu), out
+
+
+def _median_of(call, repeat: int = 5):
+    """``((wall, cpu), result)``: the median wall and CPU times of ``repeat`` calls, and the last result.
+
+    A run of a few seconds on a shared machine now and then meets a busy core or slow page faults;
+    the median of five leaves those out.
+    """
+    times, result = [], None
+    for _ in range(repeat):
+        elapsed, result = _timed(call)
+        times.append(elapsed)
+    wall, cpu = np.median(np.array(times), axis=0)
+    return (float(wall), float(cpu)), result
 
 
 class _StepOnly:
