@@ -158,9 +158,16 @@ def friction_torque(v, G, out):
 # The plant's kernels write into buffers it owns: a returned array costs more than the arithmetic.
 @njit(cache=True)
 def driven_torque(tau, v, G, out):
-    """``out = tau - f(v)``: the torque that accelerates the joints, for one state."""
+    """``out = tau - f(v)``: the torque that accelerates the joints, for one state.
+
+    Returns:
+        Whether every entry of ``out`` is finite.
+    """
+    finite = True
     for i in range(tau.shape[0]):
         out[i] = tau[i] - _friction(v[i], G[0, i], G[1, i], G[2, i], G[3, i], G[4, i], G[5, i])
+        finite = finite and math.isfinite(out[i])
+    return finite
 
 
 @njit(cache=True)

@@ -201,3 +201,15 @@ def test_cli_mujoco_robot_error_is_one_line(capsys, tmp_path):
     assert main(["track", "--config", str(config)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("rise-arm: error: MuJoCo cannot read the collision mesh") and "Traceback" not in err
+
+
+def test_mujoco_plant_refuses_a_torque_of_the_wrong_shape():
+    """A torque that is not one entry per joint is a DimensionError, not a read past the array."""
+    from rise_arm import DimensionError
+
+    plant = Scenario.from_config({"robot": {"name": "double_pendulum"}, "plant": {"engine": "mujoco"}}).plant()
+    q, v = plant.robot.q_home, np.zeros(plant.robot.nv)
+    with pytest.raises(DimensionError, match=r"tau has shape \(3,\); expected \(2,\)"):
+        plant.step(0.0, q, v, np.zeros(3), 1e-3)
+    q_next, v_next = plant.step(0.0, q, v, np.array([np.nan, 0.0]), 1e-3)
+    assert np.all(np.isnan(q_next)) and np.all(np.isnan(v_next))

@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import RobotError
+from .._kernels import driven_torque
+from ..errors import DimensionError, RobotError
 from ..model.friction import Friction
 from ..model.robot import Robot
 from .plant import SmoothDisturbance, stable_substeps
@@ -299,6 +300,8 @@ class MujocoPlant:
         self.mj_data = mujoco.MjData(self.mj_model)
         self.joints = JointMap(self.model, self.mj_model)
         self._step = mujoco.mj_step
+        self._friction_table = np.zeros((6, robot.nv)) if friction is None else friction.table
+        self._applied = np.empty(robot.nv)  # the applied joint torque of a substep
         self._period = None
         self._disturbance_block = (0, 0.0, None)
 
@@ -322,19 +325,24 @@ class MujocoPlant:
         """State at ``t + dt`` from ``(q, v)`` at ``t``, holding ``tau`` [N·m] constant.
 
         Returns:
-            ``(q, v)`` at ``t + dt``, in Pinocchio's coordinates.
+            ``(q, v)`` at ``t + dt``, in Pinocchio's coordinates; NaN if the torque applied is not finite.
+
+        Raises:
+            DimensionError: ``tau`` is not one torque per joint.
         """
-        if not np.all(np.isfinite(tau)):  # MuJoCo would log a warning to a file; the loop stops on NaN
-            return np.full(self.robot.nq, np.nan), np.full(self.robot.nv, np.nan)
         m, d, joints = self.mj_model, self.mj_data, self.joints
         if dt != self._period:
             m.opt.timestep, self._period = dt / self.substeps, dt
         joints.to_mujoco(q, v, d)
-        held = np.broadcast_to(tau, (self.substeps, self.robot.nv))
-        if self.disturbance is not None:
-            held = held - self._disturbance_at_midpoints(t, dt)
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self.robot.nv,):
+            raise DimensionError(f"tau has shape {tau.shape}; expected ({self.robot.nv},)")
+        held = tau if self.disturbance is None else tau - self._disturbance_at_midpoints(t, dt)
+        G, applied = self._friction_table, self._applied
         for i in range(self.substeps):
-            applied = held[i] if self.friction is None else held[i] - self.friction.torque(d.qvel[joints.dof])
+            # MuJoCo would log a warning to a file on a NaN; the loop stops on the NaN state instead.
+            if not driven_torque(held if held.ndim == 1 else held[i], d.qvel[joints.dof], G, applied):
+                return np.full(self.robot.nq, np.nan), np.full(self.robot.nv, np.nan)
             d.qfrc_applied[joints.dof] = applied
             self._step(m, d)
         return joints.configuration(d.qpos), joints.velocity(d.qvel)
