@@ -17,6 +17,7 @@ __all__ = [
     "rise_law",
     "desired_block",
     "quantise",
+    "quantise_about",
     "friction_torque",
     "driven_torque",
     "rk4_stage",
@@ -65,6 +66,13 @@ def _quantise(x: float, resolution: float) -> float:
 def quantise(x, resolution):
     """``x`` rounded to a whole number of ``resolution`` (an encoder's count), elementwise."""
     return _quantise(x, resolution)
+
+
+@njit(cache=True)
+def quantise_about(q, origin, resolution, out):
+    """``out = origin + quantise(q - origin)``: Euclidean joints read by encoders counting from ``origin``."""
+    for i in range(q.shape[0]):
+        out[i] = origin[i] + _quantise(q[i] - origin[i], resolution)
 
 
 @njit(cache=True)

@@ -302,6 +302,7 @@ class MujocoPlant:
         self._step = mujoco.mj_step
         self._friction_table = np.zeros((6, robot.nv)) if friction is None else friction.table
         self._applied = np.empty(robot.nv)  # the applied joint torque of a substep
+        self._midpoints = (np.arange(self.substeps) + 0.5) / self.substeps  # of the substeps, in periods
         self._period = None
         self._disturbance_block = (0, 0.0, None)
 
@@ -310,7 +311,7 @@ class MujocoPlant:
 
         τ_d is known ahead, so on the control grid it is computed for a block of steps at once.
         """
-        midpoints = (np.arange(self.substeps) + 0.5) / self.substeps
+        midpoints = self._midpoints
         step = round(t / dt)
         if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)):
             return self.disturbance.at(t + dt * midpoints)

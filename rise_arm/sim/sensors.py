@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .._kernels import quantise
+from .._kernels import quantise, quantise_about
 from ..errors import ConfigError
 from ..model.robot import Robot
 
@@ -59,6 +59,10 @@ class Encoder:
         """Configuration as the encoders report it."""
         if self._resolution is None:
             return np.array(q, dtype=float)
+        if self.robot.euclidean:  # origin ⊕ quantise(q ⊖ origin) in one compiled call
+            out = np.empty(self.robot.nq)
+            quantise_about(np.asarray(q, dtype=float), self._origin, self._resolution, out)
+            return out
         angles = self.robot.difference(self._origin, q)
         return self.robot.integrate(self._origin, quantise(angles, self._resolution))
 
