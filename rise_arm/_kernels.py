@@ -18,6 +18,7 @@ __all__ = [
     "desired_block",
     "quantise",
     "quantise_about",
+    "state_within",
     "friction_torque",
     "driven_torque",
     "rk4_stage",
@@ -147,6 +148,18 @@ def rise_law(W, P, S, e_1, v_d, v, Y, entries, half_dt, first):
     for i in range(n):
         W[TAU, i] = W[FEEDFORWARD, i] + W[MU, i]  # eq. (11)
     return True
+
+
+@njit(cache=True)
+def state_within(q, v, limit: float) -> bool:
+    """Whether every joint speed is below ``limit`` and every coordinate finite (a NaN fails both)."""
+    total = 0.0
+    for i in range(q.shape[0]):
+        total += q[i]
+    for i in range(v.shape[0]):
+        if not abs(v[i]) < limit:  # a NaN compares False
+            return False
+    return math.isfinite(total)
 
 
 @njit(cache=True)

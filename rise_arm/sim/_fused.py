@@ -16,7 +16,7 @@ from numba import njit
 
 from .. import _kernels as kernels
 from .._arrays import check_state
-from .._kernels import _quantise, driven_torque, rise_law, rk4_combine, rk4_stage
+from .._kernels import _quantise, driven_torque, rise_law, rk4_combine, rk4_stage, state_within
 from .plant import Plant
 from .sensors import Encoder
 
@@ -116,12 +116,7 @@ def control(k, a_4, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     dt = C[DT]
     if k > 0:
         _combine(W, a_4, C[H])
-        total = 0.0
-        for j in range(nv):
-            total += W[Q, j]
-            if not abs(W[V, j]) < C[LIMIT]:  # a NaN compares False
-                return 1
-        if not np.isfinite(total):
+        if not state_within(W[Q], W[V], C[LIMIT]):
             return 1
     resolution = C[RESOLUTION]
     for j in range(nv):  # as Encoder.measure

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._arrays import check_state, read_only
+from .._kernels import state_within
 from ..errors import ConfigError
 from ..model.trajectory import Trajectory
 from . import _fused
@@ -215,9 +216,8 @@ def _loop(plant, controller, trajectory: Trajectory, q, v, t: np.ndarray, dt: fl
             log[name][k] = value
         if k + 1 == steps:
             break
-        q, v = plant.step(t[k], q, v, tau, dt)
-        # One comparison catches NaN (it compares False) and a runaway alike.
-        if not (np.abs(v).max() < DIVERGENCE_VELOCITY and np.isfinite(q.sum())):
+        q, v = (np.asarray(x, dtype=float) for x in plant.step(t[k], q, v, tau, dt))
+        if not state_within(q, v, DIVERGENCE_VELOCITY):  # a NaN or a runaway
             return log, k + 1, v
         if progress is not None and (k + 1) % 1000 == 0:
             progress(1000)
