@@ -201,10 +201,16 @@ def profile(scenario, top: int = 5) -> list[dict]:
     stats = pstats.Stats(profiler).stats
     total = sum(entry[2] for entry in stats.values())
     rows = sorted(stats.items(), key=lambda item: -item[1][2])[:top]
-    return [
-        {"function": f"{Path(f).name}:{line} {name}", "own_ms": 1e3 * entry[2], "share": entry[2] / total}
-        for (f, line, name), entry in rows
-    ]
+    return [{"function": _label(*key), "own_ms": 1e3 * entry[2], "share": entry[2] / total} for key, entry in rows]
+
+
+def _label(file: str, line: int, name: str) -> str:
+    """``file:line name``; a kernel called at its compiled entry point, a built-in to cProfile, by its module."""
+    dotted = name.removeprefix("<built-in method ").removesuffix(">")
+    if file == "~" and dotted.startswith("rise_arm."):
+        module, function = dotted.rsplit(".", 1)
+        return f"{module.rsplit('.', 1)[-1]}.py {function} (compiled)"
+    return f"{Path(file).name}:{line} {name}"
 
 
 _MEMORY_SCRIPT = """
