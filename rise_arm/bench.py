@@ -67,27 +67,30 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     rng = np.random.default_rng(0)
     q = robot.integrate(robot.q_home, rng.uniform(-0.1, 0.1, robot.nv))
     v, a = rng.uniform(-0.5, 0.5, robot.nv), rng.uniform(-1.0, 1.0, robot.nv)
-    regressor_us = _median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a), steps)
-    aba_us = _median_us(lambda: pin.aba(model, data, q, v, a), steps)
-
     controller = scenario.controller("rise-adaptive")
     controller(0.0, robot.q_home, np.zeros(robot.nv))  # load the compiled kernels before timing
     controller.reset()
     times = np.arange(steps) * scenario.dt
     offsets = scenario.trajectory.sample(times)
     states = [robot.integrate(robot.q_home, d) for d in offsets[:, 0]]
-    per_step = np.empty(steps)
-    for k in range(steps):
-        start = time.perf_counter_ns()
-        controller(times[k], states[k], offsets[k, 1])
-        per_step[k] = time.perf_counter_ns() - start
-    controller_us = float(np.median(per_step) / 1e3)
-
-    plant = scenario.plant()
     replace(scenario, duration=10 * scenario.dt, _references={}).run()  # load the loop's kernels before timing
     (_, general_cpu), _ = _timed(lambda: _general_run(scenario))
-    # Each a first run: its reference blocks computed anew, as a single track run computes them.
-    (wall, cpu), result = _median_of(lambda: replace(scenario, _references={}).run())
+
+    # In rounds, each timing the floors, a share of the control steps along the trajectory and one
+    # first run (its reference blocks computed anew, as a single track run computes them): a slow
+    # spell of this shared machine then spoils one round of every figure, which the medians leave out.
+    rounds, per_step, figures = 5, np.empty(steps), []
+    for calls in np.array_split(np.arange(steps), rounds):
+        regressor_us = _median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a), len(calls))
+        aba_us = _median_us(lambda: pin.aba(model, data, q, v, a), len(calls))
+        for k in calls:
+            start = time.perf_counter_ns()
+            controller(times[k], states[k], offsets[k, 1])
+            per_step[k] = time.perf_counter_ns() - start
+        (wall, cpu), result = _timed(lambda: replace(scenario, _references={}).run())
+        figures.append((regressor_us, aba_us, float(np.median(per_step[calls]) / 1e3), wall, cpu))
+    regressor_us, aba_us, controller_us, wall, cpu = (float(x) for x in np.median(np.array(figures), axis=0))
+    plant = scenario.plant()
     # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
     # this cache keeps it whatever its size (talos's 5 s table is 128 MB; a larger model's may exceed the budget).
     steps_run = int(round(sim_duration / scenario.dt)) + 1
