@@ -320,8 +320,9 @@ def desired_block(window, stencil, d, G, inertial, exact_entries, out):
     ``window`` ``(B + 4, nv, 10 bodies)`` and ``d`` ``(B + 4, 5, nv)`` hold Pinocchio's regressor
     and the trajectory at the block's samples and two more on each side.
     """
-    compact = np.empty((window.shape[0], inertial.shape[0]))
-    for k in range(window.shape[0]):
+    rows = out.shape[0] + 4  # a block's last one may be shorter than the window
+    compact = np.empty((rows, inertial.shape[0]))
+    for k in range(rows):
         _gather(window[k], inertial, compact[k])
     for k in range(out.shape[0]):
         _stencil(compact[k], compact[k + 1], compact[k + 2], compact[k + 3], compact[k + 4], stencil, out[k])

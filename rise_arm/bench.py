@@ -92,7 +92,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     regressor_us, aba_us, controller_us, wall, cpu = (float(x) for x in np.median(np.array(figures), axis=0))
     plant = scenario.plant()
     # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
-    # this cache keeps it whatever its size (talos's 5 s table is 128 MB; a larger model's may exceed the budget).
+    # this cache keeps it whatever its size (talos's 5 s table is 135 MB; a larger model's may exceed the budget).
     steps_run = int(round(sim_duration / scenario.dt)) + 1
     table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, int(scenario.regressor.support().sum()))
     shared = _scenario(name, sim_duration, BuildCache(budget=max(TABLE_BUDGET, table_bytes)))

@@ -509,3 +509,18 @@ def test_slotine_li_projection_keeps_a_light_arm_from_drifting_into_divergence()
     assert np.all(projected.theta_hat >= low) and np.all(projected.theta_hat <= high)
     assert np.any(projected.theta_hat[-1] == high)
     assert not unprojected.success and "diverged" in unprojected.message
+
+
+def test_slotine_li_takes_a_coordinate_left_unbounded(regressors):
+    """A coordinate bounded by (-inf, inf) is free: θ̂ there is the unprojected law's."""
+    regressor = regressors("double_pendulum")
+    p = regressor.n_base
+    low, high = np.full(p, -np.inf), np.full(p, np.inf)
+    gains = SlotineLiGains(1.0, 1.0, 1.0)
+    reference = FixedReference([0.1, 0.2], [0.0, 0.0], [0.0, 0.0])
+    free = SlotineLiController(gains, reference, regressor, None, (low, high))
+    plain = SlotineLiController(gains, reference, regressor)
+    for t in (0.0, 1e-3):
+        free(t, np.zeros(2), np.ones(2))
+        plain(t, np.zeros(2), np.ones(2))
+    np.testing.assert_array_equal(free.theta_hat, plain.theta_hat)

@@ -494,3 +494,50 @@ def test_law_on_the_nonzero_entries_equals_the_law_on_dense_matrices(matrix_robo
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
     assert np.any(runs[0][1] != 0.0)
+
+
+class WrongEntries:
+    """A reference in the sparse protocol whose ``nonzero`` gives fewer entries than it declares."""
+
+    def __init__(self, desired, keep: int, v_d_size: int | None = None):
+        self.desired, self.keep, self.v_d_size = desired, keep, v_d_size
+        self.entries = desired.entries
+
+    def nonzero(self, t: float):
+        q_d, v_d, values = self.desired.nonzero(t)
+        return q_d, v_d[: self.v_d_size], values[:, : self.keep]
+
+
+def test_a_reference_giving_the_wrong_entries_is_refused(regressors):
+    """Too few nonzero entries, or a short v_d, from a reference is a DimensionError, not a read past it."""
+    regressor = regressors("double_pendulum")
+    desired = DesiredRegressor(regressor, SoftStartSinusoid(np.full(2, 0.2), 1.0), 1e-3)
+    gains, E = RiseGains(k_s=5.0, beta=1.0, alpha_1=2.0, alpha_2=2.0), len(desired.entries)
+    for reference, match in (
+        (WrongEntries(desired, 3), rf"Y_d entries have shape \(3, 3\); expected \(3, {E}\)"),
+        (WrongEntries(desired, E, 1), r"v_d has shape \(1,\); expected \(2,\)"),
+    ):
+        controller = RiseController(gains, reference, nv=2, n_params=regressor.n_base)
+        with pytest.raises(DimensionError, match=match):
+            controller(0.0, regressor.robot.q_home, np.zeros(2))
+
+
+def test_a_dense_regressor_of_the_wrong_shape_is_refused():
+    """A transposed or mismatched Y_d from a user's reference is a DimensionError naming the matrix."""
+
+    class Transposed(AnalyticReference):
+        def __call__(self, t):
+            r = super().__call__(t)
+            return r._replace(Y_d_dot=r.Y_d_dot.T)
+
+    controller = RiseController(RiseGains(**GAINS), Transposed(), nv=2, Gamma=1.0, n_params=3)
+    with pytest.raises(DimensionError, match=r"Y_d_dot has shape \(3, 2\); expected \(2, 3\)"):
+        controller(0.0, np.zeros(2), np.zeros(2))
+
+
+def test_adaptation_on_a_reference_without_the_regressor_is_refused(regressors):
+    """An adaptive controller needs Y_d: a reference built with with_regressor=False is a GainError."""
+    regressor = regressors("double_pendulum")
+    desired = DesiredRegressor(regressor, SoftStartSinusoid(np.full(2, 0.2), 1.0), 1e-3, with_regressor=False)
+    with pytest.raises(GainError, match="needs a reference with the regressor"):
+        RiseController(RiseGains(**GAINS), desired, nv=2, n_params=regressor.n_base)

@@ -8,6 +8,7 @@ import pytest
 
 from rise_arm import ConfigError
 from rise_arm.experiment.scenario import Scenario
+from rise_arm.model.desired import DesiredTable
 from rise_arm.sim import _fused
 from rise_arm.sim.sensors import Encoder
 from rise_arm.sim.simulate import simulate
@@ -113,7 +114,20 @@ def test_blocks_are_shared_between_runs_on_a_scenario():
     assert not block.Y.flags.writeable
     first.reference.block_at(0)
     whole = first.reference.block_at(0)  # asked for again: kept
-    assert first.reference.block_at(0, 10) is whole  # a shorter block is the start of a kept one
+    short = first.reference.block_at(0, 10)  # the start of a kept one, as many rows as asked
+    assert len(short.Y) == len(short.d) == len(short.q_d) == 10 and np.shares_memory(short.Y, whole.Y)
+
+
+def test_a_table_on_a_regressor_that_keeps_blocks_holds_the_same_rows():
+    """A DesiredTable built on a desired regressor that already keeps whole blocks holds what a fresh one gives."""
+    s = scenario("disc")
+    desired = type(s.desired(True))(s.regressor, s.trajectory, s.dt)
+    desired.block_at(0)
+    desired.block_at(0)  # kept now, longer than the table
+    steps = 700
+    table, fresh = DesiredTable(desired, steps), DesiredTable(type(desired)(s.regressor, s.trajectory, s.dt), steps)
+    np.testing.assert_array_equal(table.Y, fresh.Y)
+    np.testing.assert_array_equal(table.q_d, fresh.q_d)
 
 
 def test_a_pickled_scenario_leaves_its_blocks_behind():

@@ -380,3 +380,12 @@ def test_initial_offset_of_the_wrong_shape_is_refused(robots):
     plant = Plant(robots("disc"), disturbance=quiet(1))
     with pytest.raises(DimensionError, match=r"initial_offset has shape \(2,\); expected \(1,\)"):
         simulate(plant, Constant([0.0]), PaperSetup().trajectory, duration=0.01, initial_offset=[0.1, 0.2])
+
+
+def test_encoder_refuses_a_configuration_of_the_wrong_length(robots):
+    """A q with more or fewer entries than the robot's is a DimensionError, not a write past the reading."""
+    robot = robots("panda")
+    encoder = Encoder(robot, 1e-3)
+    for q in (np.zeros(robot.nq - 2), np.zeros(robot.nq + 5)):
+        with pytest.raises(DimensionError, match=rf"q has shape \({q.size},\); expected \({robot.nq},\)"):
+            encoder.measure(q, np.zeros(robot.nv))

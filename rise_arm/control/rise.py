@@ -203,14 +203,17 @@ class RiseController:
         entries = getattr(self.reference, "entries", None)
         if self._nonzero is None or entries is None:
             self._nonzero, entries = None, np.argwhere(np.ones((self.nv, p), dtype=bool))
-        elif self.adaptive and len(entries) and (entries[:, 0].max() >= self.nv or entries[:, 1].max() >= p):
+        elif self.adaptive and not len(entries):
+            raise GainError("an adaptive RiseController needs a reference with the regressor (with_regressor=True)")
+        elif self.adaptive and (entries[:, 0].max() >= self.nv or entries[:, 1].max() >= p):
             raise DimensionError(
                 f"the reference's regressor has entries up to joint {entries[:, 0].max()}, column "
                 f"{entries[:, 1].max()}; expected {self.nv} joints and n_params = {p} columns"
             )
         # The entries of Y_d the law sums: the reference's nonzero ones, or every one of a dense Y_d.
         self._entries = np.ascontiguousarray(entries if self.adaptive else np.zeros((0, 2), dtype=np.int64))
-        self._no_regressor = np.zeros((3, 0))
+        self._Y_shape = (3, len(self._entries))
+        self._no_regressor = np.zeros(self._Y_shape)
         self.reset()
 
     def reset(self) -> None:
@@ -224,29 +227,22 @@ class RiseController:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
 
         Raises:
-            DimensionError: ``q`` or ``v`` has the wrong shape, or holds NaN or infinite values.
+            DimensionError: ``q`` or ``v`` has the wrong shape, or holds NaN or infinite values; the
+                reference's ``v_d`` or ``Y_d`` has the wrong shape; ``q_d ⊖ q`` is not one entry a joint.
         """
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         if self._nonzero is not None:
             q_d, v_d, Y = self._nonzero(t)
         else:
             ref = self.reference(t)
-            q_d, v_d, Y = ref.q_d, ref.v_d, self._no_regressor
-            if self.adaptive:
-                Y = np.stack((ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot)).reshape(3, -1)
-                if Y.shape[1] != len(self._entries):
-                    raise DimensionError(
-                        f"the reference's Y_d has shape {np.shape(ref.Y_d)}; expected ({self.nv}, {self.n_params})"
-                    )
-        if q.shape != q_d.shape or v.shape != (self.nv,):
-            check_state(v, self.nv, "v")
-            check_state(q, q_d.size, "q")
+            q_d, v_d, Y = ref.q_d, ref.v_d, self._dense(ref) if self.adaptive else self._no_regressor
+        shapes = q.shape == q_d.shape and v.shape == np.shape(v_d) == (self.nv,)
+        if not (shapes and (Y.shape == self._Y_shape or not self.adaptive)):
+            self._check(q, v, q_d, v_d, Y)
         e_1 = q_d - q if self.difference is None else self.difference(q, q_d)  # eq. (4)
-        if e_1.shape != (self.nv,):
-            raise DimensionError(
-                f"q_d ⊖ q has shape {e_1.shape}; expected ({self.nv},): a robot with more configuration "
-                "entries than joints needs difference=robot.difference"
-            )
+        if np.shape(e_1) != (self.nv,):
+            hint = "" if self.difference is not None else ": a robot with nq > nv needs difference=robot.difference"
+            raise DimensionError(f"q_d ⊖ q has shape {np.shape(e_1)}; expected ({self.nv},){hint}")
         first = self._t is None
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
         # eqs. (5), (12), (14), (11); False leaves the state as it was.
@@ -255,6 +251,24 @@ class RiseController:
             check_state(q, q_d.size, "q")
         self._t = t
         return self._W[kernels.TAU].copy()
+
+    def _dense(self, ref) -> np.ndarray:
+        """A user's reference's ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` as the law's ``(3, nv p)``, every entry."""
+        for name in ("Y_d", "Y_d_dot", "Y_d_ddot"):
+            if np.shape(getattr(ref, name)) != (self.nv, self.n_params):
+                raise DimensionError(
+                    f"the reference's {name} has shape {np.shape(getattr(ref, name))}; "
+                    f"expected ({self.nv}, {self.n_params})"
+                )
+        return np.stack((ref.Y_d, ref.Y_d_dot, ref.Y_d_ddot)).reshape(3, -1)
+
+    def _check(self, q, v, q_d, v_d, Y) -> None:
+        """Raise the one-line error a call's wrong shape deserves."""
+        check_state(v, self.nv, "v")
+        check_state(q, q_d.size, "q")
+        if np.shape(v_d) != (self.nv,):
+            raise DimensionError(f"the reference's v_d has shape {np.shape(v_d)}; expected ({self.nv},)")
+        raise DimensionError(f"the reference's Y_d entries have shape {Y.shape}; expected {self._Y_shape}")
 
     def law_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The arrays the compiled law works on, ``(W, P, S, entries)``, for a loop that runs it in place.

@@ -352,7 +352,8 @@ class SlotineLiController(TrackingController):
         self.theta_hat_0 = read_only(check_state(theta, self.n_params, "theta_hat_0").copy())
         if self.bounds is not None:
             low, high = (np.asarray(b, dtype=float) for b in self.bounds)
-            if low.shape != (self.n_params,) or high.shape != (self.n_params,) or np.any(np.isnan(low + high)):
+            shapes = low.shape == high.shape == (self.n_params,)
+            if not shapes or np.any(np.isnan(low)) or np.any(np.isnan(high)):
                 raise GainError(f"bounds must be two vectors of {self.n_params} numbers (one per base parameter)")
             if np.any(low > high):
                 raise GainError("bounds: a lower bound exceeds its upper bound")

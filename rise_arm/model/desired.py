@@ -77,7 +77,8 @@ class DesiredRegressor:
     inertial columns' derivatives are fourth-order central differences over a sliding
     window of five grid samples. The armature and friction columns and their derivatives
     are exact. The trajectory is sampled a block of ``block`` steps at a time, which is cheap
-    and vectorised. A time off the grid, or a jump on it, rebuilds the window.
+    and vectorised. A jump on the grid rebuilds the window; a time off it is computed on a
+    window of its own, which leaves the sliding one as it was.
 
     Only the entries of ``Y_d`` that are not structurally zero (:attr:`entries`) are computed and
     stored; :meth:`nonzero` gives them as they are, a call gives the whole matrices.
@@ -217,14 +218,17 @@ class DesiredRegressor:
                 f"block of {count} steps from step {start}; expected a start that is a multiple of the block "
                 f"length {B} and 1 to {B} steps"
             )
-        kept = self._blocks.get((start, count)) or self._blocks.get((start, B))
+        kept = self._blocks.get((start, count))
+        if kept is None and (start, B) in self._blocks:  # the start of a kept whole block
+            kept = ReferenceBlock(*(x[:count] for x in self._blocks[start, B]))
         if kept is not None:
             return kept
         d, q = self._samples((start + np.arange(-_HALO, count + _HALO)) * self.dt)
         keep = (start, count) in self._asked and self._kept_bytes + self._block_bytes <= self.memory
         self._asked.add((start, count))
         if keep or self._scratch is None:
-            Y, window = np.empty((B, 3, len(self.entries))), np.empty((B + 2 * _HALO, *self._window_shape))
+            window = np.empty((B + 2 * _HALO, *self._window_shape)) if self.with_regressor else None
+            Y = np.empty((B, 3, len(self.entries)))
         else:
             Y, window = self._scratch
         Y = Y[:count]
@@ -278,7 +282,7 @@ class DesiredTable:
     grid falls back to the streaming regressor.
 
     Args:
-        desired: A fresh streaming desired regressor, with or without the regressor (then ``Y`` has p = 0).
+        desired: A fresh streaming desired regressor, with or without the regressor (then ``Y`` has E = 0).
         steps: Grid steps of the run, ``t_k = k dt`` for ``k < steps``.
     """
 

@@ -171,6 +171,7 @@ def fusable(plant, controller, trajectory, dt: float, encoder) -> bool:
         and callable(getattr(controller, "law_state", None))
         and getattr(controller, "difference", None) is None
         and callable(getattr(reference, "block_at", None))
+        and callable(getattr(reference, "nonzero", None))  # so the law's entries are the blocks' own
         and reference.trajectory is trajectory
         and reference.dt == dt
     )

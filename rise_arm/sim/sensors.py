@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._kernels import quantise, quantise_about
-from ..errors import ConfigError
+from ..errors import ConfigError, DimensionError
 from ..model.robot import Robot
 
 __all__ = ["Encoder", "PAPER_COUNTS_PER_REV", "velocity_noise"]
@@ -60,8 +60,11 @@ class Encoder:
         if self._resolution is None:
             return np.array(q, dtype=float)
         if self.robot.euclidean:  # origin ⊕ quantise(q ⊖ origin) in one compiled call
+            q = np.asarray(q, dtype=float)
+            if q.shape != (self.robot.nq,):
+                raise DimensionError(f"q has shape {q.shape}; expected ({self.robot.nq},)")
             out = np.empty(self.robot.nq)
-            quantise_about(np.asarray(q, dtype=float), self._origin, self._resolution, out)
+            quantise_about(q, self._origin, self._resolution, out)
             return out
         angles = self.robot.difference(self._origin, q)
         return self.robot.integrate(self._origin, quantise(angles, self._resolution))
