@@ -212,8 +212,9 @@ class RiseController:
             )
         # The entries of Y_d the law sums: the reference's nonzero ones, or every one of a dense Y_d.
         self._entries = np.ascontiguousarray(entries if self.adaptive else np.zeros((0, 2), dtype=np.int64))
-        self._Y_shape = (3, len(self._entries))
-        self._no_regressor = np.zeros(self._Y_shape)
+        self._Y_shape = (3, len(entries))  # what the reference gives a call, used or not
+        self._no_regressor = np.zeros((3, 0))
+        self._joints = (self.nv,)
         self.reset()
 
     def reset(self) -> None:
@@ -235,9 +236,9 @@ class RiseController:
             q_d, v_d, Y = self._nonzero(t)
         else:
             ref = self.reference(t)
-            q_d, v_d, Y = ref.q_d, ref.v_d, self._dense(ref) if self.adaptive else self._no_regressor
-        shapes = q.shape == q_d.shape and v.shape == np.shape(v_d) == (self.nv,)
-        if not (shapes and (Y.shape == self._Y_shape or not self.adaptive)):
+            q_d, v_d = np.asarray(ref.q_d, dtype=float), np.asarray(ref.v_d, dtype=float)
+            Y = self._dense(ref) if self.adaptive else self._no_regressor
+        if q.shape != q_d.shape or v.shape != self._joints or v_d.shape != self._joints or Y.shape != self._Y_shape:
             self._check(q, v, q_d, v_d, Y)
         e_1 = q_d - q if self.difference is None else self.difference(q, q_d)  # eq. (4)
         if np.shape(e_1) != (self.nv,):
@@ -266,8 +267,8 @@ class RiseController:
         """Raise the one-line error a call's wrong shape deserves."""
         check_state(v, self.nv, "v")
         check_state(q, q_d.size, "q")
-        if np.shape(v_d) != (self.nv,):
-            raise DimensionError(f"the reference's v_d has shape {np.shape(v_d)}; expected ({self.nv},)")
+        if v_d.shape != self._joints:
+            raise DimensionError(f"the reference's v_d has shape {v_d.shape}; expected ({self.nv},)")
         raise DimensionError(f"the reference's Y_d entries have shape {Y.shape}; expected {self._Y_shape}")
 
     def law_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
