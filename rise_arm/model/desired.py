@@ -86,8 +86,8 @@ class DesiredRegressor:
     A simulation asks instead for whole blocks (:meth:`block_at`), computed outside its
     control steps; from the second run that asks for a block it is kept, up to ``memory``
     bytes, for every later run along the same trajectory: the same numbers, by the same
-    kernel. A single run writes its blocks into one reused buffer, as memory written for the
-    first time costs more here than computing the block.
+    kernel. A single run writes its blocks into one reused buffer, so that it holds no memory
+    it will not read again.
 
     Args:
         regressor: The robot's regressor.
@@ -126,7 +126,7 @@ class DesiredRegressor:
         #: Grid steps of a block of :meth:`block_at`.
         self.block_steps = int(np.clip(_BLOCK_BYTES // per_step, 16, 4000))
         self._block_bytes = per_step * self.block_steps
-        self._scratch = None  # the block beyond memory, and the regressor window of a block
+        self._scratch = None  # the reused block, and the regressor window of a block
         self._kept_bytes = 0
         # Each entry's source: an entry of Pinocchio's regressor (flat index), or one of the exact
         # armature and friction columns ([armature (nv) | friction (3 per joint)]).
