@@ -180,3 +180,11 @@ def test_check_limits_accepts_a_trajectory_inside_its_limits():
         ["a", "b"],
         np.arange(3.0),
     )
+
+
+def test_soft_start_sinusoid_takes_one_dimensional_times_only():
+    """Times of another shape are a TrajectoryError, not a failure inside the compiled sampler."""
+    trajectory = SoftStartSinusoid(np.array([0.5, 0.2]), np.array([1.0, 2.0]))
+    with pytest.raises(TrajectoryError, match=r"times has shape \(2, 3\); expected a 1-D array"):
+        trajectory.sample(np.zeros((2, 3)))
+    assert trajectory.sample(np.array([0.1, 0.2])).shape == (2, 5, 2)

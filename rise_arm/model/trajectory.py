@@ -76,6 +76,8 @@ class SoftStartSinusoid(Trajectory):
 
     def sample(self, times: np.ndarray) -> np.ndarray:
         t = np.ascontiguousarray(times, dtype=float)
+        if t.ndim != 1:
+            raise TrajectoryError(f"times has shape {t.shape}; expected a 1-D array of times")
         c = self.soft_start
         # Derivatives of u = -c t³ and of the ramp 1 - exp(u) by Faà di Bruno's formula.
         u1, u2, u3 = -3.0 * c * t**2, -6.0 * c * t, -6.0 * c
