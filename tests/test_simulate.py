@@ -389,3 +389,12 @@ def test_encoder_refuses_a_configuration_of_the_wrong_length(robots):
     for q in (np.zeros(robot.nq - 2), np.zeros(robot.nq + 5)):
         with pytest.raises(DimensionError, match=rf"q has shape \({q.size},\); expected \({robot.nq},\)"):
             encoder.measure(q, np.zeros(robot.nv))
+
+
+def test_disturbance_stage_times_do_not_depend_on_the_block(robots):
+    """With three substeps (stage times k + s/6, inexact), a block's rows are those of any other block."""
+    robot = robots("double_pendulum")
+    plant = Plant(robot, disturbance=SmoothDisturbance.random(np.ones(2), np.random.default_rng(0)), substeps=3)
+    whole = plant.disturbance_block(0, 40, 1e-3)
+    for start in (7, 13, 29):
+        np.testing.assert_array_equal(plant.disturbance_block(start, 11, 1e-3), whole[6 * start : 6 * (start + 11) + 1])

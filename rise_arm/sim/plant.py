@@ -192,7 +192,10 @@ class Plant:
         stages = 2 * self.substeps
         if self.disturbance is None:
             return np.zeros((count * stages + 1, self.robot.nv))
-        return self.disturbance.at((start + np.arange(count * stages + 1) / stages) * dt)
+        # Step k's stage s at (k + s / stages) dt, whatever block it falls in.
+        steps = start + np.arange(count + 1)
+        times = (steps[:, None] + np.arange(stages) / stages).ravel()[: count * stages + 1]
+        return self.disturbance.at(times * dt)
 
     def _disturbance_at_stages(self, t: float, dt: float) -> np.ndarray:
         """τ_d at the Runge-Kutta stage times of the step from ``t``, shape ``(2 substeps + 1, nv)``.
