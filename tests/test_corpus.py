@@ -18,10 +18,10 @@ REFUSED = {
 #: Models that still miss the goal with the defaults, as measured (2 s runs), and why: expected to fail, strictly.
 _COUPLED = "coupled chain: the diagonal gain rule lowers the bandwidth of the joints that carry the fastest mode"
 SHORTFALL = {
-    "centauro": f"RISE 3.4e-3, RISE + adaptive 1.7e-3: {_COUPLED}",
-    "g1": f"RISE 1.0e-3, RISE + adaptive 1.4e-3: {_COUPLED}",
+    "centauro": f"RISE 3.4e-3, RISE + adaptive 1.8e-3: {_COUPLED}",
+    "g1": f"RISE 1.3e-3: {_COUPLED}",
     "g1_with_hands": f"RISE 1.3e-3: {_COUPLED}",
-    "human": f"RISE 1.2e-2, RISE + adaptive 6.9e-3: spherical joints as three revolute joints; {_COUPLED}",
+    "human": f"RISE 9.7e-3, RISE + adaptive 6.8e-3: spherical joints as three revolute joints; {_COUPLED}",
 }
 
 

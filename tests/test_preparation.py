@@ -138,6 +138,19 @@ def test_default_trajectory_leaves_room_for_the_urdfs_damping(tmp_path):
     assert scenario.trajectory.amplitude[1] < undamped.trajectory.amplitude[1]
 
 
+@pytest.mark.parametrize("name", ["panda", "talos"])
+def test_default_frequencies_stay_within_one_band_whatever_the_joint_count(robots, name):
+    """1 + 0.15 i rad/s on the first eleven joints, repeating after: a large model's last joints move no faster."""
+    from rise_arm.experiment.truth import default_trajectory
+
+    robot = robots(name)
+    omega = default_trajectory(robot, None, None, 0.0, 0.05).omega
+    first = min(robot.nv, 11)
+    np.testing.assert_allclose(omega[:first], 1.0 + 0.15 * np.arange(first))
+    np.testing.assert_array_equal(omega[first:], omega[: robot.nv - first])
+    assert 1.0 <= omega.min() and omega.max() <= 2.5
+
+
 def test_default_trajectory_that_no_amplitude_fits_is_refused_naming_the_joint(robots):
     """With effort limits below what gravity at home takes, fitting the default motion fails in one line."""
     from dataclasses import replace

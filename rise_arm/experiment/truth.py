@@ -40,6 +40,7 @@ _AMPLITUDE_MAX = 0.4
 _ROOM_SHARE = 0.35
 _SPEED_SHARE = 0.5
 _TORQUE_SHARE = 0.6
+_DISTINCT_FREQUENCIES = 11
 
 
 def _samples(duration: float, count: int = 400) -> np.ndarray:
@@ -50,7 +51,9 @@ def default_trajectory(robot: Robot, amplitude, omega, phase, soft_start) -> Sof
     """Eq. (28) per joint around home; amplitudes left None are sized within the position and speed limits."""
     nv = robot.nv
     if omega is None:
-        omega = 1.0 + 0.15 * np.arange(nv)  # distinct per joint, for rich excitation
+        # Distinct on up to eleven joints and within 1 ... 2.5 rad/s whatever their count: by index
+        # alone, the last joints of a 30-joint model would move at 1 Hz, beyond what light wrists track.
+        omega = 1.0 + 0.15 * (np.arange(nv) % _DISTINCT_FREQUENCIES)
     if amplitude is None:
         lower, upper = robot.lower_limit, robot.upper_limit
         home = robot.joint_angles(robot.q_home)
