@@ -4,7 +4,8 @@ Runs ``rise-arm track --robot R --controller C --duration 20 --plant P`` for eac
 engine (defaults otherwise: 20 % mismatch, friction, disturbance, encoder) and prints the markdown table
 of the README. ``--all`` runs every name example-robot-data knows (and the shipped disc) on the Pinocchio
 plant and prints the corpus table, listing the models that cannot be simulated with the reason.
-``--duration`` shortens the runs for a quick look.
+``--duration`` shortens the runs for a quick look; ``--config`` applies an experiment file's settings
+(its ``[controller]``, ``[plant]`` ... sections) to every robot.
 """
 
 import argparse
@@ -13,16 +14,23 @@ from dataclasses import replace
 
 import numpy as np
 
-from rise_arm import RiseArmError, Scenario, known_robots, summarise
+from rise_arm import RiseArmError, Scenario, known_robots, load_config, summarise
+from rise_arm.experiment.config import merge_config
 
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
 KINDS = ("rise", "rise-adaptive")
 
 
-def measure(robot: str, duration: float, engines=("pinocchio", "mujoco")) -> dict | str:
-    """Both RISE runs' summaries per engine, or the one-line reason the robot cannot be simulated."""
+def measure(robot: str, duration: float, engines=("pinocchio", "mujoco"), settings: dict | None = None) -> dict | str:
+    """Both RISE runs' summaries per engine, or the one-line reason the robot cannot be simulated.
+
+    ``settings``: sections of an experiment file, applied with the robot's name and the duration.
+    """
+    config = {section: dict(values) for section, values in (settings or {}).items()}
+    config["robot"] = config.get("robot", {}) | {"name": robot}
+    config["run"] = config.get("run", {}) | {"duration": duration}
     try:
-        scenario = Scenario.from_config({"robot": {"name": robot}, "run": {"duration": duration}})
+        scenario = Scenario.from_config(config)
         return {
             engine: {kind: summarise(replace(scenario, engine=engine).run(kind)) for kind in KINDS}
             for engine in engines
@@ -79,11 +87,18 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time per run [s]")
     parser.add_argument("--all", action="store_true", help="every robot rise_arm knows: the corpus table")
     parser.add_argument("--jobs", type=int, default=2, help="processes to run at once (default 2)")
+    parser.add_argument("--config", help="experiment file (TOML) whose settings every robot's runs take")
     args = parser.parse_args()
+    try:
+        settings = load_config(args.config) if args.config else {}
+        merge_config(settings)  # an unknown section or key is refused before any run
+    except RiseArmError as error:
+        parser.error(str(error))
     robots = known_robots() if args.all else ROBOTS
     engines = [("pinocchio",) if args.all else ("pinocchio", "mujoco")] * len(robots)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        results = dict(zip(robots, pool.map(measure, robots, [args.duration] * len(robots), engines)))
+        runs = pool.map(measure, robots, [args.duration] * len(robots), engines, [settings] * len(robots))
+        results = dict(zip(robots, runs))
     if args.all:
         corpus_table(results, args.duration)
         return

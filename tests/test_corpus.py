@@ -15,38 +15,38 @@ REFUSED = {
     "iris": "iris has no joints besides its floating base",
     "cassie": "could not load 'cassie'",
 }
-#: Models that still miss the goal with the defaults, as measured (2 s runs), and why: expected to fail, strictly.
+#: Models that still miss the tolerance with the defaults (2 s runs), and why: expected to, strictly.
 _COUPLED = "coupled chain: the diagonal gain rule lowers the bandwidth of the joints that carry the fastest mode"
 SHORTFALL = {
-    "centauro": f"RISE 3.4e-3, RISE + adaptive 1.8e-3: {_COUPLED}",
-    "g1": f"RISE 1.3e-3: {_COUPLED}",
-    "g1_with_hands": f"RISE 1.3e-3: {_COUPLED}",
-    "human": f"RISE 9.7e-3, RISE + adaptive 6.8e-3: spherical joints as three revolute joints; {_COUPLED}",
+    "centauro": _COUPLED,
+    "g1": _COUPLED,
+    "g1_with_hands": _COUPLED,
+    "human": f"spherical joints as three revolute joints; {_COUPLED}",
 }
 
 
-def _corpus():
-    for name in known_robots():
-        if name in SHORTFALL:
-            yield pytest.param(name, marks=pytest.mark.xfail(reason=SHORTFALL[name], strict=True))
-        elif name not in REFUSED:
-            yield name
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", list(_corpus()))
+@pytest.mark.parametrize("name", [name for name in known_robots() if name not in REFUSED])
 def test_model_tracks_with_defaults(name):
-    """RISE and RISE + adaptive track within 1e-3 within the effort limits; the baselines neither diverge nor exceed."""
+    """All five controllers complete within the effort limits; RISE and RISE + adaptive track within 1e-3.
+
+    A model of ``SHORTFALL`` must still complete under all five; it is expected to miss the
+    tolerance only, strictly: once it meets it, the test fails until it leaves ``SHORTFALL``.
+    """
     scenario = Scenario.from_config({"robot": {"name": name}, "run": {"duration": DURATION}})
-    failures = []
+    failures, short = [], []
     for kind in ("rise", "rise-adaptive", "pd", "computed-torque", "slotine-li"):
         summary = summarise(scenario.run(kind))
         worst = max(summary["rms_error_final"])
         if not summary["success"]:
             failures.append(f"{kind}: {summary['message']}")
         elif kind.startswith("rise") and worst > TOLERANCE:
-            failures.append(f"{kind}: final error {worst:.2e} > {TOLERANCE:g}")
+            short.append(f"{kind}: final error {worst:.2e} > {TOLERANCE:g}")
     assert not failures, "; ".join(failures)
+    if name in SHORTFALL:
+        assert short, f"{name} now tracks within {TOLERANCE:g} under both: remove it from SHORTFALL"
+        pytest.xfail(f"{'; '.join(short)} ({SHORTFALL[name]})")
+    assert not short, "; ".join(short)
 
 
 @pytest.mark.parametrize("name", sorted(REFUSED))

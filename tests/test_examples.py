@@ -33,3 +33,24 @@ def test_example_runs(script, tmp_path):
     assert done.stdout.strip()
     written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
     assert all(p.parts[0] == "out" for p in written), f"{script} wrote outside its --out folder: {written}"
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [(None, "does not exist"), ("[controller]\nbogus = 1\n", "unknown config key controller.bogus")],
+)
+def test_corpus_table_refuses_a_bad_config_in_one_line(tmp_path, text, match):
+    """``--config``: a missing file or an unknown key ends before any run, in one line, exit 2."""
+    path = tmp_path / "settings.toml"
+    if text is not None:
+        path.write_text(text)
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLES / "all_robots_table.py"), "--config", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    errors = [line for line in done.stderr.splitlines() if "error:" in line]
+    assert len(errors) == 1 and match in errors[0], done.stderr
+    assert "Traceback" not in done.stderr and not done.stdout
