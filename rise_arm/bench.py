@@ -2,7 +2,9 @@
 
 The floor of a control step is one joint-torque regressor evaluation (the desired regressor
 needs one per step); the floor of a simulated step adds the forward-dynamics calls the
-integrator makes. Everything above is Python overhead. Both are measured in the same process
+integrator makes. Everything above is the project's own work. A control step is also timed on
+a desired table computed ahead (as runs sharing a cache use it), which calls no regressor. Both
+floors are measured in the same process
 and run as the figures they are compared with, since these machines are shared and noisy. The
 same run on the MuJoCo plant, timed in the same process, is the peer engine's figure.
 """
@@ -56,7 +58,8 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     Args:
         name: Robot name.
         sim_duration: Simulated time of the realtime-factor run [s].
-        steps: Control steps timed one by one.
+        steps: Control steps timed one by one, on the streaming reference and on the shared desired
+            table (at most the run's).
     """
     from .experiment.cache import TABLE_BUDGET, BuildCache
     from .model.desired import DesiredTable
@@ -70,33 +73,40 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     controller = scenario.controller("rise-adaptive")
     controller(0.0, robot.q_home, np.zeros(robot.nv))  # load the compiled kernels before timing
     controller.reset()
+    steps_run = int(round(sim_duration / scenario.dt)) + 1
+    steps = min(steps, steps_run)  # within the shared table's
     times = np.arange(steps) * scenario.dt
     offsets = scenario.trajectory.sample(times)
     states = [robot.integrate(robot.q_home, d) for d in offsets[:, 0]]
     replace(scenario, duration=10 * scenario.dt, _references={}).run()  # load the loop's kernels before timing
     (_, general_cpu), _ = _timed(lambda: _general_run(scenario))
+    # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
+    # this cache keeps it whatever its size (talos's 5 s table is 135 MB; a larger model's may exceed the budget).
+    table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, int(scenario.regressor.support().sum()))
+    shared = _scenario(name, sim_duration, BuildCache(budget=max(TABLE_BUDGET, table_bytes)))
+    shared.run()
+    on_table = shared.controller("rise-adaptive")  # its reference is the shared table: no regressor call
+    on_table(0.0, robot.q_home, np.zeros(robot.nv))
+    on_table.reset()
 
     # In rounds, each timing the floors, a share of the control steps along the trajectory and one
     # first run (its reference blocks computed anew, as a single track run computes them): a slow
     # spell of this shared machine then spoils one round of every figure, which the medians leave out.
-    rounds, per_step, figures = 5, np.empty(steps), []
+    rounds, per_step, per_table_step, figures = 5, np.empty(steps), np.empty(steps), []
     for calls in np.array_split(np.arange(steps), rounds):
         regressor_us = _median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a), len(calls))
         aba_us = _median_us(lambda: pin.aba(model, data, q, v, a), len(calls))
-        for k in calls:
-            start = time.perf_counter_ns()
-            controller(times[k], states[k], offsets[k, 1])
-            per_step[k] = time.perf_counter_ns() - start
+        for step_of, timed in ((controller, per_step), (on_table, per_table_step)):
+            for k in calls:
+                start = time.perf_counter_ns()
+                step_of(times[k], states[k], offsets[k, 1])
+                timed[k] = time.perf_counter_ns() - start
         (wall, cpu), result = _timed(lambda: replace(scenario, _references={}).run())
-        figures.append((regressor_us, aba_us, float(np.median(per_step[calls]) / 1e3), wall, cpu))
-    regressor_us, aba_us, controller_us, wall, cpu = (float(x) for x in np.median(np.array(figures), axis=0))
+        figures.append(
+            (regressor_us, aba_us, np.median(per_step[calls]) / 1e3, np.median(per_table_step[calls]) / 1e3, wall, cpu)
+        )
+    regressor_us, aba_us, controller_us, table_us, wall, cpu = (float(x) for x in np.median(np.array(figures), axis=0))
     plant = scenario.plant()
-    # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
-    # this cache keeps it whatever its size (talos's 5 s table is 135 MB; a larger model's may exceed the budget).
-    steps_run = int(round(sim_duration / scenario.dt)) + 1
-    table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, int(scenario.regressor.support().sum()))
-    shared = _scenario(name, sim_duration, BuildCache(budget=max(TABLE_BUDGET, table_bytes)))
-    shared.run()
     (_, shared_cpu), _ = _median_of(shared.run)
     # MuJoCo's model compiled inside, as a user runs it
     (mujoco_wall, mujoco_cpu), on_mujoco = _timed(lambda: replace(scenario, engine="mujoco").run())
@@ -113,6 +123,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
         "controller_step_mean_us": float(np.mean(per_step) / 1e3),
         "controller_floor_us": regressor_us,
         "controller_ratio": controller_us / regressor_us,
+        "controller_table_step_us": table_us,
         "aba_us": aba_us,
         "aba_per_step": aba_per_step,
         "realtime_factor": float(result.t[-1] / wall),
@@ -264,14 +275,15 @@ def format_table(results: dict) -> str:
     """The per-robot table ``rise-arm bench`` prints."""
     lines = [
         f"{'robot':16s}{'nv':>4s}{'ctrl µs':>9s}{'floor':>8s}{'ratio':>7s}{'sim µs':>9s}{'floor':>8s}{'ratio':>7s}"
-        f"{'aba/step':>9s}{'× real time':>13s}{'(CPU)':>7s}{'MuJoCo µs':>11s}{'MuJoCo × real':>15s}",
+        f"{'aba/step':>9s}{'× real time':>13s}{'(CPU)':>7s}{'MuJoCo µs':>11s}{'MuJoCo × real':>15s}"
+        f"{'ctrl on table µs':>18s}",
     ]
     for name, r in results.items():
         lines.append(
             f"{name:16s}{r['nv']:4d}{r['controller_step_us']:9.1f}{r['controller_floor_us']:8.1f}"
             f"{r['controller_ratio']:7.1f}{r['sim_step_us']:9.1f}{r['sim_floor_us']:8.1f}{r['sim_ratio']:7.1f}"
             f"{r['aba_per_step']:9d}{r['realtime_factor']:13.1f}{r['realtime_factor_cpu']:7.0f}"
-            f"{r['mujoco_sim_step_us']:11.1f}{r['mujoco_realtime_factor']:15.1f}"
+            f"{r['mujoco_sim_step_us']:11.1f}{r['mujoco_realtime_factor']:15.1f}{r['controller_table_step_us']:18.1f}"
         )
     return "\n".join(lines)
 

@@ -9,6 +9,7 @@ KEYS = (
     "controller_step_us",
     "controller_floor_us",
     "controller_ratio",
+    "controller_table_step_us",
     "realtime_factor",
     "realtime_factor_cpu",
     "sim_step_shared_us",
