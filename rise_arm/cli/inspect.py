@@ -5,8 +5,17 @@ import json
 import numpy as np
 
 from ..control.rise_gains import BETA_RATIO, NOISE_SHARE, PERIOD_RATE
+from ..experiment.truth import (
+    AMPLITUDE_MAX,
+    DISTINCT_FREQUENCIES,
+    ROOM_SHARE,
+    SPEED_SHARE,
+    TORQUE_SHARE,
+    peak_nominal_torque,
+)
 from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
 from ..model.posture import gravity_load
+from ..model.trajectory import SoftStartSinusoid
 from ._options import add_robot_arguments, config_from_args
 
 
@@ -23,6 +32,11 @@ def _inspect(args) -> int:
     units = robot.units
     defaulted = {kind: set(names) for kind, names in robot.defaulted.items()}
     load = gravity_load(robot.model, robot.q_home, robot.effort_limit)
+    trajectory = scenario.trajectory
+    sinusoid = isinstance(trajectory, SoftStartSinusoid)
+    times = np.linspace(0.0, scenario.duration, max(400, int(scenario.duration * 50)))
+    peak_speed = np.max(np.abs(trajectory.sample(times)[:, 1]), axis=0)
+    torque_share = peak_nominal_torque(robot, trajectory, scenario.duration) / robot.effort_limit
     joints = []
     for i, name in enumerate(robot.joint_names):
         joints.append(
@@ -54,6 +68,10 @@ def _inspect(args) -> int:
                 "friction_rate": float(scenario.friction_rate[i]),
                 "beta_bound": float(conditions.beta_bound[i]),
                 "condition_25": bool(conditions.beta_ok[i]),
+                "amplitude": float(trajectory.amplitude[i]) if sinusoid else None,
+                "omega": float(trajectory.omega[i]) if sinusoid else None,
+                "peak_speed": float(peak_speed[i]),
+                "peak_nominal_torque_share": float(torque_share[i]),
             }
         )
     info = {
@@ -70,6 +88,8 @@ def _inspect(args) -> int:
         "bandwidth_requested": bandwidths.requested,
         "fastest_mode": bandwidths.fastest_mode,
         "fastest_mode_limit": bandwidths.period_limit,
+        "trajectory": type(trajectory).__name__,
+        "duration": scenario.duration,
         "joints": joints,
     }
     if args.json:
@@ -98,6 +118,27 @@ def _inspect(args) -> int:
         lines.append(
             f"{j['name'][:23]:24s}{j['units']['position']:>5s}{span:>17s}{j['home']:8.3g}{v_max:>9s}{t_max:>10s}"
             f"{j['home_gravity_load']:7.0%}{j['damping']:7.3g}{j['friction']:7.3g}{j['armature']:8.3g}"
+        )
+    lines += [
+        "",
+        f"trajectory: {type(trajectory).__name__} over {scenario.duration:g} s"
+        + (
+            f"; by default eq. (28) per joint around home, A = min({ROOM_SHARE:g} × the room to the nearer "
+            f"limit, {AMPLITUDE_MAX:g}, {SPEED_SHARE:g} v max / ω), ω = 1 + 0.15 (i mod {DISTINCT_FREQUENCIES}) "
+            "rad/s, then A lowered until the nominal torque (the URDF's friction and damping included) stays "
+            f"within {TORQUE_SHARE:.0%} of the effort limit"
+            if sinusoid
+            else ""
+        ),
+        f"{'joint':24s}{'A':>12s}{'ω [rad/s]':>11s}{'peak v':>13s}{'peak τ/τmax':>13s}",
+    ]
+    for j in joints:
+        units = j["units"]
+        amplitude = "-" if j["amplitude"] is None else f"{j['amplitude']:.3g} {units['position']}"
+        omega = "-" if j["omega"] is None else f"{j['omega']:.3g}"
+        speed = f"{j['peak_speed']:.3g} {units['velocity']}"
+        lines.append(
+            f"{j['name'][:23]:24s}{amplitude:>12s}{omega:>11s}{speed:>13s}{j['peak_nominal_torque_share']:13.0%}"
         )
     lines += [
         "",
@@ -138,8 +179,9 @@ def add_parser(commands) -> None:
         "inspect",
         help="what rise_arm makes of a robot model",
         description="Joints, units and limits (with the defaults used where the model gives none), the home "
-        "posture and its gravity load, parameter counts, the regressor identity, per-joint bandwidths and "
-        "their caps, default gains and the conditions (24)-(25). Run it first on your own URDF.",
+        "posture and its gravity load, the desired trajectory per joint, parameter counts, the regressor "
+        "identity, per-joint bandwidths and their caps, default gains and the conditions (24)-(25). Run it "
+        "first on your own URDF.",
     )
     add_robot_arguments(inspect)
     inspect.add_argument("--json", action="store_true", help="print one JSON object")

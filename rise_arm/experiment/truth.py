@@ -36,11 +36,11 @@ _TRUE_SLOPES = {"gamma_2": 40.0, "gamma_3": 1.5, "gamma_5": 60.0}
 DISTURBANCE_FRACTION = 0.03
 # Default trajectory: amplitude within this share of the room to the nearer limit, speed and
 # nominal torque within these shares of the limits.
-_AMPLITUDE_MAX = 0.4
-_ROOM_SHARE = 0.35
-_SPEED_SHARE = 0.5
-_TORQUE_SHARE = 0.6
-_DISTINCT_FREQUENCIES = 11
+AMPLITUDE_MAX = 0.4
+ROOM_SHARE = 0.35
+SPEED_SHARE = 0.5
+TORQUE_SHARE = 0.6
+DISTINCT_FREQUENCIES = 11
 
 
 def _samples(duration: float, count: int = 400) -> np.ndarray:
@@ -53,13 +53,13 @@ def default_trajectory(robot: Robot, amplitude, omega, phase, soft_start) -> Sof
     if omega is None:
         # Distinct on up to eleven joints and within 1 ... 2.5 rad/s whatever their count: by index
         # alone, the last joints of a 30-joint model would move at 1 Hz, beyond what light wrists track.
-        omega = 1.0 + 0.15 * (np.arange(nv) % _DISTINCT_FREQUENCIES)
+        omega = 1.0 + 0.15 * (np.arange(nv) % DISTINCT_FREQUENCIES)
     if amplitude is None:
         lower, upper = robot.lower_limit, robot.upper_limit
         home = robot.joint_angles(robot.q_home)
         room = np.minimum(home - lower, upper - home)
-        amplitude = np.minimum(_AMPLITUDE_MAX, _ROOM_SHARE * room)
-        amplitude = np.minimum(amplitude, _SPEED_SHARE * robot.velocity_limit / omega)
+        amplitude = np.minimum(AMPLITUDE_MAX, ROOM_SHARE * room)
+        amplitude = np.minimum(amplitude, SPEED_SHARE * robot.velocity_limit / omega)
     return SoftStartSinusoid(amplitude, omega, phase, soft_start)
 
 
@@ -79,6 +79,14 @@ def _nominal_torques(robot: Robot, trajectory: Trajectory, duration: float, fric
     data = robot.model.createData()
     torques = np.array([pin.rnea(robot.model, data, q[k], d[k, 1], d[k, 2]) for k in range(len(times))])
     return torques + Friction.nominal(robot.model).torque(d[:, 1]) if friction else torques
+
+
+def peak_nominal_torque(robot: Robot, trajectory: Trajectory, duration: float) -> np.ndarray:
+    """Peak nominal torque per joint along the trajectory, the URDF's friction and damping included [N·m].
+
+    What :func:`fit_torque` keeps within its share of the effort limits.
+    """
+    return np.max(np.abs(_nominal_torques(robot, trajectory, duration, friction=True)), axis=0)
 
 
 def torque_scale(robot: Robot, trajectory: Trajectory, duration: float) -> np.ndarray:
@@ -106,8 +114,7 @@ def fit_torque(robot: Robot, trajectory: SoftStartSinusoid, duration: float) -> 
     """
     worst = np.inf
     for _ in range(40):
-        peak = np.max(np.abs(_nominal_torques(robot, trajectory, duration, friction=True)), axis=0)
-        over = peak / (_TORQUE_SHARE * robot.effort_limit)
+        over = peak_nominal_torque(robot, trajectory, duration) / (TORQUE_SHARE * robot.effort_limit)
         if np.all(over <= 1.0):
             return trajectory
         shrink = np.where(over > 1.0, 0.7, 1.0) if np.max(over) < worst else 0.7
@@ -115,7 +122,7 @@ def fit_torque(robot: Robot, trajectory: SoftStartSinusoid, duration: float) -> 
         trajectory = replace(trajectory, amplitude=shrink * trajectory.amplitude)
     joints = ", ".join(np.array(robot.joint_names)[over > 1.0])
     raise ConfigError(
-        f"{robot.name}: no default trajectory keeps {joints} within {_TORQUE_SHARE:.0%} of the effort limits "
+        f"{robot.name}: no default trajectory keeps {joints} within {TORQUE_SHARE:.0%} of the effort limits "
         "(gravity at home and the URDF's friction included); give trajectory.amplitude and a home posture it can hold"
     )
 
