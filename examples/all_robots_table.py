@@ -5,7 +5,8 @@ engine (defaults otherwise: 20 % mismatch, friction, disturbance, encoder) and p
 of the README. ``--all`` runs every name example-robot-data knows (and the shipped disc) on the Pinocchio
 plant and prints the corpus table, listing the models that cannot be simulated with the reason.
 ``--duration`` shortens the runs for a quick look; ``--config`` applies an experiment file's settings
-(its ``[controller]``, ``[plant]`` ... sections) to every robot.
+(its ``[controller]``, ``[plant]`` ... sections) to every robot, checked on the first before any run;
+the robot, the duration, the engine and the controller are the script's own.
 """
 
 import argparse
@@ -15,10 +16,34 @@ from dataclasses import replace
 import numpy as np
 
 from rise_arm import RiseArmError, Scenario, known_robots, load_config, summarise
-from rise_arm.experiment.config import merge_config
 
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
 KINDS = ("rise", "rise-adaptive")
+
+
+#: Keys of an experiment file that the script sets itself; ``[robot]`` may name a robot, which it replaces.
+OWN_KEYS = ("run.duration", "plant.engine", "controller.kind")
+
+
+def _config(robot: str, duration: float, settings: dict) -> dict:
+    """An experiment file's ``settings`` with this robot and duration."""
+    config = {section: dict(values) for section, values in settings.items()}
+    config["robot"] = {"name": robot}
+    config["run"] = config.get("run", {}) | {"duration": duration}
+    return config
+
+
+def check_settings(settings: dict, robot: str) -> None:
+    """Refuse, in one line, settings the script overrides or that no run of ``robot`` takes.
+
+    Raises:
+        RiseArmError: A key the script sets, another key of ``[robot]``, or a bad key or value.
+    """
+    own = [key for key in OWN_KEYS if key.split(".")[1] in settings.get(key.split(".")[0], {})]
+    own += [f"robot.{key}" for key in settings.get("robot", {}) if key != "name"]
+    if own:
+        raise RiseArmError(f"--config sets {', '.join(own)}, which the script sets itself (use --duration)")
+    Scenario.from_config(_config(robot, 0.01, settings))
 
 
 def measure(robot: str, duration: float, engines=("pinocchio", "mujoco"), settings: dict | None = None) -> dict | str:
@@ -26,11 +51,8 @@ def measure(robot: str, duration: float, engines=("pinocchio", "mujoco"), settin
 
     ``settings``: sections of an experiment file, applied with the robot's name and the duration.
     """
-    config = {section: dict(values) for section, values in (settings or {}).items()}
-    config["robot"] = config.get("robot", {}) | {"name": robot}
-    config["run"] = config.get("run", {}) | {"duration": duration}
     try:
-        scenario = Scenario.from_config(config)
+        scenario = Scenario.from_config(_config(robot, duration, settings or {}))
         return {
             engine: {kind: summarise(replace(scenario, engine=engine).run(kind)) for kind in KINDS}
             for engine in engines
@@ -89,12 +111,13 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2, help="processes to run at once (default 2)")
     parser.add_argument("--config", help="experiment file (TOML) whose settings every robot's runs take")
     args = parser.parse_args()
+    robots = known_robots() if args.all else ROBOTS
     try:
         settings = load_config(args.config) if args.config else {}
-        merge_config(settings)  # an unknown section or key is refused before any run
+        if settings:
+            check_settings(settings, robots[0])
     except RiseArmError as error:
         parser.error(str(error))
-    robots = known_robots() if args.all else ROBOTS
     engines = [("pinocchio",) if args.all else ("pinocchio", "mujoco")] * len(robots)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = pool.map(measure, robots, [args.duration] * len(robots), engines, [settings] * len(robots))
@@ -111,6 +134,9 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for robot, by_engine in results.items():
+        if isinstance(by_engine, str):
+            print(f"| {robot}: {by_engine} |")
+            continue
         rise, adaptive = by_engine["pinocchio"]["rise"], by_engine["pinocchio"]["rise-adaptive"]
         norms = [np.linalg.norm(s["rms_error_final"]) for s in (rise, adaptive)]
         on_mujoco = [by_engine["mujoco"][kind] for kind in KINDS]

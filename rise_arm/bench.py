@@ -4,9 +4,9 @@ The floor of a control step is one joint-torque regressor evaluation (the desire
 needs one per step); the floor of a simulated step adds the forward-dynamics calls the
 integrator makes. Everything above is the project's own work. A control step is also timed on
 a desired table computed ahead (as runs sharing a cache use it), which calls no regressor. Both
-floors are measured in the same process
-and run as the figures they are compared with, since these machines are shared and noisy. The
-same run on the MuJoCo plant, timed in the same process, is the peer engine's figure.
+floors are measured in the same process and run as the figures they are compared with, since
+these machines are shared and noisy. The same run on the MuJoCo plant, timed in the same
+process, is the peer engine's figure.
 """
 
 import json
@@ -74,7 +74,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     controller(0.0, robot.q_home, np.zeros(robot.nv))  # load the compiled kernels before timing
     controller.reset()
     steps_run = int(round(sim_duration / scenario.dt)) + 1
-    steps = min(steps, steps_run)  # within the shared table's
+    steps = min(steps, steps_run)  # beyond the shared table's rows its controller streams again
     times = np.arange(steps) * scenario.dt
     offsets = scenario.trajectory.sample(times)
     states = [robot.integrate(robot.q_home, d) for d in offsets[:, 0]]
@@ -92,7 +92,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     # In rounds, each timing the floors, a share of the control steps along the trajectory and one
     # first run (its reference blocks computed anew, as a single track run computes them): a slow
     # spell of this shared machine then spoils one round of every figure, which the medians leave out.
-    rounds, per_step, per_table_step, figures = 5, np.empty(steps), np.empty(steps), []
+    rounds, per_step, per_table_step, figures = min(5, steps), np.empty(steps), np.empty(steps), []
     for calls in np.array_split(np.arange(steps), rounds):
         regressor_us = _median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a), len(calls))
         aba_us = _median_us(lambda: pin.aba(model, data, q, v, a), len(calls))

@@ -15,10 +15,11 @@ REFUSED = {
     "iris": "iris has no joints besides its floating base",
     "cassie": "could not load 'cassie'",
 }
-#: Models that still miss the tolerance with the defaults (2 s runs), and why: expected to, strictly.
+#: Models that still miss the tolerance with the defaults (2 s runs), and why. Each must still complete
+#: under all five controllers; the test fails if one meets the tolerance, so that it leaves this list.
 _COUPLED = "coupled chain: the diagonal gain rule lowers the bandwidth of the joints that carry the fastest mode"
 SHORTFALL = {
-    "centauro": _COUPLED,
+    "centauro": f"{_COUPLED}; its ankles oscillate at 4 Hz (at three encoder counts of dead band: 7.8e-4 in 10 s)",
     "g1": _COUPLED,
     "g1_with_hands": _COUPLED,
     "human": f"spherical joints as three revolute joints; {_COUPLED}",

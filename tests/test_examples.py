@@ -37,10 +37,16 @@ def test_example_runs(script, tmp_path):
 
 @pytest.mark.parametrize(
     ("text", "match"),
-    [(None, "does not exist"), ("[controller]\nbogus = 1\n", "unknown config key controller.bogus")],
+    [
+        (None, "does not exist"),
+        ("[controller]\nbogus = 1\n", "unknown config key controller.bogus"),
+        ("[controller]\ndead_band = -1\n", "controller.dead_band"),
+        ("[run]\nduration = 3\n", "--config sets run.duration"),
+        ('[robot]\nurdf = "arm.urdf"\n', "--config sets robot.urdf"),
+    ],
 )
 def test_corpus_table_refuses_a_bad_config_in_one_line(tmp_path, text, match):
-    """``--config``: a missing file or an unknown key ends before any run, in one line, exit 2."""
+    """``--config``: a missing file, a bad key or value, or a key the script sets ends before any run, in one line."""
     path = tmp_path / "settings.toml"
     if text is not None:
         path.write_text(text)

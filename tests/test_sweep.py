@@ -186,6 +186,24 @@ def test_desired_table_equals_the_streaming_regressor_on_and_off_the_grid():
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
 
 
+def test_controller_on_the_table_calls_no_regressor_on_the_grid(monkeypatch):
+    """The table holds every grid step's Y_d: a step of its controller calls Pinocchio's regressor nowhere."""
+    import pinocchio
+
+    scenario = Scenario.from_config({"robot": {"name": "panda"}, "run": {"duration": 0.2}}, cache=BuildCache())
+    controller = scenario.controller("rise-adaptive")
+    q, v = scenario.initial_state()
+    controller(0.0, q, v)  # the table is built here, with its regressor calls
+    calls = []
+    regressor = pinocchio.computeJointTorqueRegressor
+    monkeypatch.setattr(pinocchio, "computeJointTorqueRegressor", lambda *a: calls.append(1) or regressor(*a))
+    for k in range(1, 200):
+        controller(k * scenario.dt, q, v)
+    assert not calls
+    controller(0.0105, q, v)  # off the grid the table's reference streams
+    assert calls
+
+
 def test_cache_drops_sized_objects_beyond_its_budget():
     """Objects counted against the budget are dropped oldest first; one larger than it is not kept."""
     cache = BuildCache(budget=100)

@@ -52,7 +52,7 @@ def default_trajectory(robot: Robot, amplitude, omega, phase, soft_start) -> Sof
     nv = robot.nv
     if omega is None:
         # Distinct on up to eleven joints and within 1 ... 2.5 rad/s whatever their count: by index
-        # alone, the last joints of a 30-joint model would move at 1 Hz, beyond what light wrists track.
+        # alone, the last joint of a 30-joint model would move at 5.35 rad/s, beyond what light wrists track.
         omega = 1.0 + 0.15 * (np.arange(nv) % DISTINCT_FREQUENCIES)
     if amplitude is None:
         lower, upper = robot.lower_limit, robot.upper_limit
