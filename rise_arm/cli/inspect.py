@@ -12,6 +12,7 @@ from ..experiment.truth import (
     SPEED_SHARE,
     TORQUE_SHARE,
     peak_nominal_torque,
+    peak_speed,
 )
 from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
 from ..model.posture import gravity_load
@@ -34,8 +35,7 @@ def _inspect(args) -> int:
     load = gravity_load(robot.model, robot.q_home, robot.effort_limit)
     trajectory = scenario.trajectory
     sinusoid = isinstance(trajectory, SoftStartSinusoid)
-    times = np.linspace(0.0, scenario.duration, max(400, int(scenario.duration * 50)))
-    peak_speed = np.max(np.abs(trajectory.sample(times)[:, 1]), axis=0)
+    speed = peak_speed(trajectory, scenario.duration)
     torque_share = peak_nominal_torque(robot, trajectory, scenario.duration) / robot.effort_limit
     joints = []
     for i, name in enumerate(robot.joint_names):
@@ -70,7 +70,7 @@ def _inspect(args) -> int:
                 "condition_25": bool(conditions.beta_ok[i]),
                 "amplitude": float(trajectory.amplitude[i]) if sinusoid else None,
                 "omega": float(trajectory.omega[i]) if sinusoid else None,
-                "peak_speed": float(peak_speed[i]),
+                "peak_speed": float(speed[i]),
                 "peak_nominal_torque_share": float(torque_share[i]),
             }
         )

@@ -63,9 +63,19 @@ def default_trajectory(robot: Robot, amplitude, omega, phase, soft_start) -> Sof
     return SoftStartSinusoid(amplitude, omega, phase, soft_start)
 
 
+def _check_times(duration: float) -> np.ndarray:
+    """Times at which a trajectory is checked against the limits: 50 a second, 400 at least."""
+    return _samples(duration, max(400, int(duration * 50)))
+
+
+def peak_speed(trajectory: Trajectory, duration: float) -> np.ndarray:
+    """Largest desired speed per joint over ``duration``, at the times the limits are checked [rad/s or m/s]."""
+    return np.max(np.abs(trajectory.sample(_check_times(duration))[:, 1]), axis=0)
+
+
 def check_trajectory(robot: Robot, trajectory: Trajectory, duration: float) -> None:
     """Refuse a trajectory that leaves a position or velocity limit within ``duration``, naming joint and time."""
-    times = _samples(duration, max(400, int(duration * 50)))
+    times = _check_times(duration)
     d = trajectory.sample(times)
     angles = robot.joint_angles(robot.q_home) + d[:, 0]
     check_limits(angles, d[:, 1], robot.lower_limit, robot.upper_limit, robot.velocity_limit, robot.joint_names, times)
