@@ -7,6 +7,7 @@ regressor call on panda). They hold the only implementation of the law they comp
 
 import math
 
+import numba
 import numpy as np
 from numba import njit, vectorize
 
@@ -15,6 +16,8 @@ __all__ = [
     "friction_columns",
     "desired_regressor",
     "rise_law",
+    "rise_step",
+    "entry_point",
     "desired_block",
     "quantise",
     "quantise_about",
@@ -148,6 +151,37 @@ def rise_law(W, P, S, e_1, v_d, v, Y, entries, half_dt, first):
     for i in range(n):
         W[TAU, i] = W[FEEDFORWARD, i] + W[MU, i]  # eq. (11)
     return True
+
+
+@njit(cache=True)
+def rise_step(W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first):
+    """:func:`rise_law` on Euclidean joints, its ``e_1 = q_d - q`` (eq. 4) computed here into ``W[E_1]``.
+
+    Returns:
+        False, with nothing updated, if ``q_d - q`` or ``v`` holds a NaN or infinite value.
+    """
+    for i in range(q.shape[0]):
+        if not (math.isfinite(q_d[i] - q[i]) and math.isfinite(v[i])):
+            return False
+    for i in range(q.shape[0]):
+        W[E_1, i] = q_d[i] - q[i]
+    return rise_law(W, P, S, W[E_1], v_d, v, Y, entries, half_dt, first)
+
+
+def entry_point(kernel, *args):
+    """``kernel``'s compiled code for the types of ``args``, to call with arguments of those types only.
+
+    A call through numba's dispatcher types every argument anew, about 60 ns each; a caller whose
+    arguments keep their dtype, dimensions and layout (float64, C-contiguous, as checked or made so)
+    calls the compiled entry point directly, which checks none of them. Where numba does not expose
+    it, the dispatcher.
+    """
+    try:
+        signature = tuple(numba.typeof(arg) for arg in args)
+        kernel.compile(signature)
+        return kernel.overloads[signature].entry_point
+    except (AttributeError, KeyError, TypeError):
+        return kernel
 
 
 @njit(cache=True)

@@ -369,6 +369,38 @@ def test_measurements_are_validated(q, v, match):
     assert controller.mu is None
 
 
+def test_inputs_of_any_layout_or_dtype_give_the_torque_of_float_arrays():
+    """Lists, integers, float32, strided views and read-only arrays, one after another, give what float64 gives.
+
+    The controller's compiled step, typed at the first call, reads raw float64 memory: each input
+    is made so before it, whatever form the next call's takes.
+    """
+    forms = [
+        lambda x: x,
+        lambda x: x.tolist(),
+        lambda x: np.repeat(x, 2)[::2],  # strided
+        lambda x: x.astype(np.float32),
+        lambda x: np.require(x, requirements="F")[None, :][0],
+        lambda x: np.round(x).astype(int),
+    ]
+    times, q, v = measured_sequence(steps=2 * len(forms))
+    q, v = 1e3 * q, 1e3 * v  # so that rounding to integers leaves numbers that differ
+    controller, expected = make_controller(), make_controller()
+    for k, t in enumerate(times):
+        form = forms[k % len(forms)]
+        q_in, v_in = form(q[k]), form(v[k])
+        q_f, v_f = np.array(q_in, dtype=float), np.array(v_in, dtype=float)
+        np.testing.assert_array_equal(controller(t, q_in, v_in), expected(t, q_f, v_f), err_msg=f"call {k}")
+
+
+@pytest.mark.parametrize("t", [np.nan, np.inf])
+def test_a_time_that_is_not_finite_is_refused(t):
+    controller = make_controller()
+    with pytest.raises(DimensionError, match="expected a finite time"):
+        controller(t, np.zeros(2), np.zeros(2))
+    assert controller.mu is None
+
+
 def test_q_of_the_wrong_shape_is_refused():
     """A q with fewer entries than q_d raises DimensionError instead of broadcasting into e_1."""
     controller = make_controller()

@@ -9,6 +9,7 @@ References:
     and Unstructured Uncertainties", IEEE TCST, 2008, eqs. (4), (5), (11)-(14), (24).
 """
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -215,6 +216,8 @@ class RiseController:
         self._Y_shape = (3, len(entries))  # what the reference gives a call, used or not
         self._no_regressor = np.zeros((3, 0))
         self._joints = (self.nv,)
+        self._law = (self._W, self._P, self._S, self._entries)
+        self._step = None  # the compiled step, resolved at the first call
         self.reset()
 
     def reset(self) -> None:
@@ -228,30 +231,48 @@ class RiseController:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
 
         Raises:
-            DimensionError: ``q`` or ``v`` has the wrong shape, or holds NaN or infinite values; the
-                reference's ``v_d`` or ``Y_d`` has the wrong shape; ``q_d ⊖ q`` is not one entry a joint.
+            DimensionError: ``t`` is not finite; ``q`` or ``v`` has the wrong shape, or holds NaN or
+                infinite values; the reference's ``v_d`` or ``Y_d`` has the wrong shape; ``q_d ⊖ q`` is
+                not one entry a joint.
         """
-        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        t = float(t)  # a NumPy scalar's arithmetic costs ten times a float's
+        if not math.isfinite(t):
+            raise DimensionError(f"t = {t}; expected a finite time [s]")
+        # Float64 and C-contiguous, with the shapes checked below: the types the compiled step takes.
+        q, v = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(v, dtype=float)
         if self._nonzero is not None:
             q_d, v_d, Y = self._nonzero(t)
         else:
             ref = self.reference(t)
-            q_d, v_d = np.asarray(ref.q_d, dtype=float), np.asarray(ref.v_d, dtype=float)
+            q_d, v_d = ref.q_d, ref.v_d
             Y = self._dense(ref) if self.adaptive else self._no_regressor
+        q_d, v_d = np.ascontiguousarray(q_d, dtype=float), np.ascontiguousarray(v_d, dtype=float)
+        Y = np.ascontiguousarray(Y, dtype=float)
         if q.shape != q_d.shape or v.shape != self._joints or v_d.shape != self._joints or Y.shape != self._Y_shape:
             self._check(q, v, q_d, v_d, Y)
-        e_1 = q_d - q if self.difference is None else self.difference(q, q_d)  # eq. (4)
-        if np.shape(e_1) != (self.nv,):
-            hint = "" if self.difference is not None else ": a robot with nq > nv needs difference=robot.difference"
-            raise DimensionError(f"q_d ⊖ q has shape {np.shape(e_1)}; expected ({self.nv},){hint}")
         first = self._t is None
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
-        # eqs. (5), (12), (14), (11); False leaves the state as it was.
-        if not kernels.rise_law(self._W, self._P, self._S, e_1, v_d, v, Y, self._entries, half_dt, first):
+        # eqs. (4), (5), (12), (14), (11); False leaves the state as it was.
+        if self.difference is None and q.shape == self._joints:
+            W, P, S, entries = self._law
+            if self._step is None:
+                self._step = kernels.entry_point(kernels.rise_step, W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
+            done = self._step(W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
+        else:
+            done = kernels.rise_law(*self._law[:3], self._difference(q, q_d), v_d, v, Y, self._entries, half_dt, first)
+        if not done:
             check_state(v, self.nv, "v")
             check_state(q, q_d.size, "q")
         self._t = t
         return self._W[kernels.TAU].copy()
+
+    def _difference(self, q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
+        """e_1 = q_d ⊖ q (eq. 4) by the given difference, one entry a joint."""
+        e_1 = q_d - q if self.difference is None else np.asarray(self.difference(q, q_d), dtype=float)
+        if e_1.shape != self._joints:
+            hint = "" if self.difference is not None else ": a robot with nq > nv needs difference=robot.difference"
+            raise DimensionError(f"q_d ⊖ q has shape {e_1.shape}; expected ({self.nv},){hint}")
+        return e_1
 
     def _dense(self, ref) -> np.ndarray:
         """A user's reference's ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` as the law's ``(3, nv p)``, every entry."""

@@ -7,13 +7,14 @@ References:
     Patre et al., IEEE TCST 2008, eqs. (8), (11), (13), (14).
 """
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from .._arrays import read_only
-from .._kernels import desired_block, desired_regressor
+from .._kernels import desired_block, desired_regressor, entry_point
 from ..errors import ConfigError
 from .regressor import Regressor
 from .trajectory import Trajectory
@@ -144,8 +145,9 @@ class DesiredRegressor:
         self._stencil = _STENCIL / [[1.0], [self.dt], [self.dt**2]]
         self._newest = None  # grid step of the newest window sample, and its slot
         self._slot = 0
-        self._block_start = None
+        self._block_start = math.inf  # no block sampled yet
         self._block = None
+        self._fill = None  # the compiled desired_regressor, resolved at the first call
         self._blocks = {}
         self._asked = set()  # blocks asked for once: kept when asked for again
 
@@ -177,18 +179,23 @@ class DesiredRegressor:
         step = round(t / self.dt)
         if abs(t - step * self.dt) > 1e-9 * max(1.0, abs(t)):
             return self._off_grid(t)
-        index = None if self._block_start is None else step - self._block_start
-        if index is None or not 0 <= index < self.block:
+        index = step - self._block_start
+        if not 0 <= index < self.block:
             # Grid times are k dt whatever the block, as in a simulation's log.
-            self._block = self._samples((step + np.arange(-_HALO, self.block + _HALO)) * self.dt)
+            d, q = self._samples((step + np.arange(-_HALO, self.block + _HALO)) * self.dt)
+            self._block = d, q, d[:, 1].copy(), d[:, 2].copy()  # rows contiguous, as Pinocchio takes them
             self._block_start, index = step, 0
-        d, q = self._block
+        d, q, v, a = self._block
         i = index + _HALO
         if not self.with_regressor:
             return q[i], d[i], self._values
         if self._newest == step + 1:
             self._slot = (self._slot + 1) % 5
-            self._entries_at(self._pinocchio(q[i + 2], d[i + 2]), self._ring, self._slot, d[i])
+            regressor = pin.computeJointTorqueRegressor(self._model, self._data, q[i + 2], v[i + 2], a[i + 2])
+            args = regressor, self._ring, self._slot, self._stencil, d[i], self._slopes, self._inertial
+            if self._fill is None:
+                self._fill = entry_point(desired_regressor, *args, self._exact_entries, self._values)
+            self._fill(*args, self._exact_entries, self._values)
         elif self._newest == step + 2:  # asked again: the ring holds the samples
             self._entries_at(None, self._ring, self._slot, d[i])
         else:
@@ -254,9 +261,9 @@ class DesiredRegressor:
         return pin.computeJointTorqueRegressor(self._model, self._data, q, d[1], d[2])
 
     def _samples(self, times: np.ndarray):
-        """Trajectory offsets with their derivatives, and configurations, at ``times``."""
-        d = self.trajectory.sample(times)
-        return d, self.robot.configurations(d[:, 0])
+        """Trajectory offsets with their derivatives, and configurations, at ``times``, float64 and C-contiguous."""
+        d = np.ascontiguousarray(self.trajectory.sample(times), dtype=float)
+        return d, np.ascontiguousarray(self.robot.configurations(d[:, 0]), dtype=float)
 
     def _entries_at(self, regressor: np.ndarray | None, ring: np.ndarray, newest: int, d: np.ndarray) -> None:
         """The entries at the instant of ``d`` into the values, from ``ring`` with ``regressor`` added at ``newest``."""

@@ -10,14 +10,13 @@ allocated per step but what ``pin.aba`` returns. The arithmetic is that of :meth
 :meth:`Encoder.measure` and :meth:`RiseController.__call__`, in the same order.
 """
 
-import numba
 import numpy as np
 import pinocchio as pin
 from numba import njit
 
 from .. import _kernels as kernels
 from .._arrays import check_state
-from .._kernels import _quantise, driven_torque, rise_law, rk4_combine, rk4_stage, state_within
+from .._kernels import _quantise, driven_torque, entry_point, rise_law, rk4_combine, rk4_stage, state_within
 from .plant import Plant
 from .sensors import Encoder
 
@@ -177,21 +176,6 @@ def fusable(plant, controller, trajectory, dt: float, encoder) -> bool:
     )
 
 
-def _compiled(kernel, *args):
-    """``kernel``'s compiled code for the types of ``args``, to call with arguments of those types only.
-
-    A call through numba's dispatcher types every argument anew (about 60 ns each, 0.8 µs for
-    :func:`control`'s 13); the loop's own arrays keep their types, so it calls the compiled entry
-    point directly, resolved again for each block. Where numba does not expose it, the dispatcher.
-    """
-    try:
-        signature = tuple(numba.typeof(arg) for arg in args)
-        kernel.compile(signature)
-        return kernel.overloads[signature].entry_point
-    except (AttributeError, KeyError, TypeError):
-        return kernel
-
-
 def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder | None, limit: float, progress):
     """The loop of :func:`rise_arm.sim.simulate.simulate` for a :func:`fusable` combination.
 
@@ -224,12 +208,12 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     q_s, v_s, driven = W[QS], W[VS], W[DRIVEN]
     stages = range(4 * substeps - 1)
     a, last, status = W[V], steps, 0
-    step_stage = _compiled(stage, W, a, 0, h)  # a stays a float array of nv, as aba returns
+    step_stage = entry_point(stage, W, a, 0, h)  # a stays a float array of nv, as aba returns
     for start in range(0, steps, B):
         end = min(start + B, steps)
         d, q_d, Y = desired.block_at(start, end - start)
         tau_d = plant.disturbance_block(start, B, dt)
-        step_control = _compiled(control, start, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+        step_control = entry_point(control, start, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
         for k in range(start, end):
             status = step_control(k, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
             if status or k + 1 == steps:

@@ -201,13 +201,13 @@ def _loop(plant, controller, trajectory: Trajectory, q, v, t: np.ndarray, dt: fl
         "e_1": np.empty((steps, robot.nv)),
         "tau": np.empty((steps, robot.nv)),
     }
-    for k in range(steps):
+    for k, t_k in enumerate(t.tolist()):  # floats: a NumPy scalar's arithmetic costs ten times theirs
         if k % _BLOCK == 0:  # the trajectory a block at a time, so memory does not grow with duration
             offsets = trajectory.sample(t[k : k + _BLOCK])
         q_d = robot.integrate(robot.q_home, offsets[k % _BLOCK, 0])
         log["v_d"][k] = offsets[k % _BLOCK, 1]
         q_m, v_m = (q, v) if encoder is None else encoder.measure(q, v)
-        tau = controller(t[k], q_m, v_m)
+        tau = controller(t_k, q_m, v_m)
         log["q"][k], log["v"][k], log["q_d"][k], log["tau"][k] = q, v, q_d, tau
         log["e_1"][k] = robot.difference(q, q_d)
         if k == 0:  # what the controller logs, and its shapes, are known after its first call
@@ -216,7 +216,7 @@ def _loop(plant, controller, trajectory: Trajectory, q, v, t: np.ndarray, dt: fl
             log[name][k] = value
         if k + 1 == steps:
             break
-        q, v = (np.asarray(x, dtype=float) for x in plant.step(t[k], q, v, tau, dt))
+        q, v = (np.asarray(x, dtype=float) for x in plant.step(t_k, q, v, tau, dt))
         if not state_within(q, v, DIVERGENCE_VELOCITY):  # a NaN or a runaway
             return log, k + 1, v
         if progress is not None and (k + 1) % 1000 == 0:
