@@ -1,10 +1,12 @@
 """Validation of array arguments, shared by every layer: one check for each kind of value."""
 
+import math
+
 import numpy as np
 
 from .errors import DimensionError, GainError
 
-__all__ = ["as_vector", "check_state", "positive_gain", "read_only", "show"]
+__all__ = ["as_vector", "check_state", "check_time", "positive_gain", "read_only", "show"]
 
 
 def as_vector(
@@ -81,6 +83,21 @@ def check_state(array, n: int, name: str) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise DimensionError(f"{name} has NaN or infinite entries: {array}")
     return array
+
+
+def check_time(t) -> float:
+    """A controller call's time ``t`` [s] as a float, whose arithmetic costs a tenth of a NumPy scalar's.
+
+    Raises:
+        DimensionError: ``t`` is not a finite number.
+    """
+    try:
+        t = float(t)
+    except (TypeError, ValueError):
+        raise DimensionError(f"t = {t!r}; expected a finite time [s]") from None
+    if not math.isfinite(t):
+        raise DimensionError(f"t = {t}; expected a finite time [s]")
+    return t
 
 
 def read_only(array: np.ndarray) -> np.ndarray:

@@ -466,6 +466,17 @@ def test_bad_gain_tables_name_the_key(scenarios, controller, kind, match):
         scenarios("disc", **controller).controller(kind)
 
 
+@pytest.mark.parametrize("t", [np.nan, np.inf, "soon"])
+@pytest.mark.parametrize("kind", CONTROLLERS)
+def test_a_time_that_is_not_a_finite_number_is_refused(scenarios, kind, t):
+    """Every controller refuses a call at a time that is not a finite number, in one line, before any state changes."""
+    controller = scenarios("ur5").controller(kind)
+    robot = scenarios("ur5").robot
+    with pytest.raises(DimensionError, match="expected a finite time"):
+        controller(t, robot.q_home, np.zeros(robot.nv))
+    assert controller.e_1 is None
+
+
 def test_unknown_controller_lists_the_known_ones(scenarios):
     """An unknown controller name is refused with the list of known ones."""
     with pytest.raises(

@@ -11,7 +11,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from .._arrays import as_vector, check_state, positive_gain, read_only, show
+from .._arrays import as_vector, check_state, check_time, positive_gain, read_only, show
 
 __all__ = ["StiffnessDamping", "TrackingController"]
 
@@ -75,8 +75,9 @@ class TrackingController:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
 
         Raises:
-            DimensionError: ``q`` or ``v`` has the wrong shape or holds NaN.
+            DimensionError: ``t`` is not finite; ``q`` or ``v`` has the wrong shape or holds NaN.
         """
+        t = check_time(t)
         q = self.robot.check_configuration(q)
         v = check_state(v, self.nv, "v")
         ref = self.reference(t)

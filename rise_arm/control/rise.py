@@ -9,14 +9,13 @@ References:
     and Unstructured Uncertainties", IEEE TCST, 2008, eqs. (4), (5), (11)-(14), (24).
 """
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .. import _kernels as kernels
-from .._arrays import as_vector, check_state, positive_gain, read_only, show
+from .._arrays import as_vector, check_state, check_time, positive_gain, read_only, show
 from .._kernels import sgn
 from ..errors import DimensionError, GainError
 
@@ -235,9 +234,7 @@ class RiseController:
                 infinite values; the reference's ``v_d`` or ``Y_d`` has the wrong shape; ``q_d ⊖ q`` is
                 not one entry a joint.
         """
-        t = float(t)  # a NumPy scalar's arithmetic costs ten times a float's
-        if not math.isfinite(t):
-            raise DimensionError(f"t = {t}; expected a finite time [s]")
+        t = check_time(t)
         # Float64 and C-contiguous, with the shapes checked below: the types the compiled step takes.
         q, v = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(v, dtype=float)
         if self._nonzero is not None:
