@@ -23,9 +23,9 @@ import pinocchio as pin
 
 __all__ = ["DEFAULT_ROBOTS", "bench_robot", "bench_memory", "bench_paper", "format_table"]
 
-#: Robots of the benchmark: the disc, arms from 2 to 7 joints, baxter's 19 and the humanoid talos's 30
-#: (romeo's 39 do not build a scenario: its default gains meet a singular matrix).
-DEFAULT_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "talos_arm", "baxter", "talos")
+#: Robots of the benchmark: the disc, arms from 2 to 7 joints, baxter's 19 and the humanoids talos's 30 and
+#: romeo's 31 (centauro's 39 are left out: its plant takes 57 substeps a step, 4 minutes of bench).
+DEFAULT_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "talos_arm", "baxter", "talos", "romeo")
 #: Robots benchmarked with every joint, tool joints included, and a home posture they can hold:
 #: baxter's neutral posture holds its arms out, beyond the shoulders' 50 N·m.
 _ROBOT_SETTINGS = {
@@ -299,6 +299,7 @@ def plot_scaling(results: dict):
     series = [
         ("controller_step_us", "control step", "C0", "-"),
         ("controller_floor_us", "regressor (floor)", "C0", ":"),
+        ("controller_table_step_us", "control step on a desired table (no regressor call)", "C2", "--"),
         ("sim_step_us", "simulated step", "C1", "-"),
         ("sim_floor_us", "regressor + aba calls (floor)", "C1", ":"),
     ]
