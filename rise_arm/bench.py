@@ -305,8 +305,10 @@ def plot_scaling(results: dict):
     ]
     for key, label, color, style in series:
         ax.plot(nv, [results[n][key] for n in names], marker="o", color=color, ls=style, label=label)
-    for n, x in zip(names, nv):
-        ax.annotate(n, (x, results[n]["sim_step_us"]), textcoords="offset points", xytext=(3, 5), fontsize=7)
+    for k, (n, x) in enumerate(zip(names, nv)):  # above and below by turns, so that neighbours do not overlap
+        offset = (3, 14) if k % 2 else (3, 4)
+        ax.annotate(n, (x, results[n]["sim_step_us"]), textcoords="offset points", xytext=offset, fontsize=7)
+    ax.margins(x=0.08)
     ax.set(
         xlabel="nv (joints)",
         ylabel="µs per 1 ms step",
