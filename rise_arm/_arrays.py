@@ -89,12 +89,15 @@ def check_time(t) -> float:
     """A controller call's time ``t`` [s] as a float, whose arithmetic costs a tenth of a NumPy scalar's.
 
     Raises:
-        DimensionError: ``t`` is not a finite number.
+        DimensionError: ``t`` is not a finite number (a string or a bool is not one).
     """
-    try:
-        t = float(t)
-    except (TypeError, ValueError):
-        raise DimensionError(f"t = {t!r}; expected a finite time [s]") from None
+    if type(t) is not float:
+        if isinstance(t, (str, bytes, bool, np.bool_)):
+            raise DimensionError(f"t = {t!r}; expected a finite time [s]")
+        try:
+            t = float(t)
+        except (TypeError, ValueError):
+            raise DimensionError(f"t = {t!r}; expected a finite time [s]") from None
     if not math.isfinite(t):
         raise DimensionError(f"t = {t}; expected a finite time [s]")
     return t

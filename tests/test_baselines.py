@@ -466,7 +466,7 @@ def test_bad_gain_tables_name_the_key(scenarios, controller, kind, match):
         scenarios("disc", **controller).controller(kind)
 
 
-@pytest.mark.parametrize("t", [np.nan, np.inf, "soon"])
+@pytest.mark.parametrize("t", [np.nan, np.inf, "soon", "0.5", True])
 @pytest.mark.parametrize("kind", CONTROLLERS)
 def test_a_time_that_is_not_a_finite_number_is_refused(scenarios, kind, t):
     """Every controller refuses a call at a time that is not a finite number, in one line, before any state changes."""

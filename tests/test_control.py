@@ -375,12 +375,18 @@ def test_inputs_of_any_layout_or_dtype_give_the_torque_of_float_arrays():
     The controller's compiled step, typed at the first call, reads raw float64 memory: each input
     is made so before it, whatever form the next call's takes.
     """
+
+    def read_only(x):
+        x = x.copy()
+        x.setflags(write=False)
+        return x
+
     forms = [
-        lambda x: x,
+        read_only,  # first: the step is typed for read-only arrays, then given writable ones
         lambda x: x.tolist(),
         lambda x: np.repeat(x, 2)[::2],  # strided
         lambda x: x.astype(np.float32),
-        lambda x: np.require(x, requirements="F")[None, :][0],
+        lambda x: x,
         lambda x: np.round(x).astype(int),
     ]
     times, q, v = measured_sequence(steps=2 * len(forms))
@@ -393,12 +399,53 @@ def test_inputs_of_any_layout_or_dtype_give_the_torque_of_float_arrays():
         np.testing.assert_array_equal(controller(t, q_in, v_in), expected(t, q_f, v_f), err_msg=f"call {k}")
 
 
-@pytest.mark.parametrize("t", [np.nan, np.inf])
-def test_a_time_that_is_not_finite_is_refused(t):
+@pytest.mark.parametrize("t", [np.nan, np.inf, "0.5", True])
+def test_a_time_that_is_not_a_finite_number_is_refused(t):
     controller = make_controller()
     with pytest.raises(DimensionError, match="expected a finite time"):
         controller(t, np.zeros(2), np.zeros(2))
     assert controller.mu is None
+
+
+def still_reference(q_d):
+    """A reference that holds ``q_d`` at rest."""
+    q_d = np.asarray(q_d, dtype=float)
+    return lambda t: Reference(q_d, np.zeros(q_d.size), np.zeros(q_d.size))
+
+
+def test_a_scalar_measurement_is_refused_on_a_one_joint_arm():
+    """A single number is not the vector of one joint's measurement."""
+    gains = RiseGains(k_s=5.0, beta=1.0, alpha_1=2.0, alpha_2=2.0)
+    controller = RiseController(gains, still_reference([0.0]), nv=1, adaptive=False)
+    with pytest.raises(DimensionError, match=r"v has shape \(\); expected \(1,\)"):
+        controller(0.0, np.zeros(1), 0.0)
+
+
+def test_a_reference_that_is_not_finite_is_refused():
+    """A NaN q_d is refused in one line and leaves the controller as it was, as a NaN measurement does."""
+    controller = RiseController(RiseGains(**GAINS), still_reference([0.0, np.nan]), nv=2, adaptive=False)
+    with pytest.raises(DimensionError, match="the reference's q_d ⊖ q has NaN or infinite entries at t = 0.0"):
+        controller(0.0, np.zeros(2), np.zeros(2))
+    assert controller.mu is None
+
+
+def test_a_controller_pickles_after_a_call_and_goes_on_as_it_would(regressors):
+    """The compiled step it holds is resolved again after unpickling; the next torques are the same."""
+    import pickle
+
+    regressor = regressors("ur5")
+    robot = regressor.robot
+    desired = DesiredRegressor(regressor, SoftStartSinusoid(np.full(robot.nv, 0.1), 1.0), 1e-3)
+    controller = RiseController(
+        RiseGains(k_s=5.0, beta=1.0, alpha_1=2.0, alpha_2=2.0), desired, nv=robot.nv, n_params=regressor.n_base
+    )
+    controller(0.0, robot.q_home, np.zeros(robot.nv))
+    copy = pickle.loads(pickle.dumps(controller))
+    for k in range(1, 4):
+        q = robot.q_home + 1e-3 * k
+        np.testing.assert_array_equal(
+            copy(k * 1e-3, q, np.zeros(robot.nv)), controller(k * 1e-3, q, np.zeros(robot.nv))
+        )
 
 
 def test_q_of_the_wrong_shape_is_refused():

@@ -230,38 +230,43 @@ class RiseController:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
 
         Raises:
-            DimensionError: ``t`` is not finite; ``q`` or ``v`` has the wrong shape, or holds NaN or
-                infinite values; the reference's ``v_d`` or ``Y_d`` has the wrong shape; ``q_d ⊖ q`` is
-                not one entry a joint.
+            DimensionError: ``t`` is not a finite number; ``q`` or ``v`` has the wrong shape, or holds
+                NaN or infinite values; the reference's ``v_d`` or ``Y_d`` has the wrong shape; ``q_d ⊖ q``
+                is not one entry a joint, or not finite.
         """
         t = check_time(t)
         # Float64 and C-contiguous, with the shapes checked below: the types the compiled step takes.
-        q, v = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(v, dtype=float)
+        q, v = np.asarray(q, dtype=float, order="C"), np.asarray(v, dtype=float, order="C")
         if self._nonzero is not None:
             q_d, v_d, Y = self._nonzero(t)
         else:
             ref = self.reference(t)
             q_d, v_d = ref.q_d, ref.v_d
             Y = self._dense(ref) if self.adaptive else self._no_regressor
-        q_d, v_d = np.ascontiguousarray(q_d, dtype=float), np.ascontiguousarray(v_d, dtype=float)
-        Y = np.ascontiguousarray(Y, dtype=float)
+        q_d, v_d = np.asarray(q_d, dtype=float, order="C"), np.asarray(v_d, dtype=float, order="C")
+        Y = np.asarray(Y, dtype=float, order="C")
         if q.shape != q_d.shape or v.shape != self._joints or v_d.shape != self._joints or Y.shape != self._Y_shape:
             self._check(q, v, q_d, v_d, Y)
         first = self._t is None
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
         # eqs. (4), (5), (12), (14), (11); False leaves the state as it was.
+        W, P, S, entries = self._law
         if self.difference is None and q.shape == self._joints:
-            W, P, S, entries = self._law
             if self._step is None:
                 self._step = kernels.entry_point(kernels.rise_step, W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
             done = self._step(W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
         else:
-            done = kernels.rise_law(*self._law[:3], self._difference(q, q_d), v_d, v, Y, self._entries, half_dt, first)
+            done = kernels.rise_law(W, P, S, self._difference(q, q_d), v_d, v, Y, entries, half_dt, first)
         if not done:
             check_state(v, self.nv, "v")
             check_state(q, q_d.size, "q")
+            raise DimensionError(f"the reference's q_d ⊖ q has NaN or infinite entries at t = {t}: q_d = {q_d}")
         self._t = t
         return self._W[kernels.TAU].copy()
+
+    def __getstate__(self) -> dict:
+        """The controller without its compiled step, which the unpickling process resolves again."""
+        return self.__dict__ | {"_step": None}
 
     def _difference(self, q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
         """e_1 = q_d ⊖ q (eq. 4) by the given difference, one entry a joint."""

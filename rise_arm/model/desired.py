@@ -183,7 +183,7 @@ class DesiredRegressor:
         if not 0 <= index < self.block:
             # Grid times are k dt whatever the block, as in a simulation's log.
             d, q = self._samples((step + np.arange(-_HALO, self.block + _HALO)) * self.dt)
-            self._block = d, q, d[:, 1].copy(), d[:, 2].copy()  # rows contiguous, as Pinocchio takes them
+            self._block = d, q, d[:, 1].copy(), d[:, 2].copy()  # v_d and a_d rows at one indexing each
             self._block_start, index = step, 0
         d, q, v, a = self._block
         i = index + _HALO
@@ -252,6 +252,10 @@ class DesiredRegressor:
         else:
             self._scratch = Y.base if Y.base is not None else Y, window
         return block
+
+    def __getstate__(self) -> dict:
+        """The regressor without its compiled window kernel, which the unpickling process resolves again."""
+        return self.__dict__ | {"_fill": None}
 
     def _pinocchio(self, q: np.ndarray, d: np.ndarray) -> np.ndarray:
         """Pinocchio's regressor at the desired state ``(q, d[1], d[2])``, to store in a window row.
