@@ -50,6 +50,18 @@ def test_model_tracks_with_defaults(name):
     assert not short, "; ".join(short)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["centauro", "human"])
+def test_coupled_chains_track_with_the_full_joint_scale(name):
+    """Two shortfalls of the per-joint rule track within 1e-3 with ``controller.joint_scale = "matrix"``."""
+    config = {"robot": {"name": name}, "run": {"duration": DURATION}, "controller": {"joint_scale": "matrix"}}
+    scenario = Scenario.from_config(config)
+    for kind in ("rise", "rise-adaptive"):
+        summary = summarise(scenario.run(kind))
+        assert summary["success"], f"{kind}: {summary['message']}"
+        assert max(summary["rms_error_final"]) <= TOLERANCE, kind
+
+
 @pytest.mark.parametrize("name", sorted(REFUSED))
 def test_unsimulable_models_are_refused_in_one_line(name):
     """Drones (no joints) and SDF-only models are refused with a one-line cause."""

@@ -8,7 +8,7 @@ import pytest
 import scipy.linalg
 from helpers import run_cli
 
-from rise_arm import Scenario
+from rise_arm import ConfigError, Scenario
 from rise_arm.control.pd import default_pd_gains
 from rise_arm.control.rise_gains import (
     BETA_RATIO,
@@ -133,6 +133,7 @@ def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):
     code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum")
     assert code == 0
     assert "capped by" in out and "control period" in out and "fastest mode of M⁻¹K" in out
+    assert "controller.joint_scale = 'matrix' scales μ by the full D" in out  # the remedy, where it applies
     assert "home posture q_home = [" in out
     code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json")
 
@@ -141,3 +142,83 @@ def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):
     assert joint["units"] == {"position": "rad", "velocity": "rad/s", "effort": "N·m"}
     assert joint["bandwidth_cap"] == "control period" and joint["bandwidth"] < 150.0
     assert info["fastest_mode"] <= info["fastest_mode_limit"] * (1 + 1e-9)
+
+
+def _matrix_fastest_mode(robot, postures, omega):
+    """Largest eigenvalue of M(q)⁻¹K over the postures for the full scale, K = S diag(ω) S with S = D^½ by scipy."""
+    D = pin.crba(robot.model, robot.model.createData(), robot.q_home)
+    D = np.triu(D) + np.triu(D, 1).T + np.diag(np.array(robot.model.damping) / omega)
+    S = np.real(scipy.linalg.sqrtm(D))
+    K = S @ np.diag(omega) @ S
+    data = robot.model.createData()
+    worst = 0.0
+    for q in postures:
+        M = pin.crba(robot.model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        worst = max(worst, float(np.max(scipy.linalg.eigh(0.5 * (K + K.T), M, eigvals_only=True))))
+    return worst
+
+
+def test_full_joint_scale_puts_every_mode_at_the_bandwidth_at_home(robots):
+    """With D = M(q_home) + B/ω and a uniform ω, M⁻¹K at home is ω I + M⁻¹B: every mode at ω, coupled or not."""
+    robot = robots("double_pendulum")
+    assert _fastest_mode(robot, robot.q_home[None], np.full(2, 150.0)) > 1.5 * 150.0  # the per-joint rule's
+    gains, D = default_rise_gains(robot, 150.0, matrix=True)
+    M = pin.crba(robot.model, robot.model.createData(), robot.q_home)
+    M, B = np.triu(M) + np.triu(M, 1).T, np.diag(robot.model.damping)
+    np.testing.assert_allclose(D, M + B / 150.0, rtol=1e-12)
+    modes = scipy.linalg.eigh(D * 150.0, M, eigvals_only=True)
+    np.testing.assert_allclose(modes, 150.0 + scipy.linalg.eigh(B, M, eigvals_only=True), rtol=1e-9)
+    bandwidths = capped_bandwidths(robot, 150.0, 1e-3, robot.q_home[None], matrix=True)
+    assert bandwidths.omega.tolist() == [150.0, 150.0]
+    assert bandwidths.fastest_mode == pytest.approx(np.max(modes), rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["human", "ur5"])
+def test_full_joint_scale_caps_bring_the_fastest_mode_within_the_period_limit(robots, name):
+    """Over postures off home the full scale's fastest mode is capped to 0.8/dt, as scipy computes it."""
+    robot = robots(name)
+    postures = _postures(robot)
+    bandwidths = capped_bandwidths(robot, 150.0, 1e-3, postures, matrix=True)
+    fastest = _matrix_fastest_mode(robot, postures, bandwidths.omega)
+    assert fastest <= PERIOD_RATE / 1e-3 * (1 + 1e-9)
+    assert bandwidths.fastest_mode == pytest.approx(fastest, rel=1e-6)
+    assert np.all(bandwidths.omega >= MIN_BANDWIDTH)
+
+
+def test_full_joint_scale_noise_cap_is_row_by_row(robots):
+    """With a coarse encoder, each joint's noise σ_v ‖K_i‖ over its row of the full K stays within the share.
+
+    Where the floor of ω keeps a row above it, every joint the row draws on is at the floor.
+    """
+    robot = robots("ur5")
+    sigma = velocity_noise(2000, 1e-3)
+    bandwidths = capped_bandwidths(robot, 150.0, 1e-3, robot.q_home[None], sigma, matrix=True)
+    assert "encoder" in bandwidths.reason
+    omega = bandwidths.omega
+    D = pin.crba(robot.model, robot.model.createData(), robot.q_home)
+    D = np.triu(D) + np.triu(D, 1).T + np.diag(np.array(robot.model.damping) / omega)
+    S = np.real(scipy.linalg.sqrtm(D))
+    K = S @ np.diag(omega) @ S
+    over = sigma * np.linalg.norm(K, axis=1) > NOISE_SHARE * robot.effort_limit * (1 + 1e-6)
+    drawn = np.abs(K[over]) >= 0.2 * np.max(np.abs(K[over]), axis=1, keepdims=True)
+    assert np.all(omega[np.any(drawn, axis=0)] == MIN_BANDWIDTH)
+    assert np.any(omega > MIN_BANDWIDTH)
+
+
+def test_matrix_joint_scale_from_the_configuration_leaves_the_baselines_on_the_per_joint_rule():
+    """controller.joint_scale = "matrix": the full D for RISE; the baselines keep the per-joint rule's defaults."""
+    config = {"robot": {"name": "double_pendulum"}, "run": {"duration": 1.0}}
+    per_joint = Scenario.from_config(config)
+    matrix = Scenario.from_config(config | {"controller": {"joint_scale": "matrix"}})
+    assert matrix.joint_scale.shape == (2, 2) and np.all(np.linalg.eigvalsh(matrix.joint_scale) > 0)
+    assert matrix.controller("rise").joint_scale.shape == (2, 2)
+    np.testing.assert_array_equal(matrix.controller("pd").gains.Kd, per_joint.controller("pd").gains.Kd)
+    np.testing.assert_array_equal(
+        matrix.controller("slotine-li").gains.K_D, per_joint.controller("slotine-li").gains.K_D
+    )
+
+
+def test_an_unknown_joint_scale_rule_is_refused():
+    with pytest.raises(ConfigError, match=r"controller.joint_scale = 'full'; expected 'matrix' or 2 numbers"):
+        Scenario.from_config({"robot": {"name": "double_pendulum"}, "controller": {"joint_scale": "full"}})

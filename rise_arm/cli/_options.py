@@ -48,6 +48,11 @@ def numbers(text: str) -> list[float]:
     return [number(part) for part in text.split(",") if part.strip()]
 
 
+def joint_scale(text: str) -> list[float] | str:
+    """``matrix``, or numbers: one, or one per joint."""
+    return "matrix" if text.strip() == "matrix" else numbers(text)
+
+
 def progress(total: int, label: str, quiet: bool):
     from tqdm import tqdm
 

@@ -30,6 +30,7 @@ def _inspect(args) -> int:
     conditions = scenario.conditions()
     g = scenario.gains.for_joints(robot.nv)
     bandwidths = scenario.bandwidths
+    matrix = np.ndim(scenario.joint_scale) == 2
     units = robot.units
     defaulted = {kind: set(names) for kind, names in robot.defaulted.items()}
     load = gravity_load(robot.model, robot.q_home, robot.effort_limit)
@@ -62,7 +63,7 @@ def _inspect(args) -> int:
                 "beta": float(g.beta[i]),
                 "alpha_1": float(g.alpha_1[i]),
                 "alpha_2": float(g.alpha_2[i]),
-                "joint_scale": float(scenario.joint_scale[i]),
+                "joint_scale": float(np.diag(scenario.joint_scale)[i] if matrix else scenario.joint_scale[i]),
                 "condition_24": bool(conditions.alpha_1_ok[i] and conditions.alpha_2_ok[i]),
                 "applied_beta": float(conditions.beta[i]),
                 "friction_rate": float(scenario.friction_rate[i]),
@@ -146,9 +147,23 @@ def _inspect(args) -> int:
         f"β = {BETA_RATIO:g} ω (* raised until D β reaches the URDF friction's largest rate along q̇_d, "
         f"with a step D β dt within {NOISE_SHARE:.0%} of the effort limit), "
         "α1 = ω / 3.75, "
-        "α2 = 0.75 α1, μ scaled per joint by D",
+        "α2 = 0.75 α1, "
+        + (
+            "μ scaled by the full D = M(q_home) + B/ω (controller.joint_scale = 'matrix'; its diagonal below)"
+            if matrix
+            else "μ scaled per joint by D"
+        ),
         f"caps: encoder noise K σ_v within {NOISE_SHARE:.0%} of the effort limit; fastest mode of M⁻¹K "
         f"{bandwidths.fastest_mode:.4g} rad/s, limit {bandwidths.period_limit:.4g} rad/s ({PERIOD_RATE:g} / dt)",
+        *(
+            [
+                "coupled chain: the per-joint rule lowers the joints marked 'control period'; "
+                "controller.joint_scale = 'matrix' scales μ by the full D = M(q_home) + B/ω instead, whose "
+                "modes start at ω (README: corpus)"
+            ]
+            if "control period" in bandwidths.reason and not matrix
+            else []
+        ),
         "conditions: (24) α1 > 1/2, α2 > 1; (25) D β > ζ_Nd + ζ_Nd2/α2, with N_d of eq. (19) from the "
         "default simulated truth",
         f"{'joint':24s}{'ω [rad/s]':>10s}{'capped by':>16s}{'D':>11s}{'(24)':>7s}{'D β':>10s}{'bound':>10s}"

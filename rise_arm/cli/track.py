@@ -9,7 +9,7 @@ from ..experiment.controllers import CONTROLLERS
 from ..experiment.metrics import summarise
 from ..experiment.scenario import Scenario
 from ..plots import save_figures, track_figures
-from ._options import add_robot_arguments, add_run_arguments, config_from_args, number, numbers
+from ._options import add_robot_arguments, add_run_arguments, config_from_args, joint_scale, number, numbers
 from ._view import add_view_arguments, check_view_args, view_from_args
 
 
@@ -98,9 +98,9 @@ def add_parser(commands) -> None:
     track.add_argument(
         "--joint-scale",
         dest="joint_scale",
-        type=numbers,
+        type=joint_scale,
         default=None,
-        help="D, the per-joint scale of μ [kg·m²]",
+        help="D, the per-joint scale of μ [kg·m²], or 'matrix': the full M(q_home) + B/ω",
     )
     track.add_argument(
         "--theta0",

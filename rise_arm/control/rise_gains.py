@@ -46,12 +46,13 @@ import pinocchio as pin
 
 from ..model.friction import Friction, FrictionGuess
 from ..model.robot import Robot
-from .rise import RiseGains
+from .rise import RiseGains, scale_root
 
 __all__ = [
     "DEFAULT_BANDWIDTH",
     "Bandwidths",
     "capped_bandwidths",
+    "matrix_joint_scale",
     "joint_inertias",
     "mass_matrix",
     "effective_inertias",
@@ -94,7 +95,11 @@ def mass_matrix(robot: Robot, q: np.ndarray | None = None) -> np.ndarray:
 
 
 def default_rise_gains(
-    robot: Robot, bandwidth=DEFAULT_BANDWIDTH, friction_rate: np.ndarray | None = None, dt: float = 1e-3
+    robot: Robot,
+    bandwidth=DEFAULT_BANDWIDTH,
+    friction_rate: np.ndarray | None = None,
+    dt: float = 1e-3,
+    matrix: bool = False,
 ) -> tuple[RiseGains, np.ndarray]:
     """RISE gains and per-joint scale ``D`` from the nominal model, by the rule of this module.
 
@@ -106,17 +111,22 @@ def default_rise_gains(
             [N·m/s] (:func:`friction_rate`); the applied β ``D_i β_i`` is raised to it, but no further
             than a step ``D_i β_i dt`` of ``NOISE_SHARE`` of the effort limit per period. None: β = 1.15 ω.
         dt: Control period [s], for that bound.
+        matrix: The full joint scale of :func:`matrix_joint_scale` instead of the per-joint one;
+            β is raised against its diagonal.
 
     Returns:
-        ``(gains, joint_scale)``.
+        ``(gains, joint_scale)``: the joint scale per joint, or ``(nv, nv)`` with ``matrix``.
     """
     bandwidth = np.asarray(bandwidth, dtype=float) if np.ndim(bandwidth) else float(bandwidth)
     alpha_1 = bandwidth / 3.75
-    scale = effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
+    if matrix:
+        scale = matrix_joint_scale(robot, np.broadcast_to(bandwidth, robot.nv))
+    else:
+        scale = effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
     beta = BETA_RATIO * bandwidth
     if friction_rate is not None:
         reach = np.minimum(np.asarray(friction_rate, dtype=float), NOISE_SHARE * robot.effort_limit / dt)
-        beta = np.maximum(beta, reach / scale)
+        beta = np.maximum(beta, reach / (np.diag(scale) if matrix else scale))
     gains = RiseGains(k_s=bandwidth - 1.0, beta=beta, alpha_1=alpha_1, alpha_2=0.75 * alpha_1)
     return gains, scale
 
@@ -162,8 +172,31 @@ class Bandwidths:
     period_limit: float
 
 
+def matrix_joint_scale(robot: Robot, omega: np.ndarray) -> np.ndarray:
+    """The full joint scale ``D = M̂(q_home) + B Ω⁻¹``, symmetric, for bandwidths ``omega`` [kg·m²].
+
+    With it and ``k_s + 1 = ω``, ``M⁻¹K`` is ``ω I + M⁻¹B`` at home for a uniform ω: every mode of
+    the loop near ω, on a coupled chain too, where the diagonal rule's modes spread far above it.
+    """
+    D = mass_matrix(robot) + np.diag(np.array(robot.model.damping, dtype=float) / omega)
+    return 0.5 * (D + D.T)
+
+
+def _matrix_feedback(robot: Robot, omega: np.ndarray) -> np.ndarray:
+    """The feedback ``K = S diag(ω) S``, ``S = D^½``, that μ applies with :func:`matrix_joint_scale`."""
+    S = scale_root(matrix_joint_scale(robot, omega))
+    if S.shape[0] == 1:  # a diagonal D is run joint by joint
+        return np.diag(S[0] * omega)
+    return S @ (omega[:, None] * S)
+
+
 def capped_bandwidths(
-    robot: Robot, bandwidth: float, dt: float, postures: np.ndarray, velocity_noise: float = 0.0
+    robot: Robot,
+    bandwidth: float,
+    dt: float,
+    postures: np.ndarray,
+    velocity_noise: float = 0.0,
+    matrix: bool = False,
 ) -> Bandwidths:
     r"""Per-joint bandwidths within what sampling, sensing, inertia and friction allow.
 
@@ -178,7 +211,10 @@ def capped_bandwidths(
       against the inertia raises it whatever ω is. The joints that carry the fastest mode
       (squared eigenvector entry over a fifth of its largest) are lowered in turn.
 
-    No cap goes below ``MIN_BANDWIDTH``.
+    No cap goes below ``MIN_BANDWIDTH``. With ``matrix``, the caps are those of the full joint scale
+    :func:`matrix_joint_scale`: the noise of joint i is :math:`\sigma_v \lVert K_i \rVert` over its row
+    of the applied ``K`` (a noisy row lowers the joints it draws on, a fifth of its largest entry or
+    more), and the fastest mode that of that ``K``.
 
     Args:
         robot: The nominal robot (armature included in its inertia).
@@ -186,11 +222,14 @@ def capped_bandwidths(
         dt: Control period [s].
         postures: Configurations along the desired trajectory, shape ``(N, nq)``.
         velocity_noise: Standard deviation of the measured velocity [rad/s]; 0 for none.
+        matrix: Caps for the full joint scale of :func:`matrix_joint_scale` instead of the per-joint one.
     """
     m = effective_inertias(robot)
     b = np.array(robot.model.damping, dtype=float)
     omega = np.full(robot.nv, float(bandwidth))
     reason = [""] * robot.nv
+    if matrix:
+        return _matrix_capped(robot, omega, reason, dt, postures, velocity_noise)
     if velocity_noise > 0.0:
         cap = (NOISE_SHARE * robot.effort_limit / velocity_noise - b) / m
         for i in np.flatnonzero(cap < omega):
@@ -208,12 +247,51 @@ def capped_bandwidths(
     return Bandwidths(omega, float(bandwidth), tuple(reason), fastest, limit)
 
 
+def _matrix_capped(robot, omega, reason, dt, postures, velocity_noise) -> Bandwidths:
+    """:func:`capped_bandwidths` for the full joint scale: noise row by row, then the fastest mode."""
+    m = effective_inertias(robot)
+    b = np.array(robot.model.damping, dtype=float)
+    requested, limit = float(omega[0]), PERIOD_RATE / dt
+    inverses = [np.linalg.inv(mass_matrix(robot, q)) for q in postures]
+    share = NOISE_SHARE * robot.effort_limit
+    for _ in range(100):
+        K = _matrix_feedback(robot, omega)
+        over = velocity_noise * np.linalg.norm(K, axis=1) / share
+        # A noisy row draws on every joint with a fifth of its largest entry or more: those are lowered.
+        factor = np.ones(robot.nv)
+        for i in np.flatnonzero(over > 1.0 + 1e-9):
+            drawn = np.abs(K[i]) >= 0.2 * np.max(np.abs(K[i]))
+            factor[drawn] = np.minimum(factor[drawn], 1.0 / over[i])
+        lowered = (factor < 1.0) & (omega > MIN_BANDWIDTH)
+        if np.any(lowered):
+            omega[lowered] = np.maximum(omega[lowered] * factor[lowered], MIN_BANDWIDTH)
+            for i in np.flatnonzero(lowered):
+                reason[i] = "encoder"
+            continue
+        fastest, mode = _fastest_mode(inverses, K)
+        carriers = (mode**2 >= 0.2 * np.max(mode**2)) & (omega > MIN_BANDWIDTH)
+        if fastest <= limit or not np.any(carriers):
+            break
+        omega[carriers] = np.maximum(omega[carriers] * limit / fastest, MIN_BANDWIDTH)
+        for i in np.flatnonzero(carriers):
+            reason[i] = "friction" if b[i] > m[i] * omega[i] else "control period"
+    return Bandwidths(omega, requested, tuple(reason), fastest, limit)
+
+
 def _fastest_mode(inverses, K: np.ndarray) -> tuple[float, np.ndarray]:
-    """Largest eigenvalue of ``M⁻¹K`` over the inverses given, and its eigenvector in ``K^½`` coordinates."""
-    root = np.sqrt(K)
+    """Largest eigenvalue of ``M⁻¹K`` over the inverses given, and its eigenvector in ``K^½`` coordinates.
+
+    ``K`` is per joint, or a symmetric positive-definite matrix.
+    """
+    if K.ndim == 1:
+        root = np.sqrt(K)
+    else:
+        values, vectors = np.linalg.eigh(K)
+        root = (vectors * np.sqrt(values)) @ vectors.T
     best, vector = -np.inf, None
     for M_inv in inverses:
-        values, vectors = np.linalg.eigh(root[:, None] * M_inv * root[None, :])
+        scaled = root[:, None] * M_inv * root[None, :] if K.ndim == 1 else root @ M_inv @ root
+        values, vectors = np.linalg.eigh(scaled)
         if values[-1] > best:
             best, vector = values[-1], vectors[:, -1]
     return float(best), vector
@@ -312,4 +390,6 @@ def gain_conditions(
         zeta = np.max(np.abs(N_d), axis=0)
         zeta_2 = np.max(np.abs(np.diff(N_d, axis=0)), axis=0) / dt
         bound = zeta + zeta_2 / g.alpha_2
-    return GainConditions(g.alpha_1 > 0.5, g.alpha_2 > 1.0, np.asarray(joint_scale) * g.beta, bound)
+    scale = np.asarray(joint_scale, dtype=float)
+    scale = np.diag(scale) if scale.ndim == 2 else scale  # a matrix D: its diagonal, each joint's own share
+    return GainConditions(g.alpha_1 > 0.5, g.alpha_2 > 1.0, scale * g.beta, bound)

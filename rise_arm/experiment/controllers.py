@@ -73,9 +73,14 @@ def _overrides(table: dict, keys, n: int, kind: str) -> dict:
     return {k: config_vector(table[k], n, f"controller.{kind}.{k}", positive=True) for k in keys if k in table}
 
 
+def _baseline_rule(scenario) -> tuple:
+    """The RISE gains and per-joint scale the baselines' defaults derive from."""
+    return scenario.baseline_rule or (scenario.gains, scenario.joint_scale)
+
+
 def _pd(scenario, table: dict) -> PDController:
     nv = scenario.robot.nv
-    gains = default_pd_gains(scenario.gains, scenario.joint_scale, nv)
+    gains = default_pd_gains(*_baseline_rule(scenario), nv)
     gains = replace(gains, **_overrides(table, ("Kp", "Kd"), nv, "pd"))
     return PDController(gains, _reference(scenario), scenario.robot)
 
@@ -83,7 +88,7 @@ def _pd(scenario, table: dict) -> PDController:
 def _computed_torque(scenario, table: dict) -> ComputedTorqueController:
     nv = scenario.robot.nv
     sigma = velocity_noise(scenario.counts_per_rev, scenario.dt)
-    gains = default_computed_torque_gains(scenario.gains, scenario.robot, sigma)
+    gains = default_computed_torque_gains(_baseline_rule(scenario)[0], scenario.robot, sigma)
     gains = replace(gains, **_overrides(table, ("Kp", "Kd"), nv, "computed-torque"))
     friction = table.get("friction", "nominal")
     if friction not in ("nominal", "none"):
@@ -115,8 +120,7 @@ def _slotine_li(scenario, table: dict) -> SlotineLiController:
         rate = float(config_vector(rate, 1, "controller.slotine-li.adaptation", positive=True)[0])
     Y, inertia = _trajectory_regressor(scenario)
     gains = default_slotine_li_gains(
-        scenario.gains,
-        scenario.joint_scale,
+        *_baseline_rule(scenario),
         Y,
         rate=rate,
         K_D=given.get("K_D"),

@@ -68,6 +68,9 @@ class Scenario:
     engine: str = "pinocchio"
     contacts: bool = False
     bandwidths: Bandwidths | None = None
+    #: The per-joint rule's ``(gains, joint_scale)`` the baselines derive theirs from, when RISE's
+    #: ``joint_scale`` is a matrix (``controller.joint_scale = "matrix"``); None: RISE's own.
+    baseline_rule: tuple[RiseGains, np.ndarray] | None = None
     #: Largest rate of the URDF's friction along the desired motion per joint [N·m/s], which the default β reaches.
     friction_rate: np.ndarray | None = None
     config: dict = field(default_factory=dict)
@@ -140,28 +143,32 @@ class Scenario:
             else config_vector(peak, nv, "plant.disturbance_peak", nonnegative=True)
         )
 
-        bandwidths = capped_bandwidths(
-            robot,
-            config_number(ctrl["bandwidth"], "controller.bandwidth", 2.5),
-            dt,
-            robot.configurations(trajectory.sample(np.linspace(0.0, duration, 30))[:, 0]),
-            velocity_noise(counts, dt),
-        )
+        if isinstance(ctrl["joint_scale"], str) and ctrl["joint_scale"] != "matrix":
+            raise ConfigError(f"controller.joint_scale = {ctrl['joint_scale']!r}; expected 'matrix' or {nv} numbers")
+        matrix = isinstance(ctrl["joint_scale"], str)
         grid = trajectory.sample(np.arange(0.0, duration + dt / 2, dt))
         rate = friction_rate(robot, grid[:, 1], grid[:, 2])
-        gains, scale = default_rise_gains(robot, bandwidths.omega, rate, dt)
-        overrides = {
-            k: config_vector(ctrl[k], nv, f"controller.{k}")
-            for k in ("k_s", "beta", "alpha_1", "alpha_2")
-            if ctrl[k] is not None
-        }
-        values = {k: getattr(gains, k) for k in ("k_s", "beta", "alpha_1", "alpha_2")} | overrides
+        names = ("k_s", "beta", "alpha_1", "alpha_2")
+        overrides = {k: config_vector(ctrl[k], nv, f"controller.{k}") for k in names if ctrl[k] is not None}
         dead_band = ctrl["dead_band"]
         if dead_band is None:
             # One encoder count per period: below it, sgn(e_2) follows quantisation noise alone.
             dead_band = PAPER_DEAD_BAND if counts is None else 2.0 * np.pi / counts / dt
-        gains = RiseGains(**values, dead_band=config_number(dead_band, "controller.dead_band", 0.0))
-        if ctrl["joint_scale"] is not None:
+        dead_band = config_number(dead_band, "controller.dead_band", 0.0)
+        postures = robot.configurations(trajectory.sample(np.linspace(0.0, duration, 30))[:, 0])
+        requested = config_number(ctrl["bandwidth"], "controller.bandwidth", 2.5)
+
+        def rule(full: bool):
+            """The default gains' bandwidths, gains and joint scale, per joint or as a matrix."""
+            bandwidths = capped_bandwidths(robot, requested, dt, postures, velocity_noise(counts, dt), matrix=full)
+            gains, scale = default_rise_gains(robot, bandwidths.omega, rate, dt, matrix=full)
+            values = {k: getattr(gains, k) for k in names} | overrides
+            return bandwidths, RiseGains(**values, dead_band=dead_band), scale
+
+        bandwidths, gains, scale = rule(full=matrix)
+        # The baselines' gains follow the per-joint rule, which they take (see experiment.controllers).
+        baseline = rule(full=False)[1:] if matrix else None
+        if ctrl["joint_scale"] is not None and not matrix:
             scale = config_vector(ctrl["joint_scale"], nv, "controller.joint_scale", nonnegative=True)
 
         Gamma = ctrl["Gamma"]
@@ -172,7 +179,7 @@ class Scenario:
             Y_d, Y_d_dot = _cached(
                 cache, "desired samples", keys, lambda: _regressor_samples(regressor, trajectory, dt, duration)
             )
-            feedback = scale * (gains.for_joints(nv).k_s + 1.0)
+            feedback = (np.diag(scale) if matrix else scale) * (gains.for_joints(nv).k_s + 1.0)
             Gamma = default_adaptation_gains(Y_d, Y_d_dot, feedback, adaptation)
         else:
             Gamma = config_vector(Gamma, regressor.n_base, "controller.Gamma", nonnegative=True)
@@ -213,6 +220,7 @@ class Scenario:
             engine=engine,
             contacts=contacts,
             bandwidths=bandwidths,
+            baseline_rule=baseline,
             friction_rate=rate,
             config=c,
             cache=cache,
