@@ -237,14 +237,22 @@ def capped_bandwidths(
     limit = PERIOD_RATE / dt
     inverses = [np.linalg.inv(mass_matrix(robot, q)) for q in postures]
     for _ in range(50):
-        fastest, mode = _fastest_mode(inverses, m * omega + b)
-        carriers = (mode**2 >= 0.2 * np.max(mode**2)) & (omega > MIN_BANDWIDTH)
-        if fastest <= limit or not np.any(carriers):
+        fastest, within = _period_step(inverses, m * omega + b, omega, reason, m, b, limit)
+        if within:
             break
-        omega[carriers] = np.maximum(omega[carriers] * limit / fastest, MIN_BANDWIDTH)
-        for i in np.flatnonzero(carriers):
-            reason[i] = "friction" if b[i] > m[i] * omega[i] else "control period"
     return Bandwidths(omega, float(bandwidth), tuple(reason), fastest, limit)
+
+
+def _period_step(inverses, K, omega, reason, m, b, limit) -> tuple[float, bool]:
+    """Fastest mode of ``M⁻¹K`` and whether it is within ``limit``; if not, its carriers lowered in place."""
+    fastest, mode = _fastest_mode(inverses, K)
+    carriers = (mode**2 >= 0.2 * np.max(mode**2)) & (omega > MIN_BANDWIDTH)  # a fifth of the largest or more
+    if fastest <= limit or not np.any(carriers):  # within, or nothing left to lower
+        return fastest, True
+    omega[carriers] = np.maximum(omega[carriers] * limit / fastest, MIN_BANDWIDTH)
+    for i in np.flatnonzero(carriers):
+        reason[i] = "friction" if b[i] > m[i] * omega[i] else "control period"
+    return fastest, False
 
 
 def _matrix_capped(robot, omega, reason, dt, postures, velocity_noise) -> Bandwidths:
@@ -268,13 +276,9 @@ def _matrix_capped(robot, omega, reason, dt, postures, velocity_noise) -> Bandwi
             for i in np.flatnonzero(lowered):
                 reason[i] = "encoder"
             continue
-        fastest, mode = _fastest_mode(inverses, K)
-        carriers = (mode**2 >= 0.2 * np.max(mode**2)) & (omega > MIN_BANDWIDTH)
-        if fastest <= limit or not np.any(carriers):
+        fastest, within = _period_step(inverses, K, omega, reason, m, b, limit)
+        if within:
             break
-        omega[carriers] = np.maximum(omega[carriers] * limit / fastest, MIN_BANDWIDTH)
-        for i in np.flatnonzero(carriers):
-            reason[i] = "friction" if b[i] > m[i] * omega[i] else "control period"
     return Bandwidths(omega, requested, tuple(reason), fastest, limit)
 
 
