@@ -16,6 +16,7 @@ from rise_arm.control.rise_gains import (
     NOISE_SHARE,
     PERIOD_RATE,
     capped_bandwidths,
+    default_adaptation_gains,
     default_rise_gains,
     effective_inertias,
     friction_rate,
@@ -141,6 +142,7 @@ def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):
     joint = info["joints"][1]
     assert joint["units"] == {"position": "rad", "velocity": "rad/s", "effort": "N·m"}
     assert joint["bandwidth_cap"] == "control period" and joint["bandwidth"] < 150.0
+    assert info["joint_scale_rule"] == "per joint"
     assert info["fastest_mode"] <= info["fastest_mode_limit"] * (1 + 1e-9)
 
 
@@ -174,14 +176,18 @@ def test_full_joint_scale_puts_every_mode_at_the_bandwidth_at_home(robots):
     assert bandwidths.fastest_mode == pytest.approx(np.max(modes), rel=1e-9)
 
 
-@pytest.mark.parametrize("name", ["human", "ur5"])
-def test_full_joint_scale_caps_bring_the_fastest_mode_within_the_period_limit(robots, name):
-    """Over postures off home the full scale's fastest mode is capped to 0.8/dt, as scipy computes it."""
-    robot = robots(name)
+def test_full_joint_scale_caps_bring_the_fastest_mode_within_the_period_limit(robots):
+    """Over postures off home the full scale's fastest mode is capped to 0.8/dt, as scipy computes it.
+
+    human at 500 Hz, where the uncapped loop's fastest mode exceeds the limit.
+    """
+    robot, dt = robots("human"), 2e-3
     postures = _postures(robot)
-    bandwidths = capped_bandwidths(robot, 150.0, 1e-3, postures, matrix=True)
+    assert _matrix_fastest_mode(robot, postures, np.full(robot.nv, 150.0)) > PERIOD_RATE / dt
+    bandwidths = capped_bandwidths(robot, 150.0, dt, postures, matrix=True)
+    assert "control period" in bandwidths.reason
     fastest = _matrix_fastest_mode(robot, postures, bandwidths.omega)
-    assert fastest <= PERIOD_RATE / 1e-3 * (1 + 1e-9)
+    assert fastest <= PERIOD_RATE / dt * (1 + 1e-9)
     assert bandwidths.fastest_mode == pytest.approx(fastest, rel=1e-6)
     assert np.all(bandwidths.omega >= MIN_BANDWIDTH)
 
@@ -222,3 +228,20 @@ def test_matrix_joint_scale_from_the_configuration_leaves_the_baselines_on_the_p
 def test_an_unknown_joint_scale_rule_is_refused():
     with pytest.raises(ConfigError, match=r"controller.joint_scale = 'full'; expected 'matrix' or 2 numbers"):
         Scenario.from_config({"robot": {"name": "double_pendulum"}, "controller": {"joint_scale": "full"}})
+
+
+def test_adaptation_gain_is_sized_against_the_applied_feedback_matrix():
+    """Γ's rule on a matrix K: the largest ‖K^-½ Y_d Γ Ẏ_dᵀ K^-½‖ along the samples is the share, by scipy's root.
+
+    A diagonal K as a matrix gives the per-joint result.
+    """
+    rng = np.random.default_rng(5)
+    Y, Y_dot = rng.normal(size=(50, 3, 4)), rng.normal(size=(50, 3, 4))
+    A = rng.normal(size=(3, 3))
+    K = A @ A.T + 3.0 * np.eye(3)
+    Gamma = default_adaptation_gains(Y, Y_dot, K, share=0.3)
+    root = np.real(scipy.linalg.sqrtm(np.linalg.inv(K)))
+    norms = [np.linalg.norm(root @ y @ np.diag(Gamma) @ yd.T @ root, 2) for y, yd in zip(Y, Y_dot)]
+    assert max(norms) == pytest.approx(0.3, rel=1e-9)
+    k = np.array([2.0, 5.0, 9.0])
+    np.testing.assert_allclose(default_adaptation_gains(Y, Y_dot, np.diag(k)), default_adaptation_gains(Y, Y_dot, k))

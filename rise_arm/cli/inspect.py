@@ -89,6 +89,7 @@ def _inspect(args) -> int:
         "bandwidth_requested": bandwidths.requested,
         "fastest_mode": bandwidths.fastest_mode,
         "fastest_mode_limit": bandwidths.period_limit,
+        "joint_scale_rule": "matrix" if matrix else "per joint",
         "trajectory": type(trajectory).__name__,
         "duration": scenario.duration,
         "joints": joints,

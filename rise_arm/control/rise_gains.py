@@ -1,4 +1,4 @@
-r"""Default gains from the model, and the paper's gain conditions (24)-(25) as they stand.
+r"""Default gains from the model (the conditions (24)-(25) they are checked against: :mod:`.conditions`).
 
 Linearised about a joint of inertia :math:`m_i` with the applied feedback gain
 :math:`K_i = d_i(k_s + 1)`, the RISE term (12) closes the error loop
@@ -53,14 +53,13 @@ __all__ = [
     "Bandwidths",
     "capped_bandwidths",
     "matrix_joint_scale",
+    "applied_feedback",
     "joint_inertias",
     "mass_matrix",
     "effective_inertias",
     "default_rise_gains",
     "friction_rate",
     "default_adaptation_gains",
-    "GainConditions",
-    "gain_conditions",
 ]
 
 #: Velocity-loop bandwidth K_i / m_i of the default gains [rad/s].
@@ -182,12 +181,23 @@ def matrix_joint_scale(robot: Robot, omega: np.ndarray) -> np.ndarray:
     return 0.5 * (D + D.T)
 
 
-def _matrix_feedback(robot: Robot, omega: np.ndarray) -> np.ndarray:
-    """The feedback ``K = S diag(ω) S``, ``S = D^½``, that μ applies with :func:`matrix_joint_scale`."""
-    S = scale_root(matrix_joint_scale(robot, omega))
+def applied_feedback(joint_scale, gain: np.ndarray) -> np.ndarray:
+    """The proportional feedback ``K`` of μ for the joint scale ``D`` and ``gain = k_s + 1`` per coordinate.
+
+    ``D k`` per joint; for a matrix ``D``, ``S diag(k) S`` with ``S = D^½`` (eq. (12) run in ``z = S q``).
+    """
+    D = np.asarray(joint_scale, dtype=float)
+    if D.ndim < 2:
+        return D * gain
+    S = scale_root(D)
     if S.shape[0] == 1:  # a diagonal D is run joint by joint
-        return np.diag(S[0] * omega)
-    return S @ (omega[:, None] * S)
+        return np.diag(S[0] * gain)
+    return S @ (gain[:, None] * S)
+
+
+def _matrix_feedback(robot: Robot, omega: np.ndarray) -> np.ndarray:
+    """The feedback that μ applies with :func:`matrix_joint_scale` and ``k_s + 1 = ω``."""
+    return applied_feedback(matrix_joint_scale(robot, omega), omega)
 
 
 def capped_bandwidths(
@@ -267,7 +277,7 @@ def _matrix_capped(robot, omega, reason, dt, postures, velocity_noise) -> Bandwi
         over = velocity_noise * np.linalg.norm(K, axis=1) / share
         # A noisy row draws on every joint with a fifth of its largest entry or more: those are lowered.
         factor = np.ones(robot.nv)
-        for i in np.flatnonzero(over > 1.0 + 1e-9):
+        for i in np.flatnonzero(over > 1.0 + 1e-6):
             drawn = np.abs(K[i]) >= 0.2 * np.max(np.abs(K[i]))
             factor[drawn] = np.minimum(factor[drawn], 1.0 / over[i])
         lowered = (factor < 1.0) & (omega > MIN_BANDWIDTH)
@@ -276,9 +286,9 @@ def _matrix_capped(robot, omega, reason, dt, postures, velocity_noise) -> Bandwi
             for i in np.flatnonzero(lowered):
                 reason[i] = "encoder"
             continue
-        fastest, within = _period_step(inverses, K, omega, reason, m, b, limit)
-        if within:
+        if _period_step(inverses, K, omega, reason, m, b, limit)[1]:
             break
+    fastest = _fastest_mode(inverses, _matrix_feedback(robot, omega))[0]  # of the ω returned
     return Bandwidths(omega, requested, tuple(reason), fastest, limit)
 
 
@@ -322,78 +332,21 @@ def default_adaptation_gains(
     Args:
         Y_d: Samples of Y_d along the trajectory, shape ``(N, nv, p)``.
         Y_d_dot: Samples of Ẏ_d at the same times, shape ``(N, nv, p)``.
-        feedback_gain: ``K = D (k_s + 1)`` per joint [N·m·s/rad].
+        feedback_gain: ``K = D (k_s + 1)`` per joint, or the ``(nv, nv)`` feedback of a matrix ``D``
+            (:func:`applied_feedback`) [N·m·s/rad].
         share: Size of the adaptive feedback relative to the RISE feedback.
     """
     size = np.sqrt(np.mean(np.sum(np.square(Y_d), axis=1), axis=0))
     rate = np.sqrt(np.mean(np.sum(np.square(Y_d_dot), axis=1), axis=0))
     product = size * rate
     shape = 1.0 / np.maximum(product, 1e-9 * max(float(np.max(product)), 1e-300))
-    weight = 1.0 / np.sqrt(np.asarray(feedback_gain, dtype=float))
-    G = np.einsum("i,nij,j,nkj,k->nik", weight, Y_d, shape, Y_d_dot, weight)
+    K = np.asarray(feedback_gain, dtype=float)
+    if K.ndim == 1:
+        weight = 1.0 / np.sqrt(K)
+        G = np.einsum("i,nij,j,nkj,k->nik", weight, Y_d, shape, Y_d_dot, weight)
+    else:
+        values, vectors = np.linalg.eigh(K)
+        weight = (vectors / np.sqrt(values)) @ vectors.T  # K^(-1/2)
+        G = weight @ np.einsum("nij,j,nkj->nik", Y_d, shape, Y_d_dot) @ weight
     largest = max(float(np.max(np.linalg.norm(G, ord=2, axis=(1, 2)))), 1e-300)
     return share * shape / largest
-
-
-@dataclass(frozen=True)
-class GainConditions:
-    """The paper's sufficient conditions for the chosen gains.
-
-    Attributes:
-        alpha_1_ok: (24) α1 > 1/2 per joint.
-        alpha_2_ok: (24) α2 > 1 per joint.
-        beta: Applied β per joint, ``d_i β`` [N·m/s].
-        beta_bound: ζ_Nd + ζ_Nd2 / α2 per joint from the simulated truth, or None when unknown.
-    """
-
-    alpha_1_ok: np.ndarray
-    alpha_2_ok: np.ndarray
-    beta: np.ndarray
-    beta_bound: np.ndarray | None
-
-    @property
-    def beta_ok(self) -> np.ndarray | None:
-        """(25) β > ζ_Nd + ζ_Nd2 / α2 per joint; None when the bound is unknown."""
-        return None if self.beta_bound is None else self.beta > self.beta_bound
-
-    def describe(self, joint_names: list[str]) -> list[str]:
-        """One line per joint: the conditions and whether they hold."""
-        lines = []
-        for i, name in enumerate(joint_names):
-            c25 = (
-                "unknown"
-                if self.beta_bound is None
-                else (
-                    f"β {self.beta[i]:.4g} {'>' if self.beta_ok[i] else '<='} {self.beta_bound[i]:.4g} "
-                    f"({'holds' if self.beta_ok[i] else 'fails'})"
-                )
-            )
-            ok24 = "holds" if self.alpha_1_ok[i] and self.alpha_2_ok[i] else "fails"
-            lines.append(f"{name}: (24) {ok24}; (25) {c25}")
-        return lines
-
-
-def gain_conditions(
-    gains: RiseGains, nv: int, joint_scale=1.0, N_d: np.ndarray | None = None, dt: float = 1e-3
-) -> GainConditions:
-    """Check (24) and, when samples of ``N_d`` of eq. (19) are given, (25).
-
-    With a joint scale ``D``, (25) in the scaled coordinates reads ``d_i β > ζ_i + ζ2_i / α2``
-    for the unscaled bounds, which is what is checked.
-
-    Args:
-        gains: The RISE gains.
-        nv: Number of joints.
-        joint_scale: The scale ``D`` applied to μ.
-        N_d: Samples of ``N_d = Ẇ_d + τ̇_d`` along the run, shape ``(N, nv)`` [N·m/s].
-        dt: Spacing of those samples [s], for ``Ṅ_d`` by finite differences.
-    """
-    g = gains.for_joints(nv)
-    bound = None
-    if N_d is not None:
-        zeta = np.max(np.abs(N_d), axis=0)
-        zeta_2 = np.max(np.abs(np.diff(N_d, axis=0)), axis=0) / dt
-        bound = zeta + zeta_2 / g.alpha_2
-    scale = np.asarray(joint_scale, dtype=float)
-    scale = np.diag(scale) if scale.ndim == 2 else scale  # a matrix D: its diagonal, each joint's own share
-    return GainConditions(g.alpha_1 > 0.5, g.alpha_2 > 1.0, scale * g.beta, bound)

@@ -13,14 +13,14 @@ import numpy as np
 import pinocchio as pin
 
 from ..control import PAPER_DEAD_BAND, RiseGains
+from ..control.conditions import GainConditions, gain_conditions
 from ..control.rise_gains import (
     Bandwidths,
-    GainConditions,
+    applied_feedback,
     capped_bandwidths,
     default_adaptation_gains,
     default_rise_gains,
     friction_rate,
-    gain_conditions,
 )
 from ..errors import ConfigError
 from ..model.desired import DesiredRegressor, DesiredTable
@@ -179,7 +179,7 @@ class Scenario:
             Y_d, Y_d_dot = _cached(
                 cache, "desired samples", keys, lambda: _regressor_samples(regressor, trajectory, dt, duration)
             )
-            feedback = (np.diag(scale) if matrix else scale) * (gains.for_joints(nv).k_s + 1.0)
+            feedback = applied_feedback(scale, gains.for_joints(nv).k_s + 1.0)
             Gamma = default_adaptation_gains(Y_d, Y_d_dot, feedback, adaptation)
         else:
             Gamma = config_vector(Gamma, regressor.n_base, "controller.Gamma", nonnegative=True)
