@@ -226,6 +226,8 @@ def test_matrix_joint_scale_from_the_configuration_leaves_the_baselines_on_the_p
 
 
 def test_an_unknown_joint_scale_rule_is_refused():
+    with pytest.raises(ConfigError, match=r"controller.joint_scale must be positive"):
+        Scenario.from_config({"robot": {"name": "double_pendulum"}, "controller": {"joint_scale": [0.0]}})
     with pytest.raises(ConfigError, match=r"controller.joint_scale = 'full'; expected 'matrix' or 2 numbers"):
         Scenario.from_config({"robot": {"name": "double_pendulum"}, "controller": {"joint_scale": "full"}})
 

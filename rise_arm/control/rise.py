@@ -302,7 +302,7 @@ class RiseController:
         that steps the law there (the fused simulation) leaves them as its calls would have, then
         calls :meth:`mark_called`.
         """
-        return self._W, self._P, self._S, self._entries
+        return self._law
 
     def mark_called(self, t: float) -> None:
         """Record that the law in :meth:`law_state` has been stepped, last at time ``t`` [s]."""

@@ -169,7 +169,7 @@ class Scenario:
         # The baselines' gains follow the per-joint rule, which they take (see experiment.controllers).
         baseline = rule(full=False)[1:] if matrix else None
         if ctrl["joint_scale"] is not None and not matrix:
-            scale = config_vector(ctrl["joint_scale"], nv, "controller.joint_scale", nonnegative=True)
+            scale = config_vector(ctrl["joint_scale"], nv, "controller.joint_scale", positive=True)
 
         Gamma = ctrl["Gamma"]
         if Gamma is None:
