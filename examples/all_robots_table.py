@@ -47,22 +47,23 @@ def check_settings(settings: dict, robot: str) -> None:
 
 
 def measure(robot: str, duration: float, engines=("pinocchio", "mujoco"), settings: dict | None = None) -> dict | str:
-    """Both RISE runs' summaries per engine, or the one-line reason the robot cannot be simulated.
+    """Both RISE runs' summaries per engine and D's rule, or the one-line reason the robot cannot be simulated.
 
     ``settings``: sections of an experiment file, applied with the robot's name and the duration.
     """
     try:
         scenario = Scenario.from_config(_config(robot, duration, settings or {}))
-        return {
+        runs = {
             engine: {kind: summarise(replace(scenario, engine=engine).run(kind)) for kind in KINDS}
             for engine in engines
         }
+        return runs | {"joint_scale": "matrix" if np.ndim(scenario.joint_scale) == 2 else "per joint"}
     except RiseArmError as error:
         return str(error)
 
 
-def corpus_row(robot: str, by_kind: dict) -> str:
-    """One markdown row of the corpus table: sizes, worst final error per controller, ratio, peak effort / limit."""
+def corpus_row(robot: str, by_kind: dict, joint_scale: str) -> str:
+    """A markdown row of the corpus table: sizes, D's rule, worst final error per controller, ratio, peak τ / limit."""
     rise, adaptive = by_kind["rise"], by_kind["rise-adaptive"]
     worst = [max(s["rms_error_final"]) for s in (rise, adaptive)]
     limits = np.array([e if e is not None else np.inf for e in adaptive["effort_limit"]])
@@ -71,7 +72,7 @@ def corpus_row(robot: str, by_kind: dict) -> str:
     flag = f" ({'; '.join(failed)})" if failed else ""
     prismatic = " [m on prismatic joints]" if "m" in adaptive["units"]["position"] else ""
     return (
-        f"| {robot}{flag}{prismatic} | {adaptive['nv']} | {adaptive['n_base_params']} | {worst[0]:.2e} "
+        f"| {robot}{flag}{prismatic} | {adaptive['nv']} | {adaptive['n_base_params']} | {joint_scale} | {worst[0]:.2e} "
         f"| {worst[1]:.2e} | {worst[1] / worst[0]:.2f} | {ratio:.2f} |"
     )
 
@@ -83,11 +84,11 @@ def corpus_table(results: dict, duration: float) -> None:
         "joint], RISE alone and RISE + adaptive; peak |τ| / effort limit over both runs"
     )
     print()
-    print("| robot | nv | base params | RISE | RISE + adaptive | adaptive / RISE | peak τ / limit |")
-    print("|---|---|---|---|---|---|---|")
+    print("| robot | nv | base params | joint scale D | RISE | RISE + adaptive | adaptive / RISE | peak τ / limit |")
+    print("|---|---|---|---|---|---|---|---|")
     tracked = {r: v["pinocchio"] for r, v in results.items() if not isinstance(v, str)}
     for robot, by_kind in tracked.items():
-        print(corpus_row(robot, by_kind))
+        print(corpus_row(robot, by_kind, results[robot]["joint_scale"]))
     print()
     print("Not simulated:")
     for robot, reason in results.items():
@@ -98,9 +99,10 @@ def corpus_table(results: dict, duration: float) -> None:
     )
     within = sum(all(s["success"] and max(s["rms_error_final"]) <= 1e-3 for s in r.values()) for r in tracked.values())
     print()
+    matrix = sum(results[r]["joint_scale"] == "matrix" for r in tracked)
     print(
         f"{within} of {len(tracked)} models within 1e-3 on every joint and within the effort limits under both; "
-        f"RISE + adaptive below RISE alone on {lower} of {len(tracked)}."
+        f"RISE + adaptive below RISE alone on {lower} of {len(tracked)}; the full joint scale on {matrix}."
     )
 
 

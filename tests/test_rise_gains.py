@@ -19,8 +19,9 @@ from rise_arm.control.rise_gains import (
     default_adaptation_gains,
     default_rise_gains,
     effective_inertias,
-    friction_rate,
+    loop_bandwidth,
 )
+from rise_arm.control.torque_rate import friction_rates, inverse_dynamics_rates, torque_rate
 from rise_arm.model.friction import Friction
 from rise_arm.sim.sensors import velocity_noise
 
@@ -86,58 +87,135 @@ def test_coarse_encoder_caps_by_noise(robots):
 
 def test_baselines_follow_the_capped_bandwidths():
     """The scenario's per-joint gains come from the capped ω, and the PD baseline's stiffness with them."""
-    scenario = Scenario.from_config({"robot": {"name": "double_pendulum"}, "run": {"duration": 1.0}})
+    config = {"robot": {"name": "double_pendulum"}, "run": {"duration": 1.0}}
+    scenario = Scenario.from_config(config | {"controller": {"joint_scale": "per-joint"}})
     omega = scenario.bandwidths.omega
-    gains, scale = default_rise_gains(scenario.robot, omega)
+    gains, scale = default_rise_gains(scenario.robot, omega, requested=150.0)
     np.testing.assert_allclose(scenario.gains.for_joints(2).k_s, omega - 1.0)
     np.testing.assert_allclose(scenario.joint_scale, scale)
     pd = default_pd_gains(scenario.gains, scenario.joint_scale, 2)
     np.testing.assert_allclose(pd.Kd, scale * omega)
-    np.testing.assert_allclose(pd.Kp, scale * omega * (omega / 3.75) * 1.75)
+    loop = loop_bandwidth(scenario.robot, omega, 150.0)  # the capped ω, moved by the damping
+    np.testing.assert_allclose(pd.Kp, scale * omega * (loop / 3.75) * 1.75)
+    assert np.all(np.abs(loop / omega - 1.0) < 0.1)
 
 
-def test_friction_rate_is_the_largest_rate_of_the_urdf_friction(robots):
-    """friction_rate equals the largest |Δf/Δt| of the URDF's friction along q̇_d, by central differences of f."""
+def test_friction_rates_are_the_rate_of_the_urdf_friction(robots):
+    """friction_rates equals Δf/Δt of the URDF's friction along q̇_d, by central differences of f."""
     robot = robots("xarm7")
     scenario = Scenario.from_config({"robot": {"name": "xarm7"}, "run": {"duration": 10.0}})
     h = 1e-6
     t = np.arange(0.0, 10.0, 1e-3)
     v_plus, v_minus = (scenario.trajectory.sample(t + s)[:, 1] for s in (h, -h))
     friction = Friction.nominal(robot.model)
-    by_difference = np.max(np.abs(friction.torque(v_plus) - friction.torque(v_minus)) / (2 * h), axis=0)
+    by_difference = (friction.torque(v_plus) - friction.torque(v_minus)) / (2 * h)
     d = scenario.trajectory.sample(t)
-    rate = friction_rate(robot, d[:, 1], d[:, 2])
-    assert np.all(rate[np.array(robot.model.friction) > 0] > 0)
-    np.testing.assert_allclose(rate, by_difference, rtol=1e-5, atol=1e-9)
+    rates = friction_rates(robot, d[:, 1], d[:, 2])
+    assert np.all(np.max(np.abs(rates), axis=0)[np.array(robot.model.friction) > 0] > 0)
+    np.testing.assert_allclose(rates, by_difference, rtol=1e-5, atol=1e-5 * np.max(np.abs(by_difference)))
 
 
-def test_beta_reaches_the_friction_rate_where_the_urdf_states_friction():
-    """The default applied β D_i β_i reaches the friction rate within its per-period bound, and is 1.15 ω without."""
+def test_beta_reaches_the_torque_rate_within_its_per_period_bound():
+    """The default applied β D_i β_i reaches the nominal torque's rate (friction and rigid body) within its bound.
+
+    xarm7 states friction on every joint; β is 1.15 ω where the rate is below it, and the bound holds.
+    """
     scenario = Scenario.from_config({"robot": {"name": "xarm7"}, "run": {"duration": 10.0}})
     robot, nv = scenario.robot, scenario.robot.nv
-    d = scenario.trajectory.sample(np.arange(0.0, 10.0 + 5e-4, 1e-3))
-    rate = friction_rate(robot, d[:, 1], d[:, 2])
+    rate = torque_rate(robot, scenario.trajectory, 10.0, 1e-3)
+    np.testing.assert_array_equal(scenario.torque_rate, rate)
+    # Independent: central differences of rnea + the URDF friction over the control grid.
+    t, h, data = np.arange(0.0, 10.0 + 5e-4, 1e-3), 1e-6, robot.model.createData()
+    friction = Friction.nominal(robot.model)
+
+    def nominal(times):
+        d = scenario.trajectory.sample(times)
+        q = robot.configurations(d[:, 0])
+        rnea = [pin.rnea(robot.model, data, q[k], d[k, 1], d[k, 2]) for k in range(len(times))]
+        return np.array(rnea) + friction.torque(d[:, 1])
+
+    by_difference = np.max(np.abs(nominal(t + h) - nominal(t - h)) / (2 * h), axis=0)
+    np.testing.assert_allclose(rate, by_difference, rtol=2e-3)
     beta = scenario.gains.for_joints(nv).beta
     plain = BETA_RATIO * scenario.bandwidths.omega
     reach = np.minimum(rate, NOISE_SHARE * robot.effort_limit / scenario.dt)
     assert np.all(scenario.joint_scale * beta >= reach * (1 - 1e-12))
     np.testing.assert_allclose(beta, np.maximum(plain, reach / scenario.joint_scale))
     assert np.any(beta > plain) and np.any(beta == plain)
-    frictionless = default_rise_gains(robot, scenario.bandwidths.omega, np.zeros(nv))[0]
-    np.testing.assert_array_equal(frictionless.beta, plain)
+    zero_rate = default_rise_gains(robot, scenario.bandwidths.omega, np.zeros(nv))[0]
+    np.testing.assert_array_equal(zero_rate.beta, plain)
     bounded = default_rise_gains(robot, scenario.bandwidths.omega, np.full(nv, 1e9), scenario.dt)
     np.testing.assert_allclose(bounded[1] * bounded[0].beta * scenario.dt, NOISE_SHARE * robot.effort_limit)
 
 
+@pytest.mark.parametrize("name", ["panda", "double_pendulum_continuous", "talos_arm"])
+def test_inverse_dynamics_rates_are_the_rate_of_rnea(robots, name):
+    """The analytic d/dt rnea(q_d, q̇_d, q̈_d) equals central differences of Pinocchio's rnea along the motion."""
+    robot = robots(name)
+    scenario = Scenario.from_config({"robot": {"name": name}, "run": {"duration": 4.0}})
+    trajectory, data, h = scenario.trajectory, robot.model.createData(), 1e-6
+    times = np.linspace(0.0, 4.0, 41)
+
+    def rnea(t):
+        d = trajectory.sample(t)
+        q = robot.configurations(d[:, 0])
+        return np.array([pin.rnea(robot.model, data, q[k], d[k, 1], d[k, 2]) for k in range(len(t))])
+
+    by_difference = (rnea(times + h) - rnea(times - h)) / (2 * h)
+    rates = inverse_dynamics_rates(robot, trajectory, times)
+    assert np.all(np.max(np.abs(rates), axis=0) > 0)
+    np.testing.assert_allclose(rates, by_difference, rtol=1e-5, atol=1e-6 * np.max(np.abs(by_difference)))
+
+
+def test_light_joints_of_a_large_tree_get_beta_for_the_load_the_others_put_on_them():
+    """On g1 the rigid-body rate raises β on light wrist joints; on panda it raises none."""
+    for name, raised in (("g1", True), ("panda", False)):
+        scenario = Scenario.from_config({"robot": {"name": name}, "run": {"duration": 5.0}})
+        beta = scenario.gains.for_joints(scenario.robot.nv).beta
+        assert np.any(beta > BETA_RATIO * scenario.bandwidths.omega * (1 + 1e-9)) == raised, name
+
+
+def test_alpha_follows_the_requested_bandwidth_on_a_damped_joint_whose_cap_lowers_omega(robots):
+    """On icub's wrist (1 N·m·s/rad on ~1e-3 kg·m²) the control-period cap lowers ω to near its floor.
+
+    α1 = ω/3.75 of the capped ω would put the slowest root of m s³ + b s² + K(s + α1)(s + α2) near
+    2 rad/s; with α from :func:`loop_bandwidth` it stays within a factor of two of the uncapped
+    design's slowest root, by numpy's polynomial roots. Where b = 0 the loop bandwidth is ω itself.
+    """
+    scenario = Scenario.from_config({"robot": {"name": "icub"}, "run": {"duration": 5.0}})
+    robot, nv = scenario.robot, scenario.robot.nv
+    bandwidths, g = scenario.bandwidths, scenario.gains.for_joints(nv)
+    m, b = effective_inertias(robot), np.array(robot.model.damping)
+    wrist = robot.joint_names.index("l_wrist_prosup")
+    assert bandwidths.reason[wrist] == "friction" and bandwidths.omega[wrist] < 15.0
+
+    def slowest(alpha_1, omega):
+        K = m[wrist] * omega + b[wrist]
+        poly = np.polyadd([m[wrist], b[wrist], 0.0, 0.0], K * np.poly([-alpha_1, -0.75 * alpha_1]))
+        return float(np.min(-np.roots(poly).real))
+
+    design = slowest(150.0 / 3.75, 150.0)
+    assert slowest(bandwidths.omega[wrist] / 3.75, bandwidths.omega[wrist]) < 0.1 * design
+    assert slowest(g.alpha_1[wrist], bandwidths.omega[wrist]) > 0.5 * design
+    free = np.array([r == "" for r in bandwidths.reason])
+    np.testing.assert_array_equal(g.alpha_1[free], 150.0 / 3.75)
+    undamped = robots("ur5")
+    omega = np.array([90.0, 60.0, 150.0, 30.0, 150.0, 20.0])
+    np.testing.assert_array_equal(loop_bandwidth(undamped, omega, 150.0), omega)
+
+
 def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):
     """inspect prints the per-joint bandwidth and its cap, the units, and marks default limits."""
-    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum")
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--joint-scale", "per-joint")
     assert code == 0
     assert "capped by" in out and "control period" in out and "fastest mode of M⁻¹K" in out
-    assert "controller.joint_scale = 'matrix' scales μ by the full D" in out  # the remedy, where it applies
+    assert "'auto' (the default) and 'matrix' scale μ by the full D" in out  # the remedy, where it applies
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum")
+    assert "joint_scale = 'auto': the per-joint rule lowers joints for the control period here" in out
     assert "home posture q_home = [" in out
     code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json")
-
+    assert json.loads(out)["joint_scale_rule"] == "matrix"
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json", "--joint-scale", "per-joint")
     info = json.loads(out)
     joint = info["joints"][1]
     assert joint["units"] == {"position": "rad", "velocity": "rad/s", "effort": "N·m"}
@@ -215,8 +293,9 @@ def test_full_joint_scale_noise_cap_is_row_by_row(robots):
 def test_matrix_joint_scale_from_the_configuration_leaves_the_baselines_on_the_per_joint_rule():
     """controller.joint_scale = "matrix": the full D for RISE; the baselines keep the per-joint rule's defaults."""
     config = {"robot": {"name": "double_pendulum"}, "run": {"duration": 1.0}}
-    per_joint = Scenario.from_config(config)
+    per_joint = Scenario.from_config(config | {"controller": {"joint_scale": "per-joint"}})
     matrix = Scenario.from_config(config | {"controller": {"joint_scale": "matrix"}})
+    assert per_joint.joint_scale.shape == (2,) and per_joint.baseline_rule is None
     assert matrix.joint_scale.shape == (2, 2) and np.all(np.linalg.eigvalsh(matrix.joint_scale) > 0)
     assert matrix.controller("rise").joint_scale.shape == (2, 2)
     np.testing.assert_array_equal(matrix.controller("pd").gains.Kd, per_joint.controller("pd").gains.Kd)
@@ -228,8 +307,23 @@ def test_matrix_joint_scale_from_the_configuration_leaves_the_baselines_on_the_p
 def test_an_unknown_joint_scale_rule_is_refused():
     with pytest.raises(ConfigError, match=r"controller.joint_scale must be positive"):
         Scenario.from_config({"robot": {"name": "double_pendulum"}, "controller": {"joint_scale": [0.0]}})
-    with pytest.raises(ConfigError, match=r"controller.joint_scale = 'full'; expected 'matrix' or 2 numbers"):
+    expected = r"controller.joint_scale = 'full'; expected 'auto', 'per-joint', 'matrix' or 2 numbers"
+    with pytest.raises(ConfigError, match=expected):
         Scenario.from_config({"robot": {"name": "double_pendulum"}, "controller": {"joint_scale": "full"}})
+
+
+@pytest.mark.parametrize(("name", "matrix"), [("double_pendulum", True), ("ur5", True), ("panda", False)])
+def test_auto_joint_scale_is_the_matrix_where_the_per_joint_rule_lowers_joints_for_the_control_period(name, matrix):
+    """The default 'auto' equals 'matrix' on coupled chains the per-joint rule caps for the period, else 'per-joint'."""
+    config = {"robot": {"name": name}, "run": {"duration": 1.0}}
+    auto = Scenario.from_config(config)
+    rules = {r: Scenario.from_config(config | {"controller": {"joint_scale": r}}) for r in ("per-joint", "matrix")}
+    assert ("control period" in rules["per-joint"].bandwidths.reason) == matrix
+    same = rules["matrix" if matrix else "per-joint"]
+    np.testing.assert_array_equal(auto.joint_scale, same.joint_scale)
+    np.testing.assert_array_equal(auto.gains.for_joints(auto.robot.nv).beta, same.gains.for_joints(auto.robot.nv).beta)
+    np.testing.assert_array_equal(auto.Gamma, same.Gamma)
+    np.testing.assert_array_equal(auto.controller("pd").gains.Kd, rules["per-joint"].controller("pd").gains.Kd)
 
 
 def test_adaptation_gain_is_sized_against_the_applied_feedback_matrix():

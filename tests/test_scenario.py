@@ -69,7 +69,7 @@ def test_default_gains_follow_the_rule(scenarios):
     np.testing.assert_allclose([g.k_s, g.alpha_1, g.alpha_2], [w - 1, w / 3.75, 0.75 * w / 3.75])
     robot = scenario.robot
     np.testing.assert_allclose(scenario.joint_scale, effective_inertias(robot) + robot.model.damping / w)
-    reach = np.minimum(scenario.friction_rate, 0.05 * robot.effort_limit / scenario.dt)
+    reach = np.minimum(scenario.torque_rate, 0.05 * robot.effort_limit / scenario.dt)
     np.testing.assert_allclose(g.beta, np.maximum(1.15 * w, reach / scenario.joint_scale))
 
 

@@ -49,8 +49,19 @@ def numbers(text: str) -> list[float]:
 
 
 def joint_scale(text: str) -> list[float] | str:
-    """``matrix``, or numbers: one, or one per joint."""
-    return "matrix" if text.strip() == "matrix" else numbers(text)
+    """``auto``, ``per-joint``, ``matrix``, or numbers: one, or one per joint."""
+    return text.strip() if text.strip() in ("auto", "per-joint", "matrix") else numbers(text)
+
+
+def add_joint_scale_argument(parser) -> None:
+    parser.add_argument(
+        "--joint-scale",
+        dest="joint_scale",
+        type=joint_scale,
+        default=None,
+        help="the scale D of μ: 'auto' (default: 'matrix' where 'per-joint' lowers joints for the control period), "
+        "'per-joint', 'matrix' (the full M(q_home) + B/ω), or numbers [kg·m²]",
+    )
 
 
 def progress(total: int, label: str, quiet: bool):

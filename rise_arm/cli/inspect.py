@@ -17,7 +17,7 @@ from ..experiment.truth import (
 from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
 from ..model.posture import gravity_load
 from ..model.trajectory import SoftStartSinusoid
-from ._options import add_robot_arguments, config_from_args
+from ._options import add_joint_scale_argument, add_robot_arguments, config_from_args
 
 
 def _inspect(args) -> int:
@@ -31,6 +31,7 @@ def _inspect(args) -> int:
     g = scenario.gains.for_joints(robot.nv)
     bandwidths = scenario.bandwidths
     matrix = np.ndim(scenario.joint_scale) == 2
+    rule = scenario.config["controller"]["joint_scale"]
     units = robot.units
     defaulted = {kind: set(names) for kind, names in robot.defaulted.items()}
     load = gravity_load(robot.model, robot.q_home, robot.effort_limit)
@@ -66,7 +67,7 @@ def _inspect(args) -> int:
                 "joint_scale": float(np.diag(scenario.joint_scale)[i] if matrix else scenario.joint_scale[i]),
                 "condition_24": bool(conditions.alpha_1_ok[i] and conditions.alpha_2_ok[i]),
                 "applied_beta": float(conditions.beta[i]),
-                "friction_rate": float(scenario.friction_rate[i]),
+                "torque_rate": float(scenario.torque_rate[i]),
                 "beta_bound": float(conditions.beta_bound[i]),
                 "condition_25": bool(conditions.beta_ok[i]),
                 "amplitude": float(trajectory.amplitude[i]) if sinusoid else None,
@@ -145,12 +146,14 @@ def _inspect(args) -> int:
     lines += [
         "",
         f"default gains: bandwidth ω {bandwidths.requested:g} rad/s asked, capped per joint; k_s = ω - 1, "
-        f"β = {BETA_RATIO:g} ω (* raised until D β reaches the URDF friction's largest rate along q̇_d, "
-        f"with a step D β dt within {NOISE_SHARE:.0%} of the effort limit), "
-        "α1 = ω / 3.75, "
+        f"β = {BETA_RATIO:g} ω (* raised until D β reaches the largest rate of the nominal torque, rigid body "
+        f"and URDF friction, along the desired motion, with a step D β dt within {NOISE_SHARE:.0%} of the effort "
+        "limit), α1 = ω / 3.75 (on a damped joint whose ω a cap lowered, K / (m + b / ω asked) for ω), "
         "α2 = 0.75 α1, "
         + (
-            "μ scaled by the full D = M(q_home) + B/ω (controller.joint_scale = 'matrix'; its diagonal below)"
+            f"μ scaled by the full D = M(q_home) + B/ω (controller.joint_scale = '{rule}'"
+            + (": the per-joint rule lowers joints for the control period here" if rule == "auto" else "")
+            + "; D's diagonal below)"
             if matrix
             else "μ scaled per joint by D"
         ),
@@ -159,8 +162,8 @@ def _inspect(args) -> int:
         *(
             [
                 "coupled chain: the per-joint rule lowers the joints marked 'control period'; "
-                "controller.joint_scale = 'matrix' scales μ by the full D = M(q_home) + B/ω instead, whose "
-                "modes start at ω (README: corpus)"
+                "controller.joint_scale = 'auto' (the default) and 'matrix' scale μ by the full D = M(q_home) + B/ω "
+                "instead, whose modes start at ω (README: corpus)"
             ]
             if "control period" in bandwidths.reason and not matrix
             else []
@@ -200,5 +203,6 @@ def add_parser(commands) -> None:
         "first on your own URDF.",
     )
     add_robot_arguments(inspect)
+    add_joint_scale_argument(inspect)
     inspect.add_argument("--json", action="store_true", help="print one JSON object")
     inspect.set_defaults(run=_inspect)

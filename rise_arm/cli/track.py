@@ -9,7 +9,14 @@ from ..experiment.controllers import CONTROLLERS
 from ..experiment.metrics import summarise
 from ..experiment.scenario import Scenario
 from ..plots import save_figures, track_figures
-from ._options import add_robot_arguments, add_run_arguments, config_from_args, joint_scale, number, numbers
+from ._options import (
+    add_joint_scale_argument,
+    add_robot_arguments,
+    add_run_arguments,
+    config_from_args,
+    number,
+    numbers,
+)
 from ._view import add_view_arguments, check_view_args, view_from_args
 
 
@@ -95,13 +102,7 @@ def add_parser(commands) -> None:
     track.add_argument("--beta", type=numbers, default=None, help="β, one value or one per joint")
     track.add_argument("--alpha-1", dest="alpha_1", type=numbers, default=None, help="α1, one or per joint")
     track.add_argument("--alpha-2", dest="alpha_2", type=numbers, default=None, help="α2, one or per joint")
-    track.add_argument(
-        "--joint-scale",
-        dest="joint_scale",
-        type=joint_scale,
-        default=None,
-        help="D, the per-joint scale of μ [kg·m²], or 'matrix': the full M(q_home) + B/ω",
-    )
+    add_joint_scale_argument(track)
     track.add_argument(
         "--theta0",
         choices=("nominal", "zero"),

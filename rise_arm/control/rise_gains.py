@@ -25,15 +25,17 @@ At the default :math:`\omega = 150` rad/s, :math:`\alpha_1 = 40`, :math:`\alpha_
 paper's own gains on its disc put :math:`K/m` at 40 rad/s, poles :math:`-20`, :math:`-10 \pm 48j`
 (damping ratio 0.2): the spikes at direction changes of its Fig. 3. With 1 kHz sampling
 and a backward-difference velocity, :math:`\omega` = 150 rad/s costs under 9° of phase.
-β keeps the paper's ratio to :math:`k_s + 1` (115 / 101), and on a joint whose URDF states
-friction or damping it is raised until the applied :math:`d_i\beta_i` reaches the largest rate of
-that friction along the desired motion, :math:`\max_t |\tfrac{d}{dt} f_i(\dot q_{d,i})|`: the part of
-:math:`\zeta_{N_d}` in (25) the model states (``friction_rate``), as far as a step of
-:math:`d_i\beta_i\,dt` per period stays within ``NOISE_SHARE`` of the joint's effort limit (centauro's
-velodyne joint, 10 N·m of Coulomb friction on 0.035 kg·m², would take 8 N·m steps). Without it RISE alone swings a
-Coulomb level through its integral at the pace of :math:`d_i\beta_i`, far too slowly where the
-level is large against the link's inertia (tiago's arm: 1 N·m on 0.03 kg·m²). The dead band of
-sgn(e_2) is set by the scenario from the sensing: one encoder count per period.
+β keeps the paper's ratio to :math:`k_s + 1` (115 / 101), and is raised until the applied
+:math:`d_i\beta_i` reaches the largest rate of the nominal torque along the desired motion, rigid
+body and URDF friction (:mod:`.torque_rate`): the part of :math:`\zeta_{N_d}` in (25) the model
+states, as far as a step of :math:`d_i\beta_i\,dt` per period stays within ``NOISE_SHARE`` of the
+joint's effort limit (centauro's velodyne joint, 10 N·m of Coulomb friction on 0.035 kg·m², would
+take 8 N·m steps). Without it RISE alone swings a Coulomb level through its integral at the pace of
+:math:`d_i\beta_i`, far too slowly where the level is large against the link's inertia (tiago's arm:
+1 N·m on 0.03 kg·m²), and lags the load that the other joints' motion puts on a light joint of a
+large tree (g1's wrists). On a joint whose cap lowers ω (:func:`capped_bandwidths`), α1 and α2
+follow :func:`loop_bandwidth`, which is the capped ω where the joint has no damping. The dead band
+of sgn(e_2) is set by the scenario from the sensing: one encoder count per period.
 
 References:
     Patre et al., IEEE TCST 2008, eqs. (12), (24), (25), (29).
@@ -44,7 +46,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..model.friction import Friction, FrictionGuess
 from ..model.robot import Robot
 from .rise import RiseGains, scale_root
 
@@ -58,7 +59,7 @@ __all__ = [
     "mass_matrix",
     "effective_inertias",
     "default_rise_gains",
-    "friction_rate",
+    "loop_bandwidth",
     "default_adaptation_gains",
 ]
 
@@ -96,9 +97,10 @@ def mass_matrix(robot: Robot, q: np.ndarray | None = None) -> np.ndarray:
 def default_rise_gains(
     robot: Robot,
     bandwidth=DEFAULT_BANDWIDTH,
-    friction_rate: np.ndarray | None = None,
+    torque_rate: np.ndarray | None = None,
     dt: float = 1e-3,
     matrix: bool = False,
+    requested: float | None = None,
 ) -> tuple[RiseGains, np.ndarray]:
     """RISE gains and per-joint scale ``D`` from the nominal model, by the rule of this module.
 
@@ -106,50 +108,49 @@ def default_rise_gains(
         robot: The nominal robot.
         bandwidth: Velocity-loop bandwidth ω [rad/s], one or per joint (see
             :func:`capped_bandwidths`); above 7.5 for (24) to hold.
-        friction_rate: Largest rate of the URDF's friction along the desired motion per joint
-            [N·m/s] (:func:`friction_rate`); the applied β ``D_i β_i`` is raised to it, but no further
-            than a step ``D_i β_i dt`` of ``NOISE_SHARE`` of the effort limit per period. None: β = 1.15 ω.
+        torque_rate: Largest rate of the nominal torque along the desired motion per joint [N·m/s]
+            (:mod:`.torque_rate`); the applied β ``D_i β_i`` is raised to it, but no further than a
+            step ``D_i β_i dt`` of ``NOISE_SHARE`` of the effort limit per period. None: β = 1.15 ω.
         dt: Control period [s], for that bound.
         matrix: The full joint scale of :func:`matrix_joint_scale` instead of the per-joint one;
             β is raised against its diagonal.
+        requested: The bandwidth asked for before the caps (:attr:`Bandwidths.requested`), which
+            α1, α2 follow on a joint whose damping the feedback carries (:func:`loop_bandwidth`);
+            None: ``bandwidth`` is uncapped.
 
     Returns:
         ``(gains, joint_scale)``: the joint scale per joint, or ``(nv, nv)`` with ``matrix``.
     """
     bandwidth = np.asarray(bandwidth, dtype=float) if np.ndim(bandwidth) else float(bandwidth)
-    alpha_1 = bandwidth / 3.75
+    alpha_1 = (bandwidth if requested is None else loop_bandwidth(robot, bandwidth, requested)) / 3.75
     if matrix:
         scale = matrix_joint_scale(robot, np.broadcast_to(bandwidth, robot.nv))
     else:
         scale = effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
     beta = BETA_RATIO * bandwidth
-    if friction_rate is not None:
-        reach = np.minimum(np.asarray(friction_rate, dtype=float), NOISE_SHARE * robot.effort_limit / dt)
+    if torque_rate is not None:
+        reach = np.minimum(np.asarray(torque_rate, dtype=float), NOISE_SHARE * robot.effort_limit / dt)
         beta = np.maximum(beta, reach / (np.diag(scale) if matrix else scale))
     gains = RiseGains(k_s=bandwidth - 1.0, beta=beta, alpha_1=alpha_1, alpha_2=0.75 * alpha_1)
     return gains, scale
 
 
-def friction_rate(robot: Robot, v_d: np.ndarray, a_d: np.ndarray) -> np.ndarray:
-    r"""Largest rate of the URDF's friction along a desired motion, per joint [N·m/s].
+def loop_bandwidth(robot: Robot, omega, requested: float) -> np.ndarray:
+    r"""The bandwidth the capped feedback gives the error loop, per joint, which α1 and α2 follow [rad/s].
 
-    .. math::
-        \max_t \Big|\frac{d}{dt} f_i\big(\dot q_{d,i}(t)\big)\Big|
-
-    with :math:`f` eq. (2) of :meth:`Friction.nominal` (``<dynamics friction>`` as Coulomb,
-    ``damping`` as viscous): the part of :math:`\zeta_{N_d}` of (23) that the model states.
-
-    Args:
-        robot: The nominal robot.
-        v_d: Desired velocities at instants close enough to resolve the Coulomb term's
-            switch (the control grid), shape ``(N, nv)`` [rad/s].
-        a_d: Desired accelerations at the same instants, shape ``(N, nv)`` [rad/s²].
+    The loop :math:`m_i s^3 + b_i s^2 + K_i (s + \alpha_1)(s + \alpha_2) = 0` with the plant's
+    damping :math:`b_i` and :math:`K_i = m_i\omega_i + b_i` has its slow poles where
+    :math:`K_i` against the joint's impedance at the requested bandwidth puts them:
+    :math:`K_i / (m_i + b_i/\omega)`, the capped :math:`\omega_i` where :math:`b_i = 0`. On a joint
+    whose damping is large against its inertia (icub's wrists: 1 N·m·s/rad on about 1e-3 kg·m²), the
+    cap for the control period lowers :math:`\omega_i` to keep :math:`K_i/m_i` sampled, while
+    :math:`K_i \approx b_i` still carries the damping; α1 = ω_i / 3.75 there would put the slow poles
+    near 2 rad/s, and RISE alone would lag the motion.
     """
-    f = Friction.nominal(robot.model)
-    slopes = FrictionGuess(f.gamma_2, f.gamma_3, f.gamma_5)
-    rates = slopes.columns(v_d, a_d, np.zeros_like(v_d), order=2)[1]  # (N, nv, 3): d/dt of each column
-    levels = np.stack([f.gamma_1, f.gamma_4, f.gamma_6], axis=-1)
-    return np.max(np.abs(np.sum(rates * levels, axis=-1)), axis=0)
+    m = effective_inertias(robot)
+    b = np.array(robot.model.damping, dtype=float)
+    omega = np.broadcast_to(np.asarray(omega, dtype=float), m.shape)
+    return np.where((omega == requested) | (b == 0.0), omega, (m * omega + b) / (m + b / requested))
 
 
 @dataclass(frozen=True)

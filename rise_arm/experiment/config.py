@@ -40,7 +40,7 @@ DEFAULTS = {
         "beta": None,
         "alpha_1": None,
         "alpha_2": None,
-        "joint_scale": None,
+        "joint_scale": "auto",
         "dead_band": None,
         "Gamma": None,
         "adaptation": DEFAULT_ADAPTATION,

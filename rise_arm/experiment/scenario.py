@@ -12,15 +12,12 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..control import PAPER_DEAD_BAND, RiseGains
+from ..control import RiseGains
 from ..control.conditions import GainConditions, gain_conditions
 from ..control.rise_gains import (
     Bandwidths,
     applied_feedback,
-    capped_bandwidths,
     default_adaptation_gains,
-    default_rise_gains,
-    friction_rate,
 )
 from ..errors import ConfigError
 from ..model.desired import DesiredRegressor, DesiredTable
@@ -31,11 +28,12 @@ from ..model.trajectory import Trajectory
 from ..sim.engine import ENGINES, make_plant
 from ..sim.mujoco_plant import MujocoPlant
 from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
-from ..sim.sensors import Encoder, velocity_noise
+from ..sim.sensors import Encoder
 from ..sim.simulate import SimulationResult, initial_state, simulate
 from .cache import BuildCache
 from .config import config_number, config_vector, merge_config
 from .controllers import CONTROLLERS, build_controller
+from .gains import gains_from_config
 from .truth import DISTURBANCE_FRACTION, torque_scale, trajectory_from_config, true_friction
 
 __all__ = ["Scenario"]
@@ -71,8 +69,9 @@ class Scenario:
     #: The per-joint rule's ``(gains, joint_scale)`` the baselines derive theirs from, when RISE's
     #: ``joint_scale`` is a matrix (``controller.joint_scale = "matrix"``); None: RISE's own.
     baseline_rule: tuple[RiseGains, np.ndarray] | None = None
-    #: Largest rate of the URDF's friction along the desired motion per joint [N·m/s], which the default β reaches.
-    friction_rate: np.ndarray | None = None
+    #: Largest rate of the nominal torque (rigid body and URDF friction) along the desired motion per joint
+    #: [N·m/s], which the default β reaches.
+    torque_rate: np.ndarray | None = None
     config: dict = field(default_factory=dict)
     cache: BuildCache | None = field(default=None, repr=False, compare=False)
     keys: dict = field(default_factory=dict, repr=False, compare=False)
@@ -143,33 +142,7 @@ class Scenario:
             else config_vector(peak, nv, "plant.disturbance_peak", nonnegative=True)
         )
 
-        if isinstance(ctrl["joint_scale"], str) and ctrl["joint_scale"] != "matrix":
-            raise ConfigError(f"controller.joint_scale = {ctrl['joint_scale']!r}; expected 'matrix' or {nv} numbers")
-        matrix = isinstance(ctrl["joint_scale"], str)
-        grid = trajectory.sample(np.arange(0.0, duration + dt / 2, dt))
-        rate = friction_rate(robot, grid[:, 1], grid[:, 2])
-        names = ("k_s", "beta", "alpha_1", "alpha_2")
-        overrides = {k: config_vector(ctrl[k], nv, f"controller.{k}") for k in names if ctrl[k] is not None}
-        dead_band = ctrl["dead_band"]
-        if dead_band is None:
-            # One encoder count per period: below it, sgn(e_2) follows quantisation noise alone.
-            dead_band = PAPER_DEAD_BAND if counts is None else 2.0 * np.pi / counts / dt
-        dead_band = config_number(dead_band, "controller.dead_band", 0.0)
-        postures = robot.configurations(trajectory.sample(np.linspace(0.0, duration, 30))[:, 0])
-        requested = config_number(ctrl["bandwidth"], "controller.bandwidth", 2.5)
-
-        def rule(full: bool):
-            """The default gains' bandwidths, gains and joint scale, per joint or as a matrix."""
-            bandwidths = capped_bandwidths(robot, requested, dt, postures, velocity_noise(counts, dt), matrix=full)
-            gains, scale = default_rise_gains(robot, bandwidths.omega, rate, dt, matrix=full)
-            values = {k: getattr(gains, k) for k in names} | overrides
-            return bandwidths, RiseGains(**values, dead_band=dead_band), scale
-
-        bandwidths, gains, scale = rule(full=matrix)
-        # The baselines' gains follow the per-joint rule, which they take (see experiment.controllers).
-        baseline = rule(full=False)[1:] if matrix else None
-        if ctrl["joint_scale"] is not None and not matrix:
-            scale = config_vector(ctrl["joint_scale"], nv, "controller.joint_scale", positive=True)
+        bandwidths, gains, scale, baseline, rate = gains_from_config(ctrl, robot, trajectory, duration, dt, counts)
 
         Gamma = ctrl["Gamma"]
         if Gamma is None:
@@ -221,7 +194,7 @@ class Scenario:
             contacts=contacts,
             bandwidths=bandwidths,
             baseline_rule=baseline,
-            friction_rate=rate,
+            torque_rate=rate,
             config=c,
             cache=cache,
             keys=keys,

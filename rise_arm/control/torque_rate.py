@@ -1,0 +1,95 @@
+r"""The largest rates of the nominal torque along a desired motion, which β of the default gains reaches.
+
+With RISE alone the whole desired torque is unstructured: condition (25) asks
+:math:`d_i\beta_i > \zeta_{N_d} + \zeta_{N_{d2}}/\alpha_2` with :math:`N_d` containing the rate of
+:math:`M(q_d)\ddot q_d + V_m(q_d, \dot q_d)\dot q_d + G(q_d) + f(\dot q_d)`. The nominal model states the first
+term of that bound; :func:`default_rise_gains <rise_arm.control.rise_gains.default_rise_gains>` raises β to it.
+On a light joint of a large tree (g1's wrists) the motion of the other joints loads it at a rate far
+above what β = 1.15 ω of the joint's own inertia covers.
+
+References:
+    Patre et al., IEEE TCST 2008, eqs. (19), (25).
+"""
+
+import numpy as np
+import pinocchio as pin
+
+from ..model.friction import Friction, FrictionGuess
+from ..model.robot import Robot
+from ..model.trajectory import Trajectory
+
+__all__ = ["torque_rate", "friction_rates", "inverse_dynamics_rates"]
+
+
+def torque_rate(robot: Robot, trajectory: Trajectory, duration: float, dt: float) -> np.ndarray:
+    r"""Largest rate of the nominal torque along a desired motion, per joint [N·m/s].
+
+    .. math::
+        \max_t \Big|\frac{d}{dt}\big(\mathrm{rnea}(q_d, \dot q_d, \ddot q_d) + f(\dot q_d)\big)\Big|
+
+    over the control grid, where the URDF friction's Coulomb switch is resolved; the rigid-body
+    rate, which is smooth, is taken at 50 instants a second (400 at least) and interpolated.
+
+    Args:
+        robot: The nominal robot.
+        trajectory: The desired motion about ``robot.q_home``.
+        duration: Length of the run [s].
+        dt: Control period [s].
+    """
+    fine = np.arange(0.0, duration + dt / 2, dt)
+    coarse = np.linspace(0.0, duration, max(400, int(50 * duration)))
+    rigid = inverse_dynamics_rates(robot, trajectory, coarse)
+    rigid = np.stack([np.interp(fine, coarse, rigid[:, i]) for i in range(robot.nv)], axis=1)
+    d = trajectory.sample(fine)
+    return np.max(np.abs(friction_rates(robot, d[:, 1], d[:, 2]) + rigid), axis=0)
+
+
+def friction_rates(robot: Robot, v_d: np.ndarray, a_d: np.ndarray) -> np.ndarray:
+    r"""Rate of the URDF's friction along a desired motion, :math:`\frac{d}{dt} f(\dot q_d(t))` [N·m/s].
+
+    :math:`f` is eq. (2) of :meth:`Friction.nominal` (``<dynamics friction>`` as Coulomb,
+    ``damping`` as viscous).
+
+    Args:
+        robot: The nominal robot.
+        v_d: Desired velocities at instants close enough to resolve the Coulomb term's
+            switch (the control grid), shape ``(N, nv)`` [rad/s].
+        a_d: Desired accelerations at the same instants, shape ``(N, nv)`` [rad/s²].
+
+    Returns:
+        Shape ``(N, nv)``.
+    """
+    f = Friction.nominal(robot.model)
+    slopes = FrictionGuess(f.gamma_2, f.gamma_3, f.gamma_5)
+    rates = slopes.columns(v_d, a_d, np.zeros_like(v_d), order=2)[1]  # (N, nv, 3): d/dt of each column
+    levels = np.stack([f.gamma_1, f.gamma_4, f.gamma_6], axis=-1)
+    return np.sum(rates * levels, axis=-1)
+
+
+def inverse_dynamics_rates(robot: Robot, trajectory: Trajectory, times: np.ndarray) -> np.ndarray:
+    r"""Rate of the rigid-body torque along a desired motion at ``times`` [N·m/s].
+
+    .. math::
+        \frac{d}{dt}\,\mathrm{rnea}(q_d, \dot q_d, \ddot q_d)
+        = \frac{\partial\tau}{\partial q}\dot q_d + \frac{\partial\tau}{\partial\dot q}\ddot q_d
+        + M(q_d)\,\dddot q_d
+
+    from Pinocchio's ``computeRNEADerivatives`` (armature included in ``M``).
+
+    Args:
+        robot: The nominal robot.
+        trajectory: The desired motion about ``robot.q_home``.
+        times: Instants [s].
+
+    Returns:
+        Shape ``(len(times), nv)``.
+    """
+    d = trajectory.sample(np.asarray(times, dtype=float))
+    q = robot.configurations(d[:, 0])
+    model, data = robot.model, robot.model.createData()
+    rates = np.empty((len(q), robot.nv))
+    for k in range(len(q)):
+        pin.computeRNEADerivatives(model, data, q[k], d[k, 1], d[k, 2])
+        M = np.triu(data.M) + np.triu(data.M, 1).T  # the upper triangle is filled
+        rates[k] = data.dtau_dq @ d[k, 1] + data.dtau_dv @ d[k, 2] + M @ d[k, 3]
+    return rates
