@@ -357,15 +357,13 @@ def test_every_controller_name_has_a_builder():
 
 def test_default_gains_share_the_rise_loop_stiffness_and_damping(scenarios):
     """PD: Kd = D(k_s+1), Kp = Kd(α1+α2); computed torque: that per unit inertia; Slotine–Li: K_D = Kd, Λ = α1+α2."""
-    scenario = scenarios("ur5")  # a coupled chain: RISE takes the full D, the baselines the per-joint rule
-    assert np.ndim(scenario.joint_scale) == 2
-    gains, D = scenario.baseline_rule
-    g = gains.for_joints(6)
-    K = D * (g.k_s + 1.0)
+    scenario = scenarios("ur5")
+    g = scenario.gains.for_joints(6)
+    K = scenario.joint_scale * (g.k_s + 1.0)
     pd, ct, sl = (scenario.controller(kind).gains for kind in BASELINES)
     np.testing.assert_allclose(pd.Kd, K)
     np.testing.assert_allclose(pd.Kp, K * (g.alpha_1 + g.alpha_2))
-    omega = g.k_s + 1.0  # the per-joint rule's capped bandwidths: the baselines follow them
+    omega = scenario.bandwidths.omega  # the capped per-joint bandwidths: the baselines follow them
     assert np.any(omega < 150.0)
     np.testing.assert_allclose(ct.Kd, omega)
     np.testing.assert_allclose(ct.Kp, omega * omega * 1.75 / 3.75)

@@ -101,8 +101,8 @@ def test_one_second_on_both_engines_agrees(name):
 
     With exact sensing the gap is the engines' own (measured below 0.005 counts on every robot). With
     the encoder a state difference far below a count can flip a reading, and the loop answers the
-    flip: measured 15.9 counts at most (double_pendulum, whose joint 2 the period cap lowers to a softer
-    loop), where Pinocchio against itself with inertias moved by 1e-5 differs by 10.7 counts (kinova).
+    flip: measured 8.0 counts at most (kinova), where Pinocchio against itself with inertias moved by
+    1e-5 differs by 10.7 counts (kinova).
     """
     config = {"robot": {"name": name}, "run": {"duration": 1.0}, "plant": {"mismatch": 0.0, "disturbance_peak": 0.0}}
     scenario = Scenario.from_config(config)

@@ -22,6 +22,7 @@ from rise_arm.control.rise_gains import (
     loop_bandwidth,
 )
 from rise_arm.control.torque_rate import friction_rates, inverse_dynamics_rates, torque_rate
+from rise_arm.experiment.gains import MATRIX_BELOW
 from rise_arm.model.friction import Friction
 from rise_arm.sim.sensors import velocity_noise
 
@@ -206,16 +207,16 @@ def test_alpha_follows_the_requested_bandwidth_on_a_damped_joint_whose_cap_lower
 
 def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):
     """inspect prints the per-joint bandwidth and its cap, the units, and marks default limits."""
-    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--joint-scale", "per-joint")
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum")
     assert code == 0
     assert "capped by" in out and "control period" in out and "fastest mode of M⁻¹K" in out
-    assert "'auto' (the default) and 'matrix' scale μ by the full D" in out  # the remedy, where it applies
-    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum")
-    assert "joint_scale = 'auto': the per-joint rule lowers joints for the control period here" in out
+    assert "controller.joint_scale = 'matrix' scales μ by the full D" in out  # the remedy, where it applies
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--joint-scale", "matrix")
+    assert "μ scaled by the full D = M(q_home) + B/ω (controller.joint_scale = 'matrix'" in out
     assert "home posture q_home = [" in out
-    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json")
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json", "--joint-scale", "matrix")
     assert json.loads(out)["joint_scale_rule"] == "matrix"
-    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json", "--joint-scale", "per-joint")
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json")
     info = json.loads(out)
     joint = info["joints"][1]
     assert joint["units"] == {"position": "rad", "velocity": "rad/s", "effort": "N·m"}
@@ -312,18 +313,31 @@ def test_an_unknown_joint_scale_rule_is_refused():
         Scenario.from_config({"robot": {"name": "double_pendulum"}, "controller": {"joint_scale": "full"}})
 
 
-@pytest.mark.parametrize(("name", "matrix"), [("double_pendulum", True), ("ur5", True), ("panda", False)])
-def test_auto_joint_scale_is_the_matrix_where_the_per_joint_rule_lowers_joints_for_the_control_period(name, matrix):
-    """The default 'auto' equals 'matrix' on coupled chains the per-joint rule caps for the period, else 'per-joint'."""
-    config = {"robot": {"name": name}, "run": {"duration": 1.0}}
+@pytest.mark.parametrize(("name", "matrix"), [("g1", True), ("ur5", False), ("panda", False)])
+def test_auto_joint_scale_is_the_matrix_where_the_period_cap_lowers_a_joint_by_a_third(name, matrix):
+    """The default 'auto' equals 'matrix' where the per-joint rule's period cap takes a joint below 2/3 of ω.
+
+    Over 10 s g1's wrist and shoulder joints go to 93 rad/s; ur5's four lowered joints stay at 144: 'per-joint'.
+    """
+    config = {"robot": {"name": name}, "run": {"duration": 10.0}}
     auto = Scenario.from_config(config)
     rules = {r: Scenario.from_config(config | {"controller": {"joint_scale": r}}) for r in ("per-joint", "matrix")}
-    assert ("control period" in rules["per-joint"].bandwidths.reason) == matrix
+    capped = rules["per-joint"].bandwidths
+    slowed = capped.omega[[r == "control period" for r in capped.reason]]
+    assert (np.min(slowed, initial=150.0) < MATRIX_BELOW * 150.0) == matrix
     same = rules["matrix" if matrix else "per-joint"]
+    nv = auto.robot.nv
     np.testing.assert_array_equal(auto.joint_scale, same.joint_scale)
-    np.testing.assert_array_equal(auto.gains.for_joints(auto.robot.nv).beta, same.gains.for_joints(auto.robot.nv).beta)
+    np.testing.assert_array_equal(auto.gains.for_joints(nv).beta, same.gains.for_joints(nv).beta)
     np.testing.assert_array_equal(auto.Gamma, same.Gamma)
     np.testing.assert_array_equal(auto.controller("pd").gains.Kd, rules["per-joint"].controller("pd").gains.Kd)
+
+
+def test_inspect_names_the_full_joint_scale_auto_takes(capsys):
+    """On g1 inspect says that 'auto' took the full D, and why."""
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "g1")
+    assert code == 0
+    assert "joint_scale = 'auto': the per-joint rule's control-period cap lowers a joint below 0.67 of ω" in out
 
 
 def test_adaptation_gain_is_sized_against_the_applied_feedback_matrix():

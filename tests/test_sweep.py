@@ -164,7 +164,14 @@ def test_cache_builds_once_per_base_and_matches_a_fresh_build():
         cached, fresh = Scenario.from_config(config, cache=cache).run(), Scenario.from_config(config).run()
         for name in ("q", "v", "tau", "e_1"):
             np.testing.assert_array_equal(getattr(cached, name), getattr(fresh, name))
-    assert cache.builds == {"robot": 1, "regressor": 1, "trajectory": 1, "desired samples": 1, "desired table": 1}
+    assert cache.builds == {
+        "robot": 1,
+        "regressor": 1,
+        "trajectory": 1,
+        "torque rate": 1,
+        "desired samples": 1,
+        "desired table": 1,
+    }
     Scenario.from_config(base | {"trajectory": {"amplitude": 0.1}}, cache=cache).controller()
     Scenario.from_config(base | {"controller": {"gamma_bar": [40.0, 1.0, 40.0]}}, cache=cache)
     assert cache.builds["robot"] == 1 and cache.builds["trajectory"] == 2 and cache.builds["regressor"] == 2
@@ -434,7 +441,14 @@ def test_cluster_sweep_survives_a_killed_worker(cluster_sweep, capsys):
 def test_cluster_workers_build_each_piece_once(cluster_sweep):
     """The surviving worker built the robot, regressor, trajectory and desired table once for all its runs."""
     (builds,) = cluster_sweep["report"]["builds_per_worker"].values()
-    assert builds == {"robot": 1, "regressor": 1, "trajectory": 1, "desired samples": 1, "desired table": 1}
+    assert builds == {
+        "robot": 1,
+        "regressor": 1,
+        "trajectory": 1,
+        "torque rate": 1,
+        "desired samples": 1,
+        "desired table": 1,
+    }
 
 
 def test_cluster_rerun_computes_nothing(cluster_sweep):

@@ -5,6 +5,7 @@ import json
 import numpy as np
 
 from ..control.rise_gains import BETA_RATIO, NOISE_SHARE, PERIOD_RATE
+from ..experiment.gains import MATRIX_BELOW
 from ..experiment.truth import (
     AMPLITUDE_MAX,
     DISTINCT_FREQUENCIES,
@@ -152,7 +153,11 @@ def _inspect(args) -> int:
         "α2 = 0.75 α1, "
         + (
             f"μ scaled by the full D = M(q_home) + B/ω (controller.joint_scale = '{rule}'"
-            + (": the per-joint rule lowers joints for the control period here" if rule == "auto" else "")
+            + (
+                f": the per-joint rule's control-period cap lowers a joint below {MATRIX_BELOW:.2g} of ω here"
+                if rule == "auto"
+                else ""
+            )
             + "; D's diagonal below)"
             if matrix
             else "μ scaled per joint by D"
@@ -162,8 +167,9 @@ def _inspect(args) -> int:
         *(
             [
                 "coupled chain: the per-joint rule lowers the joints marked 'control period'; "
-                "controller.joint_scale = 'auto' (the default) and 'matrix' scale μ by the full D = M(q_home) + B/ω "
-                "instead, whose modes start at ω (README: corpus)"
+                "controller.joint_scale = 'matrix' scales μ by the full D = M(q_home) + B/ω instead, whose modes "
+                f"start at ω ('auto', the default, takes it where a joint is lowered below {MATRIX_BELOW:.2g} of ω; "
+                "README: corpus)"
             ]
             if "control period" in bandwidths.reason and not matrix
             else []

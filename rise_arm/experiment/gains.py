@@ -10,17 +10,19 @@ import numpy as np
 
 from ..control import PAPER_DEAD_BAND, RiseGains
 from ..control.rise_gains import Bandwidths, capped_bandwidths, default_rise_gains
-from ..control.torque_rate import torque_rate
 from ..errors import ConfigError
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
 from ..sim.sensors import velocity_noise
 from .config import config_number, config_vector
 
-__all__ = ["JOINT_SCALE_RULES", "ConfiguredGains", "gains_from_config"]
+__all__ = ["JOINT_SCALE_RULES", "MATRIX_BELOW", "ConfiguredGains", "gains_from_config"]
 
 #: Named rules for ``controller.joint_scale``; a list of numbers gives ``D`` itself.
 JOINT_SCALE_RULES = ("auto", "per-joint", "matrix")
+#: "auto" takes the full joint scale where the per-joint rule's control-period cap lowers a joint below
+#: this share of the requested bandwidth.
+MATRIX_BELOW = 2.0 / 3.0
 
 
 class ConfiguredGains(NamedTuple):
@@ -32,32 +34,40 @@ class ConfiguredGains(NamedTuple):
         joint_scale: ``D`` per joint, or ``(nv, nv)`` for the full joint scale.
         baseline_rule: The per-joint rule's ``(gains, joint_scale)`` for the baselines when RISE's ``D``
             is a matrix; None: RISE's own.
-        torque_rate: Largest rate of the nominal torque along the desired motion per joint [N·m/s].
     """
 
     bandwidths: Bandwidths
     gains: RiseGains
     joint_scale: np.ndarray
     baseline_rule: tuple[RiseGains, np.ndarray] | None
-    torque_rate: np.ndarray
 
 
 def gains_from_config(
-    ctrl: dict, robot: Robot, trajectory: Trajectory, duration: float, dt: float, counts: float | None
+    ctrl: dict,
+    robot: Robot,
+    torque_rate: np.ndarray,
+    duration: float,
+    dt: float,
+    counts: float | None,
+    trajectory: Trajectory,
 ) -> ConfiguredGains:
     """The gains of a merged ``[controller]`` section for ``robot`` along ``trajectory``.
 
-    ``controller.joint_scale``: "auto" (the default) is "matrix" where the per-joint rule lowers
-    joints for the control period, the sign of a coupled chain whose fastest mode the diagonal rule
-    can only move by slowing joints, and "per-joint" elsewhere.
+    ``controller.joint_scale``: "auto" (the default) is "matrix" where the per-joint rule's cap for
+    the control period lowers a joint below ``MATRIX_BELOW`` of the requested bandwidth: a strongly
+    coupled chain, whose fastest mode the diagonal rule can move only by slowing the joints that carry
+    it (human, centauro, g1); elsewhere "per-joint", whose few slightly lowered joints cost less than
+    the full scale costs RISE + adaptive (see the README's corpus section).
 
     Args:
         ctrl: The ``[controller]`` section, merged with the defaults.
         robot: The nominal robot.
-        trajectory: The desired motion.
+        torque_rate: Largest rate of the nominal torque along the desired motion per joint [N·m/s]
+            (:func:`~rise_arm.control.torque_rate.torque_rate`), which β reaches.
         duration: Length of the run [s].
         dt: Control period [s].
         counts: Encoder counts per revolution; None for exact sensing.
+        trajectory: The desired motion, whose postures the caps range over.
 
     Raises:
         ConfigError: A key of the section holds a bad value.
@@ -68,7 +78,6 @@ def gains_from_config(
         raise ConfigError(
             f"controller.joint_scale = {choice!r}; expected {', '.join(map(repr, JOINT_SCALE_RULES))} or {nv} numbers"
         )
-    rate = torque_rate(robot, trajectory, duration, dt)
     names = ("k_s", "beta", "alpha_1", "alpha_2")
     overrides = {k: config_vector(ctrl[k], nv, f"controller.{k}") for k in names if ctrl[k] is not None}
     dead_band = ctrl["dead_band"]
@@ -82,15 +91,17 @@ def gains_from_config(
     def rule(full: bool):
         """The default gains' bandwidths, gains and joint scale, per joint or as a matrix."""
         bandwidths = capped_bandwidths(robot, requested, dt, postures, velocity_noise(counts, dt), matrix=full)
-        gains, scale = default_rise_gains(robot, bandwidths.omega, rate, dt, full, requested)
+        gains, scale = default_rise_gains(robot, bandwidths.omega, torque_rate, dt, full, requested)
         values = {k: getattr(gains, k) for k in names} | overrides
         return bandwidths, RiseGains(**values, dead_band=dead_band), scale
 
     per_joint = rule(full=False)
-    matrix = choice == "matrix" or (choice == "auto" and "control period" in per_joint[0].reason)
+    capped = per_joint[0]
+    slowed = [w for w, why in zip(capped.omega, capped.reason) if why == "control period"]
+    matrix = choice == "matrix" or (choice == "auto" and min(slowed, default=requested) < MATRIX_BELOW * requested)
     bandwidths, gains, scale = rule(full=True) if matrix else per_joint
     # The baselines' gains follow the per-joint rule, which they take (see experiment.controllers).
     baseline = per_joint[1:] if matrix else None
     if not isinstance(choice, str):
         scale = config_vector(choice, nv, "controller.joint_scale", positive=True)
-    return ConfiguredGains(bandwidths, gains, scale, baseline, rate)
+    return ConfiguredGains(bandwidths, gains, scale, baseline)

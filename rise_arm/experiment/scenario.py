@@ -19,6 +19,7 @@ from ..control.rise_gains import (
     applied_feedback,
     default_adaptation_gains,
 )
+from ..control.torque_rate import torque_rate
 from ..errors import ConfigError
 from ..model.desired import DesiredRegressor, DesiredTable
 from ..model.friction import Friction, FrictionGuess
@@ -142,7 +143,8 @@ class Scenario:
             else config_vector(peak, nv, "plant.disturbance_peak", nonnegative=True)
         )
 
-        bandwidths, gains, scale, baseline, rate = gains_from_config(ctrl, robot, trajectory, duration, dt, counts)
+        rate = _cached(cache, "torque rate", keys, lambda: torque_rate(robot, trajectory, duration, dt))
+        bandwidths, gains, scale, baseline = gains_from_config(ctrl, robot, rate, duration, dt, counts, trajectory)
 
         Gamma = ctrl["Gamma"]
         if Gamma is None:
@@ -327,7 +329,7 @@ def _keys(c: dict, gamma_bar: np.ndarray, duration: float, dt: float) -> dict:
 def _cached(cache: BuildCache | None, kind: str, keys: dict, build):
     if cache is None:
         return build()
-    return cache.get(kind, keys["desired" if kind == "desired samples" else kind], build)
+    return cache.get(kind, keys["desired" if kind in ("desired samples", "torque rate") else kind], build)
 
 
 def _trajectory_and_scale(section: dict, robot: Robot, duration: float) -> tuple[Trajectory, np.ndarray]:
