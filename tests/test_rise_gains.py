@@ -9,7 +9,6 @@ import scipy.linalg
 from helpers import run_cli
 
 from rise_arm import ConfigError, Scenario
-from rise_arm.control.pd import default_pd_gains
 from rise_arm.control.rise_gains import (
     BETA_RATIO,
     MIN_BANDWIDTH,
@@ -94,11 +93,9 @@ def test_baselines_follow_the_capped_bandwidths():
     gains, scale = default_rise_gains(scenario.robot, omega, requested=150.0)
     np.testing.assert_allclose(scenario.gains.for_joints(2).k_s, omega - 1.0)
     np.testing.assert_allclose(scenario.joint_scale, scale)
-    pd = default_pd_gains(scenario.gains, scenario.joint_scale, 2)
+    pd = scenario.controller("pd").gains
     np.testing.assert_allclose(pd.Kd, scale * omega)
-    loop = loop_bandwidth(scenario.robot, omega, 150.0)  # the capped ω, moved by the damping
-    np.testing.assert_allclose(pd.Kp, scale * omega * (loop / 3.75) * 1.75)
-    assert np.all(np.abs(loop / omega - 1.0) < 0.1)
+    np.testing.assert_allclose(pd.Kp, scale * omega * (omega / 3.75) * 1.75)  # α1 = ω/3.75 for the baselines
 
 
 def test_friction_rates_are_the_rate_of_the_urdf_friction(robots):
@@ -149,7 +146,7 @@ def test_beta_reaches_the_torque_rate_within_its_per_period_bound():
     np.testing.assert_allclose(bounded[1] * bounded[0].beta * scenario.dt, NOISE_SHARE * robot.effort_limit)
 
 
-@pytest.mark.parametrize("name", ["panda", "double_pendulum_continuous", "talos_arm"])
+@pytest.mark.parametrize("name", ["panda", "double_pendulum_continuous", "talos_arm", "tiago"])
 def test_inverse_dynamics_rates_are_the_rate_of_rnea(robots, name):
     """The analytic d/dt rnea(q_d, q̇_d, q̈_d) equals central differences of Pinocchio's rnea along the motion."""
     robot = robots(name)
@@ -221,7 +218,7 @@ def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):
     joint = info["joints"][1]
     assert joint["units"] == {"position": "rad", "velocity": "rad/s", "effort": "N·m"}
     assert joint["bandwidth_cap"] == "control period" and joint["bandwidth"] < 150.0
-    assert info["joint_scale_rule"] == "per joint"
+    assert info["joint_scale_rule"] == "per-joint" and info["joint_scale_setting"] == "auto"
     assert info["fastest_mode"] <= info["fastest_mode_limit"] * (1 + 1e-9)
 
 
@@ -296,7 +293,7 @@ def test_matrix_joint_scale_from_the_configuration_leaves_the_baselines_on_the_p
     config = {"robot": {"name": "double_pendulum"}, "run": {"duration": 1.0}}
     per_joint = Scenario.from_config(config | {"controller": {"joint_scale": "per-joint"}})
     matrix = Scenario.from_config(config | {"controller": {"joint_scale": "matrix"}})
-    assert per_joint.joint_scale.shape == (2,) and per_joint.baseline_rule is None
+    assert per_joint.joint_scale.shape == (2,)
     assert matrix.joint_scale.shape == (2, 2) and np.all(np.linalg.eigvalsh(matrix.joint_scale) > 0)
     assert matrix.controller("rise").joint_scale.shape == (2, 2)
     np.testing.assert_array_equal(matrix.controller("pd").gains.Kd, per_joint.controller("pd").gains.Kd)
@@ -313,17 +310,21 @@ def test_an_unknown_joint_scale_rule_is_refused():
         Scenario.from_config({"robot": {"name": "double_pendulum"}, "controller": {"joint_scale": "full"}})
 
 
-@pytest.mark.parametrize(("name", "matrix"), [("g1", True), ("ur5", False), ("panda", False)])
-def test_auto_joint_scale_is_the_matrix_where_the_period_cap_lowers_a_joint_by_a_third(name, matrix):
-    """The default 'auto' equals 'matrix' where the per-joint rule's period cap takes a joint below 2/3 of ω.
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "duration", "matrix"), [("g1", 10.0, True), ("g1", 2.0, True), ("ur5", 10.0, False)])
+def test_auto_joint_scale_is_the_matrix_where_the_period_cap_lowers_a_joint_by_a_third(name, duration, matrix):
+    """'auto' equals 'matrix' where the per-joint period cap takes a joint below 2/3 of ω over 10 s of postures.
 
-    Over 10 s g1's wrist and shoulder joints go to 93 rad/s; ur5's four lowered joints stay at 144: 'per-joint'.
+    Over 10 s g1's wrist and shoulder joints go to 93 rad/s (over 2 s only to 139, but a 2 s run
+    decides as a 10 s one); ur5's four lowered joints stay at 144: 'per-joint'.
     """
-    config = {"robot": {"name": name}, "run": {"duration": 10.0}}
+    config = {"robot": {"name": name}, "run": {"duration": duration}}
     auto = Scenario.from_config(config)
     rules = {r: Scenario.from_config(config | {"controller": {"joint_scale": r}}) for r in ("per-joint", "matrix")}
-    capped = rules["per-joint"].bandwidths
-    slowed = capped.omega[[r == "control period" for r in capped.reason]]
+    long = Scenario.from_config(
+        {"robot": {"name": name}, "run": {"duration": 10.0}, "controller": {"joint_scale": "per-joint"}}
+    )
+    slowed = long.bandwidths.omega[[r == "control period" for r in long.bandwidths.reason]]
     assert (np.min(slowed, initial=150.0) < MATRIX_BELOW * 150.0) == matrix
     same = rules["matrix" if matrix else "per-joint"]
     nv = auto.robot.nv
@@ -331,6 +332,40 @@ def test_auto_joint_scale_is_the_matrix_where_the_period_cap_lowers_a_joint_by_a
     np.testing.assert_array_equal(auto.gains.for_joints(nv).beta, same.gains.for_joints(nv).beta)
     np.testing.assert_array_equal(auto.Gamma, same.Gamma)
     np.testing.assert_array_equal(auto.controller("pd").gains.Kd, rules["per-joint"].controller("pd").gains.Kd)
+
+
+def test_panda_keeps_the_per_joint_rule_and_none_means_auto():
+    """panda's caps lower nothing for the control period: 'auto', and None, are the per-joint rule."""
+    config = {"robot": {"name": "panda"}, "run": {"duration": 2.0}}
+    auto = Scenario.from_config(config)
+    none = Scenario.from_config(config | {"controller": {"joint_scale": None}})
+    per_joint = Scenario.from_config(config | {"controller": {"joint_scale": "per-joint"}})
+    assert auto.joint_scale.shape == (7,)
+    np.testing.assert_array_equal(none.joint_scale, per_joint.joint_scale)
+    np.testing.assert_array_equal(auto.joint_scale, per_joint.joint_scale)
+
+
+def test_a_given_joint_scale_gets_beta_raised_against_it():
+    """With numbers for D (a NumPy array too), β reaches the torque rate against that D, not the rule's."""
+    config = {"robot": {"name": "xarm7"}, "run": {"duration": 5.0}}
+    D = np.full(7, 0.01)
+    scenario = Scenario.from_config(config | {"controller": {"joint_scale": D}})
+    np.testing.assert_array_equal(scenario.joint_scale, D)
+    reach = np.minimum(scenario.torque_rate, NOISE_SHARE * scenario.robot.effort_limit / scenario.dt)
+    beta = scenario.gains.for_joints(7).beta
+    np.testing.assert_allclose(beta, np.maximum(BETA_RATIO * scenario.bandwidths.omega, reach / D))
+    assert np.any(D * beta > 0.999 * reach) and np.all(D * beta >= reach * (1 - 1e-12))
+    np.testing.assert_array_equal(scenario.baseline_rule[1], D)
+
+
+def test_baselines_keep_alpha_of_the_capped_bandwidth_on_a_damped_joint():
+    """On icub's wrist RISE's α follows loop_bandwidth; computed torque keeps Kp = ω (α1 + α2) with α1 = ω/3.75."""
+    scenario = Scenario.from_config({"robot": {"name": "icub"}, "run": {"duration": 5.0}})
+    wrist = scenario.robot.joint_names.index("l_wrist_prosup")
+    omega = scenario.bandwidths.omega[wrist]
+    assert scenario.gains.for_joints(scenario.robot.nv).alpha_1[wrist] > 2.0 * omega / 3.75
+    ct = scenario.controller("computed-torque").gains
+    assert ct.Kd[wrist] == pytest.approx(omega) and ct.Kp[wrist] == pytest.approx(omega * omega * 1.75 / 3.75)
 
 
 def test_inspect_names_the_full_joint_scale_auto_takes(capsys):

@@ -59,8 +59,8 @@ def add_joint_scale_argument(parser) -> None:
         dest="joint_scale",
         type=joint_scale,
         default=None,
-        help="the scale D of μ: 'auto' (default: 'matrix' where 'per-joint' lowers joints for the control period), "
-        "'per-joint', 'matrix' (the full M(q_home) + B/ω), or numbers [kg·m²]",
+        help="the scale D of μ: 'auto' (default: 'matrix' where the per-joint rule's control-period cap lowers "
+        "a joint below 2/3 of ω), 'per-joint', 'matrix' (the full M(q_home) + B/ω), or numbers [kg·m²]",
     )
 
 

@@ -101,6 +101,7 @@ def default_rise_gains(
     dt: float = 1e-3,
     matrix: bool = False,
     requested: float | None = None,
+    joint_scale: np.ndarray | None = None,
 ) -> tuple[RiseGains, np.ndarray]:
     """RISE gains and per-joint scale ``D`` from the nominal model, by the rule of this module.
 
@@ -108,29 +109,33 @@ def default_rise_gains(
         robot: The nominal robot.
         bandwidth: Velocity-loop bandwidth ω [rad/s], one or per joint (see
             :func:`capped_bandwidths`); above 7.5 for (24) to hold.
-        torque_rate: Largest rate of the nominal torque along the desired motion per joint [N·m/s]
-            (:mod:`.torque_rate`); the applied β ``D_i β_i`` is raised to it, but no further than a
-            step ``D_i β_i dt`` of ``NOISE_SHARE`` of the effort limit per period. None: β = 1.15 ω.
+        torque_rate: Largest rate of the nominal torque along the desired motion per joint [N·m/s,
+            N/s on a prismatic joint] (:mod:`.torque_rate`); the applied β ``D_i β_i`` is raised to
+            it, but no further than a step ``D_i β_i dt`` of ``NOISE_SHARE`` of the effort limit per
+            period. None: β = 1.15 ω.
         dt: Control period [s], for that bound.
         matrix: The full joint scale of :func:`matrix_joint_scale` instead of the per-joint one;
             β is raised against its diagonal.
         requested: The bandwidth asked for before the caps (:attr:`Bandwidths.requested`), which
             α1, α2 follow on a joint whose damping the feedback carries (:func:`loop_bandwidth`);
-            None: ``bandwidth`` is uncapped.
+            None: α1 = ω / 3.75.
+        joint_scale: A per-joint ``D`` to scale μ by instead of the rule's, which β is raised against.
 
     Returns:
         ``(gains, joint_scale)``: the joint scale per joint, or ``(nv, nv)`` with ``matrix``.
     """
     bandwidth = np.asarray(bandwidth, dtype=float) if np.ndim(bandwidth) else float(bandwidth)
     alpha_1 = (bandwidth if requested is None else loop_bandwidth(robot, bandwidth, requested)) / 3.75
-    if matrix:
+    if joint_scale is not None:
+        scale = np.asarray(joint_scale, dtype=float)
+    elif matrix:
         scale = matrix_joint_scale(robot, np.broadcast_to(bandwidth, robot.nv))
     else:
         scale = effective_inertias(robot) + np.array(robot.model.damping) / bandwidth
     beta = BETA_RATIO * bandwidth
     if torque_rate is not None:
         reach = np.minimum(np.asarray(torque_rate, dtype=float), NOISE_SHARE * robot.effort_limit / dt)
-        beta = np.maximum(beta, reach / (np.diag(scale) if matrix else scale))
+        beta = np.maximum(beta, reach / (np.diag(scale) if scale.ndim == 2 else scale))
     gains = RiseGains(k_s=bandwidth - 1.0, beta=beta, alpha_1=alpha_1, alpha_2=0.75 * alpha_1)
     return gains, scale
 

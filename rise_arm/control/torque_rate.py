@@ -20,15 +20,20 @@ from ..model.trajectory import Trajectory
 
 __all__ = ["torque_rate", "friction_rates", "inverse_dynamics_rates"]
 
+#: Instants a second at which :func:`torque_rate` takes the rigid body's rate, and the fewest.
+RIGID_SAMPLES_PER_S = 50
+RIGID_SAMPLES_MIN = 400
+
 
 def torque_rate(robot: Robot, trajectory: Trajectory, duration: float, dt: float) -> np.ndarray:
-    r"""Largest rate of the nominal torque along a desired motion, per joint [N·m/s].
+    r"""Largest rate of the nominal torque along a desired motion, per joint [N·m/s; N/s on a prismatic joint].
 
     .. math::
         \max_t \Big|\frac{d}{dt}\big(\mathrm{rnea}(q_d, \dot q_d, \ddot q_d) + f(\dot q_d)\big)\Big|
 
     over the control grid, where the URDF friction's Coulomb switch is resolved; the rigid-body
-    rate, which is smooth, is taken at 50 instants a second (400 at least) and interpolated.
+    rate, which is smooth, is taken at ``RIGID_SAMPLES_PER_S`` instants a second (``RIGID_SAMPLES_MIN``
+    at least) and interpolated.
 
     Args:
         robot: The nominal robot.
@@ -37,15 +42,17 @@ def torque_rate(robot: Robot, trajectory: Trajectory, duration: float, dt: float
         dt: Control period [s].
     """
     fine = np.arange(0.0, duration + dt / 2, dt)
-    coarse = np.linspace(0.0, duration, max(400, int(50 * duration)))
-    rigid = inverse_dynamics_rates(robot, trajectory, coarse)
-    rigid = np.stack([np.interp(fine, coarse, rigid[:, i]) for i in range(robot.nv)], axis=1)
+    coarse = np.linspace(0.0, duration, max(RIGID_SAMPLES_MIN, int(RIGID_SAMPLES_PER_S * duration)))
+    rigid_coarse = inverse_dynamics_rates(robot, trajectory, coarse)
+    rigid = np.stack([np.interp(fine, coarse, rigid_coarse[:, i]) for i in range(robot.nv)], axis=1)
     d = trajectory.sample(fine)
-    return np.max(np.abs(friction_rates(robot, d[:, 1], d[:, 2]) + rigid), axis=0)
+    rate = np.max(np.abs(friction_rates(robot, d[:, 1], d[:, 2]) + rigid), axis=0)
+    rate.setflags(write=False)  # shared by the runs a cache serves
+    return rate
 
 
 def friction_rates(robot: Robot, v_d: np.ndarray, a_d: np.ndarray) -> np.ndarray:
-    r"""Rate of the URDF's friction along a desired motion, :math:`\frac{d}{dt} f(\dot q_d(t))` [N·m/s].
+    r"""Rate of the URDF's friction along a desired motion, :math:`\frac{d}{dt} f(\dot q_d(t))` [N·m/s or N/s].
 
     :math:`f` is eq. (2) of :meth:`Friction.nominal` (``<dynamics friction>`` as Coulomb,
     ``damping`` as viscous).
@@ -67,7 +74,7 @@ def friction_rates(robot: Robot, v_d: np.ndarray, a_d: np.ndarray) -> np.ndarray
 
 
 def inverse_dynamics_rates(robot: Robot, trajectory: Trajectory, times: np.ndarray) -> np.ndarray:
-    r"""Rate of the rigid-body torque along a desired motion at ``times`` [N·m/s].
+    r"""Rate of the rigid-body torque along a desired motion at ``times`` [N·m/s or N/s].
 
     .. math::
         \frac{d}{dt}\,\mathrm{rnea}(q_d, \dot q_d, \ddot q_d)
@@ -90,6 +97,6 @@ def inverse_dynamics_rates(robot: Robot, trajectory: Trajectory, times: np.ndarr
     rates = np.empty((len(q), robot.nv))
     for k in range(len(q)):
         pin.computeRNEADerivatives(model, data, q[k], d[k, 1], d[k, 2])
-        M = np.triu(data.M) + np.triu(data.M, 1).T  # the upper triangle is filled
+        M = np.triu(data.M) + np.triu(data.M, 1).T  # both triangles from the upper, crba's convention
         rates[k] = data.dtau_dq @ d[k, 1] + data.dtau_dv @ d[k, 2] + M @ d[k, 3]
     return rates

@@ -16,13 +16,14 @@ from ..model.trajectory import Trajectory
 from ..sim.sensors import velocity_noise
 from .config import config_number, config_vector
 
-__all__ = ["JOINT_SCALE_RULES", "MATRIX_BELOW", "ConfiguredGains", "gains_from_config"]
+__all__ = ["JOINT_SCALE_RULES", "MATRIX_BELOW", "AUTO_HORIZON", "ConfiguredGains", "gains_from_config"]
 
 #: Named rules for ``controller.joint_scale``; a list of numbers gives ``D`` itself.
 JOINT_SCALE_RULES = ("auto", "per-joint", "matrix")
 #: "auto" takes the full joint scale where the per-joint rule's control-period cap lowers a joint below
-#: this share of the requested bandwidth.
+#: this share of the requested bandwidth, over the trajectory's postures of ``AUTO_HORIZON`` at least [s].
 MATRIX_BELOW = 2.0 / 3.0
+AUTO_HORIZON = 10.0
 
 
 class ConfiguredGains(NamedTuple):
@@ -32,8 +33,8 @@ class ConfiguredGains(NamedTuple):
         bandwidths: The capped bandwidths of the rule RISE takes.
         gains: RISE's gains, the section's own where it gives them.
         joint_scale: ``D`` per joint, or ``(nv, nv)`` for the full joint scale.
-        baseline_rule: The per-joint rule's ``(gains, joint_scale)`` for the baselines when RISE's ``D``
-            is a matrix; None: RISE's own.
+        baseline_rule: The ``(gains, joint_scale)`` the baselines derive theirs from: the per-joint rule
+            with α1 = ω/3.75, and ``D`` per joint (the given one, if numbers).
     """
 
     bandwidths: Bandwidths
@@ -53,11 +54,12 @@ def gains_from_config(
 ) -> ConfiguredGains:
     """The gains of a merged ``[controller]`` section for ``robot`` along ``trajectory``.
 
-    ``controller.joint_scale``: "auto" (the default) is "matrix" where the per-joint rule's cap for
-    the control period lowers a joint below ``MATRIX_BELOW`` of the requested bandwidth: a strongly
-    coupled chain, whose fastest mode the diagonal rule can move only by slowing the joints that carry
-    it (human, centauro, g1); elsewhere "per-joint", whose few slightly lowered joints cost less than
-    the full scale costs RISE + adaptive (see the README's corpus section).
+    ``controller.joint_scale``: "auto" (the default; None too) is "matrix" where the per-joint
+    rule's cap for the control period lowers a joint below ``MATRIX_BELOW`` of the requested
+    bandwidth over the postures of ``AUTO_HORIZON`` at least: a strongly coupled chain, whose
+    fastest mode the diagonal rule can move only by slowing the joints that carry it (human,
+    centauro, g1); elsewhere "per-joint", whose few slightly lowered joints cost less than the full
+    scale costs RISE + adaptive (see the README's corpus section).
 
     Args:
         ctrl: The ``[controller]`` section, merged with the defaults.
@@ -73,11 +75,12 @@ def gains_from_config(
         ConfigError: A key of the section holds a bad value.
     """
     nv = robot.nv
-    choice = ctrl["joint_scale"]
+    choice = "auto" if ctrl["joint_scale"] is None else ctrl["joint_scale"]
     if isinstance(choice, str) and choice not in JOINT_SCALE_RULES:
         raise ConfigError(
             f"controller.joint_scale = {choice!r}; expected {', '.join(map(repr, JOINT_SCALE_RULES))} or {nv} numbers"
         )
+    given = None if isinstance(choice, str) else config_vector(choice, nv, "controller.joint_scale", positive=True)
     names = ("k_s", "beta", "alpha_1", "alpha_2")
     overrides = {k: config_vector(ctrl[k], nv, f"controller.{k}") for k in names if ctrl[k] is not None}
     dead_band = ctrl["dead_band"]
@@ -85,23 +88,29 @@ def gains_from_config(
         # One encoder count per period: below it, sgn(e_2) follows quantisation noise alone.
         dead_band = PAPER_DEAD_BAND if counts is None else 2.0 * np.pi / counts / dt
     dead_band = config_number(dead_band, "controller.dead_band", 0.0)
-    postures = robot.configurations(trajectory.sample(np.linspace(0.0, duration, 30))[:, 0])
     requested = config_number(ctrl["bandwidth"], "controller.bandwidth", 2.5)
+    noise = velocity_noise(counts, dt)
 
-    def rule(full: bool):
-        """The default gains' bandwidths, gains and joint scale, per joint or as a matrix."""
-        bandwidths = capped_bandwidths(robot, requested, dt, postures, velocity_noise(counts, dt), matrix=full)
-        gains, scale = default_rise_gains(robot, bandwidths.omega, torque_rate, dt, full, requested)
-        values = {k: getattr(gains, k) for k in names} | overrides
-        return bandwidths, RiseGains(**values, dead_band=dead_band), scale
+    def caps(horizon: float, full: bool) -> Bandwidths:
+        postures = robot.configurations(trajectory.sample(np.linspace(0.0, horizon, 30))[:, 0])
+        return capped_bandwidths(robot, requested, dt, postures, noise, matrix=full)
 
-    per_joint = rule(full=False)
-    capped = per_joint[0]
-    slowed = [w for w, why in zip(capped.omega, capped.reason) if why == "control period"]
-    matrix = choice == "matrix" or (choice == "auto" and min(slowed, default=requested) < MATRIX_BELOW * requested)
-    bandwidths, gains, scale = rule(full=True) if matrix else per_joint
-    # The baselines' gains follow the per-joint rule, which they take (see experiment.controllers).
-    baseline = per_joint[1:] if matrix else None
-    if not isinstance(choice, str):
-        scale = config_vector(choice, nv, "controller.joint_scale", positive=True)
+    def gains_for(bandwidths: Bandwidths, full: bool, loop: bool) -> tuple[RiseGains, np.ndarray]:
+        rule, scale = default_rise_gains(
+            robot, bandwidths.omega, torque_rate, dt, full, requested if loop else None, given
+        )
+        values = {k: getattr(rule, k) for k in names} | overrides
+        return RiseGains(**values, dead_band=dead_band), scale
+
+    per_joint = caps(duration, full=False)
+    # "auto" decides over AUTO_HORIZON at least, so that a short run takes the rule a long one does.
+    decided = per_joint if duration >= AUTO_HORIZON else caps(AUTO_HORIZON, full=False)
+    slowed = [w for w, why in zip(decided.omega, decided.reason) if why == "control period"]
+    strongly_coupled = min(slowed, default=requested) < MATRIX_BELOW * requested
+    matrix = isinstance(choice, str) and (choice == "matrix" or (choice == "auto" and strongly_coupled))
+    bandwidths = caps(duration, full=True) if matrix else per_joint
+    gains, scale = gains_for(bandwidths, matrix, loop=True)
+    # The baselines: the per-joint rule, α1 = ω/3.75 of the capped ω (loop_bandwidth follows RISE's own
+    # loop with the plant's damping, which computed torque cancels).
+    baseline = gains_for(per_joint, False, loop=False)
     return ConfiguredGains(bandwidths, gains, scale, baseline)

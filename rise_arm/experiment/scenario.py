@@ -67,11 +67,11 @@ class Scenario:
     engine: str = "pinocchio"
     contacts: bool = False
     bandwidths: Bandwidths | None = None
-    #: The per-joint rule's ``(gains, joint_scale)`` the baselines derive theirs from, when RISE's
-    #: ``joint_scale`` is a matrix (``controller.joint_scale = "matrix"``); None: RISE's own.
+    #: The ``(gains, joint_scale)`` the baselines derive theirs from: the per-joint rule, α1 = ω/3.75
+    #: (see :func:`~rise_arm.experiment.gains.gains_from_config`); None: RISE's own.
     baseline_rule: tuple[RiseGains, np.ndarray] | None = None
     #: Largest rate of the nominal torque (rigid body and URDF friction) along the desired motion per joint
-    #: [N·m/s], which the default β reaches.
+    #: [N·m/s, N/s on a prismatic joint], which the default β reaches.
     torque_rate: np.ndarray | None = None
     config: dict = field(default_factory=dict)
     cache: BuildCache | None = field(default=None, repr=False, compare=False)
@@ -317,19 +317,24 @@ def _keys(c: dict, gamma_bar: np.ndarray, duration: float, dt: float) -> dict:
     """The configuration each cached piece depends on, by the name it is cached under.
 
     The robot depends on ``[robot]``, its regressor also on the friction guesses; the
-    trajectory (sized to the run by default) on ``[trajectory]`` and the duration; the desired
-    regressor on all of these and the control period. Gains, controller, plant mismatch and
-    seed are resolved per run.
+    trajectory (sized to the run by default) on ``[trajectory]`` and the duration; the nominal
+    torque's rate along it also on the control period; the desired regressor on all of these.
+    Gains, controller, plant mismatch and seed are resolved per run.
     """
     regressor = {"robot": c["robot"], "gamma_bar": gamma_bar}
     trajectory = {"robot": c["robot"], "trajectory": c["trajectory"], "duration": duration}
-    return {"regressor": regressor, "trajectory": trajectory, "desired": regressor | trajectory | {"dt": dt}}
+    return {
+        "regressor": regressor,
+        "trajectory": trajectory,
+        "torque rate": trajectory | {"dt": dt},
+        "desired": regressor | trajectory | {"dt": dt},
+    }
 
 
 def _cached(cache: BuildCache | None, kind: str, keys: dict, build):
     if cache is None:
         return build()
-    return cache.get(kind, keys["desired" if kind in ("desired samples", "torque rate") else kind], build)
+    return cache.get(kind, keys["desired" if kind == "desired samples" else kind], build)
 
 
 def _trajectory_and_scale(section: dict, robot: Robot, duration: float) -> tuple[Trajectory, np.ndarray]:
