@@ -24,6 +24,16 @@ from rise_arm.experiment.scenario import Scenario
 from rise_arm.experiment.sweep import METRIC_COLUMNS, Grid, ResultStore, check_points, run_point, sweep_figures
 from rise_arm.model.desired import DesiredRegressor
 
+#: What a cache builds for runs of one robot and trajectory that differ in controller, gains and seed.
+EACH_BUILT_ONCE = {
+    "robot": 1,
+    "regressor": 1,
+    "trajectory": 1,
+    "torque rate": 1,
+    "desired samples": 1,
+    "desired table": 1,
+}
+
 EXAMPLE = Path(__file__).parent.parent / "examples" / "sweeps" / "ur5_panda_bandwidth.toml"
 
 # A small grid: 2 controllers x 2 bandwidths x 3 seeds on the double pendulum, 3 s runs.
@@ -164,14 +174,7 @@ def test_cache_builds_once_per_base_and_matches_a_fresh_build():
         cached, fresh = Scenario.from_config(config, cache=cache).run(), Scenario.from_config(config).run()
         for name in ("q", "v", "tau", "e_1"):
             np.testing.assert_array_equal(getattr(cached, name), getattr(fresh, name))
-    assert cache.builds == {
-        "robot": 1,
-        "regressor": 1,
-        "trajectory": 1,
-        "torque rate": 1,
-        "desired samples": 1,
-        "desired table": 1,
-    }
+    assert cache.builds == EACH_BUILT_ONCE
     Scenario.from_config(base | {"trajectory": {"amplitude": 0.1}}, cache=cache).controller()
     Scenario.from_config(base | {"controller": {"gamma_bar": [40.0, 1.0, 40.0]}}, cache=cache)
     assert cache.builds["robot"] == 1 and cache.builds["trajectory"] == 2 and cache.builds["regressor"] == 2
@@ -441,14 +444,7 @@ def test_cluster_sweep_survives_a_killed_worker(cluster_sweep, capsys):
 def test_cluster_workers_build_each_piece_once(cluster_sweep):
     """The surviving worker built the robot, regressor, trajectory and desired table once for all its runs."""
     (builds,) = cluster_sweep["report"]["builds_per_worker"].values()
-    assert builds == {
-        "robot": 1,
-        "regressor": 1,
-        "trajectory": 1,
-        "torque rate": 1,
-        "desired samples": 1,
-        "desired table": 1,
-    }
+    assert builds == EACH_BUILT_ONCE
 
 
 def test_cluster_rerun_computes_nothing(cluster_sweep):

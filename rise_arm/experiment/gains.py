@@ -103,11 +103,13 @@ def gains_from_config(
         return RiseGains(**values, dead_band=dead_band), scale
 
     per_joint = caps(duration, full=False)
-    # "auto" decides over AUTO_HORIZON at least, so that a short run takes the rule a long one does.
-    decided = per_joint if duration >= AUTO_HORIZON else caps(AUTO_HORIZON, full=False)
-    slowed = [w for w, why in zip(decided.omega, decided.reason) if why == "control period"]
-    strongly_coupled = min(slowed, default=requested) < MATRIX_BELOW * requested
-    matrix = isinstance(choice, str) and (choice == "matrix" or (choice == "auto" and strongly_coupled))
+    rule = choice if isinstance(choice, str) else "numbers"
+    if rule == "auto":
+        # Decided over AUTO_HORIZON at least, so that a short run takes the rule a long one does.
+        decided = per_joint if duration >= AUTO_HORIZON else caps(AUTO_HORIZON, full=False)
+        slowed = [w for w, why in zip(decided.omega, decided.reason) if why == "control period"]
+        rule = "matrix" if min(slowed, default=requested) < MATRIX_BELOW * requested else "per-joint"
+    matrix = rule == "matrix"
     bandwidths = caps(duration, full=True) if matrix else per_joint
     gains, scale = gains_for(bandwidths, matrix, loop=True)
     # The baselines: the per-joint rule, α1 = ω/3.75 of the capped ω (loop_bandwidth follows RISE's own
