@@ -1,8 +1,6 @@
 """Regressors: Y_b θ_b = rnea + friction, the disc's Y_d of section V, and Ẏ_d, Ÿ_d along a trajectory."""
 
 import xml.etree.ElementTree as ET
-from importlib import resources
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -14,6 +12,7 @@ from helpers import friction_with_guessed_slopes
 from rise_arm import DesiredRegressor, Friction, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
 from rise_arm.control.slotine_li import DEFAULT_UNCERTAINTY
 from rise_arm.experiment.paper import PaperSetup
+from rise_arm.model.catalog import shipped_robots
 from rise_arm.model.desired import DesiredTable
 
 #: The paper's disc and a spread of example-robot-data arms (nq ≠ nv: kinova; armature: talos_arm).
@@ -21,7 +20,7 @@ from rise_arm.model.desired import DesiredTable
 
 def disc_izz() -> float:
     """Izz of the disc link, read from the shipped URDF."""
-    urdf = Path(str(resources.files("rise_arm.robots"))) / "disc" / "disc.urdf"
+    urdf = shipped_robots()["disc"]
     link = next(link for link in ET.parse(urdf).getroot().iter("link") if link.get("name") == "disc")
     return float(link.find("inertial/inertia").get("izz"))
 
