@@ -2,14 +2,15 @@
 
 The floor of a control step is one joint-torque regressor evaluation (the desired regressor
 needs one per step); the floor of a simulated step adds the forward-dynamics calls the
-integrator makes. Everything above is the project's own work. A control step is also timed on
+integrator makes; both are Pinocchio's Python calls. Everything above is the project's own work.
+Where the project calls Pinocchio natively (:mod:`rise_arm.native`), the same calls made from a
+compiled loop are timed too: the part of the floor that is Pinocchio's arithmetic. A control step is also timed on
 a desired table computed ahead (as runs sharing a cache use it), which calls no regressor. Both
 floors are measured in the same process and run as the figures they are compared with, since
 these machines are shared and noisy. The same run on the MuJoCo plant, timed in the same
 process, is the peer engine's figure.
 """
 
-import json
 import os
 import subprocess
 import sys
@@ -20,6 +21,9 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
+
+from . import native
 
 __all__ = ["DEFAULT_ROBOTS", "bench_robot", "bench_memory", "bench_paper", "format_table"]
 
@@ -52,6 +56,24 @@ def _median_us(call, repeat: int) -> float:
     return float(np.median(times) / 1e3)
 
 
+@njit(cache=True)
+def _repeat(count, calls, x, y, z, out):
+    """``count`` native calls of ``calls`` on the same arguments, from a compiled loop."""
+    for _ in range(count):
+        native.call_pinocchio(
+            calls[0], calls[1], calls[2], x.ctypes.data, y.ctypes.data, z.ctypes.data, out.ctypes.data
+        )
+
+
+def _native_us(function: int, model, data, q, v, a, out, count: int) -> float:
+    """µs per native call of ``function`` on ``(q, v, a)``, over ``count`` calls from a compiled loop."""
+    calls = np.array([function, *native.library().address(model, data)], dtype=np.uintp)
+    _repeat(1, calls, q, v, a, out)
+    start = time.perf_counter_ns()
+    _repeat(count, calls, q, v, a, out)
+    return (time.perf_counter_ns() - start) / 1e3 / count
+
+
 def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict:
     """Control-step and simulation figures of one robot, with their Pinocchio floors.
 
@@ -62,7 +84,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
             table (at most the run's).
     """
     from .experiment.cache import TABLE_BUDGET, BuildCache
-    from .model.desired import DesiredTable
+    from .model.desired_table import DesiredTable
 
     scenario = _scenario(name, sim_duration)
     robot = scenario.robot
@@ -93,9 +115,18 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     # first run (its reference blocks computed anew, as a single track run computes them): a slow
     # spell of this shared machine then spoils one round of every figure, which the medians leave out.
     rounds, per_step, per_table_step, figures = min(5, steps), np.empty(steps), np.empty(steps), []
+    native_us = []  # (regressor, aba) per round, called natively
     for calls in np.array_split(np.arange(steps), rounds):
         regressor_us = _median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a), len(calls))
         aba_us = _median_us(lambda: pin.aba(model, data, q, v, a), len(calls))
+        if native.library() is not None:
+            Y = np.empty((robot.nv, 10 * (model.njoints - 1)))
+            native_us.append(
+                (
+                    _native_us(native.library().regressor, model, data, q, v, a, Y, len(calls)),
+                    _native_us(native.library().aba, model, data, q, v, a, np.empty(robot.nv), len(calls)),
+                )
+            )
         for step_of, timed in ((controller, per_step), (on_table, per_table_step)):
             for k in calls:
                 start = time.perf_counter_ns()
@@ -115,6 +146,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     sim_step_us = 1e6 * cpu / sim_steps
     aba_per_step = 4 * plant.substeps
     sim_floor_us = regressor_us + aba_per_step * aba_us
+    native_regressor_us, native_aba_us = (float(x) for x in np.median(native_us, axis=0)) if native_us else (None, None)
     return {
         "nv": robot.nv,
         "n_base_params": scenario.regressor.n_base,
@@ -125,6 +157,10 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
         "controller_ratio": controller_us / regressor_us,
         "controller_table_step_us": table_us,
         "aba_us": aba_us,
+        "native": native.status(),
+        "native_regressor_us": native_regressor_us,
+        "native_aba_us": native_aba_us,
+        "native_sim_floor_us": native_regressor_us + aba_per_step * native_aba_us if native_us else None,
         "aba_per_step": aba_per_step,
         "realtime_factor": float(result.t[-1] / wall),
         "realtime_factor_cpu": float(result.t[-1] / cpu),
@@ -302,9 +338,11 @@ def plot_scaling(results: dict):
         ("controller_table_step_us", "control step on a desired table (no regressor call)", "C2", "--"),
         ("sim_step_us", "simulated step", "C1", "-"),
         ("sim_floor_us", "regressor + aba calls (floor)", "C1", ":"),
+        ("native_sim_floor_us", "regressor + aba calls from a compiled loop", "C3", ":"),
     ]
     for key, label, color, style in series:
-        ax.plot(nv, [results[n][key] for n in names], marker="o", color=color, ls=style, label=label)
+        if all(results[n].get(key) is not None for n in names):
+            ax.plot(nv, [results[n][key] for n in names], marker="o", color=color, ls=style, label=label)
     for k, (n, x) in enumerate(zip(names, nv)):  # above and below by turns, so that neighbours do not overlap
         offset = (3, 14) if k % 2 else (3, 4)
         ax.annotate(n, (x, results[n]["sim_step_us"]), textcoords="offset points", xytext=offset, fontsize=7)
@@ -331,40 +369,3 @@ def machine() -> str:
     except OSError:
         pass
     return f"{cpu}, {os.cpu_count()} cores, Python {sys.version.split()[0]}, Pinocchio {pin.__version__}"
-
-
-def run(robots, out: str | None, as_json: bool, memory: bool = True, paper: bool = True) -> int:
-    """The ``rise-arm bench`` command."""
-    from .plots import save_figures
-
-    results = {name: bench_robot(name) for name in robots}
-    report = {"machine": machine(), "robots": results}
-    if memory:
-        report["memory_panda"] = bench_memory()
-    if paper:
-        report["paper_wall_s"] = bench_paper()
-    if out:
-        report["figures"] = [str(p) for p in save_figures({"bench_scaling": plot_scaling(results)}, out)]
-    if as_json:
-        print(json.dumps(report, indent=2))
-        return 0
-    print(f"machine: {report['machine']}")
-    print(format_table(results))
-    if memory:
-        for duration, m in report["memory_panda"].items():
-            print(
-                f"panda {duration} s run: peak {m['peak_mb']:.0f} MB, added by the run {m['run_mb']:.0f} MB, "
-                f"log {m['log_mb']:.1f} MB"
-            )
-    for name, r in results.items():
-        print(
-            f"{name}: CPU µs/step: general loop {r['sim_step_general_us']:.1f}; fused {r['sim_step_us']:.1f}, "
-            f"of which the reference blocks {r['blocks_us']:.1f}; "
-            f"sharing the desired table {r['sim_step_shared_us']:.1f}; "
-            "own time: " + ", ".join(f"{p['function']} {100 * p['share']:.0f} %" for p in r["profile"])
-        )
-    if paper:
-        print(f"default rise-arm paper: {report['paper_wall_s']:.1f} s wall")
-    if out:
-        print(f"plot: {report['figures'][0]}")
-    return 0

@@ -31,6 +31,12 @@ def test_bench_robot_reports_figures_and_consistent_ratios():
     assert abs(r["sim_ratio"] - r["sim_step_us"] / r["sim_floor_us"]) < 1e-9
     assert r["aba_per_step"] == 4 * r["substeps"]
     assert r["profile"] and all(0.0 < p["share"] <= 1.0 and p["function"] for p in r["profile"])
+    if r["native"] == "built":  # the same calls from a compiled loop, the floor's arithmetic
+        assert 0 < r["native_aba_us"] and 0 < r["native_regressor_us"]
+        expected = r["native_regressor_us"] + r["aba_per_step"] * r["native_aba_us"]
+        assert abs(r["native_sim_floor_us"] - expected) < 1e-9
+    else:
+        assert r["native_aba_us"] is None and r["native_sim_floor_us"] is None
 
 
 def test_bench_json_is_keyed_by_robot(capsys, tmp_path):

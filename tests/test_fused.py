@@ -8,7 +8,7 @@ import pytest
 
 from rise_arm import ConfigError
 from rise_arm.experiment.scenario import Scenario
-from rise_arm.model.desired import DesiredTable
+from rise_arm.model.desired_table import DesiredTable
 from rise_arm.sim import _fused
 from rise_arm.sim.sensors import Encoder
 from rise_arm.sim.simulate import simulate

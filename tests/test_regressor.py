@@ -13,7 +13,7 @@ from rise_arm import DesiredRegressor, Friction, FrictionGuess, Regressor, SoftS
 from rise_arm.control.slotine_li import DEFAULT_UNCERTAINTY
 from rise_arm.experiment.paper import PaperSetup
 from rise_arm.model.catalog import shipped_robots
-from rise_arm.model.desired import DesiredTable
+from rise_arm.model.desired_table import DesiredTable
 
 #: The paper's disc and a spread of example-robot-data arms (nq ≠ nv: kinova; armature: talos_arm).
 

@@ -1,5 +1,7 @@
 """``rise-arm bench``: speed and memory against Pinocchio's own cost."""
 
+import json
+
 from ..errors import ConfigError
 from ._options import names
 
@@ -12,7 +14,52 @@ def _bench(args) -> int:
     unknown = [r for r in robots if r not in known_robots()]
     if unknown:
         raise ConfigError(f"unknown robots {', '.join(unknown)}; known: {', '.join(known_robots())}")
-    return bench.run(robots, args.out, args.json, memory=not args.no_memory, paper=not args.no_paper)
+    return _report(robots, args.out, args.json, memory=not args.no_memory, paper=not args.no_paper)
+
+
+def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool) -> int:
+    """Measure ``robots`` (and panda's memory, the paper's wall time), then print the figures or their JSON."""
+    from .. import bench
+    from ..plots import save_figures
+
+    results = {name: bench.bench_robot(name) for name in robots}
+    report = {"machine": bench.machine(), "robots": results}
+    if memory:
+        report["memory_panda"] = bench.bench_memory()
+    if paper:
+        report["paper_wall_s"] = bench.bench_paper()
+    if out:
+        report["figures"] = [str(p) for p in save_figures({"bench_scaling": bench.plot_scaling(results)}, out)]
+    if as_json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(f"machine: {report['machine']}")
+    print(bench.format_table(results))
+    if memory:
+        for duration, m in report["memory_panda"].items():
+            print(
+                f"panda {duration} s run: peak {m['peak_mb']:.0f} MB, added by the run {m['run_mb']:.0f} MB, "
+                f"log {m['log_mb']:.1f} MB"
+            )
+    for name, r in results.items():
+        called = (
+            f"Pinocchio called natively: regressor {r['native_regressor_us']:.2f} µs, aba {r['native_aba_us']:.2f} µs "
+            f"(from Python {r['controller_floor_us']:.2f}, {r['aba_us']:.2f}), a simulated step's calls "
+            f"{r['native_sim_floor_us']:.1f}; "
+            if r["native_aba_us"] is not None
+            else f"not called natively ({r['native']}); "
+        )
+        print(
+            f"{name}: {called}CPU µs/step: general loop {r['sim_step_general_us']:.1f}; fused {r['sim_step_us']:.1f}, "
+            f"of which the reference blocks {r['blocks_us']:.1f}; "
+            f"sharing the desired table {r['sim_step_shared_us']:.1f}; "
+            "own time: " + ", ".join(f"{p['function']} {100 * p['share']:.0f} %" for p in r["profile"])
+        )
+    if paper:
+        print(f"default rise-arm paper: {report['paper_wall_s']:.1f} s wall")
+    if out:
+        print(f"plot: {report['figures'][0]}")
+    return 0
 
 
 def add_parser(commands) -> None:

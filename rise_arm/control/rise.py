@@ -200,6 +200,9 @@ class RiseController:
         if self.adaptive:
             self._P[kernels.GAMMA], self._P[kernels.THETA_0] = self.Gamma, self.theta_hat_0
         self._nonzero = getattr(self.reference, "nonzero", None)
+        # A reference whose next grid step and the law run in one compiled call (its streamed arrays).
+        self._streaming = self.adaptive and self.difference is None and hasattr(self.reference, "streamed")
+        self._streamed = None  # that call, resolved at the first streamed step
         entries = getattr(self.reference, "entries", None)
         if self._nonzero is None or entries is None:
             self._nonzero, entries = None, np.argwhere(np.ones((self.nv, p), dtype=bool))
@@ -237,6 +240,20 @@ class RiseController:
         t = check_time(t)
         # Float64 and C-contiguous, with the shapes checked below: the types the compiled step takes.
         q, v = np.asarray(q, dtype=float, order="C"), np.asarray(v, dtype=float, order="C")
+        first = self._t is None
+        half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
+        streamed = self._streaming and self.reference.streamed
+        if streamed and q.shape == v.shape == self._joints:
+            W, P, S, entries = self._law
+            if self._streamed is None:
+                kernel = self.reference.stream_kernel
+                self._streamed = kernels.entry_point(kernel, *streamed, t, W, P, S, q, v, entries, half_dt, first)
+            status = self._streamed(*streamed, t, W, P, S, q, v, entries, half_dt, first)
+            if status == 0:
+                self._refuse(t, q, v, self._nonzero(t)[0])
+            if status == 1:
+                self._t = t
+                return self._W[kernels.TAU].copy()
         if self._nonzero is not None:
             q_d, v_d, Y = self._nonzero(t)
         else:
@@ -247,8 +264,6 @@ class RiseController:
         Y = np.asarray(Y, dtype=float, order="C")
         if q.shape != q_d.shape or v.shape != self._joints or v_d.shape != self._joints or Y.shape != self._Y_shape:
             self._check(q, v, q_d, v_d, Y)
-        first = self._t is None
-        half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
         # eqs. (4), (5), (12), (14), (11); False leaves the state as it was.
         W, P, S, entries = self._law
         if self.difference is None and q.shape == self._joints:
@@ -258,15 +273,19 @@ class RiseController:
         else:
             done = kernels.rise_law(W, P, S, self._difference(q, q_d), v_d, v, Y, entries, half_dt, first)
         if not done:
-            check_state(v, self.nv, "v")
-            check_state(q, q_d.size, "q")
-            raise DimensionError(f"the reference's q_d ⊖ q has NaN or infinite entries at t = {t}: q_d = {q_d}")
+            self._refuse(t, q, v, q_d)
         self._t = t
         return self._W[kernels.TAU].copy()
 
+    def _refuse(self, t: float, q: np.ndarray, v: np.ndarray, q_d: np.ndarray) -> None:
+        """Raise the one-line error of a step that met a NaN or infinite value."""
+        check_state(v, self.nv, "v")
+        check_state(q, q_d.size, "q")
+        raise DimensionError(f"the reference's q_d ⊖ q has NaN or infinite entries at t = {t}: q_d = {q_d}")
+
     def __getstate__(self) -> dict:
         """The controller without its compiled step, which the unpickling process resolves again."""
-        return self.__dict__ | {"_step": None}
+        return self.__dict__ | {"_step": None, "_streamed": None}
 
     def _difference(self, q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
         """e_1 = q_d ⊖ q (eq. 4) by the given difference, one entry a joint."""

@@ -21,7 +21,8 @@ from ..control.rise_gains import (
 )
 from ..control.torque_rate import torque_rate
 from ..errors import ConfigError
-from ..model.desired import DesiredRegressor, DesiredTable
+from ..model.desired import DesiredRegressor
+from ..model.desired_table import DesiredTable
 from ..model.friction import Friction, FrictionGuess
 from ..model.regressor import Regressor
 from ..model.robot import Robot, load_robot

@@ -7,19 +7,20 @@ References:
     Patre et al., IEEE TCST 2008, eqs. (8), (11), (13), (14).
 """
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
+from .. import native
 from .._arrays import read_only
-from .._kernels import desired_block, desired_regressor, entry_point
+from .._kernels import desired_block, desired_regressor, entry_point, rise_step
 from ..errors import ConfigError
 from .regressor import Regressor
 from .trajectory import Trajectory
 
-__all__ = ["DesiredRegressor", "DesiredTable", "Reference", "ReferenceBlock"]
+__all__ = ["DesiredRegressor", "Reference", "ReferenceBlock", "reference_nbytes"]
 
 
 class Reference(NamedTuple):
@@ -50,6 +51,9 @@ _STENCIL = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [1.0, -8.0, 0.0, 8.0, -1.0], [-1
     [12.0],
 ]
 _HALO = 2
+# Entries of a DesiredRegressor's window cursor, and the value of one not set yet.
+_BLOCK_START, _NEWEST, _SLOT = range(3)
+_NONE = -(2**62)
 # Size a ReferenceBlock aims at: small arms get long blocks, so that the trajectory's per-call cost
 # does not dominate; large ones short blocks, which stay in cache.
 _BLOCK_BYTES = 4 * 2**20
@@ -68,6 +72,57 @@ class ReferenceBlock(NamedTuple):
     d: np.ndarray
     q_d: np.ndarray
     Y: np.ndarray
+
+
+def reference_nbytes(steps: int, nq: int, nv: int, entries: int) -> int:
+    """Memory of the reference at ``steps`` grid steps [bytes]: ``q_d``, ``d`` and ``Y`` of a block or a table.
+
+    ``entries`` is the number of entries of ``Y_d`` kept, ``E`` of :attr:`DesiredRegressor.entries`.
+    """
+    return 8 * steps * (nq + 5 * nv + 3 * entries)
+
+
+@njit(cache=True)
+def stream_rise_step(
+    calls, d, q, v, a, regressor, ring, stencil, G, inertial, exact_entries, out, cursor, block, dt,
+    t, W, P, S, q_m, v_m, law_entries, half_dt, first,
+):  # fmt: skip
+    """The desired regressor's next grid step and the law's step on it, in one compiled call.
+
+    The arguments to ``dt`` are :attr:`DesiredRegressor.streamed`: the native calls, the sampled
+    block (offsets ``d``, configurations ``q``, velocities ``v``, accelerations ``a``), the arrays
+    of :func:`~rise_arm._kernels.desired_regressor`, the window's cursor, the block's length and
+    the grid period [s]. At ``t`` [s], the grid step after the window's newest within the block,
+    the window advances as :meth:`DesiredRegressor.nonzero` advances it, with Pinocchio's regressor
+    two steps ahead called natively; the entries go to ``out``, and the law
+    (:func:`~rise_arm._kernels.rise_step`, with the arguments after ``t``) steps on them.
+
+    Returns:
+        1 when stepped; 0 when the law refused a NaN or infinite value (the window advanced); -1,
+        with nothing changed, where ``t`` is not that step.
+    """
+    step = round(t / dt)
+    index = step - cursor[_BLOCK_START]
+    if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)) or cursor[_NEWEST] != step + 1 or not 0 <= index < block:
+        return -1
+    cursor[_SLOT] = (cursor[_SLOT] + 1) % 5
+    cursor[_NEWEST] = step + 2
+    i = index + _HALO
+    native.call_pinocchio(
+        calls[0], calls[1], calls[2], q[i + 2].ctypes.data, v[i + 2].ctypes.data, a[i + 2].ctypes.data,
+        regressor.ctypes.data,
+    )  # fmt: skip
+    desired_regressor(regressor, ring, cursor[_SLOT], stencil, d[i], G, inertial, exact_entries, out)
+    return 1 if rise_step(W, P, S, q[i], q_m, d[i, 1], v_m, out, law_entries, half_dt, first) else 0
+
+
+@njit(cache=True)
+def regressor_window(calls, q, v, a, window):
+    """``window[k]`` = Pinocchio's regressor at ``(q[k], v[k], a[k])`` for every ``k``, called natively."""
+    for k in range(q.shape[0]):
+        native.call_pinocchio(
+            calls[0], calls[1], calls[2], q[k].ctypes.data, v[k].ctypes.data, a[k].ctypes.data, window[k].ctypes.data
+        )
 
 
 class DesiredRegressor:
@@ -123,7 +178,7 @@ class DesiredRegressor:
         #: the inertial ones, then the armature and friction ones, each joint by joint and columns
         #: ascending. The layout of :meth:`nonzero` and of the blocks.
         self.entries = read_only(np.concatenate(entries))
-        per_step = DesiredTable.nbytes(1, self.robot.nq, self.robot.nv, len(self.entries))
+        per_step = reference_nbytes(1, self.robot.nq, self.robot.nv, len(self.entries))
         #: Grid steps of a block of :meth:`block_at`.
         self.block_steps = int(np.clip(_BLOCK_BYTES // per_step, 16, 4000))
         self._block_bytes = per_step * self.block_steps
@@ -143,11 +198,16 @@ class DesiredRegressor:
         self._ring = np.zeros((5, n_inertial))
         self._window_shape = (self.robot.nv, regressor.n_inertial)  # of Pinocchio's regressor
         self._stencil = _STENCIL / [[1.0], [self.dt], [self.dt**2]]
-        self._newest = None  # grid step of the newest window sample, and its slot
-        self._slot = 0
-        self._block_start = math.inf  # no block sampled yet
+        # First grid step of the sampled block, grid step of the newest window sample and its slot: an
+        # array, so that the compiled streaming step advances them as a call does.
+        self._cursor = np.array([_NONE, _NONE, 0], dtype=np.int64)
         self._block = None
         self._fill = None  # the compiled desired_regressor, resolved at the first call
+        self._calls = None  # the native regressor's entry point and addresses, resolved at the first block
+        self._regressor_row = np.zeros(self._window_shape)  # Pinocchio's regressor at a streamed step
+        #: The reference's arguments of :func:`stream_rise_step` (:attr:`stream_kernel`), renewed with
+        #: each block the window samples; None without native calls, regressor, or where nq > nv.
+        self.streamed = None
         self._blocks = {}
         self._asked = set()  # blocks asked for once: kept when asked for again
 
@@ -174,35 +234,48 @@ class DesiredRegressor:
         out[..., self.entries[:, 0], self.entries[:, 1]] = values
         return out
 
+    #: The compiled step of the window and the law in one call that :attr:`streamed` is for.
+    stream_kernel = stream_rise_step
+
+    def _block_row(self, step: int) -> int:
+        """The row of grid step ``step`` in the sampled block, a new block sampled if it lies outside."""
+        index = step - self._cursor[_BLOCK_START]
+        if not 0 <= index < self.block:
+            # Grid times are k dt whatever the block, as in a simulation's log.
+            d, q = self._samples((step + np.arange(-_HALO, self.block + _HALO)) * self.dt)
+            self._block = d, q, d[:, 1].copy(), d[:, 2].copy()  # v_d and a_d rows at one indexing each
+            self._cursor[_BLOCK_START], index = step, 0
+            calls = self._native_calls() if self.with_regressor and self.robot.euclidean else None
+            if calls is not None:
+                window = self._regressor_row, self._ring, self._stencil, self._slopes, self._inertial
+                self.streamed = (calls, *self._block, *window, self._exact_entries, self._values, self._cursor,
+                                 self.block, self.dt)  # fmt: skip
+        return index + _HALO
+
     def _at(self, t: float):
         """The desired configuration, offsets with derivatives, and the regressor's entries at ``t``."""
         step = round(t / self.dt)
         if abs(t - step * self.dt) > 1e-9 * max(1.0, abs(t)):
             return self._off_grid(t)
-        index = step - self._block_start
-        if not 0 <= index < self.block:
-            # Grid times are k dt whatever the block, as in a simulation's log.
-            d, q = self._samples((step + np.arange(-_HALO, self.block + _HALO)) * self.dt)
-            self._block = d, q, d[:, 1].copy(), d[:, 2].copy()  # v_d and a_d rows at one indexing each
-            self._block_start, index = step, 0
+        i = self._block_row(step)
         d, q, v, a = self._block
-        i = index + _HALO
         if not self.with_regressor:
             return q[i], d[i], self._values
-        if self._newest == step + 1:
-            self._slot = (self._slot + 1) % 5
+        cursor = self._cursor
+        if cursor[_NEWEST] == step + 1:
+            cursor[_SLOT] = (cursor[_SLOT] + 1) % 5
             regressor = pin.computeJointTorqueRegressor(self._model, self._data, q[i + 2], v[i + 2], a[i + 2])
-            args = regressor, self._ring, self._slot, self._stencil, d[i], self._slopes, self._inertial
+            args = regressor, self._ring, int(cursor[_SLOT]), self._stencil, d[i], self._slopes, self._inertial
             if self._fill is None:
                 self._fill = entry_point(desired_regressor, *args, self._exact_entries, self._values)
             self._fill(*args, self._exact_entries, self._values)
-        elif self._newest == step + 2:  # asked again: the ring holds the samples
-            self._entries_at(None, self._ring, self._slot, d[i])
+        elif cursor[_NEWEST] == step + 2:  # asked again: the ring holds the samples
+            self._entries_at(None, self._ring, int(cursor[_SLOT]), d[i])
         else:
             for k in range(5):
                 self._entries_at(self._pinocchio(q[i + k - 2], d[i + k - 2]), self._ring, k, d[i])
-            self._slot = 4
-        self._newest = step + 2
+            cursor[_SLOT] = 4
+        cursor[_NEWEST] = step + 2
         return q[i], d[i], self._values
 
     def block_at(self, start: int, count: int | None = None) -> ReferenceBlock:
@@ -240,10 +313,14 @@ class DesiredRegressor:
             Y, window = self._scratch
         Y = Y[:count]
         if self.with_regressor:
-            regressor, model, data = pin.computeJointTorqueRegressor, self._model, self._data
             v, a = d[:, 1].copy(), d[:, 2].copy()  # rows contiguous, as Pinocchio takes them without a copy
-            for k, (q_k, v_k, a_k) in enumerate(zip(q, v, a)):
-                window[k] = regressor(model, data, q_k, v_k, a_k)
+            calls = self._native_calls()
+            if calls is not None:
+                regressor_window(calls, q, v, a, window)
+            else:
+                regressor, model, data = pin.computeJointTorqueRegressor, self._model, self._data
+                for k, (q_k, v_k, a_k) in enumerate(zip(q, v, a)):
+                    window[k] = regressor(model, data, q_k, v_k, a_k)
             desired_block(window, self._stencil, d, self._slopes, self._inertial, self._exact_entries, Y)
         block = ReferenceBlock(*(read_only(x) for x in (d[_HALO:-_HALO], q[_HALO:-_HALO], Y)))
         if keep:
@@ -254,8 +331,19 @@ class DesiredRegressor:
         return block
 
     def __getstate__(self) -> dict:
-        """The regressor without its compiled window kernel, which the unpickling process resolves again."""
-        return self.__dict__ | {"_fill": None}
+        """The regressor without its compiled kernel and native addresses, which the unpickling process resolves."""
+        # A block sampled anew after unpickling renews streamed with this process's addresses.
+        cursor = self._cursor.copy()
+        cursor[_BLOCK_START] = _NONE
+        return self.__dict__ | {"_fill": None, "_calls": None, "streamed": None, "_cursor": cursor}
+
+    def _native_calls(self) -> np.ndarray | None:
+        """The native regressor's entry point with this model's and data's addresses, or None without it."""
+        if self._calls is None and native.library() is not None:
+            self._calls = np.array(
+                [native.library().regressor, *native.library().address(self._model, self._data)], dtype=np.uintp
+            )
+        return self._calls
 
     def _pinocchio(self, q: np.ndarray, d: np.ndarray) -> np.ndarray:
         """Pinocchio's regressor at the desired state ``(q, d[1], d[2])``, to store in a window row.
@@ -282,90 +370,3 @@ class DesiredRegressor:
             for k in range(5):
                 self._entries_at(self._pinocchio(q[k], d[k]), ring, k, d[_HALO])
         return q[_HALO], d[_HALO], self._values
-
-
-class DesiredTable:
-    """The references of a :class:`DesiredRegressor` at every step of a run, evaluated once and kept.
-
-    Built from the regressor's blocks, the very values it gives a controller call by call, so a
-    controller reading the table gets what it would compute itself; runs on the same arm and
-    trajectory share it, the fused simulation loop too (:meth:`block_at`). A time off the table's
-    grid falls back to the streaming regressor.
-
-    Args:
-        desired: A fresh streaming desired regressor, with or without the regressor (then ``Y`` has E = 0).
-        steps: Grid steps of the run, ``t_k = k dt`` for ``k < steps``.
-    """
-
-    def __init__(self, desired: DesiredRegressor, steps: int):
-        self.dt = desired.dt
-        self.block_steps = desired.block_steps
-        self._desired = desired
-        nv, nq = desired.robot.nv, desired.robot.nq
-        #: The entries of ``Y_d`` the table holds, as :attr:`DesiredRegressor.entries`.
-        self.entries = desired.entries
-        self.d, self.q_d = np.empty((steps, 5, nv)), np.empty((steps, nq))
-        self.Y = np.empty((steps, 3, len(self.entries)))
-        B = self.block_steps
-        for start in range(0, steps, B):
-            block = desired.block_at(start, min(B, steps - start))
-            end = start + len(block.Y)
-            self.d[start:end], self.q_d[start:end], self.Y[start:end] = block
-        for array in (self.d, self.q_d, self.Y):
-            array.setflags(write=False)
-        self.v_d, self.a_d = self.d[:, 1], self.d[:, 2]
-
-    @property
-    def trajectory(self) -> Trajectory:
-        """The trajectory the table follows."""
-        return self._desired.trajectory
-
-    @staticmethod
-    def nbytes(steps: int, nq: int, nv: int, entries: int) -> int:
-        """Memory of a table of ``steps`` steps, or of a block of as many [bytes]: ``q_d``, ``d`` and ``Y``.
-
-        ``entries`` is the number of entries of ``Y_d`` kept, ``E`` of :attr:`DesiredRegressor.entries`.
-        """
-        return 8 * steps * (nq + 5 * nv + 3 * entries)
-
-    def __call__(self, t: float) -> Reference:
-        """Desired motion and regressor at time ``t`` [s]."""
-        k = self._row(t)
-        if k is None:
-            return self._desired(t)
-        if not self._desired.with_regressor:
-            return Reference(self.q_d[k], self.v_d[k], self.a_d[k])
-        Y = self._desired.dense(self.Y[k])
-        Y.setflags(write=False)
-        return Reference(self.q_d[k], self.v_d[k], self.a_d[k], Y[0], Y[1], Y[2])
-
-    def nonzero(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``q_d``, ``v_d`` [rad/s] and ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at :attr:`entries`, ``(3, E)``, at ``t`` [s]."""
-        k = self._row(t)
-        if k is None:
-            return self._desired.nonzero(t)
-        return self.q_d[k], self.v_d[k], self.Y[k]
-
-    def dense(self, values: np.ndarray) -> np.ndarray:
-        """Entries at :attr:`entries` as the matrices they are (see :meth:`DesiredRegressor.dense`)."""
-        return self._desired.dense(values)
-
-    def _row(self, t: float) -> int | None:
-        """The table's row at time ``t``, or None off its grid."""
-        k = round(t / self.dt)
-        return k if 0 <= k < len(self.Y) and abs(t - k * self.dt) <= 1e-9 * max(1.0, abs(t)) else None
-
-    def block_at(self, start: int, count: int | None = None) -> ReferenceBlock:
-        """The table's rows ``start ... start + count - 1`` as a block (see :meth:`DesiredRegressor.block_at`).
-
-        Raises:
-            ConfigError: ``start`` is not a multiple of ``block_steps``, or the rows leave the table.
-        """
-        count = self.block_steps if count is None else int(count)
-        if start % self.block_steps or not 0 < count <= self.block_steps or start + count > len(self.Y):
-            raise ConfigError(
-                f"block of {count} steps from step {start}; expected a start that is a multiple of "
-                f"{self.block_steps} and steps within the table's {len(self.Y)}"
-            )
-        rows = slice(start, start + count)
-        return ReferenceBlock(self.d[rows], self.q_d[rows], self.Y[rows])

@@ -15,6 +15,7 @@ import pinocchio as pin
 from numba import njit
 
 from .. import _kernels as kernels
+from .. import native as pinocchio_calls
 from .._arrays import check_state
 from .._kernels import _quantise, driven_torque, entry_point, rise_law, rk4_combine, rk4_stage, state_within
 from .plant import Plant
@@ -154,6 +155,52 @@ def control(k, a_4, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     return 0
 
 
+@njit(cache=True)
+def _aba(calls, W, a):
+    """``a = aba(model, data, W[QS], W[VS], W[DRIVEN])`` through the native entry point ``calls``."""
+    pinocchio_calls.call_pinocchio(
+        calls[0], calls[1], calls[2], W[QS].ctypes.data, W[VS].ctypes.data, W[DRIVEN].ctypes.data, a.ctypes.data
+    )
+
+
+@njit(cache=True)
+def run_block(start, end, steps, calls, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
+    """Samples ``start`` to ``end - 1`` of the loop, ``aba`` called natively: the loop of :func:`run`, compiled.
+
+    Args:
+        start: First sample.
+        end: One past the last sample of the block.
+        steps: Samples of the run.
+        calls: ``aba``'s native entry point and the plant's model and data addresses
+            (:meth:`rise_arm.native.Native.address`).
+        a: Buffer of ``nv`` for the accelerations.
+        W: As :func:`control`'s.
+        P: As :func:`control`'s.
+        S: As :func:`control`'s.
+        entries: As :func:`control`'s.
+        C: As :func:`control`'s.
+        d: As :func:`control`'s.
+        q_d: As :func:`control`'s.
+        Y: As :func:`control`'s.
+        tau_d: As :func:`control`'s.
+        log: As :func:`control`'s.
+        log_theta: As :func:`control`'s.
+
+    Returns:
+        ``(k, status)``: the last sample stepped, and :func:`control`'s status there.
+    """
+    stages = 4 * ((W.shape[0] - HELD - 1) // 2) - 1
+    for k in range(start, end):
+        status = control(k, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
+        if status != 0 or k + 1 == steps:
+            return k, status
+        for s in range(stages):
+            _aba(calls, W, a)
+            stage(W, a, s, C[H])
+        _aba(calls, W, a)
+    return end - 1, 0
+
+
 def fusable(plant, controller, trajectory, dt: float, encoder) -> bool:
     """Whether :func:`run` can take this loop.
 
@@ -207,20 +254,27 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     model, data, aba = plant.model, plant.data, pin.aba
     q_s, v_s, driven = W[QS], W[VS], W[DRIVEN]
     stages = range(4 * substeps - 1)
-    a, last, status = W[V], steps, 0
-    step_stage = entry_point(stage, W, a, 0, h)  # a stays a float array of nv, as aba returns
+    a, last, status = np.zeros(nv), steps, 0  # a float array of nv, as aba returns
+    native = pinocchio_calls.library()
+    if native is not None:
+        calls = np.array([native.aba, *native.address(model, data)], dtype=np.uintp)
+    else:
+        step_stage = entry_point(stage, W, a, 0, h)
     for start in range(0, steps, B):
         end = min(start + B, steps)
         d, q_d, Y = desired.block_at(start, end - start)
         tau_d = plant.disturbance_block(start, B, dt)
-        step_control = entry_point(control, start, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
-        for k in range(start, end):
-            status = step_control(k, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
-            if status or k + 1 == steps:
-                break
-            for s in stages:
-                step_stage(W, aba(model, data, q_s, v_s, driven), s, h)
-            a = aba(model, data, q_s, v_s, driven)
+        if native is not None:
+            k, status = run_block(start, end, steps, calls, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+        else:
+            step_control = entry_point(control, start, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+            for k in range(start, end):
+                status = step_control(k, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+                if status or k + 1 == steps:
+                    break
+                for s in stages:
+                    step_stage(W, aba(model, data, q_s, v_s, driven), s, h)
+                a = aba(model, data, q_s, v_s, driven)
         if status:
             last = k
             break

@@ -1,0 +1,157 @@
+"""Pinocchio's ``aba`` and joint-torque regressor callable from compiled loops, without Python between.
+
+A Python call into Pinocchio costs 0.3-0.7 µs of binding around its work; a simulated step makes
+five. :file:`pinocchio_calls.cpp` exposes the same two algorithms as C functions of raw pointers to
+the session's own ``pin.Model`` and ``pin.Data``; numba kernels call them through
+:func:`call_pinocchio`. It calls the instances in ``libpinocchio_default`` that the bindings call,
+so the numbers are Pinocchio's bit for bit.
+
+The file is compiled against the installed Pinocchio on first use (about 8 s, with the C++ compiler
+``$CXX`` or ``g++``) and kept in the user's cache (``$RISE_ARM_CACHE``, else
+``$XDG_CACHE_HOME/rise_arm`` or ``~/.cache/rise_arm``), one library per source, Pinocchio and
+Python version. Where it cannot be built (no compiler, no headers) or ``RISE_ARM_NATIVE=0`` is set,
+:func:`library` is None, :func:`status` says why, and the loops call Pinocchio from Python.
+"""
+
+import ctypes
+import hashlib
+import os
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import pinocchio as pin
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+__all__ = ["Native", "library", "status", "call_pinocchio"]
+
+_SOURCE = Path(__file__).with_name("pinocchio_calls.cpp")
+# Pinocchio's own interface definitions (its CMake target's), which its headers assume.
+_DEFINES = (
+    "BOOST_MPL_LIMIT_LIST_SIZE=30",
+    "BOOST_MPL_LIMIT_VECTOR_SIZE=30",
+    "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+    "BOOST_FUSION_INVOKE_MAX_ARITY=12",
+    "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
+)
+
+
+@dataclass(frozen=True)
+class Native:
+    """The built library: C entry points ``aba`` and ``regressor``, and the addresses of a model's objects."""
+
+    aba: int
+    regressor: int
+    _library: ctypes.PyDLL
+
+    def address(self, model: pin.Model, data: pin.Data) -> tuple[int, int]:
+        """The C++ addresses of ``model`` and ``data``, to pass with the entry points.
+
+        The objects must outlive every call made with them; the caller keeps them.
+        """
+        model_address, data_address = self._library.rise_model_address(model), self._library.rise_data_address(data)
+        if not model_address or not data_address:
+            raise TypeError(f"expected a pin.Model and a pin.Data; got {type(model).__name__}, {type(data).__name__}")
+        return model_address, data_address
+
+
+_built: list = []  # [Native | None, why], once resolved
+
+
+def library() -> Native | None:
+    """The native entry points, built on first use; None where they cannot be (see :func:`status`)."""
+    if not _built:
+        try:
+            _built[:] = [_load(), "built"]
+        except (OSError, subprocess.SubprocessError, RuntimeError) as error:
+            _built[:] = [None, str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__]
+    return _built[0]
+
+
+def status() -> str:
+    """Why :func:`library` is what it is: ``"built"``, or the reason it is None."""
+    library()
+    return _built[1]
+
+
+def _load() -> Native:
+    if os.environ.get("RISE_ARM_NATIVE", "1") == "0":
+        raise RuntimeError("RISE_ARM_NATIVE=0 is set")
+    prefix = _pinocchio_prefix()
+    python = f"{sys.version_info.major}{sys.version_info.minor}"
+    command = [
+        os.environ.get("CXX", "g++"),
+        "-O2",
+        "-shared",
+        "-fPIC",
+        "-std=c++17",
+        *(f"-D{name}" for name in _DEFINES),
+        f"-I{prefix / 'include'}",
+        f"-I{prefix / 'include' / 'eigen3'}",
+        f"-I{sysconfig.get_paths()['include']}",
+        str(_SOURCE),
+        f"-L{prefix / 'lib'}",
+        "-lpinocchio_default",
+        f"-lboost_python{python}",
+        f"-Wl,-rpath,{prefix / 'lib'}",
+    ]
+    key = hashlib.sha256("\n".join([_SOURCE.read_text(), pin.__version__, sys.version, *command]).encode())
+    target = _cache() / f"pinocchio_calls-{key.hexdigest()[:16]}.so"
+    if not target.exists():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=target.parent) as scratch:
+            built = Path(scratch) / target.name
+            done = subprocess.run([*command, "-o", str(built)], capture_output=True, text=True)
+            if done.returncode:
+                errors = [line for line in done.stderr.splitlines() if "error" in line] or [done.stderr]
+                raise RuntimeError(f"compiling {_SOURCE.name} failed: {errors[0].strip()}")
+            os.replace(built, target)  # whole or not at all, whatever other process builds it too
+    handle = ctypes.PyDLL(str(target))
+    for name in ("rise_model_address", "rise_data_address"):
+        getattr(handle, name).argtypes, getattr(handle, name).restype = [ctypes.py_object], ctypes.c_void_p
+    address = ctypes.cast
+    return Native(
+        aba=address(handle.rise_aba, ctypes.c_void_p).value,
+        regressor=address(handle.rise_regressor, ctypes.c_void_p).value,
+        _library=handle,
+    )
+
+
+def _pinocchio_prefix() -> Path:
+    """The installation prefix holding Pinocchio's headers and ``libpinocchio_default``."""
+    for folder in Path(pin.__file__).resolve().parents:
+        if (folder / "include" / "pinocchio" / "multibody.hpp").exists():
+            if not (folder / "include" / "eigen3" / "Eigen" / "Core").exists():
+                raise RuntimeError(f"no Eigen headers in {folder / 'include'} (the package cmeel-eigen has them)")
+            return folder
+    raise RuntimeError(f"no Pinocchio headers above {pin.__file__}")
+
+
+def _cache() -> Path:
+    if os.environ.get("RISE_ARM_CACHE"):
+        return Path(os.environ["RISE_ARM_CACHE"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rise_arm"
+
+
+@intrinsic
+def call_pinocchio(typingctx, function, model, data, x, y, z, out):
+    """``function(model, data, x, y, z, out)`` for a :class:`Native` entry point, from a numba kernel.
+
+    Every argument is an address (an integer): the entry point's, the model's and data's from
+    :meth:`Native.address`, and the three inputs' and the output's ``array.ctypes.data``.
+    """
+    signature = types.void(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp, types.uintp, types.uintp)
+
+    def codegen(context, builder, sig, args):
+        pointer = ir.IntType(8).as_pointer()
+        callee = ir.FunctionType(ir.VoidType(), [pointer] * 6).as_pointer()
+        target = builder.inttoptr(args[0], callee)
+        builder.call(target, [builder.inttoptr(arg, pointer) for arg in args[1:]])
+        return context.get_dummy_value()
+
+    return signature, codegen

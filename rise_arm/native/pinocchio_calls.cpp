@@ -1,0 +1,63 @@
+// Pinocchio's aba and joint-torque regressor as C functions of raw pointers, for compiled loops.
+//
+// The model and data are the very objects of the Python session (their addresses come from
+// rise_model_address and rise_data_address), and both algorithms are the instantiations in
+// libpinocchio_default that the Python bindings call: the same arithmetic, bit for bit, without
+// a Python call around each.
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <boost/python/extract.hpp>
+
+using pinocchio::Data;
+using pinocchio::Model;
+using Vector = Eigen::Ref<const Eigen::VectorXd>;
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// The joint-torque regressor as libpinocchio_default holds it, instantiated on VectorXd for the
+// Python bindings: declared, not included, so that this file compiles in seconds and calls that
+// very instance.
+namespace pinocchio {
+template <typename Scalar, int Options, template <typename, int> class JointCollectionTpl, typename ConfigVectorType,
+          typename TangentVectorType1, typename TangentVectorType2>
+typename DataTpl<Scalar, Options, JointCollectionTpl>::MatrixXs& computeJointTorqueRegressor(
+    const ModelTpl<Scalar, Options, JointCollectionTpl>& model, DataTpl<Scalar, Options, JointCollectionTpl>& data,
+    const Eigen::MatrixBase<ConfigVectorType>& q, const Eigen::MatrixBase<TangentVectorType1>& v,
+    const Eigen::MatrixBase<TangentVectorType2>& a);
+}
+
+extern "C" {
+
+// The address of the pin.Model held by a Python object, or null if it holds none.
+void* rise_model_address(PyObject* object) {
+  boost::python::extract<Model&> held(object);
+  return held.check() ? static_cast<void*>(&held()) : nullptr;
+}
+
+// The address of the pin.Data held by a Python object, or null if it holds none.
+void* rise_data_address(PyObject* object) {
+  boost::python::extract<Data&> held(object);
+  return held.check() ? static_cast<void*>(&held()) : nullptr;
+}
+
+// a = aba(model, data, q, v, tau), each of nq or nv doubles.
+void rise_aba(const void* model, void* data, const double* q, const double* v, const double* tau, double* a) {
+  const Model& m = *static_cast<const Model*>(model);
+  Data& d = *static_cast<Data*>(data);
+  Eigen::Map<const Eigen::VectorXd> q_(q, m.nq), v_(v, m.nv), tau_(tau, m.nv);
+  pinocchio::aba(m, d, Vector(q_), Vector(v_), Vector(tau_));
+  Eigen::Map<Eigen::VectorXd>(a, m.nv) = d.ddq;
+}
+
+// The joint-torque regressor at (q, v, a), written row-major, (nv, 10 (njoints - 1)).
+void rise_regressor(const void* model, void* data, const double* q, const double* v, const double* a,
+                    double* out) {
+  const Model& m = *static_cast<const Model*>(model);
+  Data& d = *static_cast<Data*>(data);
+  thread_local Eigen::VectorXd q_, v_, a_;
+  q_ = Eigen::Map<const Eigen::VectorXd>(q, m.nq);
+  v_ = Eigen::Map<const Eigen::VectorXd>(v, m.nv);
+  a_ = Eigen::Map<const Eigen::VectorXd>(a, m.nv);
+  const auto& Y = pinocchio::computeJointTorqueRegressor(m, d, q_, v_, a_);
+  Eigen::Map<RowMajor>(out, Y.rows(), Y.cols()) = Y;
+}
+}

@@ -1,0 +1,117 @@
+"""Pinocchio's aba and regressor called natively from compiled loops: Pinocchio's numbers, bit for bit."""
+
+from dataclasses import replace
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from numba import njit
+from test_fused import FIELDS, scenario
+
+from rise_arm import DesiredRegressor, DimensionError, RiseController, native
+
+pytestmark = pytest.mark.skipif(native.library() is None, reason=f"no native calls: {native.status()}")
+
+
+@njit
+def _call(function, model, data, x, y, z, out):
+    native.call_pinocchio(function, model, data, x.ctypes.data, y.ctypes.data, z.ctypes.data, out.ctypes.data)
+
+
+@pytest.mark.parametrize("name", ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "xarm7", "tiago"])
+def test_native_aba_and_regressor_are_pinocchios_bit_for_bit(robots, name):
+    """At random states, the native aba and joint-torque regressor equal the Python bindings' exactly.
+
+    kinova has continuous joints (nq > nv), talos_arm armature, tiago a prismatic joint.
+    """
+    robot = robots(name)
+    model = robot.model
+    data, reference = model.createData(), model.createData()
+    addresses = native.library().address(model, data)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = robot.integrate(pin.neutral(model), rng.uniform(-np.pi, np.pi, robot.nv))
+        v, tau = rng.uniform(-3.0, 3.0, robot.nv), rng.uniform(-5.0, 5.0, robot.nv)
+        a = np.full(robot.nv, np.nan)
+        _call(native.library().aba, *addresses, q, v, tau, a)
+        np.testing.assert_array_equal(a, pin.aba(model, reference, q, v, tau))
+        Y = np.full((robot.nv, 10 * (model.njoints - 1)), np.nan)
+        _call(native.library().regressor, *addresses, q, v, tau, Y)
+        expected = pin.computeJointTorqueRegressor(model, reference, q, v, tau)
+        np.testing.assert_array_equal(Y, expected.reshape(Y.shape))
+
+
+def test_an_address_is_refused_for_objects_that_hold_no_model():
+    with pytest.raises(TypeError, match="expected a pin.Model and a pin.Data"):
+        native.library().address(pin.Data(pin.Model()), pin.Model())
+
+
+@pytest.mark.parametrize("name", ["disc", "panda"])
+def test_the_fused_loop_gives_the_same_run_with_or_without_native_calls(name, monkeypatch):
+    """Over 1 s of RISE + adaptive, every logged array is the same bit for bit through either kind of call."""
+    runs = []
+    for built in (native.library(), None):
+        monkeypatch.setattr(native, "library", lambda built=built: built)
+        runs.append(replace(scenario(name), _references={}).run("rise-adaptive"))  # the blocks computed anew
+    assert runs[0].success and runs[1].success
+    for field in FIELDS:
+        np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field), err_msg=field)
+
+
+def test_without_a_compiler_the_library_is_none_and_says_why(monkeypatch):
+    monkeypatch.setattr(native, "_built", [])
+    monkeypatch.setenv("RISE_ARM_NATIVE", "0")
+    assert native.library() is None
+    assert native.status() == "RISE_ARM_NATIVE=0 is set"
+    monkeypatch.setattr(native, "_built", [])
+    monkeypatch.setenv("RISE_ARM_NATIVE", "1")
+    monkeypatch.setenv("CXX", "/nonexistent/c++")
+    monkeypatch.setenv("RISE_ARM_CACHE", "/tmp/rise-arm-test-empty-cache")
+    assert native.library() is None
+    assert "/nonexistent/c++" in native.status()
+
+
+def _controller(regressors, name):
+    """A RISE + adaptive controller on ``name``'s default trajectory, with the scenario's gains."""
+    s = scenario(name)
+    desired = DesiredRegressor(regressors(name), s.trajectory, s.dt)
+    return replace_reference(s.controller("rise-adaptive"), desired), s
+
+
+def replace_reference(controller, desired):
+    return RiseController(
+        controller.gains, desired, controller.nv, Gamma=controller.Gamma, n_params=controller.n_params,
+        joint_scale=controller.joint_scale,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["disc", "panda"])
+def test_the_streamed_control_step_gives_the_torques_of_the_step_by_step_one(name, regressors, monkeypatch):
+    """Over 600 calls across blocks, repeats, a jump back and a time off the grid: the same τ, bit for bit."""
+    s = scenario(name)
+    dt = s.dt
+    times = [k * dt for k in range(600)]
+    times[300:300] = [times[299], 0.12345, times[299] + dt, 0.2]  # asked again, off the grid, on, jumped back
+    rng = np.random.default_rng(5)
+    q = s.robot.q_home + rng.uniform(-0.05, 0.05, (len(times), s.robot.nv))
+    v = rng.uniform(-0.3, 0.3, (len(times), s.robot.nv))
+    torques = []
+    for built in (native.library(), None):
+        monkeypatch.setattr(native, "library", lambda built=built: built)
+        controller, _ = _controller(regressors, name)
+        torques.append(np.array([controller(t, q_k, v_k) for t, q_k, v_k in zip(times, q, v)]))
+        assert (controller.reference.streamed is not None) == (built is not None)
+        assert (controller._streamed is not None) == (built is not None)  # the streamed step was taken
+    np.testing.assert_array_equal(torques[0], torques[1])
+
+
+def test_a_streamed_step_refuses_a_nan_measurement_in_one_line(regressors):
+    controller, s = _controller(regressors, "panda")
+    q, v = s.robot.q_home.copy(), np.zeros(s.robot.nv)
+    controller(0.0, q, v)
+    assert controller.reference.streamed is not None
+    q[3] = np.nan
+    with pytest.raises(DimensionError, match=r"q has NaN or infinite entries"):
+        controller(s.dt, q, v)
+    with pytest.raises(DimensionError, match=r"q has shape \(8,\); expected \(7,\)"):
+        controller(2 * s.dt, np.zeros(8), v)
