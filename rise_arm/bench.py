@@ -65,9 +65,9 @@ def _repeat(count, calls, x, y, z, out):
         )
 
 
-def _native_us(function: int, model, data, q, v, a, out, count: int) -> float:
+def _native_us(function: str, model, data, q, v, a, out, count: int) -> float:
     """µs per native call of ``function`` on ``(q, v, a)``, over ``count`` calls from a compiled loop."""
-    calls = np.array([function, *native.library().address(model, data)], dtype=np.uintp)
+    calls = native.library().calls(function, model, data)
     _repeat(1, calls, q, v, a, out)
     start = time.perf_counter_ns()
     _repeat(count, calls, q, v, a, out)
@@ -123,8 +123,8 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
             Y = np.empty((robot.nv, 10 * (model.njoints - 1)))
             native_us.append(
                 (
-                    _native_us(native.library().regressor, model, data, q, v, a, Y, len(calls)),
-                    _native_us(native.library().aba, model, data, q, v, a, np.empty(robot.nv), len(calls)),
+                    _native_us("regressor", model, data, q, v, a, Y, len(calls)),
+                    _native_us("aba", model, data, q, v, a, np.empty(robot.nv), len(calls)),
                 )
             )
         for step_of, timed in ((controller, per_step), (on_table, per_table_step)):

@@ -8,7 +8,7 @@ import pytest
 from numba import njit
 from test_fused import FIELDS, scenario
 
-from rise_arm import DesiredRegressor, DimensionError, RiseController, native
+from rise_arm import DesiredRegressor, DimensionError, RiseController, RiseGains, native
 
 pytestmark = pytest.mark.skipif(native.library() is None, reason=f"no native calls: {native.status()}")
 
@@ -115,3 +115,16 @@ def test_a_streamed_step_refuses_a_nan_measurement_in_one_line(regressors):
         controller(s.dt, q, v)
     with pytest.raises(DimensionError, match=r"q has shape \(8,\); expected \(7,\)"):
         controller(2 * s.dt, np.zeros(8), v)
+
+
+def test_a_controller_of_more_joints_than_its_reference_is_refused_on_the_streamed_step_too(regressors):
+    """Eight joints against panda's seven: every call is refused in one line, a peek at the reference or not."""
+    s = scenario("panda")
+    desired = DesiredRegressor(regressors("panda"), s.trajectory, s.dt)
+    p = regressors("panda").n_base
+    controller = RiseController(RiseGains(k_s=10.0, beta=1.0, alpha_1=5.0, alpha_2=5.0), desired, 8, n_params=p + 9)
+    desired.nonzero(0.0)  # the window sampled, streamed set, as a loop reading its initial state leaves it
+    assert desired.streamed is not None
+    for k in range(1, 4):
+        with pytest.raises(DimensionError, match=r"q has shape \(8,\); expected \(7,\)"):
+            controller(k * s.dt, np.zeros(8), np.zeros(8))

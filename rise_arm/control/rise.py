@@ -124,7 +124,7 @@ class RiseController:
         reference: ``reference(t)`` returns an object with ``q_d``, ``v_d`` and, when
             adaptive, ``Y_d``, ``Y_d_dot``, ``Y_d_ddot`` (see :class:`rise_arm.Reference`). A
             reference with ``entries`` and ``nonzero(t)`` (:class:`rise_arm.DesiredRegressor`,
-            :class:`rise_arm.DesiredTable`) gives only the entries of ``Y_d`` that are not
+            :class:`rise_arm.model.desired_table.DesiredTable`) gives only the entries of ``Y_d`` that are not
             structurally zero, and the law sums only those.
         nv: Number of joints (velocity coordinates).
         adaptive: Include the feedforward ``Y_d θ̂`` (eq. 11); False is τ = μ.

@@ -99,8 +99,10 @@ def stream_rise_step(
 
     Returns:
         1 when stepped; 0 when the law refused a NaN or infinite value (the window advanced); -1,
-        with nothing changed, where ``t`` is not that step.
+        with nothing changed, where ``t`` is not that step or ``q_m``, ``v_m`` are not one entry a joint.
     """
+    if q_m.shape[0] != q.shape[1] or v_m.shape[0] != d.shape[2]:  # not this reference's joints: no read past them
+        return -1
     step = round(t / dt)
     index = step - cursor[_BLOCK_START]
     if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)) or cursor[_NEWEST] != step + 1 or not 0 <= index < block:
@@ -206,7 +208,8 @@ class DesiredRegressor:
         self._calls = None  # the native regressor's entry point and addresses, resolved at the first block
         self._regressor_row = np.zeros(self._window_shape)  # Pinocchio's regressor at a streamed step
         #: The reference's arguments of :func:`stream_rise_step` (:attr:`stream_kernel`), renewed with
-        #: each block the window samples; None without native calls, regressor, or where nq > nv.
+        #: each block the window samples; None before the first block (and after unpickling, until the
+        #: next), without native calls or regressor, where nq > nv, and on a subclass's own references.
         self.streamed = None
         self._blocks = {}
         self._asked = set()  # blocks asked for once: kept when asked for again
@@ -235,7 +238,7 @@ class DesiredRegressor:
         return out
 
     #: The compiled step of the window and the law in one call that :attr:`streamed` is for.
-    stream_kernel = stream_rise_step
+    stream_kernel = staticmethod(stream_rise_step)
 
     def _block_row(self, step: int) -> int:
         """The row of grid step ``step`` in the sampled block, a new block sampled if it lies outside."""
@@ -246,7 +249,9 @@ class DesiredRegressor:
             self._block = d, q, d[:, 1].copy(), d[:, 2].copy()  # v_d and a_d rows at one indexing each
             self._cursor[_BLOCK_START], index = step, 0
             calls = self._native_calls() if self.with_regressor and self.robot.euclidean else None
-            if calls is not None:
+            # A subclass that computes its references otherwise keeps its own path.
+            own = type(self)._at is DesiredRegressor._at and type(self).nonzero is DesiredRegressor.nonzero
+            if calls is not None and own:
                 window = self._regressor_row, self._ring, self._stencil, self._slopes, self._inertial
                 self.streamed = (calls, *self._block, *window, self._exact_entries, self._values, self._cursor,
                                  self.block, self.dt)  # fmt: skip
@@ -340,9 +345,7 @@ class DesiredRegressor:
     def _native_calls(self) -> np.ndarray | None:
         """The native regressor's entry point with this model's and data's addresses, or None without it."""
         if self._calls is None and native.library() is not None:
-            self._calls = np.array(
-                [native.library().regressor, *native.library().address(self._model, self._data)], dtype=np.uintp
-            )
+            self._calls = native.library().calls("regressor", self._model, self._data)
         return self._calls
 
     def _pinocchio(self, q: np.ndarray, d: np.ndarray) -> np.ndarray:

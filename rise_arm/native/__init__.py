@@ -9,13 +9,16 @@ so the numbers are Pinocchio's bit for bit.
 The file is compiled against the installed Pinocchio on first use (about 8 s, with the C++ compiler
 ``$CXX`` or ``g++``) and kept in the user's cache (``$RISE_ARM_CACHE``, else
 ``$XDG_CACHE_HOME/rise_arm`` or ``~/.cache/rise_arm``), one library per source, Pinocchio and
-Python version. Where it cannot be built (no compiler, no headers) or ``RISE_ARM_NATIVE=0`` is set,
-:func:`library` is None, :func:`status` says why, and the loops call Pinocchio from Python.
+Python version; on loading, one call of each is checked against the Python bindings' on a sample
+arm. Where it cannot be built (no compiler, no headers), fails that check, ``RISE_ARM_NATIVE=0`` is
+set or numba's compilation is disabled, :func:`library` is None, :func:`status` says why, and the
+loops call Pinocchio from Python.
 """
 
 import ctypes
 import hashlib
 import os
+import shlex
 import subprocess
 import sys
 import sysconfig
@@ -23,6 +26,8 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
+import numpy as np
 import pinocchio as pin
 from llvmlite import ir
 from numba import types
@@ -59,6 +64,18 @@ class Native:
             raise TypeError(f"expected a pin.Model and a pin.Data; got {type(model).__name__}, {type(data).__name__}")
         return model_address, data_address
 
+    def calls(self, function: str, model: pin.Model, data: pin.Data) -> np.ndarray:
+        """``[entry point, model, data]``, the first three arguments of :func:`call_pinocchio`, read-only.
+
+        Args:
+            function: ``"aba"`` or ``"regressor"``.
+            model: The model, kept alive by the caller.
+            data: Its data, kept alive by the caller.
+        """
+        calls = np.array([getattr(self, function), *self.address(model, data)], dtype=np.uintp)
+        calls.setflags(write=False)
+        return calls
+
 
 _built: list = []  # [Native | None, why], once resolved
 
@@ -68,7 +85,7 @@ def library() -> Native | None:
     if not _built:
         try:
             _built[:] = [_load(), "built"]
-        except (OSError, subprocess.SubprocessError, RuntimeError) as error:
+        except (OSError, subprocess.SubprocessError, RuntimeError, ValueError) as error:
             _built[:] = [None, str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__]
     return _built[0]
 
@@ -82,10 +99,12 @@ def status() -> str:
 def _load() -> Native:
     if os.environ.get("RISE_ARM_NATIVE", "1") == "0":
         raise RuntimeError("RISE_ARM_NATIVE=0 is set")
+    if numba.config.DISABLE_JIT:
+        raise RuntimeError("numba's compilation is disabled (NUMBA_DISABLE_JIT)")
     prefix = _pinocchio_prefix()
     python = f"{sys.version_info.major}{sys.version_info.minor}"
     command = [
-        os.environ.get("CXX", "g++"),
+        *shlex.split(os.environ.get("CXX") or "g++"),
         "-O2",
         "-shared",
         "-fPIC",
@@ -108,18 +127,39 @@ def _load() -> Native:
             built = Path(scratch) / target.name
             done = subprocess.run([*command, "-o", str(built)], capture_output=True, text=True)
             if done.returncode:
-                errors = [line for line in done.stderr.splitlines() if "error" in line] or [done.stderr]
-                raise RuntimeError(f"compiling {_SOURCE.name} failed: {errors[0].strip()}")
+                lines = [line.strip() for line in done.stderr.splitlines() if line.strip()]
+                errors = [line for line in lines if "error" in line or "cannot find" in line] or lines
+                cause = errors[0] if errors else f"{command[0]} exited with status {done.returncode}"
+                raise RuntimeError(f"compiling {_SOURCE.name} failed: {cause}")
             os.replace(built, target)  # whole or not at all, whatever other process builds it too
     handle = ctypes.PyDLL(str(target))
     for name in ("rise_model_address", "rise_data_address"):
         getattr(handle, name).argtypes, getattr(handle, name).restype = [ctypes.py_object], ctypes.c_void_p
-    address = ctypes.cast
-    return Native(
-        aba=address(handle.rise_aba, ctypes.c_void_p).value,
-        regressor=address(handle.rise_regressor, ctypes.c_void_p).value,
+    for name in ("rise_aba", "rise_regressor"):
+        getattr(handle, name).argtypes, getattr(handle, name).restype = [ctypes.c_void_p] * 6, None
+    native = Native(
+        aba=ctypes.cast(handle.rise_aba, ctypes.c_void_p).value,
+        regressor=ctypes.cast(handle.rise_regressor, ctypes.c_void_p).value,
         _library=handle,
     )
+    _check(native, handle)
+    return native
+
+
+def _check(native: Native, handle: ctypes.PyDLL) -> None:
+    """Raise unless both entry points give the Python bindings' numbers, bit for bit, on a sample arm."""
+    model = pin.buildSampleModelManipulator()
+    data = model.createData()
+    rng = np.random.default_rng(0)
+    q, v, x = pin.randomConfiguration(model), rng.uniform(-1, 1, model.nv), rng.uniform(-1, 1, model.nv)
+    a, Y = np.empty(model.nv), np.empty((model.nv, 10 * (model.njoints - 1)))
+    pointers = [arg.ctypes.data for arg in (q, v, x)]
+    handle.rise_aba(*native.address(model, data), *pointers, a.ctypes.data)
+    handle.rise_regressor(*native.address(model, data), *pointers, Y.ctypes.data)
+    if not np.array_equal(a, pin.aba(model, model.createData(), q, v, x)):
+        raise RuntimeError("the native aba differs from pin.aba")
+    if not np.array_equal(Y, pin.computeJointTorqueRegressor(model, model.createData(), q, v, x)):
+        raise RuntimeError("the native regressor differs from pin.computeJointTorqueRegressor")
 
 
 def _pinocchio_prefix() -> Path:

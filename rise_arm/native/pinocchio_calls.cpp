@@ -7,6 +7,7 @@
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
 #include <boost/python/extract.hpp>
+#include <limits>
 
 using pinocchio::Data;
 using pinocchio::Model;
@@ -39,25 +40,36 @@ void* rise_data_address(PyObject* object) {
   return held.check() ? static_cast<void*>(&held()) : nullptr;
 }
 
-// a = aba(model, data, q, v, tau), each of nq or nv doubles.
-void rise_aba(const void* model, void* data, const double* q, const double* v, const double* tau, double* a) {
+// a = aba(model, data, q, v, tau), each of nq or nv doubles; NaN where Pinocchio throws, which a
+// loop's divergence check then stops at.
+void rise_aba(const void* model, void* data, const double* q, const double* v, const double* tau, double* a) noexcept {
   const Model& m = *static_cast<const Model*>(model);
   Data& d = *static_cast<Data*>(data);
-  Eigen::Map<const Eigen::VectorXd> q_(q, m.nq), v_(v, m.nv), tau_(tau, m.nv);
-  pinocchio::aba(m, d, Vector(q_), Vector(v_), Vector(tau_));
-  Eigen::Map<Eigen::VectorXd>(a, m.nv) = d.ddq;
+  Eigen::Map<Eigen::VectorXd> out(a, m.nv);
+  try {
+    Eigen::Map<const Eigen::VectorXd> q_(q, m.nq), v_(v, m.nv), tau_(tau, m.nv);
+    pinocchio::aba(m, d, Vector(q_), Vector(v_), Vector(tau_));
+    out = d.ddq;
+  } catch (...) {
+    out.setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
 }
 
-// The joint-torque regressor at (q, v, a), written row-major, (nv, 10 (njoints - 1)).
+// The joint-torque regressor at (q, v, a), written row-major, (nv, 10 (njoints - 1)); NaN where
+// Pinocchio throws.
 void rise_regressor(const void* model, void* data, const double* q, const double* v, const double* a,
-                    double* out) {
+                    double* out) noexcept {
   const Model& m = *static_cast<const Model*>(model);
   Data& d = *static_cast<Data*>(data);
-  thread_local Eigen::VectorXd q_, v_, a_;
-  q_ = Eigen::Map<const Eigen::VectorXd>(q, m.nq);
-  v_ = Eigen::Map<const Eigen::VectorXd>(v, m.nv);
-  a_ = Eigen::Map<const Eigen::VectorXd>(a, m.nv);
-  const auto& Y = pinocchio::computeJointTorqueRegressor(m, d, q_, v_, a_);
-  Eigen::Map<RowMajor>(out, Y.rows(), Y.cols()) = Y;
+  Eigen::Map<RowMajor> Y_out(out, m.nv, 10 * (m.njoints - 1));
+  try {
+    thread_local Eigen::VectorXd q_, v_, a_;
+    q_ = Eigen::Map<const Eigen::VectorXd>(q, m.nq);
+    v_ = Eigen::Map<const Eigen::VectorXd>(v, m.nv);
+    a_ = Eigen::Map<const Eigen::VectorXd>(a, m.nv);
+    Y_out = pinocchio::computeJointTorqueRegressor(m, d, q_, v_, a_);
+  } catch (...) {
+    Y_out.setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
 }
 }

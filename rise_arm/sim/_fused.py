@@ -1,13 +1,15 @@
-"""The closed loop of a RISE controller on the Pinocchio plant, one compiled call between Pinocchio calls.
+"""The closed loop of a RISE controller on the Pinocchio plant: a block of steps in one compiled call.
 
 A step of the general loop makes about forty calls into Python, NumPy and compiled kernels around
-the four ``aba`` of a Runge-Kutta step. Here, between consecutive ``aba`` calls there is one
-compiled call: :func:`control` combines the last Runge-Kutta step, checks it, senses, runs the
-law (:func:`rise_arm._kernels.rise_law`, the controller's own), logs the sample and prepares the
-first stage; :func:`stage` prepares each next stage. ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` come in blocks
-computed outside the steps (:meth:`DesiredRegressor.block_at`), the disturbance too. Nothing is
-allocated per step but what ``pin.aba`` returns. The arithmetic is that of :meth:`Plant.step`,
-:meth:`Encoder.measure` and :meth:`RiseController.__call__`, in the same order.
+the four ``aba`` of a Runge-Kutta step. Here :func:`control` combines the last Runge-Kutta step,
+checks it, senses, runs the law (:func:`rise_arm._kernels.rise_law`, the controller's own), logs
+the sample and prepares the first stage; :func:`stage` prepares each next stage. With Pinocchio
+called natively (:mod:`rise_arm.native`), :func:`run_block` runs them and the ``aba`` calls for a
+whole block of steps, and nothing is allocated per step; without, the loop calls ``pin.aba`` from
+Python, with one compiled call between consecutive ``aba`` calls. ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` come in
+blocks computed outside the steps (:meth:`DesiredRegressor.block_at`), the disturbance too. The
+arithmetic is that of :meth:`Plant.step`, :meth:`Encoder.measure` and
+:meth:`RiseController.__call__`, in the same order.
 """
 
 import numpy as np
@@ -215,6 +217,7 @@ def fusable(plant, controller, trajectory, dt: float, encoder) -> bool:
         and plant.robot.euclidean
         and (encoder is None or type(encoder) is Encoder)
         and callable(getattr(controller, "law_state", None))
+        and getattr(controller, "nv", None) == plant.robot.nv
         and getattr(controller, "difference", None) is None
         and callable(getattr(reference, "block_at", None))
         and callable(getattr(reference, "nonzero", None))  # so the law's entries are the blocks' own
@@ -257,7 +260,7 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     a, last, status = np.zeros(nv), steps, 0  # a float array of nv, as aba returns
     native = pinocchio_calls.library()
     if native is not None:
-        calls = np.array([native.aba, *native.address(model, data)], dtype=np.uintp)
+        calls = native.calls("aba", model, data)
     else:
         step_stage = entry_point(stage, W, a, 0, h)
     for start in range(0, steps, B):

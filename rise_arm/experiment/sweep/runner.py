@@ -142,7 +142,9 @@ def _client(scheduler: str | None, workers: int | None):
                     processes=True,
                     host="127.0.0.1",
                     dashboard_address=":0",  # a free port: 8787 may be taken on a shared machine
-                    silence_logs=logging.ERROR,
+                    # A worker's failed heartbeat to a scheduler stopped by Ctrl-C is logged as an error
+                    # with a traceback; a failed run reaches this process through its future instead.
+                    silence_logs=logging.CRITICAL,
                 )
             finally:
                 signal.signal(signal.SIGINT, handler)
