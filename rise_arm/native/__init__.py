@@ -1,6 +1,6 @@
 """Pinocchio's ``aba`` and joint-torque regressor callable from compiled loops, without Python between.
 
-A Python call into Pinocchio costs 0.3-0.7 µs of binding around its work; a simulated step makes
+A Python call into Pinocchio costs 0.3-1 µs of binding around its work; a simulated step makes
 five. :file:`pinocchio_calls.cpp` exposes the same two algorithms as C functions of raw pointers to
 the session's own ``pin.Model`` and ``pin.Data``; numba kernels call them through
 :func:`call_pinocchio`. It calls the instances in ``libpinocchio_default`` that the bindings call,
