@@ -60,9 +60,7 @@ def _median_us(call, repeat: int) -> float:
 def _repeat(count, calls, x, y, z, out):
     """``count`` native calls of ``calls`` on the same arguments, from a compiled loop."""
     for _ in range(count):
-        native.call_pinocchio(
-            calls[0], calls[1], calls[2], x.ctypes.data, y.ctypes.data, z.ctypes.data, out.ctypes.data
-        )
+        native.call(calls, x, y, z, out)
 
 
 def _native_us(function: str, model, data, q, v, a, out, count: int) -> float:

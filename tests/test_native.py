@@ -5,17 +5,11 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
-from numba import njit
 from test_fused import FIELDS, scenario
 
 from rise_arm import DesiredRegressor, DimensionError, RiseController, RiseGains, native
 
 pytestmark = pytest.mark.skipif(native.library() is None, reason=f"no native calls: {native.status()}")
-
-
-@njit
-def _call(function, model, data, x, y, z, out):
-    native.call_pinocchio(function, model, data, x.ctypes.data, y.ctypes.data, z.ctypes.data, out.ctypes.data)
 
 
 @pytest.mark.parametrize("name", ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "xarm7", "tiago"])
@@ -27,16 +21,16 @@ def test_native_aba_and_regressor_are_pinocchios_bit_for_bit(robots, name):
     robot = robots(name)
     model = robot.model
     data, reference = model.createData(), model.createData()
-    addresses = native.library().address(model, data)
+    aba, regressor = (native.library().calls(name, model, data) for name in ("aba", "regressor"))
     rng = np.random.default_rng(3)
     for _ in range(5):
         q = robot.integrate(pin.neutral(model), rng.uniform(-np.pi, np.pi, robot.nv))
         v, tau = rng.uniform(-3.0, 3.0, robot.nv), rng.uniform(-5.0, 5.0, robot.nv)
         a = np.full(robot.nv, np.nan)
-        _call(native.library().aba, *addresses, q, v, tau, a)
+        native.call(aba, q, v, tau, a)
         np.testing.assert_array_equal(a, pin.aba(model, reference, q, v, tau))
         Y = np.full((robot.nv, 10 * (model.njoints - 1)), np.nan)
-        _call(native.library().regressor, *addresses, q, v, tau, Y)
+        native.call(regressor, q, v, tau, Y)
         expected = pin.computeJointTorqueRegressor(model, reference, q, v, tau)
         np.testing.assert_array_equal(Y, expected.reshape(Y.shape))
 

@@ -110,10 +110,7 @@ def stream_rise_step(
     cursor[_SLOT] = (cursor[_SLOT] + 1) % 5
     cursor[_NEWEST] = step + 2
     i = index + _HALO
-    native.call_pinocchio(
-        calls[0], calls[1], calls[2], q[i + 2].ctypes.data, v[i + 2].ctypes.data, a[i + 2].ctypes.data,
-        regressor.ctypes.data,
-    )  # fmt: skip
+    native.call(calls, q[i + 2], v[i + 2], a[i + 2], regressor)
     desired_regressor(regressor, ring, cursor[_SLOT], stencil, d[i], G, inertial, exact_entries, out)
     return 1 if rise_step(W, P, S, q[i], q_m, d[i, 1], v_m, out, law_entries, half_dt, first) else 0
 
@@ -122,9 +119,7 @@ def stream_rise_step(
 def regressor_window(calls, q, v, a, window):
     """``window[k]`` = Pinocchio's regressor at ``(q[k], v[k], a[k])`` for every ``k``, called natively."""
     for k in range(q.shape[0]):
-        native.call_pinocchio(
-            calls[0], calls[1], calls[2], q[k].ctypes.data, v[k].ctypes.data, a[k].ctypes.data, window[k].ctypes.data
-        )
+        native.call(calls, q[k], v[k], a[k], window[k])
 
 
 class DesiredRegressor:

@@ -30,10 +30,10 @@ import numba
 import numpy as np
 import pinocchio as pin
 from llvmlite import ir
-from numba import types
+from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["Native", "library", "status", "call_pinocchio"]
+__all__ = ["Native", "library", "status", "call", "call_pinocchio"]
 
 _SOURCE = Path(__file__).with_name("pinocchio_calls.cpp")
 # Pinocchio's own interface definitions (its CMake target's), which its headers assume.
@@ -195,3 +195,9 @@ def call_pinocchio(typingctx, function, model, data, x, y, z, out):
         return context.get_dummy_value()
 
     return signature, codegen
+
+
+@njit(cache=True)
+def call(calls, x, y, z, out):
+    """``function(model, data, x, y, z, out)`` on arrays, ``calls`` from :meth:`Native.calls`, in a numba kernel."""
+    call_pinocchio(calls[0], calls[1], calls[2], x.ctypes.data, y.ctypes.data, z.ctypes.data, out.ctypes.data)

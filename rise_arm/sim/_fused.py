@@ -158,14 +158,6 @@ def control(k, a_4, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
 
 
 @njit(cache=True)
-def _aba(calls, W, a):
-    """``a = aba(model, data, W[QS], W[VS], W[DRIVEN])`` through the native entry point ``calls``."""
-    pinocchio_calls.call_pinocchio(
-        calls[0], calls[1], calls[2], W[QS].ctypes.data, W[VS].ctypes.data, W[DRIVEN].ctypes.data, a.ctypes.data
-    )
-
-
-@njit(cache=True)
 def run_block(start, end, steps, calls, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     """Samples ``start`` to ``end - 1`` of the loop, ``aba`` called natively: the loop of :func:`run`, compiled.
 
@@ -197,9 +189,9 @@ def run_block(start, end, steps, calls, a, W, P, S, entries, C, d, q_d, Y, tau_d
         if status != 0 or k + 1 == steps:
             return k, status
         for s in range(stages):
-            _aba(calls, W, a)
+            pinocchio_calls.call(calls, W[QS], W[VS], W[DRIVEN], a)  # a = aba(model, data, q_s, v_s, driven)
             stage(W, a, s, C[H])
-        _aba(calls, W, a)
+        pinocchio_calls.call(calls, W[QS], W[VS], W[DRIVEN], a)
     return end - 1, 0
 
 
