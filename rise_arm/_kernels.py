@@ -11,6 +11,8 @@ import numba
 import numpy as np
 from numba import njit, vectorize
 
+from ._tables import floats_2d, ints_2d
+
 __all__ = [
     "sgn",
     "friction_columns",
@@ -168,16 +170,18 @@ def rise_step(W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first):
     return rise_law(W, P, S, W[E_1], v_d, v, Y, entries, half_dt, first)
 
 
-def entry_point(kernel, *args):
+def entry_point(kernel, *args, strided=()):
     """``kernel``'s compiled code for the types of ``args``, to call with arguments of those types only.
 
     A call through numba's dispatcher types every argument anew, about 60 ns each; a caller whose
     arguments keep their dtype, dimensions and layout (float64, C-contiguous, as checked or made so)
-    calls the compiled entry point directly, which checks none of them. Where numba does not expose
-    it, the dispatcher.
+    calls the compiled entry point directly, which checks none of them. The arrays at the positions
+    ``strided`` are typed for any strides, so that the caller need not make them contiguous. Where
+    numba does not expose the entry point, the dispatcher.
     """
     try:
         signature = tuple(numba.typeof(arg) for arg in args)
+        signature = tuple(s.copy(layout="A") if k in strided else s for k, s in enumerate(signature))
         kernel.compile(signature)
         return kernel.overloads[signature].entry_point
     except (AttributeError, KeyError, TypeError):
@@ -297,6 +301,12 @@ def _stencil(y0, y1, y2, y3, y4, stencil, out):
         first[e] = a0 * y0[e] + a1 * y1[e] + a3 * y3[e] + a4 * y4[e]
     for e in range(y0.shape[0]):
         second[e] = b0 * y0[e] + b1 * y1[e] + b2 * y2[e] + b3 * y3[e] + b4 * y4[e]
+
+
+@njit(cache=True)
+def law_arrays(rows):
+    """``(W, P, S, entries)`` of :func:`rise_law` from their table (:mod:`rise_arm._tables`), in that order."""
+    return floats_2d(rows, 0), floats_2d(rows, 1), floats_2d(rows, 2), ints_2d(rows, 3)
 
 
 @njit(cache=True)

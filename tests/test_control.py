@@ -430,8 +430,10 @@ def test_a_reference_that_is_not_finite_is_refused():
 
 
 def test_a_controller_pickles_after_a_call_and_goes_on_as_it_would(regressors):
-    """The compiled step it holds is resolved again after unpickling; the next torques are the same."""
+    """The compiled step it holds, and its arrays' addresses, are resolved again after unpickling; the same torques."""
     import pickle
+
+    from rise_arm import native
 
     regressor = regressors("ur5")
     robot = regressor.robot
@@ -439,13 +441,19 @@ def test_a_controller_pickles_after_a_call_and_goes_on_as_it_would(regressors):
     controller = RiseController(
         RiseGains(k_s=5.0, beta=1.0, alpha_1=2.0, alpha_2=2.0), desired, nv=robot.nv, n_params=regressor.n_base
     )
-    controller(0.0, robot.q_home, np.zeros(robot.nv))
+    for k in range(3):  # the third call streamed, where the native calls are built
+        controller(k * 1e-3, robot.q_home + 1e-3 * k, np.zeros(robot.nv))
     copy = pickle.loads(pickle.dumps(controller))
-    for k in range(1, 4):
+    for k in range(3, 9):
         q = robot.q_home + 1e-3 * k
         np.testing.assert_array_equal(
             copy(k * 1e-3, q, np.zeros(robot.nv)), controller(k * 1e-3, q, np.zeros(robot.nv))
         )
+    # What its compiled step reads and writes through addresses is its own, not the original's.
+    assert (copy._law_rows is not None) == (native.library() is not None)  # the copy streamed
+    for kept, arrays in ((copy._law_rows, copy._law), (copy.reference.streamed, copy.reference._streamed_arrays)):
+        if kept is not None:
+            np.testing.assert_array_equal(kept[:, 0], [a.ctypes.data for a in arrays])
 
 
 def test_q_of_the_wrong_shape_is_refused():

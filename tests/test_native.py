@@ -99,6 +99,22 @@ def test_the_streamed_control_step_gives_the_torques_of_the_step_by_step_one(nam
     np.testing.assert_array_equal(torques[0], torques[1])
 
 
+def test_strided_measurements_give_the_torques_of_contiguous_ones(regressors):
+    """Every other entry of a longer array, as a column of a log is: the streamed step reads them in place."""
+    s = scenario("panda")
+    rng = np.random.default_rng(6)
+    q = s.robot.q_home + rng.uniform(-0.05, 0.05, (300, s.robot.nv))
+    v = rng.uniform(-0.3, 0.3, (300, s.robot.nv))
+    wide_q, wide_v = np.repeat(q, 2, axis=1), np.repeat(v, 2, axis=1)
+    torques = []
+    for rows_q, rows_v in ((q, v), (wide_q[:, ::2], wide_v[:, ::2])):
+        controller, _ = _controller(regressors, "panda")
+        torques.append(np.array([controller(k * s.dt, rows_q[k], rows_v[k]) for k in range(300)]))
+        assert (controller._streamed is not None) == (native.library() is not None)
+    assert not wide_q[0, ::2].flags.c_contiguous
+    np.testing.assert_array_equal(torques[0], torques[1])
+
+
 def test_a_streamed_step_refuses_a_nan_measurement_in_one_line(regressors):
     controller, s = _controller(regressors, "panda")
     q, v = s.robot.q_home.copy(), np.zeros(s.robot.nv)

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _kernels as kernels
+from .. import _tables as tables
 from .._arrays import as_vector, check_state, check_time, positive_gain, read_only, show
 from .._kernels import sgn
 from ..errors import DimensionError, GainError
@@ -219,6 +220,7 @@ class RiseController:
         self._no_regressor = np.zeros((3, 0))
         self._joints = (self.nv,)
         self._law = (self._W, self._P, self._S, self._entries)
+        self._law_rows = None  # their table (rise_arm._tables), made with the streamed call
         self._step = None  # the compiled step, resolved at the first call
         self.reset()
 
@@ -238,22 +240,24 @@ class RiseController:
                 is not one entry a joint, or not finite.
         """
         t = check_time(t)
-        # Float64 and C-contiguous, with the shapes checked below: the types the compiled step takes.
-        q, v = np.asarray(q, dtype=float, order="C"), np.asarray(v, dtype=float, order="C")
+        # Float64, with the shapes checked below: the types the compiled steps take, the streamed one any strides.
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         first = self._t is None
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
-        streamed = self._streaming and self.reference.streamed
-        if streamed and q.shape == v.shape == self._joints:
-            W, P, S, entries = self._law
+        streamed = self.reference.streamed if self._streaming else None
+        if streamed is not None and q.shape == v.shape == self._joints:
             if self._streamed is None:
+                self._law_rows = tables.table(*self._law)
                 kernel = self.reference.stream_kernel
-                self._streamed = kernels.entry_point(kernel, *streamed, t, W, P, S, q, v, entries, half_dt, first)
-            status = self._streamed(*streamed, t, W, P, S, q, v, entries, half_dt, first)
+                args = streamed, self._law_rows, t, q, v, half_dt, first
+                self._streamed = kernels.entry_point(kernel, *args, strided=(3, 4))
+            status = self._streamed(streamed, self._law_rows, t, q, v, half_dt, first)
             if status == 0:
                 self._refuse(t, q, v, self._nonzero(t)[0])
             if status == 1:
                 self._t = t
                 return self._W[kernels.TAU].copy()
+        q, v = np.asarray(q, order="C"), np.asarray(v, order="C")  # the step-by-step kernel takes them contiguous
         if self._nonzero is not None:
             q_d, v_d, Y = self._nonzero(t)
         else:
@@ -285,7 +289,7 @@ class RiseController:
 
     def __getstate__(self) -> dict:
         """The controller without its compiled step, which the unpickling process resolves again."""
-        return self.__dict__ | {"_step": None, "_streamed": None}
+        return self.__dict__ | {"_step": None, "_streamed": None, "_law_rows": None}
 
     def _difference(self, q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
         """e_1 = q_d ⊖ q (eq. 4) by the given difference, one entry a joint."""

@@ -15,7 +15,8 @@ from numba import njit
 
 from .. import native
 from .._arrays import read_only
-from .._kernels import desired_block, desired_regressor, entry_point, rise_step
+from .._kernels import desired_block, desired_regressor, entry_point, law_arrays, rise_step
+from .._tables import addresses, floats_1d, floats_2d, floats_3d, ints_1d, ints_2d, table
 from ..errors import ConfigError
 from .regressor import Regressor
 from .trajectory import Trajectory
@@ -83,28 +84,33 @@ def reference_nbytes(steps: int, nq: int, nv: int, entries: int) -> int:
 
 
 @njit(cache=True)
-def stream_rise_step(
-    calls, d, q, v, a, regressor, ring, stencil, G, inertial, exact_entries, out, cursor, block, dt,
-    t, W, P, S, q_m, v_m, law_entries, half_dt, first,
-):  # fmt: skip
+def stream_rise_step(reference, law, t, q_m, v_m, half_dt, first):
     """The desired regressor's next grid step and the law's step on it, in one compiled call.
 
-    The arguments to ``dt`` are :attr:`DesiredRegressor.streamed`: the native calls, the sampled
-    block (offsets ``d``, configurations ``q``, velocities ``v``, accelerations ``a``), the arrays
-    of :func:`~rise_arm._kernels.desired_regressor`, the window's cursor, the block's length and
-    the grid period [s]. At ``t`` [s], the grid step after the window's newest within the block,
-    the window advances as :meth:`DesiredRegressor.nonzero` advances it, with Pinocchio's regressor
-    two steps ahead called natively; the entries go to ``out``, and the law
-    (:func:`~rise_arm._kernels.rise_step`, with the arguments after ``t``) steps on them.
+    ``reference`` is :attr:`DesiredRegressor.streamed`, the table (:mod:`rise_arm._tables`) of the
+    native calls, the sampled block (offsets ``d``, configurations ``q``, velocities ``v``,
+    accelerations ``a``), the arrays of :func:`~rise_arm._kernels.desired_regressor`, the window's
+    cursor and the grid period [s]; ``law`` is the law's (:func:`~rise_arm._kernels.law_arrays`). At
+    ``t`` [s], the grid step after the window's newest within the block, the window advances as
+    :meth:`DesiredRegressor.nonzero` advances it, with Pinocchio's regressor two steps ahead called
+    natively; the entries go to ``out``, and the law (:func:`~rise_arm._kernels.rise_step`) steps on
+    them with the measured ``q_m``, ``v_m``.
 
     Returns:
         1 when stepped; 0 when the law refused a NaN or infinite value (the window advanced); -1,
         with nothing changed, where ``t`` is not that step or ``q_m``, ``v_m`` are not one entry a joint.
     """
+    calls, d = addresses(reference, 0), floats_3d(reference, 1)
+    q, v, a = floats_2d(reference, 2), floats_2d(reference, 3), floats_2d(reference, 4)
+    regressor, ring = floats_2d(reference, 5), floats_2d(reference, 6)
+    stencil, G = floats_2d(reference, 7), floats_2d(reference, 8)
+    inertial, exact_entries, out = ints_1d(reference, 9), ints_2d(reference, 10), floats_2d(reference, 11)
+    cursor, dt = ints_1d(reference, 12), floats_1d(reference, 13)[0]
     if q_m.shape[0] != q.shape[1] or v_m.shape[0] != d.shape[2]:  # not this reference's joints: no read past them
         return -1
     step = round(t / dt)
     index = step - cursor[_BLOCK_START]
+    block = d.shape[0] - 2 * _HALO
     if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)) or cursor[_NEWEST] != step + 1 or not 0 <= index < block:
         return -1
     cursor[_SLOT] = (cursor[_SLOT] + 1) % 5
@@ -112,6 +118,7 @@ def stream_rise_step(
     i = index + _HALO
     native.call(calls, q[i + 2], v[i + 2], a[i + 2], regressor)
     desired_regressor(regressor, ring, cursor[_SLOT], stencil, d[i], G, inertial, exact_entries, out)
+    W, P, S, law_entries = law_arrays(law)
     return 1 if rise_step(W, P, S, q[i], q_m, d[i, 1], v_m, out, law_entries, half_dt, first) else 0
 
 
@@ -202,10 +209,12 @@ class DesiredRegressor:
         self._fill = None  # the compiled desired_regressor, resolved at the first call
         self._calls = None  # the native regressor's entry point and addresses, resolved at the first block
         self._regressor_row = np.zeros(self._window_shape)  # Pinocchio's regressor at a streamed step
-        #: The reference's arguments of :func:`stream_rise_step` (:attr:`stream_kernel`), renewed with
-        #: each block the window samples; None before the first block (and after unpickling, until the
+        #: The reference's table of :func:`stream_rise_step` (:attr:`stream_kernel`), renewed with each
+        #: block the window samples; None before the first block (and after unpickling, until the
         #: next), without native calls or regressor, where nq > nv, and on a subclass's own references.
         self.streamed = None
+        self._streamed_arrays = ()  # what the table's addresses point into, kept alive with it
+        self._grid = np.array([self.dt])
         self._blocks = {}
         self._asked = set()  # blocks asked for once: kept when asked for again
 
@@ -248,8 +257,9 @@ class DesiredRegressor:
             own = type(self)._at is DesiredRegressor._at and type(self).nonzero is DesiredRegressor.nonzero
             if calls is not None and own:
                 window = self._regressor_row, self._ring, self._stencil, self._slopes, self._inertial
-                self.streamed = (calls, *self._block, *window, self._exact_entries, self._values, self._cursor,
-                                 self.block, self.dt)  # fmt: skip
+                self._streamed_arrays = (calls, *self._block, *window, self._exact_entries, self._values,
+                                         self._cursor, self._grid)  # fmt: skip
+                self.streamed = table(*self._streamed_arrays)
         return index + _HALO
 
     def _at(self, t: float):
@@ -335,7 +345,13 @@ class DesiredRegressor:
         # A block sampled anew after unpickling renews streamed with this process's addresses.
         cursor = self._cursor.copy()
         cursor[_BLOCK_START] = _NONE
-        return self.__dict__ | {"_fill": None, "_calls": None, "streamed": None, "_cursor": cursor}
+        return self.__dict__ | {
+            "_fill": None,
+            "_calls": None,
+            "streamed": None,
+            "_streamed_arrays": (),
+            "_cursor": cursor,
+        }
 
     def _native_calls(self) -> np.ndarray | None:
         """The native regressor's entry point with this model's and data's addresses, or None without it."""

@@ -1,0 +1,41 @@
+"""The tables of array addresses that compiled kernels take in place of their arrays."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+from rise_arm._tables import addresses, floats_1d, floats_3d, ints_2d, table
+
+
+@njit
+def _through_table(rows):
+    """Each row's view, one written through: what a kernel sees of the arrays."""
+    cube, pairs, scalars, calls = floats_3d(rows, 0), ints_2d(rows, 1), floats_1d(rows, 2), addresses(rows, 3)
+    scalars[0] = cube[1, 2, 3] + pairs[2, 1] + calls[2]
+    return cube.sum(), pairs.sum()
+
+
+def test_a_kernel_sees_the_arrays_of_a_table_in_place():
+    cube = np.arange(2 * 3 * 4, dtype=float).reshape(2, 3, 4)
+    pairs = np.arange(6).reshape(3, 2)
+    scalars = np.zeros(1)
+    calls = np.array([7, 8, 9], dtype=np.uintp)
+    rows = table(cube, pairs, scalars, calls)
+    assert rows.shape == (4, 4) and not rows.flags.writeable
+    np.testing.assert_array_equal(rows[:, 1:], [[2, 3, 4], [3, 2, 0], [1, 0, 0], [3, 0, 0]])
+    assert _through_table(rows) == (cube.sum(), pairs.sum())
+    assert scalars[0] == cube[1, 2, 3] + pairs[2, 1] + 9
+
+
+@pytest.mark.parametrize(
+    "array, message",
+    [
+        (np.zeros((4, 4))[:, ::2], "C-contiguous"),
+        (np.zeros((1, 1, 1, 1)), "at most 3 dimensions"),
+        (np.zeros(3, dtype=np.float32), "float64, int64 or uintp arrays; got float32"),
+        ([1.0, 2.0], "C-contiguous"),
+    ],
+)
+def test_a_table_refuses_what_a_kernel_cannot_view(array, message):
+    with pytest.raises(TypeError, match=message):
+        table(np.zeros(2), array)
