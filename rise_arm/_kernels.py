@@ -357,7 +357,7 @@ def desired_regressor(regressor, ring, newest, stencil, d, G, inertial, exact_en
     _exact(d, G, exact_entries, out)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def desired_block(window, stencil, d, G, inertial, exact_entries, out):
     """:func:`desired_regressor` at each sample of a block, into ``out`` ``(B, 3, E)``.
 
@@ -373,7 +373,7 @@ def desired_block(window, stencil, d, G, inertial, exact_entries, out):
         _exact(d[k + 2], G, exact_entries, out[k])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def soft_start_sinusoid(times, ramp, scale, omega, phase, out):
     """``A sin(ω t + φ)(1 - e^{-c t³})`` and its time derivatives 1 to 4 into ``out`` ``(N, 5, nv)``.
 

@@ -18,6 +18,7 @@ import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pinocchio as pin
@@ -176,14 +177,15 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
 
 
 def _timed(call):
-    """``((wall, cpu), call())``: the wall time and this thread's CPU time of the call [s].
+    """``((wall, cpu), call())``: the wall time and the process's CPU time of the call [s].
 
-    On a shared machine the CPU time is what the step costs; the wall time adds the waits
-    for a core, which the floors' medians of short calls do not see.
+    On a shared machine the CPU time is what the step costs, on every thread of the process (the
+    fused loop computes the next reference block on a second one); the wall time adds the waits
+    for a core, which the floors' medians of short calls do not see, and gains what runs beside.
     """
-    wall, cpu = time.perf_counter(), time.thread_time()
+    wall, cpu = time.perf_counter(), time.process_time()
     out = call()
-    return (time.perf_counter() - wall, time.thread_time() - cpu), out
+    return (time.perf_counter() - wall, time.process_time() - cpu), out
 
 
 def _median_of(call, repeat: int = 5):
@@ -234,9 +236,10 @@ def _blocks(scenario, steps: int) -> None:
 
 
 def profile(scenario, top: int = 5) -> list[dict]:
-    """The functions that take most of a run's own time, by cProfile.
+    """The functions that take most of a run's own time, by cProfile, the reference blocks on the run's thread.
 
     A Pinocchio call counts in the Python function that makes it; a compiled kernel on its own.
+    cProfile sees one thread, so the run computes its blocks on it (``RISE_ARM_BLOCKS_AHEAD=0``).
 
     Returns:
         Up to ``top`` entries: ``function`` (file:line name), ``own_ms`` and ``share`` of the run.
@@ -245,7 +248,8 @@ def profile(scenario, top: int = 5) -> list[dict]:
     import pstats
 
     profiler = cProfile.Profile()
-    profiler.runcall(scenario.run)
+    with mock.patch.dict(os.environ, {"RISE_ARM_BLOCKS_AHEAD": "0"}):
+        profiler.runcall(scenario.run)
     stats = pstats.Stats(profiler).stats
     total = sum(entry[2] for entry in stats.values())
     rows = sorted(stats.items(), key=lambda item: -item[1][2])[:top]

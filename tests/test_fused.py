@@ -100,6 +100,32 @@ def test_fused_divergence_stops_where_the_general_loop_does():
     np.testing.assert_allclose(fused.tau, general.tau, rtol=0.0, atol=1e-12 * np.max(np.abs(general.tau)))
 
 
+@pytest.mark.parametrize("name, duration", [("disc", 5.0), ("panda", 2.0)])
+def test_blocks_computed_on_a_second_thread_give_the_run_of_one_thread(name, duration, monkeypatch):
+    """Bit for bit, over several blocks; the blocks computed on the second thread, which ends with the run."""
+    import threading
+
+    from rise_arm import native
+
+    s = scenario(name, duration=duration)
+    desired = type(s.desired(True))
+    threads, block_at = [], desired.block_at
+    monkeypatch.setattr(desired, "block_at", lambda *a: threads.append(threading.current_thread()) or block_at(*a))
+    runs = []
+    for ahead in ("0", "1"):
+        monkeypatch.setenv("RISE_ARM_BLOCKS_AHEAD", ahead)
+        before = threading.active_count()
+        runs.append(replace(s, _references={}).run("rise-adaptive", seed=2))
+        assert threading.active_count() == before
+    steps = round(duration / s.dt) + 1
+    B = s.desired(True).block_steps
+    assert len(threads) == 2 * -(-steps // B) and -(-steps // B) > 1
+    on_second = [t is not threading.main_thread() for t in threads]
+    assert on_second == [False] * (len(threads) // 2) + [native.library() is not None] * (len(threads) // 2)
+    for field in FIELDS:
+        np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))
+
+
 def test_blocks_are_shared_between_runs_on_a_scenario():
     """Seeds on one scenario share one desired regressor; its blocks are kept from the second run on."""
     s = replace(scenario("disc"), _references={})
@@ -144,15 +170,18 @@ def test_a_pickled_scenario_leaves_its_blocks_behind():
 
 @pytest.mark.parametrize("name", ["disc", "panda"])
 def test_block_memory_bound_keeps_nothing_beyond_it(name):
-    """Beyond the memory bound a block is computed anew into one buffer, with the numbers of a kept one."""
+    """Beyond the memory bound, blocks are computed anew into two buffers in turn, with a kept one's numbers."""
     s = scenario(name)
     kept = type(s.desired(True))(s.regressor, s.trajectory, s.dt)
     desired = type(s.desired(True))(s.regressor, s.trajectory, s.dt, memory=0)
     B = desired.block_steps
-    first = desired.block_at(B).Y.copy()
+    block = desired.block_at(B)
+    first = block.Y.copy()
     desired.block_at(0)
+    np.testing.assert_array_equal(block.Y, first)  # the next block went into the other buffer
     again = desired.block_at(B)
-    assert not desired._blocks
+    assert not desired._blocks and len(desired._scratch) == 2
+    assert np.shares_memory(again.Y, block.Y)
     np.testing.assert_array_equal(again.Y, first)
     np.testing.assert_array_equal(again.Y, kept.block_at(B).Y)
 

@@ -122,7 +122,7 @@ def stream_rise_step(reference, law, t, q_m, v_m, half_dt, first):
     return 1 if rise_step(W, P, S, q[i], q_m, d[i, 1], v_m, out, law_entries, half_dt, first) else 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def regressor_window(calls, q, v, a, window):
     """``window[k]`` = Pinocchio's regressor at ``(q[k], v[k], a[k])`` for every ``k``, called natively."""
     for k in range(q.shape[0]):
@@ -146,8 +146,9 @@ class DesiredRegressor:
     A simulation asks instead for whole blocks (:meth:`block_at`), computed outside its
     control steps; from the second run that asks for a block it is kept, up to ``memory``
     bytes, for every later run along the same trajectory: the same numbers, by the same
-    kernel. A single run writes its blocks into one reused buffer, so that it holds no memory
-    it will not read again.
+    kernel. A single run writes its blocks into two buffers in turn, so that it holds no memory
+    it will not read again, and a block stays whole while the next is computed (on another thread,
+    by the fused simulation).
 
     Args:
         regressor: The robot's regressor.
@@ -186,7 +187,7 @@ class DesiredRegressor:
         #: Grid steps of a block of :meth:`block_at`.
         self.block_steps = int(np.clip(_BLOCK_BYTES // per_step, 16, 4000))
         self._block_bytes = per_step * self.block_steps
-        self._scratch = None  # the reused block, and the regressor window of a block
+        self._scratch = []  # the (block, regressor window) buffers a run's blocks are written into in turn
         self._kept_bytes = 0
         # Each entry's source: an entry of Pinocchio's regressor (flat index), or one of the exact
         # armature and friction columns ([armature (nv) | friction (3 per joint)]).
@@ -292,7 +293,8 @@ class DesiredRegressor:
         """The reference at the ``count`` grid steps from ``start``; kept when asked for again.
 
         A block asked for the first time, or beyond ``memory`` bytes of kept blocks, is written
-        into a buffer that the next such call reuses; asked for again, it is kept.
+        into one of two buffers that such calls take in turn: it stays as it is until the second
+        such call after it. Asked for again, it is kept.
 
         Args:
             start: First grid step, a multiple of ``block_steps``.
@@ -316,11 +318,11 @@ class DesiredRegressor:
         d, q = self._samples((start + np.arange(-_HALO, count + _HALO)) * self.dt)
         keep = (start, count) in self._asked and self._kept_bytes + self._block_bytes <= self.memory
         self._asked.add((start, count))
-        if keep or self._scratch is None:
+        if keep or len(self._scratch) < 2:
             window = np.empty((B + 2 * _HALO, *self._window_shape)) if self.with_regressor else None
             Y = np.empty((B, 3, len(self.entries)))
         else:
-            Y, window = self._scratch
+            Y, window = self._scratch.pop(0)  # the older of the two
         Y = Y[:count]
         if self.with_regressor:
             v, a = d[:, 1].copy(), d[:, 2].copy()  # rows contiguous, as Pinocchio takes them without a copy
@@ -337,7 +339,7 @@ class DesiredRegressor:
             self._blocks[start, count] = block
             self._kept_bytes += self._block_bytes
         else:
-            self._scratch = Y.base if Y.base is not None else Y, window
+            self._scratch.append((Y.base if Y.base is not None else Y, window))
         return block
 
     def __getstate__(self) -> dict:
@@ -350,6 +352,7 @@ class DesiredRegressor:
             "_calls": None,
             "streamed": None,
             "_streamed_arrays": (),
+            "_scratch": [],
             "_cursor": cursor,
         }
 

@@ -7,10 +7,15 @@ the sample and prepares the first stage; :func:`stage` prepares each next stage.
 called natively (:mod:`rise_arm.native`), :func:`run_block` runs them and the ``aba`` calls for a
 whole block of steps, and nothing is allocated per step; without, the loop calls ``pin.aba`` from
 Python, with one compiled call between consecutive ``aba`` calls. ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` come in
-blocks computed outside the steps (:meth:`DesiredRegressor.block_at`), the disturbance too. The
+blocks computed outside the steps (:meth:`DesiredRegressor.block_at`), the disturbance too; while
+:func:`run_block` runs a block without the GIL, a second thread computes the next
+(``RISE_ARM_BLOCKS_AHEAD=0``: the simulating thread, between blocks). The
 arithmetic is that of :meth:`Plant.step`, :meth:`Encoder.measure` and
 :meth:`RiseController.__call__`, in the same order.
 """
+
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pinocchio as pin
@@ -157,7 +162,7 @@ def control(k, a_4, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     return 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_block(start, end, steps, calls, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     """Samples ``start`` to ``end - 1`` of the loop, ``aba`` called natively: the loop of :func:`run`, compiled.
 
@@ -255,26 +260,46 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         calls = native.calls("aba", model, data)
     else:
         step_stage = entry_point(stage, W, a, 0, h)
-    for start in range(0, steps, B):
-        end = min(start + B, steps)
-        d, q_d, Y = desired.block_at(start, end - start)
-        tau_d = plant.disturbance_block(start, B, dt)
-        if native is not None:
-            k, status = run_block(start, end, steps, calls, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
-        else:
-            step_control = entry_point(control, start, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
-            for k in range(start, end):
-                status = step_control(k, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
-                if status or k + 1 == steps:
-                    break
-                for s in stages:
-                    step_stage(W, aba(model, data, q_s, v_s, driven), s, h)
-                a = aba(model, data, q_s, v_s, driven)
-        if status:
-            last = k
-            break
-        if progress is not None:
-            progress(end - start)
+
+    def block(start: int):
+        """The reference and the disturbance of the block from sample ``start``."""
+        return desired.block_at(start, min(B, steps - start)), plant.disturbance_block(start, B, dt)
+
+    # With Pinocchio called natively a block's steps run without the GIL, and the next block is computed
+    # meanwhile on a second thread: in the order one thread computes them, the same numbers.
+    threaded = native is not None and steps > B and os.environ.get("RISE_ARM_BLOCKS_AHEAD", "1") != "0"
+    ahead = ThreadPoolExecutor(1, thread_name_prefix="rise-arm-blocks") if threaded else None
+    try:
+        upcoming = ahead.submit(block, 0) if threaded else None
+        for start in range(0, steps, B):
+            end = min(start + B, steps)
+            if threaded:
+                (d, q_d, Y), tau_d = upcoming.result()
+                if end < steps:
+                    upcoming = ahead.submit(block, end)
+            else:
+                (d, q_d, Y), tau_d = block(start)
+            if native is not None:
+                k, status = run_block(
+                    start, end, steps, calls, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
+                )
+            else:
+                step_control = entry_point(control, start, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+                for k in range(start, end):
+                    status = step_control(k, a, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+                    if status or k + 1 == steps:
+                        break
+                    for s in stages:
+                        step_stage(W, aba(model, data, q_s, v_s, driven), s, h)
+                    a = aba(model, data, q_s, v_s, driven)
+            if status:
+                last = k
+                break
+            if progress is not None:
+                progress(end - start)
+    finally:
+        if threaded:
+            ahead.shutdown(cancel_futures=True)
     if status == 2:
         check_state(W[Q_M], nv, "q")
         check_state(W[V_M], nv, "v")
