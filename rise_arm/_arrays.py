@@ -92,7 +92,7 @@ def check_time(t) -> float:
         DimensionError: ``t`` is not a finite number (a string or a bool is not one).
     """
     if type(t) is not float:
-        if not isinstance(t, float) and isinstance(t, (str, bytes, bool, np.bool_)):  # np.float64 is a float
+        if isinstance(t, (str, bytes, bool, np.bool_)):
             raise DimensionError(f"t = {t!r}; expected a finite time [s]")
         try:
             t = float(t)

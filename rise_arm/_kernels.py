@@ -7,11 +7,10 @@ regressor call on panda). They hold the only implementation of the law they comp
 
 import math
 
-import numba
 import numpy as np
 from numba import njit, vectorize
 
-from ._tables import floats_2d, ints_2d
+from ._calls import floats_2d, ints_2d
 
 __all__ = [
     "sgn",
@@ -19,7 +18,6 @@ __all__ = [
     "desired_regressor",
     "rise_law",
     "rise_step",
-    "entry_point",
     "desired_block",
     "quantise",
     "quantise_about",
@@ -52,15 +50,19 @@ def sgn(x, dead_band):
 
 # Rows of a RISE controller's per-joint state ``W`` (rows, nv): the inputs and outputs of a call,
 # the gains, and the memory of eq. (12). The fused loop of rise_arm.sim extends the same array.
-# Rows K to RISE_INTEGRAL are per coordinate of z = S q, where eq. (12) is run (see rise_law).
+# Rows K to RISE_INTEGRAL but JOINT_BETA and JOINT_DEAD_BAND are per coordinate of z = S q, where eq. (12)
+# is run (see rise_law); with a full D its sgn term is run per joint instead, in rows JOINT_BETA,
+# JOINT_DEAD_BAND, SIGN_RATE and SIGN_INTEGRAL.
 E_1, V_D, V_M, E_2, MU, FEEDFORWARD, TAU = range(7)
-ALPHA_1, ALPHA_2, K, K_ALPHA_2, BETA, DEAD_BAND, MU_Z = range(7, 14)
-E_2_0, RISE_RATE, RISE_INTEGRAL = range(14, 17)
-LAW_ROWS = 17
+ALPHA_1, ALPHA_2, K, K_ALPHA_2, BETA, DEAD_BAND, JOINT_BETA, JOINT_DEAD_BAND = range(7, 15)
+MU_Z, E_2_0, RISE_RATE, RISE_INTEGRAL, SIGN_RATE, SIGN_INTEGRAL = range(15, 21)
+LAW_ROWS = 21
 # Rows of its per-parameter state ``P`` (rows, p): Γ, θ̂(0), the memory of eq. (14), θ̂, and
 # this call's Ẏ_dᵀ e_2 and integrand of eq. (14), summed entry by entry.
 GAMMA, THETA_0, DRIVE_0, LAW_RATE, LAW_INTEGRAL, THETA, DRIVE, RATE = range(8)
 PARAMETER_ROWS = 8
+#: The dtypes of the law's arrays ``(W, P, S, entries)``, as :func:`law_arrays` reads their table.
+LAW_DTYPES = (np.float64, np.float64, np.float64, np.int64)
 
 
 @njit(cache=True)
@@ -95,9 +97,10 @@ def rise_law(W, P, S, e_1, v_d, v, Y, entries, half_dt, first):
     """One step of eqs. (5), (12), (14) and (11), trapezoid rule, state in ``W`` and ``P`` updated in place.
 
     μ is eq. (12) in the coordinates ``z = S q`` of a joint scale ``D = S²``, mapped back:
-    ``μ = S μ_z(S e_2)``, with ``S`` ``(nv, nv)`` symmetric positive definite. Of a diagonal ``D``,
-    ``S`` is ``(1, nv)`` holding ``D``'s diagonal itself, and the same law is run joint by joint
-    as ``μ = D μ(e_2)`` (``z_i = √D_ii q_i``).
+    ``μ = S μ_z(S e_2)``, with ``S`` ``(nv, nv)`` symmetric positive definite, but for its sgn
+    term, run joint by joint on ``e_2`` with ``JOINT_BETA = diag(D) β`` (``BETA`` zero). Of a
+    diagonal ``D``, ``S`` is ``(1, nv)`` holding ``D``'s diagonal itself, and the whole law is run
+    joint by joint as ``μ = D μ(e_2)`` (``z_i = √D_ii q_i``).
 
     ``Y`` ``(3, E)`` holds ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at the ``E`` entries ``(joint, column)`` of
     ``entries``; every other entry is zero. A joint's entries come in ascending column order, a
@@ -130,6 +133,16 @@ def rise_law(W, P, S, e_1, v_d, v, Y, entries, half_dt, first):
         W[MU_Z, i] = W[K, i] * (e_2 - W[E_2_0, i]) + W[RISE_INTEGRAL, i]  # eq. (12)
     for i in range(n):
         W[MU, i] = S[0, i] * W[MU_Z, i] if diagonal else _row_times(S, i, W[MU_Z])
+    if not diagonal:
+        # The sgn term per joint, D_ii β_i sgn(e_2,i): (25) bounds each joint's own disturbance.
+        for i in range(n):
+            rate = W[JOINT_BETA, i] * _sgn(W[E_2, i], W[JOINT_DEAD_BAND, i])
+            if first:
+                W[SIGN_INTEGRAL, i] = 0.0
+            else:
+                W[SIGN_INTEGRAL, i] += half_dt * (rate + W[SIGN_RATE, i])
+            W[SIGN_RATE, i] = rate
+            W[MU, i] += W[SIGN_INTEGRAL, i]
     for j in range(p):
         P[DRIVE, j] = 0.0
         P[RATE, j] = 0.0
@@ -168,24 +181,6 @@ def rise_step(W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first):
     for i in range(q.shape[0]):
         W[E_1, i] = q_d[i] - q[i]
     return rise_law(W, P, S, W[E_1], v_d, v, Y, entries, half_dt, first)
-
-
-def entry_point(kernel, *args, strided=()):
-    """``kernel``'s compiled code for the types of ``args``, to call with arguments of those types only.
-
-    A call through numba's dispatcher types every argument anew, about 60 ns each; a caller whose
-    arguments keep their dtype, dimensions and layout (float64, C-contiguous, as checked or made so)
-    calls the compiled entry point directly, which checks none of them. The arrays at the positions
-    ``strided`` are typed for any strides, so that the caller need not make them contiguous. Where
-    numba does not expose the entry point, the dispatcher.
-    """
-    try:
-        signature = tuple(numba.typeof(arg) for arg in args)
-        signature = tuple(s.copy(layout="A") if k in strided else s for k, s in enumerate(signature))
-        kernel.compile(signature)
-        return kernel.overloads[signature].entry_point
-    except (AttributeError, KeyError, TypeError):
-        return kernel
 
 
 @njit(cache=True)
@@ -305,7 +300,7 @@ def _stencil(y0, y1, y2, y3, y4, stencil, out):
 
 @njit(cache=True)
 def law_arrays(rows):
-    """``(W, P, S, entries)`` of :func:`rise_law` from their table (:mod:`rise_arm._tables`), in that order."""
+    """``(W, P, S, entries)`` of :func:`rise_law` from their table (:mod:`rise_arm._calls`), in that order."""
     return floats_2d(rows, 0), floats_2d(rows, 1), floats_2d(rows, 2), ints_2d(rows, 3)
 
 

@@ -249,8 +249,11 @@ class ZReference:
 
 
 @pytest.mark.parametrize("adaptive", [False, True])
-def test_matrix_joint_scale_is_the_papers_law_in_z_coordinates(adaptive):
-    """With a full SPD D, τ equals S τ_z of the paper's law run on z = S q (S = sqrtm D, β_z,i = S_ii β)."""
+def test_matrix_joint_scale_is_the_papers_law_in_z_coordinates_with_sgn_joint_by_joint(adaptive):
+    """Full SPD D: τ = S τ_z of the paper's law on z = S q (S = sqrtm D) plus ∫ diag(D) β sgn(e_2) per joint.
+
+    The sgn term is integrated by the trapezoid rule on e_2 of eq. (5) in the joints' own coordinates.
+    """
     from scipy.linalg import sqrtm
 
     times, q, v = measured_sequence(seed=10, steps=200)
@@ -258,11 +261,17 @@ def test_matrix_joint_scale_is_the_papers_law_in_z_coordinates(adaptive):
     S = np.real(sqrtm(D))
     scalar = dict(k_s=20.0, alpha_1=2.0, alpha_2=1.5, dead_band=0.0)
     ours = run(make_controller(adaptive, RiseGains(beta=4.0, **scalar), joint_scale=D), times, q, v)
-    gains_z = RiseGains(beta=4.0 * np.diag(S), **scalar)
     kwargs = dict(Gamma=[0.5, 2.0, 1.5], n_params=3) if adaptive else {}
-    paper_in_z = RiseController(gains_z, ZReference(S), nv=2, adaptive=adaptive, **kwargs)
-    in_z = run(paper_in_z, times, q @ S, v @ S)  # S is symmetric: rows of q @ S are S q
-    np.testing.assert_allclose(ours["tau"], in_z["tau"] @ S, rtol=0.0, atol=1e-12 * np.max(np.abs(ours["tau"])))
+    linear_in_z = RiseController(RiseGains(beta=1e-300, **scalar), ZReference(S), nv=2, adaptive=adaptive, **kwargs)
+    in_z = run(linear_in_z, times, q @ S, v @ S)  # S is symmetric: rows of q @ S are S q
+    _, e_2 = errors_of(times, q, v, 2.0)
+    rate = np.diag(D) * 4.0 * np.sign(e_2)
+    sign_integral = np.concatenate(
+        [np.zeros((1, 2)), np.cumsum(0.5 * np.diff(times)[:, None] * (rate[1:] + rate[:-1]), 0)]
+    )
+    expected = in_z["tau"] @ S + sign_integral
+    np.testing.assert_allclose(ours["tau"], expected, rtol=0.0, atol=1e-12 * np.max(np.abs(ours["tau"])))
+    assert np.max(np.abs(sign_integral)) > 0.1 * np.max(np.abs(ours["tau"]))  # the sgn term counts
     if adaptive:
         np.testing.assert_allclose(ours["theta_hat"], in_z["theta_hat"], rtol=1e-12, atol=1e-14)
 
@@ -451,7 +460,7 @@ def test_a_controller_pickles_after_a_call_and_goes_on_as_it_would(regressors):
         )
     # What its compiled step reads and writes through addresses is its own, not the original's.
     assert (copy._law_rows is not None) == (native.library() is not None)  # the copy streamed
-    for kept, arrays in ((copy._law_rows, copy._law), (copy.reference.streamed, copy.reference._streamed_arrays)):
+    for kept, arrays in ((copy._law_rows, copy._law), (copy._streamed_rows, copy.reference.streamed)):
         if kept is not None:
             np.testing.assert_array_equal(kept[:, 0], [a.ctypes.data for a in arrays])
 

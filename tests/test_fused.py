@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 from rise_arm import ConfigError
+from rise_arm.control import RiseGains
 from rise_arm.experiment.scenario import Scenario
 from rise_arm.model.desired_table import DesiredTable
 from rise_arm.sim import _fused
@@ -124,6 +125,41 @@ def test_blocks_computed_on_a_second_thread_give_the_run_of_one_thread(name, dur
     assert on_second == [False] * (len(threads) // 2) + [native.library() is not None] * (len(threads) // 2)
     for field in FIELDS:
         np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))
+
+
+def test_a_run_that_stops_in_a_later_block_stops_alike_on_one_thread_and_two(monkeypatch):
+    """Blocks of 16 steps: a divergence at 23 ms, in the second block, and a block that fails to compute."""
+    import threading
+
+    from rise_arm.model import desired as desired_module
+    from rise_arm.sim.plant import Plant
+
+    monkeypatch.setattr(desired_module, "_BLOCK_BYTES", 1)  # the shortest blocks, 16 steps
+    s = Scenario.from_config(
+        {"robot": {"name": "disc"}, "run": {"duration": 0.5}, "controller": {"k_s": 1e6, "beta": 1e6}}
+    )
+    before, runs = threading.active_count(), []
+    for ahead in ("0", "1"):
+        monkeypatch.setenv("RISE_ARM_BLOCKS_AHEAD", ahead)
+        runs.append(replace(s, _references={}).run("rise"))
+        assert threading.active_count() == before
+    assert runs[0].message == runs[1].message and "diverged at t = 0.023 s" in runs[0].message
+    for field in FIELDS:
+        np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))
+
+    def failing(plant, start, count, dt):
+        if start >= 32:
+            raise MemoryError("no room for the third block")
+        return disturbance_block(plant, start, count, dt)
+
+    disturbance_block = Plant.disturbance_block
+    monkeypatch.setattr(Plant, "disturbance_block", failing)
+    healthy = replace(s, gains=RiseGains(k_s=5.0, beta=1.0, alpha_1=2.0, alpha_2=2.0))
+    for ahead in ("0", "1"):
+        monkeypatch.setenv("RISE_ARM_BLOCKS_AHEAD", ahead)
+        with pytest.raises(MemoryError, match="no room for the third block"):
+            replace(healthy, _references={}).run("rise")
+        assert threading.active_count() == before
 
 
 def test_blocks_are_shared_between_runs_on_a_scenario():

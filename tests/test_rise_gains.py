@@ -19,9 +19,10 @@ from rise_arm.control.rise_gains import (
     default_rise_gains,
     effective_inertias,
     loop_bandwidth,
+    slowest_mode_ratio,
 )
 from rise_arm.control.torque_rate import friction_rates, inverse_dynamics_rates, torque_rate
-from rise_arm.experiment.gains import MATRIX_BELOW
+from rise_arm.experiment.gains import MATRIX_BELOW, SLOW_MODE_BELOW
 from rise_arm.model.friction import Friction
 from rise_arm.sim.sensors import velocity_noise
 
@@ -209,7 +210,7 @@ def test_inspect_shows_bandwidths_caps_units_and_defaults(capsys):
     assert "capped by" in out and "control period" in out and "fastest mode of M⁻¹K" in out
     assert "controller.joint_scale = 'matrix' scales μ by the full D" in out  # the remedy, where it applies
     code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--joint-scale", "matrix")
-    assert "μ scaled by the full D = M(q_home) + B/ω (controller.joint_scale = 'matrix'" in out
+    assert "μ scaled by the full D = M(q_home) + B/ω, sgn(e_2) joint by joint (controller.joint_scale = 'matrix'" in out
     assert "home posture q_home = [" in out
     code, out, _ = run_cli(capsys, "inspect", "--robot", "double_pendulum", "--json", "--joint-scale", "matrix")
     assert json.loads(out)["joint_scale_rule"] == "matrix"
@@ -334,6 +335,56 @@ def test_auto_joint_scale_is_the_matrix_where_the_period_cap_lowers_a_joint_by_a
     np.testing.assert_array_equal(auto.controller("pd").gains.Kd, rules["per-joint"].controller("pd").gains.Kd)
 
 
+def _damping_ratio(mode_over_alpha_1: float) -> float:
+    """Of the complex pair of s³ + λ s² + λ(α1 + α2) s + λ α1 α2, α1 = 1, α2 = 0.75, λ given: the loop of one mode."""
+    lam = mode_over_alpha_1
+    pair = [r for r in np.roots([1.0, lam, 1.75 * lam, 0.75 * lam]) if r.imag > 0][0]
+    return -pair.real / abs(pair)
+
+
+def test_the_slow_mode_threshold_is_a_damping_ratio_of_a_tenth():
+    """At SLOW_MODE_BELOW α1 the error loop's complex pair is damped just under 0.1; at the rule's own 3.75, 0.73."""
+    assert 0.09 < _damping_ratio(SLOW_MODE_BELOW) < 0.1 < _damping_ratio(1.05 * SLOW_MODE_BELOW)
+    assert _damping_ratio(3.75) == pytest.approx(0.73, abs=0.005)
+
+
+def test_the_slowest_mode_of_the_disc_is_its_bandwidth():
+    """One joint, no damping: M⁻¹K = D(k_s + 1)/J = ω and α1 = ω / 3.75, so the ratio is 3.75."""
+    s = Scenario.from_config({"robot": {"name": "disc"}, "controller": {"joint_scale": "per-joint"}})
+    assert slowest_mode_ratio(s.robot, s.gains, s.joint_scale) == pytest.approx(3.75, rel=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "matrix"), [("so101", True), ("simple_humanoid_classical", True), ("ur10", True), ("ur5", False)]
+)
+def test_auto_joint_scale_is_the_matrix_where_the_per_joint_rule_leaves_a_ringing_mode(name, matrix):
+    """so101's, simple_humanoid_classical's and ur10's slowest modes of M⁻¹K sit below 2/3 of their joints' α1.
+
+    They rang at 6–7 Hz under the per-joint rule; ur5's slowest is above it, and keeps the per-joint rule.
+    """
+    config = {"robot": {"name": name}, "run": {"duration": 10.0}}
+    auto = Scenario.from_config(config)
+    per_joint = Scenario.from_config(config | {"controller": {"joint_scale": "per-joint"}})
+    ratio = slowest_mode_ratio(per_joint.robot, per_joint.gains, per_joint.joint_scale)
+    assert (ratio < SLOW_MODE_BELOW) == matrix == (np.ndim(auto.joint_scale) == 2)
+    assert f"slowest mode of M⁻¹K at {ratio:.2f} of its joints' α1" in auto.joint_scale_reason
+    if matrix:
+        same = Scenario.from_config(config | {"controller": {"joint_scale": "matrix"}})
+        np.testing.assert_array_equal(auto.joint_scale, same.joint_scale)
+
+
+def test_inspect_says_why_auto_took_the_full_joint_scale(capsys):
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "ur10")
+    assert code == 0
+    assert "controller.joint_scale = 'auto': per-joint rule: lowest joint at 0.79 of ω" in out
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "ur10", "--json")
+    reason = json.loads(out)["joint_scale_reason"]
+    assert "slowest mode of M⁻¹K at 0.61 of its joints' α1 (the full scale below 0.67: a damping ratio" in reason
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "panda")
+    assert "μ scaled per joint by D (controller.joint_scale = 'auto': per-joint rule: lowest joint at 1.00 of ω" in out
+
+
 def test_panda_keeps_the_per_joint_rule_and_none_means_auto():
     """panda's caps lower nothing for the control period: 'auto', and None, are the per-joint rule."""
     config = {"robot": {"name": "panda"}, "run": {"duration": 2.0}}
@@ -372,7 +423,7 @@ def test_inspect_names_the_full_joint_scale_auto_takes(capsys):
     """On g1 inspect says that 'auto' took the full D, and why."""
     code, out, _ = run_cli(capsys, "inspect", "--robot", "g1")
     assert code == 0
-    assert "joint_scale = 'auto': the per-joint rule's control-period cap lowers a joint below 0.67 of ω" in out
+    assert "joint_scale = 'auto': per-joint rule: lowest joint at 0.56 of ω for the control period (the full" in out
 
 
 def test_adaptation_gain_is_sized_against_the_applied_feedback_matrix():

@@ -5,7 +5,7 @@ import json
 import numpy as np
 
 from ..control.rise_gains import BETA_RATIO, NOISE_SHARE, PERIOD_RATE
-from ..experiment.gains import MATRIX_BELOW
+from ..experiment.gains import MATRIX_BELOW, SLOW_MODE_BELOW
 from ..experiment.truth import (
     AMPLITUDE_MAX,
     DISTINCT_FREQUENCIES,
@@ -93,6 +93,7 @@ def _inspect(args) -> int:
         "fastest_mode_limit": bandwidths.period_limit,
         "joint_scale_rule": "matrix" if matrix else "per-joint",
         "joint_scale_setting": rule if isinstance(rule, str) else "numbers",
+        "joint_scale_reason": scenario.joint_scale_reason,
         "trajectory": type(trajectory).__name__,
         "duration": scenario.duration,
         "joints": joints,
@@ -153,15 +154,16 @@ def _inspect(args) -> int:
         "limit), α1 = ω / 3.75 (on a damped joint whose ω a cap lowered, K / (m + b / ω asked) for ω), "
         "α2 = 0.75 α1, "
         + (
-            f"μ scaled by the full D = M(q_home) + B/ω (controller.joint_scale = '{rule}'"
-            + (
-                f": the per-joint rule's control-period cap lowers a joint below {MATRIX_BELOW:.2g} of ω here"
-                if rule == "auto"
-                else ""
-            )
+            f"μ scaled by the full D = M(q_home) + B/ω, sgn(e_2) joint by joint (controller.joint_scale = '{rule}'"
+            + (f": {scenario.joint_scale_reason}" if scenario.joint_scale_reason else "")
             + "; D's diagonal below)"
             if matrix
             else "μ scaled per joint by D"
+            + (
+                f" (controller.joint_scale = 'auto': {scenario.joint_scale_reason})"
+                if scenario.joint_scale_reason
+                else ""
+            )
         ),
         f"caps: encoder noise K σ_v within {NOISE_SHARE:.0%} of the effort limit; fastest mode of M⁻¹K "
         f"{bandwidths.fastest_mode:.4g} rad/s, limit {bandwidths.period_limit:.4g} rad/s ({PERIOD_RATE:g} / dt)",
@@ -169,8 +171,8 @@ def _inspect(args) -> int:
             [
                 "coupled chain: the per-joint rule lowers the joints marked 'control period'; "
                 "controller.joint_scale = 'matrix' scales μ by the full D = M(q_home) + B/ω instead, whose modes "
-                f"start at ω ('auto', the default, takes it where a joint is lowered below {MATRIX_BELOW:.2g} of ω; "
-                "README: corpus)"
+                f"start at ω ('auto', the default, takes it where a joint is lowered below {MATRIX_BELOW:.2g} of ω, "
+                f"or a mode of M⁻¹K is below {SLOW_MODE_BELOW:.2g} of its joints' α1; README: corpus)"
             ]
             if "control period" in bandwidths.reason and not matrix
             else []

@@ -58,7 +58,8 @@ def gain_conditions(
 
     With a joint scale ``D``, (25) in the scaled coordinates reads ``d_i β > ζ_i + ζ2_i / α2``
     for the unscaled bounds, which is what is checked. For a matrix ``D`` the check takes its
-    diagonal, an approximation: in ``z = S q`` the condition is on ``S⁻¹ N_d``.
+    diagonal: the sgn term is then run joint by joint with ``D_ii β`` (see
+    :class:`~rise_arm.control.rise.RiseController`), which is what (25) asks of each joint.
 
     Args:
         gains: The RISE gains.

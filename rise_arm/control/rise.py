@@ -15,10 +15,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import _kernels as kernels
-from .. import _tables as tables
 from .._arrays import as_vector, check_state, check_time, positive_gain, read_only, show
+from .._calls import entry_point, table
 from .._kernels import sgn
 from ..errors import DimensionError, GainError
+from ..model.desired import DesiredRegressor
 
 __all__ = ["RiseGains", "RiseController", "joint_scale_matrix", "sgn"]
 
@@ -134,17 +135,21 @@ class RiseController:
         n_params: Number of parameters p; needed when adaptive.
         difference: ``difference(q, q_d)`` gives e_1 = q_d ⊖ q; ``q_d - q`` by default.
         joint_scale: The joint scale ``D``: positive per-joint factors (a diagonal ``D``) or a
-            symmetric positive-definite ``(nv, nv)`` matrix. μ is eq. (12) run in the coordinates
-            ``z = S q``, ``S = D^{1/2}``, where the arm is an Euler–Lagrange system of inertia
-            ``S⁻¹ M S⁻¹`` driven by ``S⁻¹ τ``, and mapped back:
+            symmetric positive-definite ``(nv, nv)`` matrix. The linear part of eq. (12) is run in
+            the coordinates ``z = S q``, ``S = D^{1/2}``, where the arm is an Euler–Lagrange system
+            of inertia ``S⁻¹ M S⁻¹`` driven by ``S⁻¹ τ``, and mapped back; the sgn term joint by joint:
 
             .. math::
                 \mu = (k_s+1) D \big(e_2 - e_2(0)\big)
-                 + \int_0^t \big[(k_s+1)\alpha_2 D e_2 + S\,\beta_z\,\mathrm{sgn}(S e_2)\big]\,d\sigma
+                 + \int_0^t \big[(k_s+1)\alpha_2 D e_2 + \mathrm{diag}(D)\,\beta\,\mathrm{sgn}(e_2)\big]\,d\sigma
 
-            with, per coordinate of z, :math:`\beta_{z,i} = S_{ii}\beta_i` and the dead band
-            :math:`S_{ii}` times the given one, so that a diagonal ``D`` applies ``D β`` within the
-            same dead band. Eq. (14) is unchanged by the coordinates (:math:`\dot Y_{d,z}^T r_z =
+            within the given dead band, so that every joint applies :math:`D_{ii}\beta_i`, the
+            left side of (25) per joint, whatever D's coupling. The P-function of the analysis,
+            :math:`\int r^T(N_d - \mathrm{diag}(D)\beta\,\mathrm{sgn}(e_2))`, is the same in either
+            coordinates, since :math:`r_z^T S^{-1} x = r^T x`. (The sgn term run in z,
+            :math:`S\beta_z\mathrm{sgn}(S e_2)`, mixes the joints' errors: on so101 the wrist's own
+            coordinate then carried 0.07 of the 0.17 N·m/s its :math:`D_{ii}\beta` stands for, and its
+            friction went uncovered.) Eq. (14) is unchanged by the coordinates (:math:`\dot Y_{d,z}^T r_z =
             \dot Y_d^T r`). With a full ``D`` the identity needs scalar α1 and α2, as the paper's;
             per-joint ones filter e_2 (eq. 5) joint by joint before the change of coordinates.
             One gain set then serves joints whose inertias differ by orders of magnitude.
@@ -173,8 +178,6 @@ class RiseController:
         D = joint_scale_matrix(self.joint_scale, self.nv)
         self.joint_scale = read_only(D if np.ndim(self.joint_scale) == 2 else np.diag(D).copy())
         self._S = scale_root(D)
-        # β and the dead band of eq. (12) in z; a diagonal D runs in the joints' own coordinates.
-        z = np.ones(self.nv) if self._S.shape[0] == 1 else np.diag(self._S)
         if self.adaptive:
             if self.n_params <= 0:
                 raise GainError("an adaptive RiseController needs n_params > 0")
@@ -192,18 +195,25 @@ class RiseController:
         # The gains, the per-step constants of eqs. (12) and (14) and the law's memory live in
         # the rows of two arrays, so that one compiled call does a step (see rise_arm._kernels).
         self._W = np.zeros((kernels.LAW_ROWS, self.nv))
-        self._W[kernels.ALPHA_1], self._W[kernels.ALPHA_2], self._W[kernels.BETA] = g.alpha_1, g.alpha_2, z * g.beta
+        self._W[kernels.ALPHA_1], self._W[kernels.ALPHA_2] = g.alpha_1, g.alpha_2
         self._W[kernels.K] = g.k_s + 1.0
         self._W[kernels.K_ALPHA_2] = (g.k_s + 1.0) * g.alpha_2
-        self._W[kernels.DEAD_BAND] = z * g.dead_band
+        # β sgn(e_2) of eq. (12) in the joints' own coordinates: a diagonal D scales it with the rest of μ;
+        # a full D adds D_ii β_i sgn(e_2,i) to μ's linear part in z, where the sign would mix the joints'
+        # errors and leave a light joint's friction (what (25) bounds, per joint) to its neighbours' signs.
+        if self._S.shape[0] == 1:
+            self._W[kernels.BETA], self._W[kernels.DEAD_BAND] = g.beta, g.dead_band
+        else:
+            self._W[kernels.JOINT_BETA], self._W[kernels.JOINT_DEAD_BAND] = np.diag(D) * g.beta, g.dead_band
         p = self.n_params if self.adaptive else 0
         self._P = np.zeros((kernels.PARAMETER_ROWS, p))
         if self.adaptive:
             self._P[kernels.GAMMA], self._P[kernels.THETA_0] = self.Gamma, self.theta_hat_0
         self._nonzero = getattr(self.reference, "nonzero", None)
         # A reference whose next grid step and the law run in one compiled call (its streamed arrays).
-        self._streaming = self.adaptive and self.difference is None and hasattr(self.reference, "streamed")
+        self._streaming = self.adaptive and self.difference is None and isinstance(self.reference, DesiredRegressor)
         self._streamed = None  # that call, resolved at the first streamed step
+        self._streamed_arrays, self._streamed_rows = None, None  # the reference's arrays last streamed, their table
         entries = getattr(self.reference, "entries", None)
         if self._nonzero is None or entries is None:
             self._nonzero, entries = None, np.argwhere(np.ones((self.nv, p), dtype=bool))
@@ -220,7 +230,7 @@ class RiseController:
         self._no_regressor = np.zeros((3, 0))
         self._joints = (self.nv,)
         self._law = (self._W, self._P, self._S, self._entries)
-        self._law_rows = None  # their table (rise_arm._tables), made with the streamed call
+        self._law_rows = None  # their table (rise_arm._calls), made with the streamed call
         self._step = None  # the compiled step, resolved at the first call
         self.reset()
 
@@ -246,12 +256,14 @@ class RiseController:
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
         streamed = self.reference.streamed if self._streaming else None
         if streamed is not None and q.shape == v.shape == self._joints:
+            if streamed is not self._streamed_arrays:  # a new block: its table, made here of the live arrays
+                self._streamed_rows = table(*streamed, dtypes=self.reference.stream_dtypes)
+                self._streamed_arrays = streamed
             if self._streamed is None:
-                self._law_rows = tables.table(*self._law)
-                kernel = self.reference.stream_kernel
-                args = streamed, self._law_rows, t, q, v, half_dt, first
-                self._streamed = kernels.entry_point(kernel, *args, strided=(3, 4))
-            status = self._streamed(streamed, self._law_rows, t, q, v, half_dt, first)
+                self._law_rows = table(*self._law, dtypes=kernels.LAW_DTYPES)
+                args = self._streamed_rows, self._law_rows, t, q, v, half_dt, first
+                self._streamed = entry_point(self.reference.stream_kernel, *args, strided=(3, 4))
+            status = self._streamed(self._streamed_rows, self._law_rows, t, q, v, half_dt, first)
             if status == 0:
                 self._refuse(t, q, v, self._nonzero(t)[0])
             if status == 1:
@@ -272,7 +284,7 @@ class RiseController:
         W, P, S, entries = self._law
         if self.difference is None and q.shape == self._joints:
             if self._step is None:
-                self._step = kernels.entry_point(kernels.rise_step, W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
+                self._step = entry_point(kernels.rise_step, W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
             done = self._step(W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
         else:
             done = kernels.rise_law(W, P, S, self._difference(q, q_d), v_d, v, Y, entries, half_dt, first)
@@ -289,7 +301,8 @@ class RiseController:
 
     def __getstate__(self) -> dict:
         """The controller without its compiled step, which the unpickling process resolves again."""
-        return self.__dict__ | {"_step": None, "_streamed": None, "_law_rows": None}
+        dropped = ("_step", "_streamed", "_law_rows", "_streamed_arrays", "_streamed_rows")
+        return self.__dict__ | dict.fromkeys(dropped)
 
     def _difference(self, q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
         """e_1 = q_d ⊖ q (eq. 4) by the given difference, one entry a joint."""

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
 
 from ..model.robot import Robot
 from .rise import RiseGains, scale_root
@@ -60,6 +61,7 @@ __all__ = [
     "effective_inertias",
     "default_rise_gains",
     "loop_bandwidth",
+    "slowest_mode_ratio",
     "default_adaptation_gains",
 ]
 
@@ -156,6 +158,27 @@ def loop_bandwidth(robot: Robot, omega, requested: float) -> np.ndarray:
     b = np.array(robot.model.damping, dtype=float)
     omega = np.broadcast_to(np.asarray(omega, dtype=float), m.shape)
     return np.where((omega == requested) | (b == 0.0), omega, (m * omega + b) / (m + b / requested))
+
+
+def slowest_mode_ratio(robot: Robot, gains: RiseGains, joint_scale: np.ndarray) -> float:
+    r"""Slowest mode of ``M(q_home)⁻¹K`` over the α1 of the joints that carry it; the least over the modes.
+
+    Per mode :math:`\lambda` of :math:`M^{-1}K`, the error loop is nearly
+    :math:`s^3 + \lambda s^2 + \lambda(\alpha_1+\alpha_2)s + \lambda\alpha_1\alpha_2`, whose complex pair
+    has damping ratio 0.73 at :math:`\lambda = 3.75\,\alpha_1` (the rule's), 0.2 at
+    :math:`\lambda = \alpha_1` and under 0.1 below :math:`\tfrac23\alpha_1`. α1 is that of the joints
+    the mode moves, weighted by their share of its feedback energy :math:`v_i (K v)_i`.
+    """
+    D = np.asarray(joint_scale, dtype=float)
+    K = applied_feedback(D, np.broadcast_to(gains.k_s + 1.0, robot.nv))
+    K = np.diag(K) if K.ndim == 1 else K
+    values, vectors = scipy.linalg.eigh(K, mass_matrix(robot))  # K v = λ M v, both symmetric: real modes
+    alpha_1 = np.broadcast_to(gains.alpha_1, robot.nv)
+    ratios = []
+    for value, v in zip(values, vectors.T):
+        energy = np.abs(v * (K @ v))
+        ratios.append(value / float(energy @ alpha_1 / np.sum(energy)))
+    return float(min(ratios))
 
 
 @dataclass(frozen=True)

@@ -9,14 +9,21 @@ from typing import NamedTuple
 import numpy as np
 
 from ..control import PAPER_DEAD_BAND, RiseGains
-from ..control.rise_gains import Bandwidths, capped_bandwidths, default_rise_gains
+from ..control.rise_gains import Bandwidths, capped_bandwidths, default_rise_gains, slowest_mode_ratio
 from ..errors import ConfigError
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
 from ..sim.sensors import velocity_noise
 from .config import config_number, config_vector
 
-__all__ = ["JOINT_SCALE_RULES", "MATRIX_BELOW", "AUTO_HORIZON", "ConfiguredGains", "gains_from_config"]
+__all__ = [
+    "JOINT_SCALE_RULES",
+    "MATRIX_BELOW",
+    "SLOW_MODE_BELOW",
+    "AUTO_HORIZON",
+    "ConfiguredGains",
+    "gains_from_config",
+]
 
 #: Named rules for ``controller.joint_scale``; a list of numbers gives ``D`` itself.
 JOINT_SCALE_RULES = ("auto", "per-joint", "matrix")
@@ -24,6 +31,10 @@ JOINT_SCALE_RULES = ("auto", "per-joint", "matrix")
 #: this share of the requested bandwidth, over the trajectory's postures of ``AUTO_HORIZON`` at least [s].
 MATRIX_BELOW = 2.0 / 3.0
 AUTO_HORIZON = 10.0
+#: "auto" takes the full joint scale, too, where the per-joint rule leaves a mode of ``M(q_home)⁻¹K`` below
+#: this share of the α1 of the joints it moves (:func:`~rise_arm.control.rise_gains.slowest_mode_ratio`):
+#: the error loop's complex pair then has a damping ratio under 0.1.
+SLOW_MODE_BELOW = 2.0 / 3.0
 
 
 class ConfiguredGains(NamedTuple):
@@ -35,12 +46,14 @@ class ConfiguredGains(NamedTuple):
         joint_scale: ``D`` per joint, or ``(nv, nv)`` for the full joint scale.
         baseline_rule: The ``(gains, joint_scale)`` the baselines derive theirs from: the per-joint rule
             with α1 = ω/3.75, and ``D`` per joint (the given one, if numbers).
+        joint_scale_reason: What "auto" decided on, in one line; "" where the rule was given.
     """
 
     bandwidths: Bandwidths
     gains: RiseGains
     joint_scale: np.ndarray
     baseline_rule: tuple[RiseGains, np.ndarray] | None
+    joint_scale_reason: str
 
 
 def gains_from_config(
@@ -58,8 +71,10 @@ def gains_from_config(
     rule's cap for the control period lowers a joint below ``MATRIX_BELOW`` of the requested
     bandwidth over the postures of ``AUTO_HORIZON`` at least: a strongly coupled chain, whose
     fastest mode the diagonal rule can move only by slowing the joints that carry it (human,
-    centauro, g1); elsewhere "per-joint", whose few slightly lowered joints cost less than the full
-    scale costs RISE + adaptive (see the README's corpus section).
+    centauro, g1); and where the per-joint rule leaves a slow mode of ``M(q_home)⁻¹K`` that the
+    RISE filter barely damps, below ``SLOW_MODE_BELOW`` of the α1 of the joints it moves (so101,
+    simple_humanoid_classical, ur10). Elsewhere it is "per-joint", whose few slightly lowered joints
+    cost less than the full scale costs RISE + adaptive (see the README's corpus section).
 
     Args:
         ctrl: The ``[controller]`` section, merged with the defaults.
@@ -103,16 +118,23 @@ def gains_from_config(
         return RiseGains(**values, dead_band=dead_band), scale
 
     per_joint = caps(duration, full=False)
-    rule = choice if isinstance(choice, str) else "numbers"
+    rule, reason = choice if isinstance(choice, str) else "numbers", ""
     if rule == "auto":
         # Decided over AUTO_HORIZON at least, so that a short run takes the rule a long one does.
         decided = per_joint if duration >= AUTO_HORIZON else caps(AUTO_HORIZON, full=False)
-        slowed = [w for w, why in zip(decided.omega, decided.reason) if why == "control period"]
-        rule = "matrix" if min(slowed, default=requested) < MATRIX_BELOW * requested else "per-joint"
+        lowest = min((w for w, why in zip(decided.omega, decided.reason) if why == "control period"), default=requested)
+        ratio = slowest_mode_ratio(robot, *gains_for(decided, False, loop=True))
+        coupled, ringing = lowest < MATRIX_BELOW * requested, ratio < SLOW_MODE_BELOW
+        rule = "matrix" if coupled or ringing else "per-joint"
+        reason = (
+            f"per-joint rule: lowest joint at {lowest / requested:.2f} of ω for the control period (the full scale "
+            f"below {MATRIX_BELOW:.2g}), slowest mode of M⁻¹K at {ratio:.2f} of its joints' α1 (the full scale "
+            f"below {SLOW_MODE_BELOW:.2g}: a damping ratio under 0.1)"
+        )
     matrix = rule == "matrix"
     bandwidths = caps(duration, full=True) if matrix else per_joint
     gains, scale = gains_for(bandwidths, matrix, loop=True)
     # The baselines: the per-joint rule, α1 = ω/3.75 of the capped ω (loop_bandwidth follows RISE's own
     # loop with the plant's damping, which computed torque cancels).
     baseline = gains_for(per_joint, False, loop=False)
-    return ConfiguredGains(bandwidths, gains, scale, baseline)
+    return ConfiguredGains(bandwidths, gains, scale, baseline, reason)

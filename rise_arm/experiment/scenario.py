@@ -71,6 +71,8 @@ class Scenario:
     #: The ``(gains, joint_scale)`` the baselines derive theirs from: the per-joint rule, α1 = ω/3.75
     #: (see :func:`~rise_arm.experiment.gains.gains_from_config`); None: RISE's own.
     baseline_rule: tuple[RiseGains, np.ndarray] | None = None
+    #: What ``controller.joint_scale = "auto"`` decided on, in one line; "" where the rule was given.
+    joint_scale_reason: str = ""
     #: Largest rate of the nominal torque (rigid body and URDF friction) along the desired motion per joint
     #: [N·m/s, N/s on a prismatic joint], which the default β reaches.
     torque_rate: np.ndarray | None = None
@@ -145,7 +147,7 @@ class Scenario:
         )
 
         rate = _cached(cache, "torque rate", keys, lambda: torque_rate(robot, trajectory, duration, dt))
-        bandwidths, gains, scale, baseline = gains_from_config(ctrl, robot, rate, duration, dt, counts, trajectory)
+        bandwidths, gains, scale, baseline, why = gains_from_config(ctrl, robot, rate, duration, dt, counts, trajectory)
 
         Gamma = ctrl["Gamma"]
         if Gamma is None:
@@ -197,6 +199,7 @@ class Scenario:
             contacts=contacts,
             bandwidths=bandwidths,
             baseline_rule=baseline,
+            joint_scale_reason=why,
             torque_rate=rate,
             config=c,
             cache=cache,

@@ -15,8 +15,8 @@ from numba import njit
 
 from .. import native
 from .._arrays import read_only
-from .._kernels import desired_block, desired_regressor, entry_point, law_arrays, rise_step
-from .._tables import addresses, floats_1d, floats_2d, floats_3d, ints_1d, ints_2d, table
+from .._calls import addresses, entry_point, floats_1d, floats_2d, floats_3d, ints_1d, ints_2d
+from .._kernels import LAW_ROWS, desired_block, desired_regressor, law_arrays, rise_step
 from ..errors import ConfigError
 from .regressor import Regressor
 from .trajectory import Trajectory
@@ -87,7 +87,7 @@ def reference_nbytes(steps: int, nq: int, nv: int, entries: int) -> int:
 def stream_rise_step(reference, law, t, q_m, v_m, half_dt, first):
     """The desired regressor's next grid step and the law's step on it, in one compiled call.
 
-    ``reference`` is :attr:`DesiredRegressor.streamed`, the table (:mod:`rise_arm._tables`) of the
+    ``reference`` is the table (:mod:`rise_arm._calls`) of :attr:`DesiredRegressor.streamed`: the
     native calls, the sampled block (offsets ``d``, configurations ``q``, velocities ``v``,
     accelerations ``a``), the arrays of :func:`~rise_arm._kernels.desired_regressor`, the window's
     cursor and the grid period [s]; ``law`` is the law's (:func:`~rise_arm._kernels.law_arrays`). At
@@ -98,7 +98,8 @@ def stream_rise_step(reference, law, t, q_m, v_m, half_dt, first):
 
     Returns:
         1 when stepped; 0 when the law refused a NaN or infinite value (the window advanced); -1,
-        with nothing changed, where ``t`` is not that step or ``q_m``, ``v_m`` are not one entry a joint.
+        with nothing changed, where ``t`` is not that step, ``q_m``, ``v_m`` are not one entry a joint of
+        the reference and the law, or the law's entries are not the reference's.
     """
     calls, d = addresses(reference, 0), floats_3d(reference, 1)
     q, v, a = floats_2d(reference, 2), floats_2d(reference, 3), floats_2d(reference, 4)
@@ -106,7 +107,11 @@ def stream_rise_step(reference, law, t, q_m, v_m, half_dt, first):
     stencil, G = floats_2d(reference, 7), floats_2d(reference, 8)
     inertial, exact_entries, out = ints_1d(reference, 9), ints_2d(reference, 10), floats_2d(reference, 11)
     cursor, dt = ints_1d(reference, 12), floats_1d(reference, 13)[0]
-    if q_m.shape[0] != q.shape[1] or v_m.shape[0] != d.shape[2]:  # not this reference's joints: no read past them
+    W, P, S, law_entries = law_arrays(law)
+    # Not this reference's joints, or not its entries: no read past the arrays.
+    if not q_m.shape[0] == q.shape[1] == v_m.shape[0] == d.shape[2] == W.shape[1] or W.shape[0] != LAW_ROWS:
+        return -1
+    if law_entries.shape[0] != out.shape[1]:
         return -1
     step = round(t / dt)
     index = step - cursor[_BLOCK_START]
@@ -118,7 +123,6 @@ def stream_rise_step(reference, law, t, q_m, v_m, half_dt, first):
     i = index + _HALO
     native.call(calls, q[i + 2], v[i + 2], a[i + 2], regressor)
     desired_regressor(regressor, ring, cursor[_SLOT], stencil, d[i], G, inertial, exact_entries, out)
-    W, P, S, law_entries = law_arrays(law)
     return 1 if rise_step(W, P, S, q[i], q_m, d[i, 1], v_m, out, law_entries, half_dt, first) else 0
 
 
@@ -210,11 +214,11 @@ class DesiredRegressor:
         self._fill = None  # the compiled desired_regressor, resolved at the first call
         self._calls = None  # the native regressor's entry point and addresses, resolved at the first block
         self._regressor_row = np.zeros(self._window_shape)  # Pinocchio's regressor at a streamed step
-        #: The reference's table of :func:`stream_rise_step` (:attr:`stream_kernel`), renewed with each
-        #: block the window samples; None before the first block (and after unpickling, until the
-        #: next), without native calls or regressor, where nq > nv, and on a subclass's own references.
+        #: The reference's arrays of :func:`stream_rise_step` (:attr:`stream_kernel`), of the dtypes
+        #: :attr:`stream_dtypes`, renewed with each block the window samples; None before the first
+        #: block (and after unpickling, until the next), without native calls or regressor, where nq > nv,
+        #: and on a subclass's own references.
         self.streamed = None
-        self._streamed_arrays = ()  # what the table's addresses point into, kept alive with it
         self._grid = np.array([self.dt])
         self._blocks = {}
         self._asked = set()  # blocks asked for once: kept when asked for again
@@ -244,6 +248,8 @@ class DesiredRegressor:
 
     #: The compiled step of the window and the law in one call that :attr:`streamed` is for.
     stream_kernel = staticmethod(stream_rise_step)
+    #: The dtype of each of :attr:`streamed`'s arrays, in their order, as the kernel reads them.
+    stream_dtypes = (np.uintp, *(np.float64,) * 8, np.int64, np.int64, np.float64, np.int64, np.float64)
 
     def _block_row(self, step: int) -> int:
         """The row of grid step ``step`` in the sampled block, a new block sampled if it lies outside."""
@@ -258,9 +264,8 @@ class DesiredRegressor:
             own = type(self)._at is DesiredRegressor._at and type(self).nonzero is DesiredRegressor.nonzero
             if calls is not None and own:
                 window = self._regressor_row, self._ring, self._stencil, self._slopes, self._inertial
-                self._streamed_arrays = (calls, *self._block, *window, self._exact_entries, self._values,
-                                         self._cursor, self._grid)  # fmt: skip
-                self.streamed = table(*self._streamed_arrays)
+                self.streamed = (calls, *self._block, *window, self._exact_entries, self._values, self._cursor,
+                                 self._grid)  # fmt: skip
         return index + _HALO
 
     def _at(self, t: float):
@@ -351,7 +356,6 @@ class DesiredRegressor:
             "_fill": None,
             "_calls": None,
             "streamed": None,
-            "_streamed_arrays": (),
             "_scratch": [],
             "_cursor": cursor,
         }

@@ -24,7 +24,8 @@ from numba import njit
 from .. import _kernels as kernels
 from .. import native as pinocchio_calls
 from .._arrays import check_state
-from .._kernels import _quantise, driven_torque, entry_point, rise_law, rk4_combine, rk4_stage, state_within
+from .._calls import entry_point
+from .._kernels import _quantise, driven_torque, rise_law, rk4_combine, rk4_stage, state_within
 from .plant import Plant
 from .sensors import Encoder
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from rise_arm._tables import addresses, floats_1d, floats_3d, ints_2d, table
+from rise_arm._calls import addresses, floats_1d, floats_3d, ints_2d, table
 
 
 @njit
@@ -20,7 +20,7 @@ def test_a_kernel_sees_the_arrays_of_a_table_in_place():
     pairs = np.arange(6).reshape(3, 2)
     scalars = np.zeros(1)
     calls = np.array([7, 8, 9], dtype=np.uintp)
-    rows = table(cube, pairs, scalars, calls)
+    rows = table(cube, pairs, scalars, calls, dtypes=(np.float64, np.int64, np.float64, np.uintp))
     assert rows.shape == (4, 4) and not rows.flags.writeable
     np.testing.assert_array_equal(rows[:, 1:], [[2, 3, 4], [3, 2, 0], [1, 0, 0], [3, 0, 0]])
     assert _through_table(rows) == (cube.sum(), pairs.sum())
@@ -32,10 +32,13 @@ def test_a_kernel_sees_the_arrays_of_a_table_in_place():
     [
         (np.zeros((4, 4))[:, ::2], "C-contiguous"),
         (np.zeros((1, 1, 1, 1)), "at most 3 dimensions"),
-        (np.zeros(3, dtype=np.float32), "float64, int64 or uintp arrays; got float32"),
+        (np.zeros(3, dtype=np.int64), "array 1 of a table is int64; its kernel reads float64"),
+        (np.zeros(3, dtype=np.float32), "array 1 of a table is float32; its kernel reads float64"),
         ([1.0, 2.0], "C-contiguous"),
     ],
 )
-def test_a_table_refuses_what_a_kernel_cannot_view(array, message):
+def test_a_table_refuses_what_its_kernel_cannot_read(array, message):
     with pytest.raises(TypeError, match=message):
-        table(np.zeros(2), array)
+        table(np.zeros(2), array, dtypes=(np.float64, np.float64))
+    with pytest.raises(TypeError, match="a table of 2 arrays needs 2 dtypes; got 1"):
+        table(np.zeros(2), np.zeros(2), dtypes=(np.float64,))
