@@ -25,6 +25,12 @@ __all__ = ["RiseGains", "RiseController", "joint_scale_matrix", "sgn"]
 
 #: Half-width of the paper's dead band of sgn(e_2) (section V) [rad/s].
 PAPER_DEAD_BAND = 0.0005
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _floats(x) -> np.ndarray:
+    """``x`` as a float64 array: itself when it is one, at half the cost of ``np.asarray``'s keywords."""
+    return x if type(x) is np.ndarray and x.dtype is _FLOAT64 else np.asarray(x, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -251,7 +257,7 @@ class RiseController:
         """
         t = check_time(t)
         # Float64, with the shapes checked below: the types the compiled steps take, the streamed one any strides.
-        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        q, v = _floats(q), _floats(v)
         first = self._t is None
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
         streamed = self.reference.streamed if self._streaming else None
