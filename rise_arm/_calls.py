@@ -49,7 +49,14 @@ def table(*arrays: np.ndarray, dtypes) -> np.ndarray:
     rows = np.zeros((len(arrays), 4), dtype=np.int64)
     for k, (array, dtype) in enumerate(zip(arrays, dtypes)):
         if not (isinstance(array, np.ndarray) and array.flags.c_contiguous and array.ndim <= 3):
-            raise TypeError(f"a table takes C-contiguous arrays of at most 3 dimensions; got {array!r}")
+            shown = (
+                f"{array.ndim}-D, contiguous {array.flags.c_contiguous}"
+                if isinstance(array, np.ndarray)
+                else type(array).__name__
+            )
+            raise TypeError(
+                f"array {k} of a table is {shown}; a table takes C-contiguous arrays of at most 3 dimensions"
+            )
         if array.dtype != np.dtype(dtype):
             raise TypeError(f"array {k} of a table is {array.dtype}; its kernel reads {np.dtype(dtype)}")
         rows[k, 0], rows[k, 1 : 1 + array.ndim] = array.ctypes.data, array.shape

@@ -30,11 +30,11 @@ def test_a_kernel_sees_the_arrays_of_a_table_in_place():
 @pytest.mark.parametrize(
     "array, message",
     [
-        (np.zeros((4, 4))[:, ::2], "C-contiguous"),
-        (np.zeros((1, 1, 1, 1)), "at most 3 dimensions"),
+        (np.zeros((4, 4))[:, ::2], "array 1 of a table is 2-D, contiguous False; a table takes C-contiguous"),
+        (np.zeros((1, 1, 1, 1)), "array 1 of a table is 4-D, contiguous True; .* at most 3 dimensions"),
         (np.zeros(3, dtype=np.int64), "array 1 of a table is int64; its kernel reads float64"),
         (np.zeros(3, dtype=np.float32), "array 1 of a table is float32; its kernel reads float64"),
-        ([1.0, 2.0], "C-contiguous"),
+        ([1.0, 2.0], "array 1 of a table is list; a table takes C-contiguous"),
     ],
 )
 def test_a_table_refuses_what_its_kernel_cannot_read(array, message):

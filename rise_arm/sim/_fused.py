@@ -271,10 +271,10 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     threaded = native is not None and steps > B and os.environ.get("RISE_ARM_BLOCKS_AHEAD", "1") != "0"
     ahead = ThreadPoolExecutor(1, thread_name_prefix="rise-arm-blocks") if threaded else None
     try:
-        upcoming = ahead.submit(block, 0) if threaded else None
+        upcoming = ahead.submit(block, 0) if ahead else None
         for start in range(0, steps, B):
             end = min(start + B, steps)
-            if threaded:
+            if ahead:
                 (d, q_d, Y), tau_d = upcoming.result()
                 if end < steps:
                     upcoming = ahead.submit(block, end)
@@ -299,7 +299,7 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
             if progress is not None:
                 progress(end - start)
     finally:
-        if threaded:
+        if ahead:
             ahead.shutdown(cancel_futures=True)
     if status == 2:
         check_state(W[Q_M], nv, "q")
