@@ -1,5 +1,7 @@
 """Test inputs shared by several test modules."""
 
+from pathlib import Path
+
 from rise_arm import Friction
 
 
@@ -23,3 +25,9 @@ def run_cli(capsys, *argv):
     code = main(list(argv))
     out, err = capsys.readouterr()
     return code, out, err
+
+
+#: The repository's root folder.
+ROOT = Path(__file__).resolve().parents[1]
+#: Test data: URDFs, meshes, packages.
+DATA = ROOT / "tests" / "data"

@@ -3,15 +3,15 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 from expected import TRACK_JSON_KEYS
+from helpers import ROOT
 from helpers import run_cli as run
 
 from rise_arm.cli import main
 
-EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+EXAMPLES = sorted((ROOT / "examples").glob("*.toml"))
 
 
 def test_track_json_and_plots(capsys, tmp_path):

@@ -1,10 +1,9 @@
 """Preparing models from elsewhere: tool joints by structure, mimic joints, limits, units, frame names, home posture."""
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import DATA
 
 from rise_arm import RobotError, Scenario, load_robot, summarise
 from rise_arm.model.limits import (
@@ -18,7 +17,6 @@ from rise_arm.model.posture import HOME_LOAD, HOME_MARGIN, gravity_load, least_l
 from rise_arm.model.tools import tool_joints, unique_frame_names
 from rise_arm.sim.plant import perturbed_model
 
-DATA = Path(__file__).parent / "data"
 GRIPPER_ARM = DATA / "gripper_arm.urdf"
 PENDULUM = DATA / "pendulum5_continuous.urdf"
 LIFT = DATA / "prismatic_lift.urdf"

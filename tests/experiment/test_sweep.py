@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import ROOT
 
 from rise_arm.cli import main
 from rise_arm.errors import ConfigError, OutputError
@@ -34,7 +35,7 @@ EACH_BUILT_ONCE = {
     "desired table": 1,
 }
 
-EXAMPLE = Path(__file__).parent.parent / "examples" / "sweeps" / "ur5_panda_bandwidth.toml"
+EXAMPLE = ROOT / "examples" / "sweeps" / "ur5_panda_bandwidth.toml"
 
 # A small grid: 2 controllers x 2 bandwidths x 3 seeds on the double pendulum, 3 s runs.
 SMALL = """

@@ -21,12 +21,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from helpers import ROOT
 
 from rise_arm import ConfigError, DimensionError, OutputError, SimulationResult, ViewerError, viz
 from rise_arm import cli as view_cli
 from rise_arm.viz import recording, scene, visuals
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "ur5_meshcat_recording.py"
+EXAMPLE = ROOT / "examples" / "ur5_meshcat_recording.py"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 # Headless Chromium draws WebGL only with a software GL (SwiftShader through ANGLE).
 CHROMIUM_FLAGS = [

@@ -2,11 +2,11 @@
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+from helpers import ROOT
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = ROOT / "examples"
 ARGUMENTS = {
     "all_robots_table.py": ["--duration", "0.3"],
     "disc_meshcat_live.py": ["--headless", "--duration", "1", "--out", "{tmp}/out"],

@@ -3,11 +3,11 @@
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
+from helpers import ROOT
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+README = ROOT / "README.md"
 # A block preceded by one of these comments needs what this machine lacks and is skipped, with the reason.
 NEEDS = {
     "<!-- needs a browser -->": "waits for a browser to open the live view",
