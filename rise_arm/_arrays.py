@@ -86,7 +86,15 @@ def check_state(array, n: int, name: str) -> np.ndarray:
 
 
 def check_time(t) -> float:
-    """A controller call's time ``t`` [s] as a float, whose arithmetic costs a tenth of a NumPy scalar's.
+    """A controller call's time ``t`` [s] as a Python float.
+
+    A float is returned as it is; a NumPy scalar or another number is converted.
+
+    Args:
+        t: Time [s].
+
+    Returns:
+        ``float(t)``.
 
     Raises:
         DimensionError: ``t`` is not a finite number (a string or a bool is not one).

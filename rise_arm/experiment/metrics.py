@@ -11,7 +11,7 @@ __all__ = ["FINAL_WINDOW", "TTest", "rms", "summarise", "t_test"]
 
 
 def rms(x: np.ndarray, axis=0) -> np.ndarray:
-    """Root mean square along ``axis``."""
+    r"""Root mean square along ``axis``, :math:`\sqrt{\tfrac{1}{N}\sum_k x_k^2}`, in the unit of ``x``."""
     return np.sqrt(np.mean(np.square(x), axis=axis))
 
 

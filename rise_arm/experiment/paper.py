@@ -150,7 +150,19 @@ def true_friction(setup: PaperSetup, seed: int) -> Friction:
 
 
 def run_disc(setup: PaperSetup, adaptive: bool, seed: int) -> SimulationResult:
-    """One run of experiment 1 (``adaptive`` False) or 2 on the disc."""
+    """One run of experiment 1 (``adaptive`` False, τ = μ) or 2 (τ = Y_d θ̂ + μ) on the disc.
+
+    Args:
+        setup: The experiment.
+        adaptive: Whether to run experiment 2.
+        seed: Seed of the run's friction load (``[seed, 1]``) and disturbance (``[seed, 2]``).
+
+    Returns:
+        The run's log, with the disc's true base parameters as ``theta_true``.
+
+    References:
+        Patre et al., IEEE TCST 2008, eqs. (11), (12), (14), section V.
+    """
     robot, regressor = _disc(setup.guess)
     friction = true_friction(setup, seed)
     disturbance = SmoothDisturbance.random([setup.disturbance_peak], np.random.default_rng([seed, 2]))

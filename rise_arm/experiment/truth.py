@@ -33,6 +33,7 @@ __all__ = [
 _FRICTION_FRACTIONS = {"gamma_1": 0.02, "gamma_4": 0.05}
 _VISCOUS_FRACTION = 0.05  # of the peak torque, at the joint's peak desired speed
 _TRUE_SLOPES = {"gamma_2": 40.0, "gamma_3": 1.5, "gamma_5": 60.0}
+#: Default peak of the disturbance τ_d per joint, as a fraction of its :func:`torque_scale`.
 DISTURBANCE_FRACTION = 0.03
 # Default trajectory: amplitude within this share of the room to the nearer limit, speed and
 # nominal torque within these shares of the limits.
@@ -48,11 +49,27 @@ def _samples(duration: float, count: int = 400) -> np.ndarray:
 
 
 def default_trajectory(robot: Robot, amplitude, omega, phase, soft_start) -> SoftStartSinusoid:
-    """Eq. (28) per joint around home; amplitudes left None are sized within the position and speed limits."""
+    r"""Eq. (28) per joint around home, :math:`q_{d,i} = A_i \sin(\omega_i t + \varphi_i)(1 - e^{-c t^3})`.
+
+    Args:
+        robot: The robot; its home posture and limits size the defaults.
+        amplitude: :math:`A`, shape ``(nv,)`` [rad or m]; None for
+            :math:`A_i = \min(0.4,\ 0.35\,r_i,\ 0.5\,\dot q_{max,i}/\omega_i)`, :math:`r_i` the room from
+            home to the nearer position limit (``AMPLITUDE_MAX``, ``ROOM_SHARE``, ``SPEED_SHARE``).
+        omega: :math:`\omega`, shape ``(nv,)`` [rad/s]; None for :math:`1 + 0.15\,(i \bmod 11)`:
+            distinct on up to ``DISTINCT_FREQUENCIES`` joints, within 1 ... 2.5 rad/s whatever their count.
+        phase: :math:`\varphi`, shape ``(nv,)`` [rad].
+        soft_start: :math:`c` [1/s³].
+
+    Returns:
+        The trajectory, not yet checked against the limits nor fitted to the effort limits
+        (:func:`fit_torque`).
+
+    References:
+        Patre et al., IEEE TCST 2008, eq. (28).
+    """
     nv = robot.nv
     if omega is None:
-        # Distinct on up to eleven joints and within 1 ... 2.5 rad/s whatever their count: by index
-        # alone, the last joint of a 30-joint model would move at 5.35 rad/s, beyond what light wrists track.
         omega = 1.0 + 0.15 * (np.arange(nv) % DISTINCT_FREQUENCIES)
     if amplitude is None:
         lower, upper = robot.lower_limit, robot.upper_limit
@@ -100,10 +117,23 @@ def peak_nominal_torque(robot: Robot, trajectory: Trajectory, duration: float) -
 
 
 def torque_scale(robot: Robot, trajectory: Trajectory, duration: float) -> np.ndarray:
-    """Peak nominal torque per joint along the trajectory [N·m].
+    r"""Peak nominal torque per joint along the trajectory [N·m or N].
 
-    Floored at the torque that accelerates the joint's own inertia by 1 rad/s², so that a
-    joint the trajectory barely loads still gets friction and disturbance.
+    .. math::
+        T_i = \max\big(\max_k |\mathrm{rnea}_i(q_d(t_k), \dot q_d(t_k), \ddot q_d(t_k))|,\;
+            m_i \cdot 1\,\mathrm{rad/s^2}\big)
+
+    over 400 times evenly spaced in ``[0, duration]``, :math:`m_i` the joint's inertia
+    (:func:`~rise_arm.control.rise_gains.joint_inertias`): a joint the trajectory barely loads
+    still gets friction and a disturbance. The URDF's friction is not included.
+
+    Args:
+        robot: The nominal robot.
+        trajectory: The desired motion, as offsets from home.
+        duration: Length of the run [s].
+
+    Returns:
+        :math:`T`, shape ``(nv,)``.
     """
     peak = np.max(np.abs(_nominal_torques(robot, trajectory, duration)), axis=0)
     return np.maximum(peak, joint_inertias(robot) * 1.0)
@@ -112,11 +142,19 @@ def torque_scale(robot: Robot, trajectory: Trajectory, duration: float) -> np.nd
 def fit_torque(robot: Robot, trajectory: SoftStartSinusoid, duration: float) -> SoftStartSinusoid:
     """Shrink a default trajectory until its nominal torque stays within a share of the effort limits.
 
-    The nominal torque includes the URDF's damping and Coulomb friction, which the simulated arm has
-    (see :func:`true_friction`): on some models (icub's wrists, allegro's fingers) they alone take
-    most of an effort limit at the default speed. Only the joints over the share are slowed, so that
-    the others keep their motion; when that stops helping (a joint loaded by the others' motion),
-    every joint is.
+    The nominal torque (:func:`peak_nominal_torque`) includes the URDF's damping and Coulomb
+    friction, which the simulated arm has (see :func:`true_friction`). Each round scales by 0.7
+    the amplitude of the joints whose peak exceeds ``TORQUE_SHARE`` of their effort limit, so that
+    the others keep their motion; a round that does not lower the worst ratio scales every joint
+    instead (a joint loaded by the others' motion). At most 40 rounds.
+
+    Args:
+        robot: The nominal robot.
+        trajectory: The default trajectory (:func:`default_trajectory`).
+        duration: Length of the run [s].
+
+    Returns:
+        ``trajectory`` itself when it fits, else a copy with smaller amplitudes.
 
     Raises:
         ConfigError: No amplitude keeps the nominal torque within the share (gravity at home alone
@@ -138,7 +176,36 @@ def fit_torque(robot: Robot, trajectory: SoftStartSinusoid, duration: float) -> 
 
 
 def true_friction(value, robot: Robot, trajectory: Trajectory, duration: float, torque_scale) -> Friction:
-    """The simulated true friction: the URDF's, plus eq. (2) terms scaled to the joint's torque."""
+    r"""The simulated true friction of eq. (2): the URDF's, plus terms scaled to the joint's torque.
+
+    With :math:`T_i` the joint's ``torque_scale`` and :math:`\dot q_{peak,i}` its peak desired speed
+    over 400 times of ``[0, duration]``, the defaults are
+
+    .. math::
+        \gamma_1 = 0.02\,T,\quad \gamma_4 = 0.05\,T + F,\quad
+        \gamma_6 = \frac{0.05\,T}{\max(\dot q_{peak}, 0.1)} + b,\quad
+        \gamma_2 = 40,\ \gamma_3 = 1.5,\ \gamma_5 = 60
+
+    (:math:`F`, :math:`b` the URDF's dry friction and damping; slopes in s/rad, unlike the
+    controller's guesses 50, 1, 50); ``value`` overrides any of them.
+
+    Args:
+        value: The ``plant.friction`` table, ``gamma_1`` ... ``gamma_6`` each one number or
+            ``nv``, at least 0; None for the defaults.
+        robot: The nominal robot.
+        trajectory: The desired motion.
+        duration: Length of the run [s].
+        torque_scale: :math:`T`, shape ``(nv,)`` [N·m or N] (:func:`torque_scale`).
+
+    Returns:
+        The friction of the simulated arm.
+
+    Raises:
+        ConfigError: ``value`` is not a table, names an unknown key, or holds a bad value.
+
+    References:
+        Patre et al., IEEE TCST 2008, eq. (2).
+    """
     nv = robot.nv
     speed = np.max(np.abs(trajectory.sample(_samples(duration))[:, 1]), axis=0)
     defaults = {k: f * torque_scale for k, f in _FRICTION_FRACTIONS.items()}

@@ -40,8 +40,15 @@ _PAIRS = ("Velocity", "Effort", "DryFriction")
 def reconcile_limits(model: pin.Model) -> list[str]:
     """Set each lower velocity, effort or friction bound above its upper one to minus that, in place.
 
-    Some loaders (example-robot-data's talos_legs) leave ``lowerVelocityLimit`` at +max,
-    which ``pin.buildReducedModel`` rejects. Returns the kinds of limits changed.
+    ``pin.buildReducedModel`` refuses a model whose lower bound exceeds its upper one, as a
+    loader's ``lowerVelocityLimit`` left at +max does. Pinocchio before 3.4 keeps one
+    symmetric limit per kind; such a model is left as it is.
+
+    Args:
+        model: The model to repair, changed in place.
+
+    Returns:
+        The kinds changed, among ``"velocity"``, ``"effort"`` and ``"dryfriction"``.
     """
     changed = []
     for kind in _PAIRS:
@@ -63,14 +70,25 @@ def is_prismatic(joint: pin.JointModel) -> bool:
 
 
 def default_limits(model: pin.Model, q_home: np.ndarray, rng=None) -> dict[str, list[str]]:
-    """Give joints without an effort or velocity limit (0 or infinite) a default, in place.
+    r"""Give joints without an effort or velocity limit (0, infinite or 1e300 and more) a default, in place.
 
-    The effort default is ``EFFORT_FACTOR`` times the largest ``|G_i(q)| + M_ii(q) a`` at 64
-    postures within ``EFFORT_REACH`` of home (``a = EFFORT_ACCELERATION``), plus the joint's own
-    URDF friction and damping at its velocity limit: what holding the arm, accelerating the
-    joint's own inertia and moving against its friction need there (a caster wheel of tiago_dual,
-    5e-5 kg·m² with a 0.005 N·m·s/rad damping, would otherwise get 1.6e-3 N·m, less than its
-    damping takes at 1 rad/s). The velocity default is :data:`DEFAULT_VELOCITY_LIMIT`.
+    The effort default of joint :math:`i` is
+
+    .. math::
+        \tau_{max,i} = c \Big(\max_k \big(|G_i(q_k)| + M_{ii}(q_k)\,a\big) + F_i + b_i\,\dot q_{max,i}\Big)
+
+    with :math:`c` = :data:`EFFORT_FACTOR`, :math:`a` = :data:`EFFORT_ACCELERATION`, 64 postures
+    :math:`q_k = q_{home} \oplus \delta_k`, :math:`\delta_k` uniform within ±:data:`EFFORT_REACH`, and
+    the URDF's dry friction :math:`F_i` and damping :math:`b_i` at the velocity limit: holding the arm,
+    accelerating the joint's own inertia and moving against its friction. A joint without a velocity
+    limit gets :data:`DEFAULT_VELOCITY_LIMIT` for its type, before the effort default uses it.
+
+    Args:
+        model: The prepared model, changed in place (``effortLimit``, ``velocityLimit`` and, from
+            Pinocchio 3.4, their lower bounds, set to minus the upper ones).
+        q_home: Home configuration, shape ``(nq,)``.
+        rng: Source of the postures; ``np.random.default_rng(0)`` by default, so that the result
+            is repeatable.
 
     Returns:
         ``{"effort": names, "velocity": names}``: the joints given a default.
@@ -111,13 +129,23 @@ def _set_symmetric(model: pin.Model, kind: str, upper: np.ndarray) -> None:
 
 
 def default_armature(model: pin.Model) -> np.ndarray:
-    """Rotor inertia for joints that declare friction or damping but no armature [kg·m²].
+    r"""Rotor inertia for joints that declare friction or damping but no armature [kg·m²].
 
-    URDF ``<dynamics>`` friction and damping describe a geared actuator, whose rotor inertia
-    seen at the joint dominates a light distal link; without it, a 1 N·m friction on a
-    1e-4 kg·m² link (xarm7's last joint) settles in microseconds, unlike any real joint.
-    Such joints get ``ROTOR_INERTIA_PER_EFFORT`` times their effort limit (0.02 kg·m² for a
-    20 N·m joint); others keep the model's value.
+    URDF ``<dynamics>`` friction and damping describe a geared actuator, whose rotor inertia seen
+    at the joint dominates a light distal link. A joint with friction or damping above zero, no
+    armature and a finite positive effort limit gets
+
+    .. math::
+        I_{a,i} = \rho\,\tau_{max,i}
+
+    with :math:`\rho` = :data:`ROTOR_INERTIA_PER_EFFORT` (0.02 kg·m² for a 20 N·m joint); every
+    other joint keeps the model's value.
+
+    Args:
+        model: The model, read only.
+
+    Returns:
+        Rotor inertia per velocity coordinate, shape ``(nv,)`` [kg·m² or kg].
     """
     armature = np.array(model.armature, dtype=float)
     effort = np.array(model.effortLimit, dtype=float)
@@ -130,8 +158,14 @@ def default_armature(model: pin.Model) -> np.ndarray:
 def set_armature(model: pin.Model, armature, notices: list) -> None:
     """Set the rotor inertias ``"auto"``, ``"model"`` or given (see :func:`rise_arm.load_robot`), in place.
 
+    Args:
+        model: The model whose ``armature`` is set.
+        armature: ``"auto"`` (:func:`default_armature`), ``"model"`` (kept as it is), one value
+            for every joint or ``nv`` values [kg·m² or kg], each finite and at least 0.
+        notices: List to which a line naming the joints given a default is appended.
+
     Raises:
-        RobotError: A value that is none of these.
+        RobotError: Another string, a wrong count, or a value negative or not finite.
     """
     if isinstance(armature, str):
         if armature == "model":

@@ -1,8 +1,8 @@
 r"""A home posture the arm can hold: the least gravity load relative to the effort limits.
 
-Several models' reference postures need more than their effort limits against gravity
-(baxter, pr2, tiago, bravo7 stretched out). Within the joint limits (less a margin) the
-posture of least relative load solves the bounded nonlinear least squares
+A model's reference posture may need more than its effort limits against gravity (an arm
+stretched out). Within the joint limits (less a margin) the posture of least relative load
+solves the bounded nonlinear least squares
 
 .. math::
     \min_{q_l \le q \le q_u} \; \lVert \operatorname{diag}(\tau_{max})^{-1} G(q) \rVert_2^2
@@ -43,7 +43,16 @@ _RANDOM_STARTS = 4
 
 
 def gravity_load(model: pin.Model, q: np.ndarray, effort_limit: np.ndarray) -> np.ndarray:
-    """``|G_i(q)| / τ_max,i`` per joint: the share of each effort limit that holding ``q`` takes."""
+    """``|G_i(q)| / τ_max,i`` per joint: the share of each effort limit that holding ``q`` takes.
+
+    Args:
+        model: The model.
+        q: Configuration, shape ``(nq,)``.
+        effort_limit: Effort limit per velocity coordinate, shape ``(nv,)`` [N·m or N].
+
+    Returns:
+        The share per velocity coordinate, shape ``(nv,)`` (0 where the limit is infinite).
+    """
     return np.abs(pin.computeGeneralizedGravity(model, model.createData(), q)) / effort_limit
 
 
@@ -53,8 +62,8 @@ class PostureSearch:
 
     Attributes:
         q: The posture found, shape ``(nq,)``.
-        load: ``|G(q)| / τ_max`` per joint there.
-        reference_load: The same at the reference posture.
+        load: ``|G(q)| / τ_max`` per velocity coordinate there, shape ``(nv,)``.
+        reference_load: The same at the reference posture, shape ``(nv,)``.
     """
 
     q: np.ndarray
@@ -73,6 +82,11 @@ def least_load_posture(
         lower: Lowest offset from ``q_ref`` per velocity coordinate, ``-inf`` for none [rad or m].
         upper: Highest offset per velocity coordinate, ``+inf`` for none [rad or m].
         effort_limit: Effort limit per joint [N·m or N], finite and positive.
+
+    Returns:
+        The best of the local solutions (trust-region reflective, at most 200 evaluations each)
+        started from the reference, the middle of the ranges and four random offsets (seed 0);
+        continuous joints range over one turn either way.
     """
     data = model.createData()
     weight = 1.0 / np.asarray(effort_limit, dtype=float)
@@ -103,7 +117,22 @@ def least_load_posture(
 
 
 def home_posture(model: pin.Model, q0: np.ndarray) -> np.ndarray:
-    """``q0`` with each bounded joint moved inside its range by a margin, so trajectories fit."""
+    r"""``q0`` with each bounded joint moved inside its range by a margin, so trajectories fit.
+
+    Each coordinate of a joint with ``nq = nv`` and a finite range :math:`[l, u]` becomes
+
+    .. math::
+        q_i = \min\big(\max(q_{0,i},\; l + m (u - l)),\; u - m (u - l)\big)
+
+    with :math:`m` = :data:`HOME_MARGIN`; other coordinates keep ``q0``'s value.
+
+    Args:
+        model: The model whose position limits apply.
+        q0: Configuration, shape ``(nq,)``.
+
+    Returns:
+        A new configuration, shape ``(nq,)``.
+    """
     q = np.array(q0, dtype=float)
     for joint in model.joints[1:]:
         if joint.nq != joint.nv:
@@ -118,7 +147,12 @@ def home_posture(model: pin.Model, q0: np.ndarray) -> np.ndarray:
 
 
 def home_offsets(model: pin.Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Offsets from ``q`` per velocity coordinate to each limit less the home margin; ±inf for none."""
+    """Offsets from ``q`` per velocity coordinate to each limit less the home margin; ±inf for none.
+
+    Returns:
+        ``(low, high)``, each of shape ``(nv,)`` [rad or m]; ``low <= 0 <= high`` even where ``q``
+        lies within the margin.
+    """
     low, high = np.full(model.nv, -np.inf), np.full(model.nv, np.inf)
     for joint in model.joints[1:]:
         if joint.nq != joint.nv:

@@ -110,13 +110,24 @@ class Regressor:
         return self.independent.size
 
     def full(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Full regressor ``Y(q, v, a)``, shape ``(nv, n_full)``."""
+        """Full regressor ``Y(q, v, a)``, shape ``(nv, n_full)``.
+
+        Args:
+            q: Configuration, shape ``(nq,)``.
+            v: Joint velocities, shape ``(nv,)`` [rad/s or m/s]; the friction columns are
+                eq. (2)'s at the best-guess slopes.
+            a: Joint accelerations, shape ``(nv,)`` [rad/s² or m/s²].
+
+        Returns:
+            ``[Y_inertial, diag(a), Y_friction]``: Pinocchio's joint-torque regressor (gravity
+            included), one armature column per joint, three friction columns per joint.
+        """
         inertial = _joint_torque_regressor(self._model, self._data, q, v, a)
         friction = self.guess.columns(v)
         return np.hstack([inertial, np.diag(a), _block_diagonal(friction)])
 
     def __call__(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """Base regressor ``Y_b(q, v, a)``, shape ``(nv, n_base)``."""
+        """Base regressor ``Y_b(q, v, a)``: the :attr:`independent` columns of :meth:`full`, shape ``(nv, n_base)``."""
         return self.full(q, v, a)[:, self.independent]
 
     def full_parameters(self, model: pin.Model, friction: Friction) -> np.ndarray:

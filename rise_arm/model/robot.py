@@ -1,8 +1,8 @@
 """Loading and preparing fixed-base arm models with Pinocchio.
 
-A robot comes from one of three sources: a model shipped in ``robots/`` (``disc``), an
-example-robot-data name (``ur5``, ``panda``, ...) or a URDF file. The prepared model has a
-fixed base, its tool joints locked, and a home posture inside its limits.
+A robot comes from one of three sources: a model shipped in ``robots/`` (``disc``), a name
+of example-robot-data's loaders (:func:`known_robots` lists both) or a URDF file. The prepared
+model has a fixed base, its tool joints locked, and a home posture inside its limits.
 """
 
 from dataclasses import dataclass, field

@@ -39,10 +39,18 @@ def _is_root(model: pin.Model, joint_id: int) -> bool:
 def tool_joints(model: pin.Model, patterns=TOOL_PATTERNS) -> list[str]:
     """Joints of the tools mounted at the end of an arm.
 
-    A joint is a tool joint when its name contains one of ``patterns`` and a movable joint
-    between it and the root holds none of them (the arm carrying the tool), or when it lies
-    beyond a tool joint. A model whose named joints have no such arm below them keeps them
-    all: a finger or a hand is the robot itself.
+    A joint is a tool joint when its name contains one of ``patterns`` (in any letter case)
+    and a movable joint between it and the root holds none of them (the arm carrying the
+    tool), or when it lies beyond a tool joint. A free-flyer root is not a movable joint. A
+    model whose named joints have no such arm below them keeps them all: a finger or a hand
+    is the robot itself.
+
+    Args:
+        model: The model as loaded.
+        patterns: Lower-case name fragments that mark a tool joint.
+
+    Returns:
+        Tool joint names, in the model's order.
     """
     tool = np.zeros(model.njoints, dtype=bool)
     arm_below = np.zeros(model.njoints, dtype=bool)
@@ -76,6 +84,14 @@ def mimic_joints(urdf: Path) -> dict[str, str]:
 def locked_mimics(mimics: dict[str, str], to_lock: list[str], source: str) -> list[str]:
     """Mimic joints to lock with their locked master.
 
+    Args:
+        mimics: Mimic joint name → the joint it mimics (:func:`mimic_joints`).
+        to_lock: Joints already to be locked.
+        source: The model's name, for the message.
+
+    Returns:
+        The mimic joints not yet in ``to_lock``.
+
     Raises:
         RobotError: A mimic joint's master stays free: its motion is then a constraint,
             which the controller (for independent joints) does not model.
@@ -91,7 +107,14 @@ def locked_mimics(mimics: dict[str, str], to_lock: list[str], source: str) -> li
 
 
 def massless_joints(model: pin.Model, q: np.ndarray) -> list[str]:
-    """Joints that move no inertia at ``q`` (diagonal of ``M`` with armature below 1e-9)."""
+    """Joints that move no inertia at ``q``: every entry of their block of ``diag(M(q))`` at most 1e-9.
+
+    ``M`` includes the armature, in kg·m² (revolute) or kg (prismatic). A free-flyer root and
+    joints without velocity coordinates are left out.
+
+    Returns:
+        Their names, in the model's order.
+    """
     M = pin.crba(model, model.createData(), q)
     names = []
     for j in range(1, model.njoints):
@@ -108,8 +131,13 @@ def unique_frame_names(model: pin.Model) -> list[str]:
     """Give body frames that share a name with another frame a ``_body`` suffix, in place.
 
     ``pin.buildReducedModel`` looks geometry frames up by name alone, and fails where a
-    URDF names a link and a joint alike (so100's ``gripper``, anymal_c's ``LF_HAA``).
-    Returns the renamed frames.
+    URDF names a link and a joint alike.
+
+    Args:
+        model: The model whose frames are renamed.
+
+    Returns:
+        The names of the renamed frames, before the suffix.
     """
     counts = {}
     for frame in model.frames:
@@ -124,13 +152,26 @@ def unique_frame_names(model: pin.Model) -> list[str]:
 
 
 def reduce_model(full, visual, collision, ids, q0, notices):
-    """``full`` with joints ``ids`` locked at ``q0``, and its geometry when that reduces too."""
+    """``full`` with joints ``ids`` locked at ``q0``, and its geometry when that reduces too.
+
+    Args:
+        full: The model before locking.
+        visual: Its visual geometry, or None.
+        collision: Its collision geometry, or None.
+        ids: Joint ids of ``full`` to lock.
+        q0: Configuration of ``full`` at which the locked joints are fixed, shape ``(full.nq,)``.
+        notices: List to which a line is appended when the geometry cannot be reduced.
+
+    Returns:
+        ``(model, visual, collision)``; both geometries None when either was None or could not
+        be reduced (a loader's geometry that names joints its model lacks).
+    """
     if visual is not None and collision is not None:
         try:
             model, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q0)
             return model, visual, collision
         except (RuntimeError, ValueError) as error:
-            # A loader's geometry can name joints its model lacks (talos_legs); dynamics need none.
+            # A loader's geometry can name joints its model lacks; dynamics need none.
             notices.append(f"meshes not kept: {str(error).splitlines()[0]}")
     return pin.buildReducedModel(full, ids, q0), None, None
 
