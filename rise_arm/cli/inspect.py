@@ -179,14 +179,14 @@ def _inspect(args) -> int:
         ),
         "conditions: (24) α1 > 1/2, α2 > 1; (25) D β > ζ_Nd + ζ_Nd2/α2, with N_d of eq. (19) from the "
         "default simulated truth",
-        f"{'joint':24s}{'ω [rad/s]':>10s}{'capped by':>16s}{'D':>11s}{'(24)':>7s}{'D β':>10s}{'bound':>10s}"
+        f"{'joint':24s}{'ω [rad/s]':>10s}{'capped by':>16s}{'D':>11s}{'(24)':>7s}{'D β':>10s} {'bound':>10s}"
         f"{'(25)':>7s}",
     ]
     for j in joints:
         lines.append(
             f"{j['name'][:23]:24s}{j['bandwidth']:10.4g}{j['bandwidth_cap'] or '-':>16s}{j['joint_scale']:11.4g}"
             f"{'holds' if j['condition_24'] else 'fails':>7s}"
-            f"{j['applied_beta']:9.4g}{'*' if j['beta'] > BETA_RATIO * j['bandwidth'] * (1 + 1e-12) else ' '}"
+            f"{j['applied_beta']:10.4g}{'*' if j['beta'] > BETA_RATIO * j['bandwidth'] * (1 + 1e-12) else ' '}"
             f"{j['beta_bound']:10.4g}{'holds' if j['condition_25'] else 'fails':>7s}"
         )
     print("\n".join(lines))
