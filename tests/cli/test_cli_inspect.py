@@ -1,7 +1,9 @@
 """rise-arm inspect as a user runs it: counts, identity, conditions, and bad input."""
 
 import json
+import re
 
+import pytest
 from helpers import run_cli as run
 
 
@@ -16,11 +18,30 @@ def test_inspect_reports_counts_identity_and_conditions(capsys):
     assert all(j["condition_24"] for j in data["joints"]) and "condition_25" in data["joints"][0]
 
 
-def test_inspect_table(capsys):
-    """inspect prints the joints, locked joints and gains as text."""
-    code, out, _ = run(capsys, "inspect", "--robot", "panda")
+_CONDITIONS_ROW = re.compile(r"^(\S+)\s.*?(holds|fails)\s+(\S+?)(\*?)\s+(\S+)\s+(holds|fails)$")
+
+
+def test_inspect_table_prints_each_joints_conditions_as_computed(capsys):
+    """The text table's D β, bound and verdicts of (24)-(25) are the JSON's, failing joints marked 'fails'."""
+    # A joint scale far below the rule's: β is raised (*) yet D β falls short of the bound on some joints.
+    argv = ("inspect", "--robot", "panda", "--joint-scale", "1e-4")
+    code, out, _ = run(capsys, *argv)
     assert code == 0
-    assert "locked joints: panda_finger_joint1, panda_finger_joint2" in out and "(25)" in out
+    assert "locked joints: panda_finger_joint1, panda_finger_joint2" in out
+    table = out.split("conditions: (24)")[1].splitlines()[2:]
+    rows = {m[1]: m for m in map(_CONDITIONS_ROW.match, table) if m}
+    code, out, _ = run(capsys, *argv, "--json")
+    joints = json.loads(out)["joints"]
+    assert code == 0 and sorted(rows) == sorted(j["name"] for j in joints)
+    verdicts = {j["condition_25"] for j in joints}
+    assert verdicts == {True, False}, "the case should hold on some joints and fail on others"
+    for j in joints:
+        _, verdict_24, applied, raised, bound, verdict_25 = rows[j["name"]].groups()
+        assert verdict_24 == ("holds" if j["condition_24"] else "fails")
+        assert verdict_25 == ("holds" if j["condition_25"] else "fails")
+        assert j["condition_25"] == (j["applied_beta"] > j["beta_bound"])
+        assert float(applied) == pytest.approx(j["applied_beta"], rel=1e-3) and raised == "*"
+        assert float(bound) == pytest.approx(j["beta_bound"], rel=1e-3)
 
 
 def test_inspect_shows_the_desired_trajectory_per_joint(capsys):
