@@ -169,17 +169,28 @@ def test_check_limits_names_the_joint_and_the_time(positions, velocities, match)
         )
 
 
-def test_check_limits_accepts_a_trajectory_inside_its_limits():
-    """A trajectory within every limit passes silently."""
-    check_limits(
-        np.zeros((3, 2)),
-        np.ones((3, 2)),
-        -np.ones(2),
-        np.ones(2),
-        np.full(2, np.inf),
-        ["a", "b"],
-        np.arange(3.0),
-    )
+def test_check_limits_accepts_a_trajectory_that_touches_its_limits():
+    """Positions at the limits and speeds at the velocity limit pass; an unbounded joint takes any value."""
+    positions = np.array([[-1.0, -1e6], [1.0, 1e6]])
+    velocities = np.array([[5.0, 1e9], [-5.0, -1e9]])
+    inside = (positions, velocities, np.array([-1.0, -np.inf]), np.array([1.0, np.inf]), np.array([5.0, np.inf]))
+    assert check_limits(*inside, ["a", "b"], np.array([0.0, 1.0])) is None
+    for row, column, step in ((0, 0, -1e-9), (1, 0, 1e-9)):  # just beyond, the same joint is refused
+        beyond = positions.copy()
+        beyond[row, column] += step
+        with pytest.raises(TrajectoryError, match=rf"joint 'a' .* at t = {row:.3f} s"):
+            check_limits(beyond, *inside[1:], ["a", "b"], np.array([0.0, 1.0]))
+
+
+def test_check_limits_names_the_earliest_violation():
+    """Of several samples beyond one kind of limit, the error names the first in time, not the first joint."""
+    positions = np.array([[0.0, 0.0], [0.0, 2.0], [2.0, 0.0]])
+    with pytest.raises(
+        TrajectoryError, match=r"joint 'b' above its upper position limit at t = 0\.500 s \(2 vs 1 rad\)"
+    ):
+        check_limits(
+            positions, np.zeros((3, 2)), -np.ones(2), np.ones(2), np.ones(2), ["a", "b"], np.array([0, 0.5, 1])
+        )
 
 
 def test_soft_start_sinusoid_takes_one_dimensional_times_only():
