@@ -1,7 +1,15 @@
 """rise-arm bench: the figures it promises, each beside its Pinocchio floor."""
 
 import json
+import time
+from dataclasses import replace
+from unittest import mock
 
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from rise_arm import Scenario
 from rise_arm.bench import bench_robot
 from rise_arm.cli import main
 
@@ -23,20 +31,63 @@ KEYS = (
 )
 
 
-def test_bench_robot_reports_figures_and_consistent_ratios():
-    """Each figure is positive and each ratio is the figure over its floor, measured in the same run."""
-    r = bench_robot("disc", sim_duration=0.5, steps=200)
+@pytest.fixture(scope="module")
+def disc_bench():
+    """One bench of the disc, shared by the tests of its figures."""
+    return bench_robot("disc", sim_duration=0.5, steps=200)
+
+
+@pytest.fixture(scope="module")
+def disc_scenario():
+    """The scenario the bench times for the disc."""
+    return Scenario.from_config({"robot": {"name": "disc"}, "run": {"duration": 0.5}})
+
+
+def test_bench_robot_reports_every_figure(disc_bench):
+    """Each promised figure is positive, the runs succeed, and the profile's shares are of one run."""
+    r = disc_bench
     assert all(r[key] > 0 for key in KEYS) and r["success"]
-    assert abs(r["controller_ratio"] - r["controller_step_us"] / r["controller_floor_us"]) < 1e-9
-    assert abs(r["sim_ratio"] - r["sim_step_us"] / r["sim_floor_us"]) < 1e-9
-    assert r["aba_per_step"] == 4 * r["substeps"]
     assert r["profile"] and all(0.0 < p["share"] <= 1.0 and p["function"] for p in r["profile"])
-    if r["native"] == "built":  # the same calls from a compiled loop, the floor's arithmetic
-        assert 0 < r["native_aba_us"] and 0 < r["native_regressor_us"]
-        expected = r["native_regressor_us"] + r["aba_per_step"] * r["native_aba_us"]
-        assert abs(r["native_sim_floor_us"] - expected) < 1e-9
-    else:
+    assert sum(p["share"] for p in r["profile"]) <= 1.0 + 1e-9
+
+
+def test_bench_floor_counts_the_aba_calls_of_a_plant_step(disc_bench, disc_scenario):
+    """The simulation floor's aba count is what one step of the plant, counted here, calls."""
+    robot, plant = disc_scenario.robot, disc_scenario.plant()
+    with mock.patch.object(pin, "aba", wraps=pin.aba) as aba:
+        plant.step(0.0, robot.q_home, np.zeros(robot.nv), np.zeros(robot.nv), disc_scenario.dt)
+    assert (disc_bench["aba_per_step"], disc_bench["substeps"]) == (aba.call_count, plant.substeps)
+
+
+def test_bench_figures_are_what_they_name(disc_bench, disc_scenario):
+    """The step and real-time figures agree with this test's own timings within a factor of 5 (a shared machine)."""
+    controller = disc_scenario.controller("rise-adaptive")
+    q, v = disc_scenario.robot.q_home, np.zeros(1)
+    controller(0.0, q, v)
+    calls = []
+    for k in range(200):
+        start = time.perf_counter_ns()
+        controller(k * disc_scenario.dt, q, v)
+        calls.append(time.perf_counter_ns() - start)
+    assert 0.2 < disc_bench["controller_step_us"] / (np.median(calls) / 1e3) < 5.0
+    disc_scenario.run()
+    wall = []
+    for _ in range(3):
+        start = time.perf_counter()
+        result = replace(disc_scenario, _references={}).run()
+        wall.append(time.perf_counter() - start)
+    assert 0.2 < disc_bench["realtime_factor"] / (result.t[-1] / min(wall)) < 5.0
+
+
+def test_bench_native_calls_cost_less_than_the_python_floor(disc_bench):
+    """Called from a compiled loop, Pinocchio's aba and regressor skip the binding the Python floor pays."""
+    r = disc_bench
+    if r["native"] != "built":
         assert r["native_aba_us"] is None and r["native_sim_floor_us"] is None
+        pytest.skip(f"native calls not built: {r['native']}")
+    assert 0 < r["native_aba_us"] < r["aba_us"]
+    assert 0 < r["native_regressor_us"] < r["controller_floor_us"]
+    assert r["native_sim_floor_us"] < r["sim_floor_us"]
 
 
 def test_bench_json_is_keyed_by_robot(capsys, tmp_path):
