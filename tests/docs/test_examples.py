@@ -1,8 +1,10 @@
 """Every example script runs headless, as a user would start it."""
 
+import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from helpers import ROOT
 
@@ -18,19 +20,108 @@ ARGUMENTS = {
 
 
 def test_every_script_is_covered():
-    """Each script in examples/ has its headless arguments here."""
-    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(ARGUMENTS)
+    """Each script in examples/ has its headless arguments and its check here."""
+    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(ARGUMENTS) == sorted(CHECKS)
+
+
+ERROR_BOUND = 1e-3  # [rad]: every example tracks its default trajectory far closer than this
+
+
+def _numbers(text: str) -> list[float]:
+    return [float(x) for x in re.findall(r"[-+]?\d+(?:\.\d*)?(?:e[-+]?\d+)?", text)]
+
+
+def _table_rows(out: str) -> dict[str, list[str]]:
+    """The rows of a markdown table below its header, by first cell."""
+    rows = [line.strip("|").split(" | ") for line in out.splitlines() if line.startswith("| ")][1:]
+    return {cells[0].strip(): [c.strip() for c in cells[1:]] for cells in rows}
+
+
+def _check_corpus_table(out, tmp_path):
+    """One row per robot of the README's table, every figure finite, every error within the bound."""
+    rows = _table_rows(out)
+    assert list(rows) == ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
+    assert all(len(cells) == 11 for cells in rows.values()), rows
+    assert [int(cells[0]) for cells in rows.values()] == [1, 2, 6, 7, 6, 6, 6, 7]  # nv
+    for cells in rows.values():
+        errors = [float(cells[k]) for k in (2, 3, 4, 5, 8, 9, 10)]
+        assert all(0.0 < e < ERROR_BOUND for e in errors), cells
+        assert 0.0 < float(cells[7]) <= 1.0  # peak torque within the effort limit
+
+
+def _check_written_page(name):
+    def check(out, tmp_path):
+        """The page it says it wrote exists in --out, is a complete HTML page, and has the size it printed."""
+        page = tmp_path / "out" / name
+        assert f"wrote {page}" in out and page.stat().st_size > 10_000
+        text = page.read_text()
+        assert text.lstrip().lower().startswith("<!doctype html") or "<html" in text[:500].lower()
+        assert text.rstrip().lower().endswith("</html>")
+        size = re.search(rf"{re.escape(name)} \(([0-9.]+) MB\)", out)
+        assert size is None or float(size[1]) == pytest.approx(page.stat().st_size / 1e6, abs=0.06)
+
+    return check
+
+
+def _check_disc_page(out, tmp_path):
+    """The run completes, and the page it says it wrote holds the animation."""
+    assert "experiment 2 on the disc, 1 s, seed 0: completed" in out
+    _check_written_page("disc_live.html")(out, tmp_path)
+
+
+def _check_paper_tables(out, tmp_path):
+    """Tables I and II of the two runs beside the paper's, whose summary line repeats the tables' means."""
+    head, error_table, torque_table, summary = out.strip().split("\n\n")
+    assert "2 runs per experiment of 2 s at 1000 Hz" in head
+    means = {}
+    for table, unit in ((error_table, "deg"), (torque_table, "N·m")):
+        lines = table.splitlines()
+        assert lines[0].endswith(f"[{unit}]") and len(lines) == 13
+        rows = {line[:30].strip(): _numbers(line[30:]) for line in lines[2:]}
+        assert rows["Observations"] == [2, 2, 10, 10] and rows["df"] == [2, 18]
+        means[unit] = rows["Mean"][:2]
+    assert all(1e-4 < e < 0.1 for e in means["deg"])  # a few thousandths of a degree over 2 s
+    assert all(5.0 < t < 50.0 for t in means["N·m"])  # tens of N·m, as the paper's
+    error_line, torque_line = summary.splitlines()
+    assert _numbers(error_line)[:2] == pytest.approx(means["deg"], rel=1e-3)
+    assert _numbers(torque_line)[:2] == pytest.approx(means["N·m"], rel=1e-3)
+
+
+def _check_mujoco_loop(out, tmp_path):
+    """Seven joints' final RMS errors, each within the bound."""
+    errors = _numbers(out.split("[rad]:")[1])
+    assert len(errors) == 7 and all(0.0 <= e < ERROR_BOUND for e in errors)
+
+
+def _check_panda(out, tmp_path):
+    """Seven joints' final RMS errors within the bound, their norm as printed, and success."""
+    lines = out.strip().splitlines()
+    errors = [float(line.split("error")[1].split()[0]) for line in lines[:7]]
+    assert [line.split()[0] for line in lines[:7]] == [f"panda_joint{i}" for i in range(1, 8)]
+    assert all(0.0 < e < ERROR_BOUND for e in errors)
+    norm = float(lines[7].split()[2])
+    assert norm == pytest.approx(np.linalg.norm(errors), rel=0.02) and lines[7].endswith("success True")
+
+
+CHECKS = {
+    "all_robots_table.py": _check_corpus_table,
+    "disc_meshcat_live.py": _check_disc_page,
+    "disc_paper_experiment.py": _check_paper_tables,
+    "mujoco_own_loop.py": _check_mujoco_loop,
+    "panda_tracking.py": _check_panda,
+    "ur5_meshcat_recording.py": _check_written_page("ur5_tracking.html"),
+}
 
 
 @pytest.mark.parametrize("script", sorted(ARGUMENTS))
 def test_example_runs(script, tmp_path):
-    """The script exits 0 and prints its result."""
+    """The script exits 0, prints what it claims (see CHECKS), and writes only into its --out folder."""
     argv = [a.format(tmp=tmp_path) for a in ARGUMENTS[script]]
     done = subprocess.run(
         [sys.executable, str(EXAMPLES / script), *argv], capture_output=True, text=True, cwd=tmp_path, timeout=300
     )
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip()
+    CHECKS[script](done.stdout, tmp_path)
     written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*") if p.is_file())
     assert all(p.parts[0] == "out" for p in written), f"{script} wrote outside its --out folder: {written}"
 
