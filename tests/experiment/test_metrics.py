@@ -1,12 +1,14 @@
 """RMS figures and the equal-variance t-test of Tables I and II."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import scipy.stats
 
-from rise_arm.experiment.metrics import rms, t_test
+from rise_arm import Scenario
+from rise_arm.experiment.metrics import FINAL_WINDOW, rms, summarise, t_test
 from rise_arm.experiment.paper import PAPER_TABLES
 
 
@@ -80,3 +82,39 @@ def test_t_test_as_dict_is_plain_json_data():
     values = t_test([1.0, 2.0, 3.0], [0.5, 1.0, 1.2]).as_dict()
     assert type(values["df"]) is int and type(values["t"]) is float
     assert set(values) >= {"t", "p_one_tail", "pooled_variance", "mean_1", "mean_2"}
+
+
+@pytest.fixture(scope="module")
+def disc_run():
+    """A short run of the disc, whose arrays the tests of summarise() replace."""
+    return Scenario.from_config({"robot": {"name": "disc"}, "run": {"duration": 0.2}}).run("rise")
+
+
+def test_summarise_takes_the_final_and_first_windows(disc_run):
+    """rms_error_final is over the last FINAL_WINDOW of the samples, rms_error_first the first, rms_error all."""
+    N = len(disc_run.t)
+    start = int((1.0 - FINAL_WINDOW) * N)
+    e_1 = np.zeros((N, 1))
+    e_1[start:] = 2.0
+    e_1[: int(FINAL_WINDOW * N)] = -0.5
+    summary = summarise(replace(disc_run, e_1=e_1))
+    assert summary["rms_error_final"] == [2.0] and summary["rms_error_first"] == [0.5]
+    assert summary["rms_error"] == pytest.approx([math.sqrt((4.0 * (N - start) + 0.25 * int(FINAL_WINDOW * N)) / N)])
+    assert summary["duration"] == disc_run.t[-1] and summary["nv"] == 1 and summary["n_base_params"] is None
+
+
+@pytest.mark.parametrize(("limit", "exceeded"), [(None, False), (np.array([np.inf]), False), (np.array([1.0]), True)])
+def test_summarise_flags_an_exceeded_effort_limit(disc_run, limit, exceeded):
+    """A peak |τ| above the effort limit fails the run with that message; no limit or inf is never exceeded."""
+    tau = np.zeros((len(disc_run.t), 1))
+    tau[3] = -1.5
+    summary = summarise(replace(disc_run, tau=tau, effort_limit=limit))
+    assert summary["max_abs_torque"] == [1.5] and summary["effort_limit_exceeded"] is exceeded
+    assert summary["success"] is (not exceeded) and summary["effort_limit"] == ([1.0] if exceeded else [None])
+    assert summary["message"] == ("effort limit exceeded" if exceeded else "completed")
+
+
+def test_summarise_keeps_a_diverged_runs_message(disc_run):
+    """A run that stopped early keeps its own message and fails, whatever its torque."""
+    summary = summarise(replace(disc_run, success=False, message="diverged at t = 0.1 s", effort_limit=np.zeros(1)))
+    assert summary["success"] is False and summary["message"] == "diverged at t = 0.1 s"
