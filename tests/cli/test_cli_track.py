@@ -25,11 +25,22 @@ def test_track_json_and_plots(capsys, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["parameter_estimates.png", "torque.png", "tracking_error.png"]
 
 
-def test_track_table_lists_every_joint(capsys):
-    """The table has one row per joint and a success line."""
-    code, out, _ = run(capsys, "track", "--robot", "panda", "--controller", "rise", "--duration", "1")
+def test_track_table_shows_each_joints_figures_of_the_run(capsys):
+    """The table has one row per joint with the run's RMS errors, torques, limit and units, and its verdict."""
+    argv = ("track", "--robot", "panda", "--controller", "rise", "--duration", "1")
+    code, out, _ = run(capsys, *argv)
     assert code == 0
-    assert all(f"panda_joint{i}" in out for i in range(1, 8)) and "success: yes" in out
+    rows = {line.split()[0]: line.split()[1:] for line in out.splitlines() if line.startswith("panda_joint")}
+    code, json_out, _ = run(capsys, *argv, "--json")
+    data = json.loads(json_out)
+    assert code == 0 and list(rows) == data["joint_names"] == [f"panda_joint{i}" for i in range(1, 8)]
+    for i, name in enumerate(data["joint_names"]):
+        rms, final, unit, rms_tau, peak, limit, effort_unit = rows[name]
+        figures = ("rms_error", "rms_error_final", "rms_torque", "max_abs_torque", "effort_limit")
+        for text, key in zip((rms, final, rms_tau, peak, limit), figures):
+            assert float(text) == pytest.approx(data[key][i], rel=1e-3), (name, key)
+        assert (unit, effort_unit) == ("rad", "N·m") and float(peak) < float(limit)
+    assert data["success"] and out.rstrip().endswith("success: yes")
 
 
 def test_cli_options_override_the_config(capsys, tmp_path):
