@@ -129,6 +129,7 @@ def test_negative_seed_gives_one_line(tmp_path, capsys):
     code = call(["paper", "--seed", "-1", "--runs", "2", "--duration", "0.2", "--jobs", "1", "--out", str(tmp_path)])
     captured = capsys.readouterr()
     assert code not in (0, None) and len(captured.err.splitlines()) == 1
+    assert "argument --seed: -1 must be at least 0" in captured.err and "Traceback" not in captured.err
 
 
 def test_console_script_prints_json(tmp_path):
