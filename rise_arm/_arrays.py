@@ -74,6 +74,14 @@ def positive_gain(value, name: str, unit: str = "per-joint") -> np.ndarray:
 def check_state(array, n: int, name: str) -> np.ndarray:
     """Return ``array`` as a float vector of length ``n`` after checking shape and finiteness.
 
+    Unlike :func:`as_vector`, a scalar is not broadcast, and a float64 array comes back
+    without a copy.
+
+    Args:
+        array: The value to check.
+        n: Expected length.
+        name: Name used in error messages.
+
     Raises:
         DimensionError: Wrong shape, or a NaN or infinite entry.
     """

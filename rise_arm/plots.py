@@ -93,8 +93,16 @@ def plot_rms_bars(groups: dict[str, dict[str, list[float]]], units: dict[str, st
 def save_figures(figures: dict[str, Figure], out_dir: str | Path) -> list[Path]:
     """Write ``name.png`` for each figure into ``out_dir``, all or none.
 
-    The files are written to a temporary folder beside ``out_dir`` and moved in only
-    once every one of them is complete.
+    The files are written to a hidden temporary folder inside ``out_dir`` (created with its
+    parents if missing) and moved in only once every one of them is complete; the temporary
+    folder is removed either way.
+
+    Args:
+        figures: File stem → figure, saved at 110 dpi.
+        out_dir: The folder to write into.
+
+    Returns:
+        The paths written, in the order of ``figures``.
 
     Raises:
         OutputError: ``out_dir`` cannot be created or written.

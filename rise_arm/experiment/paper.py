@@ -142,7 +142,12 @@ def _reference(setup: PaperSetup, adaptive: bool) -> DesiredRegressor:
 
 
 def true_friction(setup: PaperSetup, seed: int) -> Friction:
-    """The disc's friction in run ``seed``: the nominal load scaled by that run's draw."""
+    """The disc's friction in run ``seed``: the nominal load scaled by that run's draw.
+
+    ``γ1`` and ``γ4`` (the pressed block's normal load) are multiplied by one factor
+    ``1 + λ u``, ``λ = setup.load_variation``, ``u`` uniform in [-1, 1] from
+    ``np.random.default_rng([seed, 1])``; the slopes and ``γ6`` are ``setup.friction``'s.
+    """
     rng = np.random.default_rng([seed, 1])
     load = 1.0 + setup.load_variation * rng.uniform(-1.0, 1.0)
     f = setup.friction
@@ -324,7 +329,7 @@ def _number(x) -> str:
 
 
 def format_table(title: str, test: TTest, paper: dict) -> str:
-    """One of the paper's t-test tables, this run's figures beside the paper's."""
+    """The lines of ``title``, the column heads and the paper's eleven rows: ``test``'s figures beside ``paper``'s."""
     lines = [title, f"{'':30s}{'RISE (1)':>14s}{'RISE+adapt (2)':>16s}{'paper (1)':>14s}{'paper (2)':>14s}"]
     for label, key, paired in _ROWS:
         if key is None:

@@ -91,7 +91,13 @@ def peak_speed(trajectory: Trajectory, duration: float) -> np.ndarray:
 
 
 def check_trajectory(robot: Robot, trajectory: Trajectory, duration: float) -> None:
-    """Refuse a trajectory that leaves a position or velocity limit within ``duration``, naming joint and time."""
+    """Refuse a trajectory that leaves a position or velocity limit within ``duration``, naming joint and time.
+
+    The trajectory is sampled 50 times a second, 400 times at least, as offsets from the home posture.
+
+    Raises:
+        TrajectoryError: The first sample beyond a limit (:func:`~rise_arm.model.trajectory.check_limits`).
+    """
     times = _check_times(duration)
     d = trajectory.sample(times)
     angles = robot.joint_angles(robot.q_home) + d[:, 0]
@@ -225,6 +231,16 @@ def true_friction(value, robot: Robot, trajectory: Trajectory, duration: float, 
 
 def trajectory_from_config(section: dict, robot: Robot, duration: float) -> Trajectory:
     """The desired trajectory of a ``[trajectory]`` section, defaults sized to the robot, checked against its limits.
+
+    Args:
+        section: The ``[trajectory]`` section, merged with the defaults: ``kind`` "sinusoid"
+            (:func:`default_trajectory`, then :func:`fit_torque` when ``amplitude`` is left out) or
+            "waypoints" (``points`` of shape ``(m, nv)`` [rad or m] at ``times`` [s]).
+        robot: The nominal robot.
+        duration: Length of the run [s].
+
+    Returns:
+        The trajectory, as offsets from the home posture.
 
     Raises:
         ConfigError: A key of the section holds a bad value (the message names it).
