@@ -74,6 +74,14 @@ def positive_gain(value, name: str, unit: str = "per-joint") -> np.ndarray:
 def check_state(array, n: int, name: str) -> np.ndarray:
     """Return ``array`` as a float vector of length ``n`` after checking shape and finiteness.
 
+    Unlike :func:`as_vector`, a scalar is not broadcast, and a float64 array comes back
+    without a copy.
+
+    Args:
+        array: The value to check.
+        n: Expected length.
+        name: Name used in error messages.
+
     Raises:
         DimensionError: Wrong shape, or a NaN or infinite entry.
     """
@@ -86,7 +94,15 @@ def check_state(array, n: int, name: str) -> np.ndarray:
 
 
 def check_time(t) -> float:
-    """A controller call's time ``t`` [s] as a float, whose arithmetic costs a tenth of a NumPy scalar's.
+    """A controller call's time ``t`` [s] as a Python float.
+
+    A float is returned as it is; a NumPy scalar or another number is converted.
+
+    Args:
+        t: Time [s].
+
+    Returns:
+        ``float(t)``.
 
     Raises:
         DimensionError: ``t`` is not a finite number (a string or a bool is not one).

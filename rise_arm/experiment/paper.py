@@ -142,7 +142,12 @@ def _reference(setup: PaperSetup, adaptive: bool) -> DesiredRegressor:
 
 
 def true_friction(setup: PaperSetup, seed: int) -> Friction:
-    """The disc's friction in run ``seed``: the nominal load scaled by that run's draw."""
+    """The disc's friction in run ``seed``: the nominal load scaled by that run's draw.
+
+    ``γ1`` and ``γ4`` (the pressed block's normal load) are multiplied by one factor
+    ``1 + λ u``, ``λ = setup.load_variation``, ``u`` uniform in [-1, 1] from
+    ``np.random.default_rng([seed, 1])``; the slopes and ``γ6`` are ``setup.friction``'s.
+    """
     rng = np.random.default_rng([seed, 1])
     load = 1.0 + setup.load_variation * rng.uniform(-1.0, 1.0)
     f = setup.friction
@@ -150,7 +155,19 @@ def true_friction(setup: PaperSetup, seed: int) -> Friction:
 
 
 def run_disc(setup: PaperSetup, adaptive: bool, seed: int) -> SimulationResult:
-    """One run of experiment 1 (``adaptive`` False) or 2 on the disc."""
+    """One run of experiment 1 (``adaptive`` False, τ = μ) or 2 (τ = Y_d θ̂ + μ) on the disc.
+
+    Args:
+        setup: The experiment.
+        adaptive: Whether to run experiment 2.
+        seed: Seed of the run's friction load (``[seed, 1]``) and disturbance (``[seed, 2]``).
+
+    Returns:
+        The run's log, with the disc's true base parameters as ``theta_true``.
+
+    References:
+        Patre et al., IEEE TCST 2008, eqs. (11), (12), (14), section V.
+    """
     robot, regressor = _disc(setup.guess)
     friction = true_friction(setup, seed)
     disturbance = SmoothDisturbance.random([setup.disturbance_peak], np.random.default_rng([seed, 2]))
@@ -312,7 +329,7 @@ def _number(x) -> str:
 
 
 def format_table(title: str, test: TTest, paper: dict) -> str:
-    """One of the paper's t-test tables, this run's figures beside the paper's."""
+    """The lines of ``title``, the column heads and the paper's eleven rows: ``test``'s figures beside ``paper``'s."""
     lines = [title, f"{'':30s}{'RISE (1)':>14s}{'RISE+adapt (2)':>16s}{'paper (1)':>14s}{'paper (2)':>14s}"]
     for label, key, paired in _ROWS:
         if key is None:
