@@ -15,9 +15,10 @@ import numpy as np
 from numba import njit
 
 from rise_arm import native
-from rise_arm._kernels import driven_torque, rise_law
 from rise_arm.bench import _scenario
+from rise_arm.control.law import rise_law
 from rise_arm.experiment.cache import TABLE_BUDGET, BuildCache
+from rise_arm.sim.kernels import driven_torque
 
 
 @njit

@@ -58,18 +58,18 @@ def _median_us(call, repeat: int) -> float:
 
 
 @njit(cache=True)
-def _repeat(count, calls, x, y, z, out):
-    """``count`` native calls of ``calls`` on the same arguments, from a compiled loop."""
+def _repeat(count, binding, x, y, z, out):
+    """``count`` native calls of ``binding`` on the same arguments, from a compiled loop."""
     for _ in range(count):
-        native.call(calls, x, y, z, out)
+        native.pinocchio_call(binding, x, y, z, out)
 
 
 def _native_us(function: str, model, data, q, v, a, out, count: int) -> float:
     """µs per native call of ``function`` on ``(q, v, a)``, over ``count`` calls from a compiled loop."""
-    calls = native.library().calls(function, model, data)
-    _repeat(1, calls, q, v, a, out)
+    binding = native.library().bind(function, model, data)
+    _repeat(1, binding, q, v, a, out)
     start = time.perf_counter_ns()
-    _repeat(count, calls, q, v, a, out)
+    _repeat(count, binding, q, v, a, out)
     return (time.perf_counter_ns() - start) / 1e3 / count
 
 

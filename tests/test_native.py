@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
-from test_fused import FIELDS, scenario
+from sim.test_fused import FIELDS, scenario
 
 from rise_arm import DesiredRegressor, DimensionError, RiseController, RiseGains, native
 
@@ -21,16 +21,16 @@ def test_native_aba_and_regressor_are_pinocchios_bit_for_bit(robots, name):
     robot = robots(name)
     model = robot.model
     data, reference = model.createData(), model.createData()
-    aba, regressor = (native.library().calls(name, model, data) for name in ("aba", "regressor"))
+    aba, regressor = (native.library().bind(name, model, data) for name in ("aba", "regressor"))
     rng = np.random.default_rng(3)
     for _ in range(5):
         q = robot.integrate(pin.neutral(model), rng.uniform(-np.pi, np.pi, robot.nv))
         v, tau = rng.uniform(-3.0, 3.0, robot.nv), rng.uniform(-5.0, 5.0, robot.nv)
         a = np.full(robot.nv, np.nan)
-        native.call(aba, q, v, tau, a)
+        native.pinocchio_call(aba, q, v, tau, a)
         np.testing.assert_array_equal(a, pin.aba(model, reference, q, v, tau))
         Y = np.full((robot.nv, 10 * (model.njoints - 1)), np.nan)
-        native.call(regressor, q, v, tau, Y)
+        native.pinocchio_call(regressor, q, v, tau, Y)
         expected = pin.computeJointTorqueRegressor(model, reference, q, v, tau)
         np.testing.assert_array_equal(Y, expected.reshape(Y.shape))
 
@@ -94,7 +94,7 @@ def test_the_streamed_control_step_gives_the_torques_of_the_step_by_step_one(nam
         monkeypatch.setattr(native, "library", lambda built=built: built)
         controller, _ = _controller(regressors, name)
         torques.append(np.array([controller(t, q_k, v_k) for t, q_k, v_k in zip(times, q, v)]))
-        assert (controller.reference.streamed is not None) == (built is not None)
+        assert (controller.reference.stream is not None) == (built is not None)
         assert (controller._streamed is not None) == (built is not None)  # the streamed step was taken
     np.testing.assert_array_equal(torques[0], torques[1])
 
@@ -119,7 +119,7 @@ def test_a_streamed_step_refuses_a_nan_measurement_in_one_line(regressors):
     controller, s = _controller(regressors, "panda")
     q, v = s.robot.q_home.copy(), np.zeros(s.robot.nv)
     controller(0.0, q, v)
-    assert controller.reference.streamed is not None
+    assert controller.reference.stream is not None
     q[3] = np.nan
     with pytest.raises(DimensionError, match=r"q has NaN or infinite entries"):
         controller(s.dt, q, v)
@@ -134,7 +134,7 @@ def test_a_controller_of_more_joints_than_its_reference_is_refused_on_the_stream
     p = regressors("panda").n_base
     controller = RiseController(RiseGains(k_s=10.0, beta=1.0, alpha_1=5.0, alpha_2=5.0), desired, 8, n_params=p + 9)
     desired.nonzero(0.0)  # the window sampled, streamed set, as a loop reading its initial state leaves it
-    assert desired.streamed is not None
+    assert desired.stream is not None
     for k in range(1, 4):
         with pytest.raises(DimensionError, match=r"q has shape \(8,\); expected \(7,\)"):
             controller(k * s.dt, np.zeros(8), np.zeros(8))

@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import _kernels as kernels
 from .._arrays import as_vector, check_state, check_time, positive_gain, read_only, show
-from .._calls import entry_point, table
-from .._kernels import sgn
+from .._compiled import compiled_entry
+from .._tables import table
 from ..errors import DimensionError, GainError
-from ..model.desired import DesiredRegressor
+from .law import LAW_DTYPES, JointRow, ParameterRow, rise_law, rise_step, sgn
+from .reference import StreamedReference, streamed_rise_step
 
 __all__ = ["RiseGains", "RiseController", "joint_scale_matrix", "sgn"]
 
@@ -104,7 +104,7 @@ def joint_scale_matrix(value, nv: int) -> np.ndarray:
 def scale_root(D: np.ndarray) -> np.ndarray:
     """``S = D^{1/2}``, the symmetric root of a joint scale matrix; of a diagonal one, ``D``'s diagonal ``(1, nv)``.
 
-    The second is the form :func:`rise_arm._kernels.rise_law` runs a diagonal scale in.
+    The second is the form :func:`rise_arm.control.law.rise_law` runs a diagonal scale in.
     """
     if np.count_nonzero(D - np.diag(np.diag(D))) == 0:
         return np.diag(D)[None, :].copy()
@@ -131,9 +131,10 @@ class RiseController:
         gains: RISE gains.
         reference: ``reference(t)`` returns an object with ``q_d``, ``v_d`` and, when
             adaptive, ``Y_d``, ``Y_d_dot``, ``Y_d_ddot`` (see :class:`rise_arm.Reference`). A
-            reference with ``entries`` and ``nonzero(t)`` (:class:`rise_arm.DesiredRegressor`,
-            :class:`rise_arm.model.desired_table.DesiredTable`) gives only the entries of ``Y_d`` that are not
-            structurally zero, and the law sums only those.
+            reference with ``entries`` and ``nonzero(t)`` (:class:`~rise_arm.control.reference.SparseReference`)
+            gives only the entries of ``Y_d`` that are not structurally zero, and the law sums only
+            those; one with a ``stream`` (:class:`~rise_arm.control.reference.StreamedReference`) is
+            advanced and stepped in one compiled call.
         nv: Number of joints (velocity coordinates).
         adaptive: Include the feedforward ``Y_d θ̂`` (eq. 11); False is τ = μ.
         Gamma: Diagonal of the adaptation gain Γ, scalar or shape ``(p,)``.
@@ -153,13 +154,11 @@ class RiseController:
             left side of (25) per joint, whatever D's coupling. The P-function of the analysis,
             :math:`\int r^T(N_d - \mathrm{diag}(D)\beta\,\mathrm{sgn}(e_2))`, is the same in either
             coordinates, since :math:`r_z^T S^{-1} x = r^T x`. (The sgn term run in z,
-            :math:`S\beta_z\mathrm{sgn}(S e_2)`, mixes the joints' errors: on so101 the wrist's own
-            coordinate then carried 0.07 of the 0.17 N·m/s its :math:`D_{ii}\beta` stands for, and its
-            friction went uncovered.) Eq. (14) is unchanged by the coordinates (:math:`\dot Y_{d,z}^T r_z =
-            \dot Y_d^T r`). With a full ``D`` the identity needs scalar α1 and α2, as the paper's;
-            per-joint ones filter e_2 (eq. 5) joint by joint before the change of coordinates.
-            One gain set then serves joints whose inertias differ by orders of magnitude.
-            1 (the paper) by default.
+            :math:`S\beta_z\mathrm{sgn}(S e_2)`, would mix the joints' errors.) Eq. (14) is unchanged
+            by the coordinates (:math:`\dot Y_{d,z}^T r_z = \dot Y_d^T r`). With a full ``D`` the
+            identity needs scalar α1 and α2, as the paper's; per-joint ones filter e_2 (eq. 5)
+            joint by joint before the change of coordinates. One gain set then serves joints whose
+            inertias differ by orders of magnitude. 1 (the paper) by default.
 
     Example:
         >>> tau = controller(t, q, v)   # measured q, v at time t
@@ -199,27 +198,27 @@ class RiseController:
             self.theta_hat_0 = read_only(check_state(theta, self.n_params, "theta_hat_0").copy())
         g = self.gains
         # The gains, the per-step constants of eqs. (12) and (14) and the law's memory live in
-        # the rows of two arrays, so that one compiled call does a step (see rise_arm._kernels).
-        self._W = np.zeros((kernels.LAW_ROWS, self.nv))
-        self._W[kernels.ALPHA_1], self._W[kernels.ALPHA_2] = g.alpha_1, g.alpha_2
-        self._W[kernels.K] = g.k_s + 1.0
-        self._W[kernels.K_ALPHA_2] = (g.k_s + 1.0) * g.alpha_2
+        # the rows of two arrays, so that one compiled call does a step (see rise_arm.control.law).
+        J = JointRow
+        self._W = np.zeros((len(JointRow), self.nv))
+        self._W[J.ALPHA_1], self._W[J.ALPHA_2] = g.alpha_1, g.alpha_2
+        self._W[J.K] = g.k_s + 1.0
+        self._W[J.K_ALPHA_2] = (g.k_s + 1.0) * g.alpha_2
         # β sgn(e_2) of eq. (12) in the joints' own coordinates: a diagonal D scales it with the rest of μ;
         # a full D adds D_ii β_i sgn(e_2,i) to μ's linear part in z, where the sign would mix the joints'
         # errors and leave a light joint's friction (what (25) bounds, per joint) to its neighbours' signs.
         if self._S.shape[0] == 1:
-            self._W[kernels.BETA], self._W[kernels.DEAD_BAND] = g.beta, g.dead_band
+            self._W[J.BETA], self._W[J.DEAD_BAND] = g.beta, g.dead_band
         else:
-            self._W[kernels.JOINT_BETA], self._W[kernels.JOINT_DEAD_BAND] = np.diag(D) * g.beta, g.dead_band
+            self._W[J.JOINT_BETA], self._W[J.JOINT_DEAD_BAND] = np.diag(D) * g.beta, g.dead_band
         p = self.n_params if self.adaptive else 0
-        self._P = np.zeros((kernels.PARAMETER_ROWS, p))
+        self._P = np.zeros((len(ParameterRow), p))
         if self.adaptive:
-            self._P[kernels.GAMMA], self._P[kernels.THETA_0] = self.Gamma, self.theta_hat_0
+            self._P[ParameterRow.GAMMA], self._P[ParameterRow.THETA_0] = self.Gamma, self.theta_hat_0
         self._nonzero = getattr(self.reference, "nonzero", None)
-        # A reference whose next grid step and the law run in one compiled call (its streamed arrays).
-        self._streaming = self.adaptive and self.difference is None and isinstance(self.reference, DesiredRegressor)
+        # A reference whose next grid step and the law run in one compiled call (its stream).
+        self._streaming = self.adaptive and self.difference is None and isinstance(self.reference, StreamedReference)
         self._streamed = None  # that call, resolved at the first streamed step
-        self._streamed_arrays, self._streamed_rows = None, None  # the reference's arrays last streamed, their table
         entries = getattr(self.reference, "entries", None)
         if self._nonzero is None or entries is None:
             self._nonzero, entries = None, np.argwhere(np.ones((self.nv, p), dtype=bool))
@@ -236,16 +235,16 @@ class RiseController:
         self._no_regressor = np.zeros((3, 0))
         self._joints = (self.nv,)
         self._law = (self._W, self._P, self._S, self._entries)
-        self._law_rows = None  # their table (rise_arm._calls), made with the streamed call
+        self._law_rows = None  # their table (rise_arm._tables), made with the streamed call
         self._step = None  # the compiled step, resolved at the first call
         self.reset()
 
     def reset(self) -> None:
         """Forget the history: the next call is t = 0 of eqs. (12) and (14)."""
         self._t = None
-        self._W[kernels.E_1 : kernels.TAU + 1] = 0.0
-        self._W[kernels.MU_Z :] = 0.0  # μ_z, e_2(0), last integrand, integral of eq. (12)
-        self._P[kernels.DRIVE_0 :] = 0.0  # Ẏ_dᵀ e_2(0), last integrand, integral of eq. (14), θ̂
+        self._W[JointRow.E_1 : JointRow.TAU + 1] = 0.0
+        self._W[JointRow.MU_Z :] = 0.0  # μ_z, e_2(0), last integrand, integral of eq. (12)
+        self._P[ParameterRow.DRIVE_0 :] = 0.0  # Ẏ_dᵀ e_2(0), last integrand, integral of eq. (14), θ̂
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
@@ -260,21 +259,19 @@ class RiseController:
         q, v = _floats(q), _floats(v)
         first = self._t is None
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
-        streamed = self.reference.streamed if self._streaming else None
-        if streamed is not None and q.shape == v.shape == self._joints:
-            if streamed is not self._streamed_arrays:  # a new block: its table, made here of the live arrays
-                self._streamed_rows = table(*streamed, dtypes=self.reference.stream_dtypes)
-                self._streamed_arrays = streamed
+        stream = self.reference.stream if self._streaming else None
+        if stream is not None and q.shape == v.shape == self._joints:
+            advance, rows = stream
             if self._streamed is None:
-                self._law_rows = table(*self._law, dtypes=kernels.LAW_DTYPES)
-                args = self._streamed_rows, self._law_rows, t, q, v, half_dt, first
-                self._streamed = entry_point(self.reference.stream_kernel, *args, strided=(3, 4))
-            status = self._streamed(self._streamed_rows, self._law_rows, t, q, v, half_dt, first)
+                self._law_rows = table(*self._law, dtypes=LAW_DTYPES)
+                args = advance, rows, self._law_rows, t, q, v, half_dt, first
+                self._streamed = compiled_entry(streamed_rise_step, *args, strided=(4, 5))
+            status = self._streamed(advance, rows, self._law_rows, t, q, v, half_dt, first)
             if status == 0:
                 self._refuse(t, q, v, self._nonzero(t)[0])
             if status == 1:
                 self._t = t
-                return self._W[kernels.TAU].copy()
+                return self._W[JointRow.TAU].copy()
         q, v = np.asarray(q, order="C"), np.asarray(v, order="C")  # the step-by-step kernel takes them contiguous
         if self._nonzero is not None:
             q_d, v_d, Y = self._nonzero(t)
@@ -290,14 +287,14 @@ class RiseController:
         W, P, S, entries = self._law
         if self.difference is None and q.shape == self._joints:
             if self._step is None:
-                self._step = entry_point(kernels.rise_step, W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
+                self._step = compiled_entry(rise_step, W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
             done = self._step(W, P, S, q_d, q, v_d, v, Y, entries, half_dt, first)
         else:
-            done = kernels.rise_law(W, P, S, self._difference(q, q_d), v_d, v, Y, entries, half_dt, first)
+            done = rise_law(W, P, S, self._difference(q, q_d), v_d, v, Y, entries, half_dt, first)
         if not done:
             self._refuse(t, q, v, q_d)
         self._t = t
-        return self._W[kernels.TAU].copy()
+        return self._W[JointRow.TAU].copy()
 
     def _refuse(self, t: float, q: np.ndarray, v: np.ndarray, q_d: np.ndarray) -> None:
         """Raise the one-line error of a step that met a NaN or infinite value."""
@@ -307,7 +304,7 @@ class RiseController:
 
     def __getstate__(self) -> dict:
         """The controller without its compiled step, which the unpickling process resolves again."""
-        dropped = ("_step", "_streamed", "_law_rows", "_streamed_arrays", "_streamed_rows")
+        dropped = ("_step", "_streamed", "_law_rows")
         return self.__dict__ | dict.fromkeys(dropped)
 
     def _difference(self, q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
@@ -339,7 +336,8 @@ class RiseController:
     def law_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The arrays the compiled law works on, ``(W, P, S, entries)``, for a loop that runs it in place.
 
-        Rows of ``W`` and ``P`` are laid out in :mod:`rise_arm._kernels`; ``entries`` are the
+        Rows of ``W`` and ``P`` are :class:`~rise_arm.control.law.JointRow` and
+        :class:`~rise_arm.control.law.ParameterRow`; ``entries`` are the
         ``(joint, column)`` of ``Y_d`` the law sums, as the reference's blocks hold them. A loop
         that steps the law there (the fused simulation) leaves them as its calls would have, then
         calls :meth:`mark_called`.
@@ -362,27 +360,27 @@ class RiseController:
     @property
     def e_1(self) -> np.ndarray | None:
         """Position error of the last call (eq. 4) [rad]."""
-        return self._row(kernels.E_1)
+        return self._row(JointRow.E_1)
 
     @property
     def e_2(self) -> np.ndarray | None:
         """Filtered error of the last call (eq. 5) [rad/s]."""
-        return self._row(kernels.E_2)
+        return self._row(JointRow.E_2)
 
     @property
     def mu(self) -> np.ndarray | None:
         """RISE feedback of the last call, ``D μ`` of eq. (12) [N·m]."""
-        return self._row(kernels.MU)
+        return self._row(JointRow.MU)
 
     @property
     def theta_hat(self) -> np.ndarray | None:
         """Parameter estimate of the last call (eq. 14); None without adaptation."""
         if not self.adaptive:
             return None
-        theta = self.theta_hat_0 if self._t is None else self._P[kernels.THETA]
+        theta = self.theta_hat_0 if self._t is None else self._P[ParameterRow.THETA]
         return read_only(theta.copy())
 
     @property
     def feedforward(self) -> np.ndarray | None:
         """Adaptive feedforward ``Y_d θ̂`` of the last call [N·m]; None without adaptation."""
-        return self._row(kernels.FEEDFORWARD) if self.adaptive else None
+        return self._row(JointRow.FEEDFORWARD) if self.adaptive else None

@@ -11,13 +11,24 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
 from .. import native
 from .._arrays import read_only
-from .._calls import addresses, entry_point, floats_1d, floats_2d, floats_3d, ints_1d, ints_2d
-from .._kernels import LAW_ROWS, desired_block, desired_regressor, law_arrays, rise_step
+from .._compiled import compiled_entry
+from .._tables import table
 from ..errors import ConfigError
+from .desired_kernels import (
+    BLOCK_START,
+    HALO,
+    NEWEST,
+    SLOT,
+    STENCIL,
+    STREAM_DTYPES,
+    desired_block,
+    desired_regressor,
+    regressor_window,
+    stream_advance,
+)
 from .regressor import Regressor
 from .trajectory import Trajectory
 
@@ -44,16 +55,7 @@ class Reference(NamedTuple):
     Y_d_ddot: np.ndarray | None = None
 
 
-# Fourth-order central differences on five equally spaced samples: value, first and second derivative.
-# The value's row is the middle sample and the first derivative's skips it: the kernel sums only the others.
-_STENCIL = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [1.0, -8.0, 0.0, 8.0, -1.0], [-1.0, 16.0, -30.0, 16.0, -1.0]]) / [
-    [1.0],
-    [12.0],
-    [12.0],
-]
-_HALO = 2
-# Entries of a DesiredRegressor's window cursor, and the value of one not set yet.
-_BLOCK_START, _NEWEST, _SLOT = range(3)
+# The value of a window cursor entry not set yet.
 _NONE = -(2**62)
 # Size a ReferenceBlock aims at: small arms get long blocks, so that the trajectory's per-call cost
 # does not dominate; large ones short blocks, which stay in cache.
@@ -81,56 +83,6 @@ def reference_nbytes(steps: int, nq: int, nv: int, entries: int) -> int:
     ``entries`` is the number of entries of ``Y_d`` kept, ``E`` of :attr:`DesiredRegressor.entries`.
     """
     return 8 * steps * (nq + 5 * nv + 3 * entries)
-
-
-@njit(cache=True)
-def stream_rise_step(reference, law, t, q_m, v_m, half_dt, first):
-    """The desired regressor's next grid step and the law's step on it, in one compiled call.
-
-    ``reference`` is the table (:mod:`rise_arm._calls`) of :attr:`DesiredRegressor.streamed`: the
-    native calls, the sampled block (offsets ``d``, configurations ``q``, velocities ``v``,
-    accelerations ``a``), the arrays of :func:`~rise_arm._kernels.desired_regressor`, the window's
-    cursor and the grid period [s]; ``law`` is the law's (:func:`~rise_arm._kernels.law_arrays`). At
-    ``t`` [s], the grid step after the window's newest within the block, the window advances as
-    :meth:`DesiredRegressor.nonzero` advances it, with Pinocchio's regressor two steps ahead called
-    natively; the entries go to ``out``, and the law (:func:`~rise_arm._kernels.rise_step`) steps on
-    them with the measured ``q_m``, ``v_m``.
-
-    Returns:
-        1 when stepped; 0 when the law refused a NaN or infinite value (the window advanced); -1,
-        with nothing changed, where ``t`` is not that step, ``q_m``, ``v_m`` are not one entry a joint of
-        the reference and the law, or the law's entries are not the reference's.
-    """
-    calls, d = addresses(reference, 0), floats_3d(reference, 1)
-    q, v, a = floats_2d(reference, 2), floats_2d(reference, 3), floats_2d(reference, 4)
-    regressor, ring = floats_2d(reference, 5), floats_2d(reference, 6)
-    stencil, G = floats_2d(reference, 7), floats_2d(reference, 8)
-    inertial, exact_entries, out = ints_1d(reference, 9), ints_2d(reference, 10), floats_2d(reference, 11)
-    cursor, dt = ints_1d(reference, 12), floats_1d(reference, 13)[0]
-    W, P, S, law_entries = law_arrays(law)
-    # Not this reference's joints, or not its entries: no read past the arrays.
-    if not q_m.shape[0] == q.shape[1] == v_m.shape[0] == d.shape[2] == W.shape[1] or W.shape[0] != LAW_ROWS:
-        return -1
-    if law_entries.shape[0] != out.shape[1]:
-        return -1
-    step = round(t / dt)
-    index = step - cursor[_BLOCK_START]
-    block = d.shape[0] - 2 * _HALO
-    if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)) or cursor[_NEWEST] != step + 1 or not 0 <= index < block:
-        return -1
-    cursor[_SLOT] = (cursor[_SLOT] + 1) % 5
-    cursor[_NEWEST] = step + 2
-    i = index + _HALO
-    native.call(calls, q[i + 2], v[i + 2], a[i + 2], regressor)
-    desired_regressor(regressor, ring, cursor[_SLOT], stencil, d[i], G, inertial, exact_entries, out)
-    return 1 if rise_step(W, P, S, q[i], q_m, d[i, 1], v_m, out, law_entries, half_dt, first) else 0
-
-
-@njit(cache=True, nogil=True)
-def regressor_window(calls, q, v, a, window):
-    """``window[k]`` = Pinocchio's regressor at ``(q[k], v[k], a[k])`` for every ``k``, called natively."""
-    for k in range(q.shape[0]):
-        native.call(calls, q[k], v[k], a[k], window[k])
 
 
 class DesiredRegressor:
@@ -206,19 +158,22 @@ class DesiredRegressor:
         # Ring of the inertial entries at five grid steps; the slot of the oldest follows the newest.
         self._ring = np.zeros((5, n_inertial))
         self._window_shape = (self.robot.nv, regressor.n_inertial)  # of Pinocchio's regressor
-        self._stencil = _STENCIL / [[1.0], [self.dt], [self.dt**2]]
+        self._stencil = STENCIL / [[1.0], [self.dt], [self.dt**2]]
         # First grid step of the sampled block, grid step of the newest window sample and its slot: an
         # array, so that the compiled streaming step advances them as a call does.
         self._cursor = np.array([_NONE, _NONE, 0], dtype=np.int64)
         self._block = None
         self._fill = None  # the compiled desired_regressor, resolved at the first call
-        self._calls = None  # the native regressor's entry point and addresses, resolved at the first block
+        self._native_regressor = None  # the native regressor's binding, resolved at the first block
         self._regressor_row = np.zeros(self._window_shape)  # Pinocchio's regressor at a streamed step
-        #: The reference's arrays of :func:`stream_rise_step` (:attr:`stream_kernel`), of the dtypes
-        #: :attr:`stream_dtypes`, renewed with each block the window samples; None before the first
-        #: block (and after unpickling, until the next), without native calls or regressor, where nq > nv,
-        #: and on a subclass's own references.
-        self.streamed = None
+        self._stream_buffers = np.zeros(self.robot.nq), np.zeros(self.robot.nv)  # q_d, v_d a stream writes
+        self._stream_arrays = None  # the arrays of the stream's table, kept alive with it
+        #: ``(advance, table)``: the compiled advance and its table (rows
+        #: :data:`~rise_arm.model.desired_kernels.STREAM_ROWS`) of the streamed-reference protocol
+        #: (:class:`~rise_arm.control.reference.StreamedReference`), renewed with each block
+        #: the window samples; None before the first block (and after unpickling, until the next),
+        #: without native calls or regressor, where nq > nv, and on a subclass's own references.
+        self.stream = None
         self._grid = np.array([self.dt])
         self._blocks = {}
         self._asked = set()  # blocks asked for once: kept when asked for again
@@ -246,27 +201,24 @@ class DesiredRegressor:
         out[..., self.entries[:, 0], self.entries[:, 1]] = values
         return out
 
-    #: The compiled step of the window and the law in one call that :attr:`streamed` is for.
-    stream_kernel = staticmethod(stream_rise_step)
-    #: The dtype of each of :attr:`streamed`'s arrays, in their order, as the kernel reads them.
-    stream_dtypes = (np.uintp, *(np.float64,) * 8, np.int64, np.int64, np.float64, np.int64, np.float64)
-
     def _block_row(self, step: int) -> int:
         """The row of grid step ``step`` in the sampled block, a new block sampled if it lies outside."""
-        index = step - self._cursor[_BLOCK_START]
+        index = step - self._cursor[BLOCK_START]
         if not 0 <= index < self.block:
             # Grid times are k dt whatever the block, as in a simulation's log.
-            d, q = self._samples((step + np.arange(-_HALO, self.block + _HALO)) * self.dt)
+            d, q = self._samples((step + np.arange(-HALO, self.block + HALO)) * self.dt)
             self._block = d, q, d[:, 1].copy(), d[:, 2].copy()  # v_d and a_d rows at one indexing each
-            self._cursor[_BLOCK_START], index = step, 0
-            calls = self._native_calls() if self.with_regressor and self.robot.euclidean else None
+            self._cursor[BLOCK_START], index = step, 0
+            binding = self._native_binding() if self.with_regressor and self.robot.euclidean else None
             # A subclass that computes its references otherwise keeps its own path.
             own = type(self)._at is DesiredRegressor._at and type(self).nonzero is DesiredRegressor.nonzero
-            if calls is not None and own:
+            if binding is not None and own:
                 window = self._regressor_row, self._ring, self._stencil, self._slopes, self._inertial
-                self.streamed = (calls, *self._block, *window, self._exact_entries, self._values, self._cursor,
-                                 self._grid)  # fmt: skip
-        return index + _HALO
+                arrays = (*self._stream_buffers, self._values, binding, *self._block, *window, self._exact_entries,
+                          self._cursor, self._grid)  # fmt: skip
+                self._stream_arrays = arrays
+                self.stream = stream_advance(), table(*arrays, dtypes=STREAM_DTYPES)
+        return index + HALO
 
     def _at(self, t: float):
         """The desired configuration, offsets with derivatives, and the regressor's entries at ``t``."""
@@ -278,20 +230,20 @@ class DesiredRegressor:
         if not self.with_regressor:
             return q[i], d[i], self._values
         cursor = self._cursor
-        if cursor[_NEWEST] == step + 1:
-            cursor[_SLOT] = (cursor[_SLOT] + 1) % 5
+        if cursor[NEWEST] == step + 1:
+            cursor[SLOT] = (cursor[SLOT] + 1) % 5
             regressor = pin.computeJointTorqueRegressor(self._model, self._data, q[i + 2], v[i + 2], a[i + 2])
-            args = regressor, self._ring, int(cursor[_SLOT]), self._stencil, d[i], self._slopes, self._inertial
+            args = regressor, self._ring, int(cursor[SLOT]), self._stencil, d[i], self._slopes, self._inertial
             if self._fill is None:
-                self._fill = entry_point(desired_regressor, *args, self._exact_entries, self._values)
+                self._fill = compiled_entry(desired_regressor, *args, self._exact_entries, self._values)
             self._fill(*args, self._exact_entries, self._values)
-        elif cursor[_NEWEST] == step + 2:  # asked again: the ring holds the samples
-            self._entries_at(None, self._ring, int(cursor[_SLOT]), d[i])
+        elif cursor[NEWEST] == step + 2:  # asked again: the ring holds the samples
+            self._entries_at(None, self._ring, int(cursor[SLOT]), d[i])
         else:
             for k in range(5):
                 self._entries_at(self._pinocchio(q[i + k - 2], d[i + k - 2]), self._ring, k, d[i])
-            cursor[_SLOT] = 4
-        cursor[_NEWEST] = step + 2
+            cursor[SLOT] = 4
+        cursor[NEWEST] = step + 2
         return q[i], d[i], self._values
 
     def block_at(self, start: int, count: int | None = None) -> ReferenceBlock:
@@ -320,26 +272,26 @@ class DesiredRegressor:
             kept = ReferenceBlock(*(x[:count] for x in self._blocks[start, B]))
         if kept is not None:
             return kept
-        d, q = self._samples((start + np.arange(-_HALO, count + _HALO)) * self.dt)
+        d, q = self._samples((start + np.arange(-HALO, count + HALO)) * self.dt)
         keep = (start, count) in self._asked and self._kept_bytes + self._block_bytes <= self.memory
         self._asked.add((start, count))
         if keep or len(self._scratch) < 2:
-            window = np.empty((B + 2 * _HALO, *self._window_shape)) if self.with_regressor else None
+            window = np.empty((B + 2 * HALO, *self._window_shape)) if self.with_regressor else None
             Y = np.empty((B, 3, len(self.entries)))
         else:
             Y, window = self._scratch.pop(0)  # the older of the two
         Y = Y[:count]
         if self.with_regressor:
             v, a = d[:, 1].copy(), d[:, 2].copy()  # rows contiguous, as Pinocchio takes them without a copy
-            calls = self._native_calls()
-            if calls is not None:
-                regressor_window(calls, q, v, a, window)
+            binding = self._native_binding()
+            if binding is not None:
+                regressor_window(binding, q, v, a, window)
             else:
                 regressor, model, data = pin.computeJointTorqueRegressor, self._model, self._data
                 for k, (q_k, v_k, a_k) in enumerate(zip(q, v, a)):
                     window[k] = regressor(model, data, q_k, v_k, a_k)
             desired_block(window, self._stencil, d, self._slopes, self._inertial, self._exact_entries, Y)
-        block = ReferenceBlock(*(read_only(x) for x in (d[_HALO:-_HALO], q[_HALO:-_HALO], Y)))
+        block = ReferenceBlock(*(read_only(x) for x in (d[HALO:-HALO], q[HALO:-HALO], Y)))
         if keep:
             self._blocks[start, count] = block
             self._kept_bytes += self._block_bytes
@@ -349,22 +301,23 @@ class DesiredRegressor:
 
     def __getstate__(self) -> dict:
         """The regressor without its compiled kernel and native addresses, which the unpickling process resolves."""
-        # A block sampled anew after unpickling renews streamed with this process's addresses.
+        # A block sampled anew after unpickling renews the stream with this process's addresses.
         cursor = self._cursor.copy()
-        cursor[_BLOCK_START] = _NONE
+        cursor[BLOCK_START] = _NONE
         return self.__dict__ | {
             "_fill": None,
-            "_calls": None,
-            "streamed": None,
+            "_native_regressor": None,
+            "stream": None,
+            "_stream_arrays": None,
             "_scratch": [],
             "_cursor": cursor,
         }
 
-    def _native_calls(self) -> np.ndarray | None:
-        """The native regressor's entry point with this model's and data's addresses, or None without it."""
-        if self._calls is None and native.library() is not None:
-            self._calls = native.library().calls("regressor", self._model, self._data)
-        return self._calls
+    def _native_binding(self) -> np.ndarray | None:
+        """The native regressor bound to this model and data (:meth:`~rise_arm.native.Native.bind`), or None."""
+        if self._native_regressor is None and native.library() is not None:
+            self._native_regressor = native.library().bind("regressor", self._model, self._data)
+        return self._native_regressor
 
     def _pinocchio(self, q: np.ndarray, d: np.ndarray) -> np.ndarray:
         """Pinocchio's regressor at the desired state ``(q, d[1], d[2])``, to store in a window row.
@@ -385,9 +338,9 @@ class DesiredRegressor:
         )
 
     def _off_grid(self, t: float):
-        d, q = self._samples(t + self.dt * np.arange(-_HALO, 1 + _HALO))
+        d, q = self._samples(t + self.dt * np.arange(-HALO, 1 + HALO))
         if self.with_regressor:
             ring = np.empty_like(self._ring)
             for k in range(5):
-                self._entries_at(self._pinocchio(q[k], d[k]), ring, k, d[_HALO])
-        return q[_HALO], d[_HALO], self._values
+                self._entries_at(self._pinocchio(q[k], d[k]), ring, k, d[HALO])
+        return q[HALO], d[HALO], self._values

@@ -5,17 +5,75 @@ References:
     and Unstructured Uncertainties", IEEE TCST, 2008, eqs. (2), (8).
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .._arrays import as_vector
-from .._kernels import friction_columns, friction_torque
 
-__all__ = ["Friction", "FrictionGuess", "FRICTION_PARAMETER_NAMES"]
+__all__ = [
+    "Friction",
+    "FrictionGuess",
+    "FRICTION_PARAMETER_NAMES",
+    "friction_value",
+    "friction_torque",
+    "friction_column",
+    "friction_columns",
+]
 
 #: Names of the friction parameters that enter the regressor linearly, per joint.
 FRICTION_PARAMETER_NAMES = ("gamma_1", "gamma_4", "gamma_6")
+
+
+# The compiled kernels of eq. (2) and of its regressor columns, which the plant and the desired regressor share.
+@njit(cache=True)
+def friction_value(x: float, g1: float, g2: float, g3: float, g4: float, g5: float, g6: float) -> float:
+    """Eq. (2) at one joint velocity ``x`` [rad/s], with coefficients γ1 ... γ6: the friction torque [N·m]."""
+    return g1 * (math.tanh(g2 * x) - math.tanh(g3 * x)) + g4 * math.tanh(g5 * x) + g6 * x
+
+
+@njit(cache=True)
+def friction_torque(v, G, out):
+    """Eq. (2) elementwise over ``v`` ``(N, nv)`` [rad/s] into ``out`` [N·m]; ``G`` ``(6, nv)`` rows are γ1 ... γ6."""
+    for k in range(v.shape[0]):
+        for i in range(v.shape[1]):
+            out[k, i] = friction_value(v[k, i], G[0, i], G[1, i], G[2, i], G[3, i], G[4, i], G[5, i])
+
+
+@njit(cache=True)
+def _tanh_derivatives(g: float, x: float, a: float, j: float):
+    """``tanh(g x)`` and its first two time derivatives along ``x(t)`` with ``ẋ = a``, ``ẍ = j``."""
+    value = math.tanh(g * x)
+    slope = g * (1.0 - value * value)
+    return value, slope * a, slope * j - 2.0 * g * value * slope * a * a
+
+
+@njit(cache=True)
+def friction_column(kind: int, g2: float, g3: float, g5: float, x: float, a: float, j: float):
+    """Column ``kind`` of eq. (8)'s friction part (0: Stribeck, 1: Coulomb, 2: viscous) and its derivatives."""
+    if kind == 0:
+        fast = _tanh_derivatives(g2, x, a, j)
+        slow = _tanh_derivatives(g3, x, a, j)
+        return fast[0] - slow[0], fast[1] - slow[1], fast[2] - slow[2]
+    if kind == 1:
+        return _tanh_derivatives(g5, x, a, j)
+    return x, a, j
+
+
+@njit(cache=True)
+def friction_columns(v, a, j, G, out):
+    """Friction columns and their two time derivatives at ``(N, nv)`` states into ``out`` ``(3, N, nv, 3)``.
+
+    ``G`` rows are the guessed slopes γ̄2, γ̄3, γ̄5 per joint.
+    """
+    for k in range(v.shape[0]):
+        for i in range(v.shape[1]):
+            for kind in range(3):
+                column = friction_column(kind, G[0, i], G[1, i], G[2, i], v[k, i], a[k, i], j[k, i])
+                for order in range(3):
+                    out[order, k, i, kind] = column[order]
 
 
 @dataclass(frozen=True)

@@ -6,12 +6,13 @@ orders 1 to 4. A trajectory gives joint *offsets* ``δ(t)`` of shape ``(nv,)``; 
 places them around its home posture (``q_d = q_home ⊕ δ``).
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .._arrays import as_vector
-from .._kernels import soft_start_sinusoid
 from ..errors import TrajectoryError
 
 __all__ = ["Trajectory", "SoftStartSinusoid", "Waypoints", "check_limits"]
@@ -35,6 +36,30 @@ class Trajectory:
     def derivatives(self, t: float) -> np.ndarray:
         """Offsets and derivatives at the single time ``t`` [s], shape ``(5, nv)``."""
         return self.sample(np.array([float(t)]))[0]
+
+
+@njit(cache=True, nogil=True)
+def soft_start_sinusoid(times, ramp, scale, omega, phase, out):
+    """``A sin(ω t + φ)(1 - e^{-c t³})`` and its time derivatives 1 to 4 into ``out`` ``(N, 5, nv)``.
+
+    ``ramp`` ``(N, 5)`` holds ``1 - e^{-c t³}`` and its derivatives at ``times``, ``scale`` ``(5, nv)``
+    ``A ω^k``; the wave's k-th derivative is ``A ω^k sin(ω t + φ + k π/2)``, and the product's
+    derivatives are Leibniz's rule, summed in the order of its terms.
+    """
+    for n in range(times.shape[0]):
+        r = ramp[n]
+        for i in range(out.shape[2]):
+            angle = omega[i] * times[n] + phase[i]
+            w0 = scale[0, i] * math.sin(angle)
+            w1 = scale[1, i] * math.sin(angle + 1 * math.pi / 2)
+            w2 = scale[2, i] * math.sin(angle + 2 * math.pi / 2)
+            w3 = scale[3, i] * math.sin(angle + 3 * math.pi / 2)
+            w4 = scale[4, i] * math.sin(angle + 4 * math.pi / 2)
+            out[n, 0, i] = w0 * r[0]
+            out[n, 1, i] = w0 * r[1] + w1 * r[0]
+            out[n, 2, i] = w0 * r[2] + 2.0 * w1 * r[1] + w2 * r[0]
+            out[n, 3, i] = w0 * r[3] + 3.0 * w1 * r[2] + 3.0 * w2 * r[1] + w3 * r[0]
+            out[n, 4, i] = w0 * r[4] + 4.0 * w1 * r[3] + 6.0 * w2 * r[2] + 4.0 * w3 * r[1] + w4 * r[0]
 
 
 @dataclass(frozen=True)

@@ -1,12 +1,11 @@
 """Pinocchio's ``aba`` and joint-torque regressor callable from compiled loops, without Python between.
 
-A Python call into Pinocchio costs 0.3-1 µs of binding around its work; a simulated step makes
-five. :file:`pinocchio_calls.cpp` exposes the same two algorithms as C functions of raw pointers to
-the session's own ``pin.Model`` and ``pin.Data``; numba kernels call them through
-:func:`call_pinocchio`. It calls the instances in ``libpinocchio_default`` that the bindings call,
-so the numbers are Pinocchio's bit for bit.
+:file:`pinocchio_calls.cpp` exposes the two algorithms as C functions of raw pointers to the
+session's own ``pin.Model`` and ``pin.Data``. :meth:`Native.bind` binds one to a model and its data;
+numba kernels call the binding through :func:`pinocchio_call`. The C functions call the instances in
+``libpinocchio_default`` that the Python bindings call, so the numbers are Pinocchio's bit for bit.
 
-The file is compiled against the installed Pinocchio on first use (about 8 s, with the C++ compiler
+The file is compiled against the installed Pinocchio on first use (with the C++ compiler
 ``$CXX`` or ``g++``) and kept in the user's cache (``$RISE_ARM_CACHE``, else
 ``$XDG_CACHE_HOME/rise_arm`` or ``~/.cache/rise_arm``), one library per source, Pinocchio and
 Python version; on loading, one call of each is checked against the Python bindings' on a sample
@@ -33,7 +32,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["Native", "library", "status", "call", "call_pinocchio"]
+__all__ = ["Native", "library", "status", "pinocchio_call"]
 
 _SOURCE = Path(__file__).with_name("pinocchio_calls.cpp")
 # Pinocchio's own interface definitions (its CMake target's), which its headers assume.
@@ -64,17 +63,19 @@ class Native:
             raise TypeError(f"expected a pin.Model and a pin.Data; got {type(model).__name__}, {type(data).__name__}")
         return model_address, data_address
 
-    def calls(self, function: str, model: pin.Model, data: pin.Data) -> np.ndarray:
-        """``[entry point, model, data]``, the first three arguments of :func:`call_pinocchio`, read-only.
+    def bind(self, function: str, model: pin.Model, data: pin.Data) -> np.ndarray:
+        """The binding of ``function`` to ``model`` and ``data``: ``[entry point, model, data]`` addresses.
+
+        What :func:`pinocchio_call` takes; read-only, uintp.
 
         Args:
             function: ``"aba"`` or ``"regressor"``.
             model: The model, kept alive by the caller.
             data: Its data, kept alive by the caller.
         """
-        calls = np.array([getattr(self, function), *self.address(model, data)], dtype=np.uintp)
-        calls.setflags(write=False)
-        return calls
+        binding = np.array([getattr(self, function), *self.address(model, data)], dtype=np.uintp)
+        binding.setflags(write=False)
+        return binding
 
 
 _built: list = []  # [Native | None, why], once resolved
@@ -179,7 +180,7 @@ def _cache() -> Path:
 
 
 @intrinsic
-def call_pinocchio(typingctx, function, model, data, x, y, z, out):
+def _call_address(typingctx, function, model, data, x, y, z, out):
     """``function(model, data, x, y, z, out)`` for a :class:`Native` entry point, from a numba kernel.
 
     Every argument is an address (an integer): the entry point's, the model's and data's from
@@ -198,6 +199,12 @@ def call_pinocchio(typingctx, function, model, data, x, y, z, out):
 
 
 @njit(cache=True)
-def call(calls, x, y, z, out):
-    """``function(model, data, x, y, z, out)`` on arrays, ``calls`` from :meth:`Native.calls`, in a numba kernel."""
-    call_pinocchio(calls[0], calls[1], calls[2], x.ctypes.data, y.ctypes.data, z.ctypes.data, out.ctypes.data)
+def pinocchio_call(binding, x, y, z, out):
+    """``function(model, data, x, y, z, out)`` of a :meth:`Native.bind` binding on arrays, in a numba kernel.
+
+    ``aba``: ``out = M⁻¹(τ - C v - g)`` at ``(q, v, τ) = (x, y, z)``; ``regressor``: ``out`` the joint-torque
+    regressor ``(nv, 10 bodies)`` at ``(q, v, a)``. The arrays are contiguous float64 of the model's sizes;
+    nothing is checked.
+    """
+    b = binding
+    _call_address(b[0], b[1], b[2], x.ctypes.data, y.ctypes.data, z.ctypes.data, out.ctypes.data)

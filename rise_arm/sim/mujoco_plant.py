@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .._kernels import driven_torque
 from ..errors import DimensionError, RobotError
 from ..model.friction import Friction
 from ..model.robot import Robot
+from .kernels import driven_torque
 from .plant import SmoothDisturbance, stable_substeps
 
 __all__ = ["MujocoPlant", "JointMap", "mujoco_model"]

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .._kernels import driven_torque, rk4_combine, rk4_stage
 from ..errors import ConfigError
 from ..model.friction import Friction
 from ..model.robot import Robot
+from .kernels import driven_torque, rk4_combine, rk4_stage
 
 __all__ = ["Plant", "SmoothDisturbance", "friction_stiffness", "perturbed_model", "stable_substeps"]
 

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .._kernels import quantise, quantise_about
 from ..errors import ConfigError, DimensionError
 from ..model.robot import Robot
+from .kernels import quantise, quantise_about
 
 __all__ = ["Encoder", "PAPER_COUNTS_PER_REV", "velocity_noise"]
 

@@ -7,10 +7,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._arrays import check_state, read_only
-from .._kernels import state_within
 from ..errors import ConfigError
 from ..model.trajectory import Trajectory
 from . import _fused
+from .kernels import state_within
 from .plant import Plant
 from .sensors import Encoder
 
@@ -151,7 +151,7 @@ def simulate(
         encoder.reset()
 
     q, v = initial_state(robot, trajectory, initial_offset)
-    if _fused.fusable(plant, controller, trajectory, dt, encoder):
+    if _fused.fused_refusal(plant, controller, trajectory, dt, encoder) is None:
         log, theta_hat, last, v = _fused.run(plant, controller, q, steps, dt, encoder, DIVERGENCE_VELOCITY, progress)
         log = {name: log[:, i] for i, name in enumerate(_fused.LOGGED)} | {"theta_hat": theta_hat}
         log = {name: log[name] for name in ("q", "v", "q_d", "v_d", "e_1", "tau", *controller.signals())}

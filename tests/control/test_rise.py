@@ -460,9 +460,14 @@ def test_a_controller_pickles_after_a_call_and_goes_on_as_it_would(regressors):
         )
     # What its compiled step reads and writes through addresses is its own, not the original's.
     assert (copy._law_rows is not None) == (native.library() is not None)  # the copy streamed
-    for kept, arrays in ((copy._law_rows, copy._law), (copy._streamed_rows, copy.reference.streamed)):
-        if kept is not None:
-            np.testing.assert_array_equal(kept[:, 0], [a.ctypes.data for a in arrays])
+    stream = copy.reference.stream
+    assert (stream is not None) == (native.library() is not None)
+    kept = [(copy._law_rows, copy._law)] + ([(stream[1], copy.reference._stream_arrays)] if stream else [])
+    for rows, arrays in kept:
+        if rows is not None:
+            np.testing.assert_array_equal(rows[:, 0], [a.ctypes.data for a in arrays])
+    if stream:
+        assert stream[1][0, 0] != controller.reference.stream[1][0, 0]  # the copy's own q_d buffer
 
 
 def test_q_of_the_wrong_shape_is_refused():

@@ -41,7 +41,8 @@ def both(s: Scenario, kind: str, seed: int = 0, encoder: bool = True):
     for wrap in (lambda p: p, StepOnly):
         controller, plant = s.controller(kind), s.plant(seed)
         sensing = Encoder(s.robot, s.dt, s.counts_per_rev) if encoder else None
-        assert _fused.fusable(wrap(plant), controller, s.trajectory, s.dt, sensing) == (wrap is not StepOnly)
+        refusal = _fused.fused_refusal(wrap(plant), controller, s.trajectory, s.dt, sensing)
+        assert (refusal is None) == (wrap is not StepOnly)
         result = simulate(
             wrap(plant), controller, s.trajectory, duration=s.duration, dt=s.dt, encoder=sensing,
             initial_offset=s.initial_offset,

@@ -1,37 +1,16 @@
-"""Calls from Python into compiled kernels at little cost: their entry points, and tables of arrays.
+"""Tables of array addresses: many arrays passed to a compiled kernel as one int64 array.
 
-A call through numba's dispatcher types every argument anew; :func:`entry_point` gives the compiled
-code itself. Either way each array argument is unboxed, about 55 ns apiece: a step that takes twenty
-arrays pays a microsecond before it starts. As rows ``[address, n0, n1, n2]`` of one int64 array
-(:func:`table`) they cost one unboxing, and the kernel views each array in place (:func:`floats_2d`
-and the others). A table holds no reference to its arrays: whoever builds it keeps them alive with
-it, and never pickles it (an address means nothing in another process).
+Each array argument of a compiled call is unboxed on its own. As rows ``[address, n0, n1, n2]``
+of one int64 array (:func:`table`) they cost one unboxing, and the kernel views each array in
+place (:func:`floats_2d` and the others). A table holds no reference to its arrays: whoever builds
+it keeps them alive with it, and never pickles it (an address means nothing in another process).
 """
 
-import numba
 import numpy as np
 from numba import carray, njit, types
 from numba.extending import intrinsic
 
-__all__ = ["entry_point", "table", "floats_1d", "floats_2d", "floats_3d", "ints_1d", "ints_2d", "addresses"]
-
-
-def entry_point(kernel, *args, strided=()):
-    """``kernel``'s compiled code for the types of ``args``, to call with arguments of those types only.
-
-    A call through numba's dispatcher types every argument anew, about 60 ns each; a caller whose
-    arguments keep their dtype, dimensions and layout (float64, C-contiguous, as checked or made so)
-    calls the compiled entry point directly, which checks none of them. The arrays at the positions
-    ``strided`` are typed for any strides, so that the caller need not make them contiguous. Where
-    numba does not expose the entry point, the dispatcher.
-    """
-    try:
-        signature = tuple(numba.typeof(arg) for arg in args)
-        signature = tuple(s.copy(layout="A") if k in strided else s for k, s in enumerate(signature))
-        kernel.compile(signature)
-        return kernel.overloads[signature].entry_point
-    except (AttributeError, KeyError, TypeError):
-        return kernel
+__all__ = ["table", "table_at", "floats_1d", "floats_2d", "floats_3d", "ints_1d", "ints_2d", "addresses"]
 
 
 def table(*arrays: np.ndarray, dtypes) -> np.ndarray:
@@ -116,5 +95,11 @@ def ints_2d(rows, k: int):
 
 @njit(cache=True)
 def addresses(rows, k: int):
-    """Row ``k`` of a table as a 1-D uintp array (a :meth:`~rise_arm.native.Native.calls`)."""
+    """Row ``k`` of a table as a 1-D uintp array (a :meth:`~rise_arm.native.Native.bind` binding)."""
     return carray(_address_pointer(rows[k, 0]), (rows[k, 1],))
+
+
+@njit(cache=True)
+def table_at(address: int, rows: int):
+    """The table of ``rows`` rows at ``address`` (its ``ctypes.data``), as the int64 ``(rows, 4)`` array it is."""
+    return carray(_int_pointer(address), (rows, 4))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from rise_arm._calls import addresses, floats_1d, floats_3d, ints_2d, table
+from rise_arm._tables import addresses, floats_1d, floats_3d, ints_2d, table
 
 
 @njit
