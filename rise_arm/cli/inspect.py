@@ -77,6 +77,7 @@ def _inspect(args) -> int:
                 "peak_nominal_torque_share": float(torque_share[i]),
             }
         )
+    loop, loop_reason = _loop(scenario)
     info = {
         "robot": robot.name,
         "source": robot.source,
@@ -96,6 +97,8 @@ def _inspect(args) -> int:
         "joint_scale_reason": scenario.joint_scale_reason,
         "trajectory": type(trajectory).__name__,
         "duration": scenario.duration,
+        "loop": loop,
+        "loop_reason": loop_reason,
         "joints": joints,
     }
     if args.json:
@@ -107,6 +110,8 @@ def _inspect(args) -> int:
         *[f"note: {n}" for n in robot.notices],
         f"parameters: {regressor.n_full} full (10 per body, armature, 3 friction per joint), {regressor.n_base} base",
         f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
+        f"simulation loop of {scenario.kind}: {loop}"
+        + (f" ({loop_reason})" if loop_reason else " (one compiled call a block of steps)"),
         f"home posture q_home = [{', '.join(f'{x:.4g}' for x in robot.q_home)}]: gravity takes at most "
         f"{np.max(load):.0%} of an effort limit there ({robot.joint_names[int(np.argmax(load))]})",
         "",
@@ -191,6 +196,23 @@ def _inspect(args) -> int:
         )
     print("\n".join(lines))
     return 0
+
+
+def _loop(scenario) -> tuple[str, str]:
+    """The loop a run of ``scenario`` takes (:func:`~rise_arm.sim.simulate.loop_choice`) and why; never raises.
+
+    Where ``run.loop = 'fused'`` cannot run, the general loop and the reason the run would refuse.
+    """
+    from ..sim.sensors import Encoder
+    from ..sim.simulate import loop_choice
+
+    setting = scenario.config["run"]["loop"]
+    encoder = Encoder(scenario.robot, scenario.dt, scenario.counts_per_rev)
+    args = scenario.plant(scenario.seed), scenario.controller(scenario.kind), scenario.trajectory
+    taken, why = loop_choice(*args, dt=scenario.dt, encoder=encoder, loop="general" if setting == "general" else "auto")
+    if setting == "fused" and taken != "fused":
+        why = f"run.loop = 'fused' refuses: {why}"
+    return taken, why
 
 
 def _finite(x: float):

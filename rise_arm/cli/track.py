@@ -24,7 +24,8 @@ def _track_table(summary: dict, scenario) -> str:
     head = (
         f"rise-arm track: {summary['robot']} ({summary['nv']} joints), {summary['controller']}, "
         f"{summary['duration']:g} s at {1 / scenario.dt:g} Hz, seed {summary['seed']}, "
-        f"mismatch {100 * scenario.mismatch:g} %, {summary['plant']} plant"
+        f"mismatch {100 * scenario.mismatch:g} %, {summary['plant']} plant, {summary['loop']} loop"
+        + (f" ({summary['loop_reason']})" if summary["loop_reason"] else "")
     )
     rows = [
         head,
@@ -69,7 +70,7 @@ def _track(args) -> int:
             f"{scenario.robot.name} with {scenario.kind} {result.message}; lower the gains "
             "(controller.bandwidth) or the trajectory's speed"
         )
-    summary = summarise(result)
+    summary = summarise(result) | {"loop": result.loop, "loop_reason": result.loop_reason}
     paths = save_figures(track_figures(result), output["out"]) if output["out"] else []
     # The recording first, so that the output lists it; the live view last, as it waits.
     paths += view_from_args(

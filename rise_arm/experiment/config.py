@@ -60,7 +60,7 @@ DEFAULTS = {
         "contacts": False,
     },
     "sensing": {"counts_per_rev": PAPER_COUNTS_PER_REV, "dt": 1e-3},
-    "run": {"duration": 20.0, "seed": 0, "initial_offset": 0.0},
+    "run": {"duration": 20.0, "seed": 0, "initial_offset": 0.0, "loop": "auto"},
     "output": {"out": None, "json": False},
 }
 

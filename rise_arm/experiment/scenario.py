@@ -291,6 +291,7 @@ class Scenario:
             seed=seed,
             parameter_names=self.regressor.base_names,
             theta_true=self._base_parameters_of(plant.model),
+            loop=self.config.get("run", {}).get("loop", "auto"),
         )
 
     def conditions(self, seed: int | None = None) -> GainConditions:

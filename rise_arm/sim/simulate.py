@@ -17,11 +17,13 @@ from .sensors import Encoder
 if TYPE_CHECKING:  # the protocol only: sim and control are peers
     from ..control.base import Controller
 
-__all__ = ["DIVERGENCE_VELOCITY", "SimulationResult", "initial_state", "simulate"]
+__all__ = ["DIVERGENCE_VELOCITY", "LOOPS", "SimulationResult", "initial_state", "loop_choice", "simulate"]
 
 _BLOCK = 1000
 #: A joint faster than this [rad/s] means the closed loop has diverged.
 DIVERGENCE_VELOCITY = 1e3
+#: The values of ``simulate``'s ``loop``.
+LOOPS = ("auto", "fused", "general")
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,8 @@ class SimulationResult:
         effort_limit: Effort limit per joint, shape ``(nv,)`` [N·m]; inf where there is none.
         parameter_names: Names of the ``p`` estimated parameters.
         theta_true: The simulated arm's parameters in the estimate's basis, shape ``(p,)``, or None.
+        loop: The loop that ran: ``"fused"`` (one compiled call a block of steps) or ``"general"``.
+        loop_reason: Why the general loop ran, in one line; ``""`` for the fused loop.
     """
 
     t: np.ndarray
@@ -77,6 +81,8 @@ class SimulationResult:
     effort_limit: np.ndarray | None = None
     parameter_names: tuple[str, ...] = ()
     theta_true: np.ndarray | None = field(default=None, repr=False)
+    loop: str = "general"
+    loop_reason: str = ""
 
 
 def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | None = None):
@@ -96,6 +102,33 @@ def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | No
     return q, np.zeros(robot.nv)
 
 
+def loop_choice(plant: Plant, controller, trajectory: Trajectory, *, dt: float, encoder=None, loop: str = "auto"):
+    """The loop :func:`simulate` takes, and why: ``("fused", "")`` or ``("general", reason)``.
+
+    Args:
+        plant: As :func:`simulate`'s.
+        controller: As :func:`simulate`'s.
+        trajectory: As :func:`simulate`'s.
+        dt: Control period [s].
+        encoder: As :func:`simulate`'s.
+        loop: ``"auto"`` (the fused loop where it can run), ``"fused"`` or ``"general"``.
+
+    Raises:
+        ConfigError: ``loop`` is none of :data:`LOOPS`, or ``"fused"`` where the fused loop cannot
+            run (naming the condition that fails).
+    """
+    if loop not in LOOPS:
+        raise ConfigError(f"loop = {loop!r}; expected one of {', '.join(LOOPS)}", value=loop)
+    if loop == "general":
+        return "general", "asked for (loop='general')"
+    refusal = _fused.fused_refusal(plant, controller, trajectory, dt, encoder)
+    if refusal is None:
+        return "fused", ""
+    if loop == "fused":
+        raise ConfigError(f"loop = 'fused' cannot run: {refusal}", value=loop)
+    return "general", refusal
+
+
 def simulate(
     plant: Plant,
     controller: "Controller",
@@ -110,6 +143,7 @@ def simulate(
     seed: int | None = None,
     parameter_names: tuple[str, ...] = (),
     theta_true: np.ndarray | None = None,
+    loop: str = "auto",
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` along ``trajectory`` for ``duration`` seconds.
 
@@ -132,18 +166,24 @@ def simulate(
         seed: The seed of the plant's draws, recorded in the result.
         parameter_names: Names of the estimated parameters, recorded in the result.
         theta_true: The simulated arm's parameters, recorded in the result.
+        loop: ``"auto"`` takes the fused loop (:mod:`rise_arm.sim._fused`: one compiled call a block
+            of steps, the same numbers) where it can run, else the general one; ``"fused"`` requires
+            it; ``"general"`` takes the general loop. The result records the loop taken and why
+            (:func:`loop_choice`).
 
     Returns:
         The logged run. A divergence ends it early with ``success`` False.
 
     Raises:
-        ConfigError: ``duration`` or ``dt`` is not a positive time.
+        ConfigError: ``duration`` or ``dt`` is not a positive time; ``loop`` is not one of
+            :data:`LOOPS`, or ``"fused"`` where that loop cannot run.
     """
     if not (np.isfinite(duration) and duration > 0.0):
         raise ConfigError(f"duration = {duration}; expected a positive number of seconds", value=duration)
     if not (np.isfinite(dt) and 0.0 < dt <= duration):
         raise ConfigError(f"dt = {dt}; expected a positive period no longer than the duration", value=dt)
     robot = plant.robot
+    taken, reason = loop_choice(plant, controller, trajectory, dt=dt, encoder=encoder, loop=loop)
     steps = int(round(duration / dt)) + 1
     t = np.arange(steps) * dt
     controller.reset()
@@ -151,7 +191,7 @@ def simulate(
         encoder.reset()
 
     q, v = initial_state(robot, trajectory, initial_offset)
-    if _fused.fused_refusal(plant, controller, trajectory, dt, encoder) is None:
+    if taken == "fused":
         log, theta_hat, last, v = _fused.run(plant, controller, q, steps, dt, encoder, DIVERGENCE_VELOCITY, progress)
         log = {name: log[:, i] for i, name in enumerate(_fused.LOGGED)} | {"theta_hat": theta_hat}
         log = {name: log[name] for name in ("q", "v", "q_d", "v_d", "e_1", "tau", *controller.signals())}
@@ -186,6 +226,8 @@ def simulate(
         effort_limit=read_only(np.array(robot.effort_limit, dtype=float)),
         parameter_names=tuple(parameter_names),
         theta_true=None if theta_true is None else read_only(np.array(theta_true, dtype=float)),
+        loop=taken,
+        loop_reason=reason,
     )
 
 

@@ -43,3 +43,15 @@ def test_inspect_shows_the_desired_trajectory_per_joint(capsys):
     code, out, _ = run(capsys, "inspect", "--robot", "tiago_pro")
     assert "ω = 1 + 0.15 (i mod 11) rad/s" in out and "torso_lift_joint" in out.split("trajectory:")[1]
     assert " m/s" in out.split("trajectory:")[1]  # the prismatic lift in metres
+
+
+def test_inspect_says_which_loop_a_run_takes_and_why(capsys):
+    """The fused loop on a Euclidean arm; on continuous joints the general one, with the condition that fails."""
+    code, out, _ = run(capsys, "inspect", "--robot", "disc")
+    assert code == 0 and "simulation loop of rise-adaptive: fused (one compiled call a block of steps)" in out
+    code, out, _ = run(capsys, "inspect", "--robot", "kinova", "--json")
+    data = json.loads(out)
+    assert (data["loop"], data["loop_reason"]) == (
+        "general",
+        "the robot has joints with nq > nv (continuous or spherical)",
+    )

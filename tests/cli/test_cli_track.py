@@ -25,6 +25,20 @@ def test_track_json_and_plots(capsys, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["parameter_estimates.png", "torque.png", "tracking_error.png"]
 
 
+def test_track_names_the_loop_it_took(capsys, tmp_path):
+    """The header and --json say which loop ran, and why the general one; run.loop = 'fused' refuses a PD."""
+    code, out, err = run(capsys, "track", "--robot", "disc", "--duration", "0.2", "--json")
+    assert code == 0, err
+    assert (json.loads(out)["loop"], json.loads(out)["loop_reason"]) == ("fused", "")
+    code, out, _ = run(capsys, "track", "--robot", "disc", "--controller", "pd", "--duration", "0.2")
+    reason = "the controller PDController exposes no compiled law (law_state)"
+    assert code == 0 and out.splitlines()[0].endswith(f"pinocchio plant, general loop ({reason})")
+    config = tmp_path / "fused.toml"
+    config.write_text('[robot]\nname = "disc"\n[run]\nduration = 0.2\nloop = "fused"\n')
+    code, _, err = run(capsys, "track", "--config", str(config), "--controller", "pd")
+    assert code != 0 and err.strip() == f"rise-arm: error: loop = 'fused' cannot run: {reason}"
+
+
 def test_track_table_lists_every_joint(capsys):
     """The table has one row per joint and a success line."""
     code, out, _ = run(capsys, "track", "--robot", "panda", "--controller", "rise", "--duration", "1")

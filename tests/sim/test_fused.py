@@ -47,6 +47,7 @@ def both(s: Scenario, kind: str, seed: int = 0, encoder: bool = True):
             wrap(plant), controller, s.trajectory, duration=s.duration, dt=s.dt, encoder=sensing,
             initial_offset=s.initial_offset,
         )  # fmt: skip
+        assert (result.loop, result.loop_reason) == (("fused", "") if refusal is None else ("general", refusal))
         runs.append((result, controller))
     return runs
 
