@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from rise_arm._tables import addresses, floats_1d, floats_3d, ints_2d, table
+from rise_arm._tables import addresses, floats_1d, floats_2d, floats_3d, ints_2d, table, table_at
 
 
 @njit
@@ -25,6 +25,22 @@ def test_a_kernel_sees_the_arrays_of_a_table_in_place():
     np.testing.assert_array_equal(rows[:, 1:], [[2, 3, 4], [3, 2, 0], [1, 0, 0], [3, 0, 0]])
     assert _through_table(rows) == (cube.sum(), pairs.sum())
     assert scalars[0] == cube[1, 2, 3] + pairs[2, 1] + 9
+
+
+@njit
+def _through_address(address, rows):
+    """The table at ``address``, its second row's array summed and its first's written."""
+    table = table_at(address, rows)
+    floats_1d(table, 0)[0] = 5.0
+    return floats_2d(table, 1).sum()
+
+
+def test_a_kernel_finds_a_table_by_its_address():
+    """table_at views the table from its ctypes address: what a C function of the table's address reads."""
+    first, second = np.zeros(3), np.arange(6.0).reshape(2, 3)
+    rows = table(first, second, dtypes=(np.float64, np.float64))
+    assert _through_address(rows.ctypes.data, 2) == second.sum()
+    assert first[0] == 5.0
 
 
 @pytest.mark.parametrize(
