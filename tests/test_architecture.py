@@ -63,6 +63,35 @@ def test_layers_import_one_way():
     assert upward == [] and sideways == []
 
 
+def test_the_model_runs_no_law_and_the_law_asks_its_reference_by_protocol():
+    """No module under model/ imports control/; control/ imports nothing of the desired regressor's modules."""
+    model_to_control = [
+        (m, d) for m, deps in GRAPH.items() for d in deps if layer(m) == "model" and layer(d) == "control"
+    ]
+    control_to_desired = [
+        (m, d)
+        for m, deps in GRAPH.items()
+        for d in deps
+        if layer(m) == "control" and d.startswith("rise_arm.model.desired")
+    ]
+    assert model_to_control == [] and control_to_desired == []
+
+
+def test_the_law_and_its_layout_are_defined_in_control_law_only():
+    """rise_law, rise_step, JointRow and ParameterRow are defined in rise_arm/control/law.py and nowhere else."""
+    defined = {}
+    for module, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.name in (
+                "rise_law",
+                "rise_step",
+                "JointRow",
+                "ParameterRow",
+            ):
+                defined.setdefault(node.name, []).append(module)
+    assert defined == {name: ["rise_arm.control.law"] for name in ("JointRow", "ParameterRow", "rise_law", "rise_step")}
+
+
 def test_no_import_cycle():
     """Imports between modules form no cycle (a package's __init__ re-exporting its members is not one)."""
     inits = {module_name(p) for p in PACKAGE.rglob("__init__.py")}
