@@ -28,11 +28,11 @@ from . import native
 
 __all__ = ["DEFAULT_ROBOTS", "bench_robot", "bench_memory", "bench_paper", "format_table"]
 
-#: Robots of the benchmark: the disc, arms from 2 to 7 joints, baxter's 19 and the humanoids talos's 30 and
-#: romeo's 31 (centauro's 39 are left out: its plant takes 57 substeps a step, 4 minutes of bench).
+#: Robots of the benchmark: the disc, arms from 2 to 7 joints, and trees of 19 to 31 joints (the choice:
+#: docs/notes/core.md).
 DEFAULT_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "talos_arm", "baxter", "talos", "romeo")
-#: Robots benchmarked with every joint, tool joints included, and a home posture they can hold:
-#: baxter's neutral posture holds its arms out, beyond the shoulders' 50 N·m.
+#: Robots benchmarked with every joint, tool joints included, and a home posture they can hold (where the
+#: neutral posture needs more than the effort limits against gravity).
 _ROBOT_SETTINGS = {
     "baxter": {
         "lock": [],
@@ -102,7 +102,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     replace(scenario, duration=10 * scenario.dt, _references={}).run()  # load the loop's kernels before timing
     (_, general_cpu), _ = _timed(lambda: _general_run(scenario))
     # Runs built through a cache, as compare's seeds and a sweep's points are, share the desired table;
-    # this cache keeps it whatever its size (talos's 5 s table is 135 MB; a larger model's may exceed the budget).
+    # this cache keeps it whatever its size (a large model's table may exceed the default budget).
     table_bytes = DesiredTable.nbytes(steps_run, robot.nq, robot.nv, int(scenario.regressor.support().sum()))
     shared = _scenario(name, sim_duration, BuildCache(budget=max(TABLE_BUDGET, table_bytes)))
     shared.run()

@@ -29,7 +29,7 @@ _FLOAT64 = np.dtype(np.float64)
 
 
 def _floats(x) -> np.ndarray:
-    """``x`` as a float64 array: itself when it is one, at half the cost of ``np.asarray``'s keywords."""
+    """``x`` as a float64 array: itself when it is one (no call of ``np.asarray``)."""
     return x if type(x) is np.ndarray and x.dtype is _FLOAT64 else np.asarray(x, dtype=float)
 
 

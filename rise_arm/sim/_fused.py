@@ -1,7 +1,7 @@
 """The closed loop of a RISE controller on the Pinocchio plant: a block of steps in one compiled call.
 
-A step of the general loop makes about forty calls into Python, NumPy and compiled kernels around
-the four ``aba`` of a Runge-Kutta step. Here :func:`control` combines the last Runge-Kutta step,
+The general loop calls into Python, NumPy and compiled kernels many times around the four ``aba``
+of a Runge-Kutta step. Here :func:`control` combines the last Runge-Kutta step,
 checks it, senses, runs the law (:func:`rise_arm.control.law.rise_law`, the controller's own, on
 the controller's own arrays), logs the sample and prepares the first stage; :func:`stage` prepares
 each next stage. The loop's own state is a workspace ``X`` of rows :class:`LoopRow`. With Pinocchio
