@@ -18,12 +18,10 @@ from .._compiled import compiled_entry
 from .._tables import table
 from ..errors import ConfigError
 from .desired_kernels import (
-    BLOCK_START,
     HALO,
-    NEWEST,
-    SLOT,
     STENCIL,
     STREAM_DTYPES,
+    Cursor,
     desired_block,
     desired_regressor,
     regressor_window,
@@ -203,12 +201,12 @@ class DesiredRegressor:
 
     def _block_row(self, step: int) -> int:
         """The row of grid step ``step`` in the sampled block, a new block sampled if it lies outside."""
-        index = step - self._cursor[BLOCK_START]
+        index = step - self._cursor[Cursor.BLOCK_START]
         if not 0 <= index < self.block:
             # Grid times are k dt whatever the block, as in a simulation's log.
             d, q = self._samples((step + np.arange(-HALO, self.block + HALO)) * self.dt)
             self._block = d, q, d[:, 1].copy(), d[:, 2].copy()  # v_d and a_d rows at one indexing each
-            self._cursor[BLOCK_START], index = step, 0
+            self._cursor[Cursor.BLOCK_START], index = step, 0
             binding = self._native_binding() if self.with_regressor and self.robot.euclidean else None
             # A subclass that computes its references otherwise keeps its own path.
             own = type(self)._at is DesiredRegressor._at and type(self).nonzero is DesiredRegressor.nonzero
@@ -230,20 +228,20 @@ class DesiredRegressor:
         if not self.with_regressor:
             return q[i], d[i], self._values
         cursor = self._cursor
-        if cursor[NEWEST] == step + 1:
-            cursor[SLOT] = (cursor[SLOT] + 1) % 5
+        if cursor[Cursor.NEWEST] == step + 1:
+            cursor[Cursor.SLOT] = (cursor[Cursor.SLOT] + 1) % 5
             regressor = pin.computeJointTorqueRegressor(self._model, self._data, q[i + 2], v[i + 2], a[i + 2])
-            args = regressor, self._ring, int(cursor[SLOT]), self._stencil, d[i], self._slopes, self._inertial
+            args = regressor, self._ring, int(cursor[Cursor.SLOT]), self._stencil, d[i], self._slopes, self._inertial
             if self._fill is None:
                 self._fill = compiled_entry(desired_regressor, *args, self._exact_entries, self._values)
             self._fill(*args, self._exact_entries, self._values)
-        elif cursor[NEWEST] == step + 2:  # asked again: the ring holds the samples
-            self._entries_at(None, self._ring, int(cursor[SLOT]), d[i])
+        elif cursor[Cursor.NEWEST] == step + 2:  # asked again: the ring holds the samples
+            self._entries_at(None, self._ring, int(cursor[Cursor.SLOT]), d[i])
         else:
             for k in range(5):
                 self._entries_at(self._pinocchio(q[i + k - 2], d[i + k - 2]), self._ring, k, d[i])
-            cursor[SLOT] = 4
-        cursor[NEWEST] = step + 2
+            cursor[Cursor.SLOT] = 4
+        cursor[Cursor.NEWEST] = step + 2
         return q[i], d[i], self._values
 
     def block_at(self, start: int, count: int | None = None) -> ReferenceBlock:
@@ -303,7 +301,7 @@ class DesiredRegressor:
         """The regressor without its compiled kernel and native addresses, which the unpickling process resolves."""
         # A block sampled anew after unpickling renews the stream with this process's addresses.
         cursor = self._cursor.copy()
-        cursor[BLOCK_START] = _NONE
+        cursor[Cursor.BLOCK_START] = _NONE
         return self.__dict__ | {
             "_fill": None,
             "_native_regressor": None,

@@ -10,6 +10,8 @@ References:
     Patre et al., IEEE TCST 2008, eqs. (8), (14).
 """
 
+from enum import IntEnum
+
 import numpy as np
 from numba import cfunc, njit, types
 
@@ -20,6 +22,7 @@ from .friction import friction_column
 __all__ = [
     "STENCIL",
     "HALO",
+    "Cursor",
     "stencil_entries",
     "desired_regressor",
     "desired_block",
@@ -39,8 +42,14 @@ STENCIL = np.array([[0.0, 0.0, 1.0, 0.0, 0.0], [1.0, -8.0, 0.0, 8.0, -1.0], [-1.
 ]
 #: Grid samples on each side of an instant that its differences read.
 HALO = 2
-# Entries of a DesiredRegressor's window cursor.
-BLOCK_START, NEWEST, SLOT = range(3)
+
+
+class Cursor(IntEnum):
+    """The entries of a desired regressor's window cursor, an int64 array the compiled advance moves."""
+
+    BLOCK_START = 0  #: The first grid step of the sampled block.
+    NEWEST = 1  #: The grid step of the window's newest sample.
+    SLOT = 2  #: Its slot in the ring of five.
 
 
 @njit(cache=True)
@@ -174,15 +183,15 @@ def _advance(address, t):
     inertial, exact_entries = ints_1d(rows, 12), ints_2d(rows, 13)
     cursor, dt = ints_1d(rows, 14), floats_1d(rows, 15)[0]
     step = round(t / dt)
-    index = step - cursor[BLOCK_START]
+    index = step - cursor[Cursor.BLOCK_START]
     block = d.shape[0] - 2 * HALO
-    if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)) or cursor[NEWEST] != step + 1 or not 0 <= index < block:
+    if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)) or cursor[Cursor.NEWEST] != step + 1 or not 0 <= index < block:
         return -1
-    cursor[SLOT] = (cursor[SLOT] + 1) % 5
-    cursor[NEWEST] = step + 2
+    cursor[Cursor.SLOT] = (cursor[Cursor.SLOT] + 1) % 5
+    cursor[Cursor.NEWEST] = step + 2
     i = index + HALO
     native.pinocchio_call(binding, q[i + 2], v[i + 2], a[i + 2], regressor)
-    desired_regressor(regressor, ring, cursor[SLOT], stencil, d[i], G, inertial, exact_entries, out)
+    desired_regressor(regressor, ring, cursor[Cursor.SLOT], stencil, d[i], G, inertial, exact_entries, out)
     for j in range(q_d.shape[0]):
         q_d[j] = q[i, j]
     for j in range(v_d.shape[0]):

@@ -61,10 +61,28 @@ class LoopRow(IntEnum):
 
 
 _X, _J = LoopRow, JointRow
-# Entries of the constants vector.
-DT, H, RESOLUTION, SENSING, LIMIT, BLOCK_STEPS = range(6)
-# Sensing: exact states; encoder positions with backward-difference velocity; encoder positions, true velocity.
-EXACT, BACKWARD, TRUE_VELOCITY = 0.0, 1.0, 2.0
+
+
+class Constant(IntEnum):
+    """The entries of the fused loop's constants vector ``C``."""
+
+    DT = 0  #: The control period [s].
+    H = 1  #: The Runge-Kutta substep [s].
+    RESOLUTION = 2  #: One encoder count [rad]; 0 for exact positions.
+    SENSING = 3  #: A :class:`Sensing` value.
+    LIMIT = 4  #: The divergence velocity [rad/s].
+    BLOCK_STEPS = 5  #: Steps of a reference block.
+
+
+class Sensing(IntEnum):
+    """How the loop measures: ``C[SENSING]``."""
+
+    EXACT = 0  #: Exact states.
+    BACKWARD = 1  #: Encoder positions, backward-difference velocity.
+    TRUE_VELOCITY = 2  #: Encoder positions, the true velocity.
+
+
+_C = Constant
 # Rows of a logged sample, shape (steps, 8, nv).
 LOGGED = ("q", "v", "q_d", "v_d", "e_1", "tau", "mu", "feedforward")
 
@@ -132,8 +150,7 @@ def control(k, a_4, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
         P: The law's per-parameter array (:class:`~rise_arm.control.law.ParameterRow`).
         S: The law's ``D^{1/2}``, ``(nv, nv)`` or ``(1, nv)``.
         entries: The ``(joint, column)`` of ``Y_d`` the law sums, ``(E, 2)``.
-        C: Constants: period, substep, encoder resolution (0: exact positions), sensing, velocity
-            limit, block length.
+        C: Constants, entries :class:`Constant`.
         d: Trajectory offsets and derivatives of the reference block
             (:class:`~rise_arm.model.desired.ReferenceBlock`), ``(B, 5, nv)``.
         q_d: Its desired configurations, ``(B, nq)``.
@@ -148,19 +165,19 @@ def control(k, a_4, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
         measurement (only a non-finite start can). Nothing is logged at ``k`` unless 0.
     """
     nv = X.shape[1]
-    i = k % int(C[BLOCK_STEPS])
-    dt = C[DT]
+    i = k % int(C[_C.BLOCK_STEPS])
+    dt = C[_C.DT]
     if k > 0:
-        _combine(X, a_4, C[H])
-        if not state_within(X[_X.Q], X[_X.V], C[LIMIT]):
+        _combine(X, a_4, C[_C.H])
+        if not state_within(X[_X.Q], X[_X.V], C[_C.LIMIT]):
             return 1
-    resolution = C[RESOLUTION]
+    resolution = C[_C.RESOLUTION]
     for j in range(nv):  # as Encoder.measure
         if resolution > 0.0:
             X[_X.Q_M, j] = X[_X.ORIGIN, j] + quantised(X[_X.Q, j] - X[_X.ORIGIN, j], resolution)
         else:
             X[_X.Q_M, j] = X[_X.Q, j]
-        if C[SENSING] != BACKWARD:
+        if int(C[_C.SENSING]) != Sensing.BACKWARD:
             X[_X.V_M, j] = X[_X.V, j]
         elif k == 0:
             X[_X.V_M, j] = 0.0
@@ -223,7 +240,7 @@ def run_block(start, end, steps, aba, a, X, W, P, S, entries, C, d, q_d, Y, tau_
             return k, status
         for s in range(stages):
             native.pinocchio_call(aba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], a)  # a = aba(model, data, q_s, v_s, driven)
-            stage(X, a, s, C[H])
+            stage(X, a, s, C[_C.H])
         native.pinocchio_call(aba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], a)
     return end - 1, 0
 
@@ -296,10 +313,10 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         X[_X.FRICTION : _X.FRICTION + 6] = plant.friction.table
     X[_X.Q] = q_0
     C = np.zeros(6)
-    C[DT], C[H], C[LIMIT], C[BLOCK_STEPS] = dt, h, limit, B
+    C[_C.DT], C[_C.H], C[_C.LIMIT], C[_C.BLOCK_STEPS] = dt, h, limit, B
     if encoder is not None:
-        C[SENSING] = TRUE_VELOCITY if encoder.exact_velocity else BACKWARD
-        C[RESOLUTION] = encoder.resolution or 0.0
+        C[_C.SENSING] = Sensing.TRUE_VELOCITY if encoder.exact_velocity else Sensing.BACKWARD
+        C[_C.RESOLUTION] = encoder.resolution or 0.0
     log, theta_hat = np.empty((steps, len(LOGGED), nv)), np.empty((steps, P.shape[1]))
     model, data, aba = plant.model, plant.data, pin.aba
     q_s, v_s, driven = X[_X.QS], X[_X.VS], X[_X.DRIVEN]
