@@ -1,4 +1,8 @@
-"""The contract every controller keeps, so that a simulation, a user's loop or a plant engine can drive it."""
+"""The contract every controller keeps, so that a simulation, a user's loop or a plant engine can drive it.
+
+What the RISE controller asks of its reference (plain, sparse or streamed) is the other side of the
+contract: :mod:`rise_arm.control.reference`.
+"""
 
 from typing import Protocol, runtime_checkable
 
