@@ -2,6 +2,7 @@
 
 from .base import Controller
 from .computed_torque import ComputedTorqueController, ComputedTorqueGains, default_computed_torque_gains
+from .gains import RiseDesign, design_rise_gains
 from .pd import PDController, PDGains, default_pd_gains
 from .rise import PAPER_DEAD_BAND, RiseController, RiseGains, sgn
 from .slotine_li import (
@@ -18,6 +19,8 @@ __all__ = [
     "Controller",
     "RiseController",
     "RiseGains",
+    "RiseDesign",
+    "design_rise_gains",
     "sgn",
     "PAPER_DEAD_BAND",
     "PDController",

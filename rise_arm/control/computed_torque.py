@@ -32,8 +32,9 @@ import pinocchio as pin
 from ..model.friction import Friction
 from ..model.robot import Robot
 from ._tracking import StiffnessDamping, TrackingController
+from .gains.inertia import mass_matrix
+from .gains.rule import NOISE_SHARE
 from .rise import RiseGains
-from .rise_gains import NOISE_SHARE, mass_matrix
 
 __all__ = ["ComputedTorqueGains", "ComputedTorqueController", "default_computed_torque_gains"]
 

@@ -64,8 +64,8 @@ from .._arrays import as_vector, check_state, positive_gain, read_only, show
 from ..errors import DimensionError, GainError, RobotError
 from ..model.regressor import Regressor
 from ._tracking import TrackingController
+from .gains.adaptation import DEFAULT_ADAPTATION
 from .rise import RiseGains
-from .rise_gains import DEFAULT_ADAPTATION
 
 __all__ = [
     "SlotineLiRegressor",

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from .._arrays import as_vector
-from ..control.rise_gains import DEFAULT_ADAPTATION, DEFAULT_BANDWIDTH
+from ..control.gains import DEFAULT_ADAPTATION, DEFAULT_BANDWIDTH
 from ..errors import ConfigError
 from ..sim.sensors import PAPER_COUNTS_PER_REV
 
