@@ -2,7 +2,7 @@
 
 from importlib import metadata as _metadata
 
-from .control import Controller, RiseController, RiseGains
+from .control import Controller, RiseController, RiseDesign, RiseGains, design_rise_gains
 from .errors import (
     ConfigError,
     DimensionError,
@@ -16,6 +16,7 @@ from .errors import (
 )
 from .experiment.config import load_config
 from .experiment.metrics import summarise
+from .experiment.registry import register_controller
 from .experiment.scenario import Scenario
 from .model.desired import DesiredRegressor, Reference
 from .model.friction import Friction, FrictionGuess
@@ -48,6 +49,7 @@ __all__ = [
     "Regressor",
     "RiseArmError",
     "RiseController",
+    "RiseDesign",
     "RiseGains",
     "Robot",
     "RobotError",
@@ -60,10 +62,12 @@ __all__ = [
     "TrajectoryError",
     "ViewerError",
     "Waypoints",
+    "design_rise_gains",
     "known_robots",
     "load_config",
     "load_robot",
     "perturbed_model",
+    "register_controller",
     "simulate",
     "summarise",
     "__version__",

@@ -17,8 +17,9 @@ import numpy as np
 from .._parallel import fan_out
 from ..errors import ConfigError
 from .cache import BuildCache
-from .controllers import CONTROLLERS, check_gain_tables, config_for
+from .controllers import check_gain_tables, config_for
 from .metrics import FINAL_WINDOW, TTest, summarise, t_test
+from .registry import controller_names
 from .scenario import Scenario
 
 __all__ = ["CompareReport", "METRICS", "REFERENCE", "run_compare", "format_report", "resolve_controllers"]
@@ -38,18 +39,22 @@ METRICS = {
 def resolve_controllers(names=None) -> tuple[str, ...]:
     """The controllers to compare: ``names`` checked and without repeats, or all of them.
 
+    All of them are the built-in ones, those registered from Python and the installed plug-ins
+    (:func:`~rise_arm.experiment.registry.controller_names`).
+
     Raises:
         ConfigError: A name is unknown, or the list is empty.
     """
+    known = controller_names()
     if names is None:
-        return CONTROLLERS
+        return known
     names = [names] if isinstance(names, str) else list(names)
-    unknown = [n for n in names if n not in CONTROLLERS]
+    unknown = [n for n in names if n not in known]
     if unknown:
         what = "is not a known controller" if len(unknown) == 1 else "are not known controllers"
-        raise ConfigError(f"{', '.join(repr(n) for n in unknown)} {what}; known: {', '.join(CONTROLLERS)}")
+        raise ConfigError(f"{', '.join(repr(n) for n in unknown)} {what}; known: {', '.join(known)}")
     if not names:
-        raise ConfigError(f"no controllers given; known: {', '.join(CONTROLLERS)}")
+        raise ConfigError(f"no controllers given; known: {', '.join(known)}")
     return tuple(dict.fromkeys(names))
 
 
@@ -203,7 +208,7 @@ def run_compare(
     Args:
         config: Scenario configuration (see :data:`rise_arm.experiment.scenario.DEFAULTS`); gain tables of
             the baselines (``[controller.pd]`` ...) are allowed for the controllers compared.
-        controllers: Names from :data:`rise_arm.experiment.scenario.CONTROLLERS`; all by default.
+        controllers: Names from :func:`~rise_arm.experiment.registry.controller_names`; all by default.
         runs: Runs per controller.
         seed: Seed of the first run; run ``i`` uses ``seed + i``. ``run.seed`` by default.
         jobs: Worker processes; all cores by default, 1 runs in this process.

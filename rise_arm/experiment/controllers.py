@@ -16,12 +16,16 @@ named as the controller::
 Missing gains take the baselines' default rules, derived from the RISE gains in use (see
 :mod:`rise_arm.control.pd`), so retuning RISE retunes the baselines with it. A table for a
 controller that is not run is an error, as a gain for the wrong controller is a mistake.
+
+Controllers registered from Python or installed as plug-ins (:mod:`.registry`) are built by their
+own ``builder(scenario)``; they have no gain table.
 """
 
 from dataclasses import replace
 
 import numpy as np
 
+from ..control.base import Controller
 from ..control.computed_torque import ComputedTorqueController, default_computed_torque_gains
 from ..control.pd import PDController, default_pd_gains
 from ..control.rise import RiseController
@@ -36,6 +40,7 @@ from ..model.desired import DesiredRegressor
 from ..model.friction import Friction
 from ..sim.sensors import velocity_noise
 from .config import config_vector
+from .registry import BUILTIN_CONTROLLERS, check_controller_name, controller_builder
 
 __all__ = ["CONTROLLERS", "GAIN_TABLES", "build_controller", "check_gain_tables", "config_for"]
 
@@ -148,8 +153,11 @@ _BUILDERS = {
 }
 
 
-#: The controllers an experiment can run, baselines first, then RISE alone and RISE + adaptation.
+#: The built-in controllers, baselines first, then RISE alone and RISE + adaptation; every name an
+#: experiment can run is :func:`~rise_arm.experiment.registry.controller_names`.
 CONTROLLERS = tuple(_BUILDERS)
+if CONTROLLERS != BUILTIN_CONTROLLERS:  # the registry lists them without importing this module
+    raise ImportError(f"built-in controllers {CONTROLLERS} differ from the registry's {BUILTIN_CONTROLLERS}")
 
 
 def check_gain_tables(section: dict, kinds) -> None:
@@ -191,14 +199,24 @@ def build_controller(scenario, kind: str):
 
     Args:
         scenario: The :class:`~rise_arm.experiment.scenario.Scenario`.
-        kind: One of :data:`CONTROLLERS`.
+        kind: A built-in controller (:data:`CONTROLLERS`), or one registered or installed
+            (:func:`~rise_arm.experiment.registry.controller_names`).
 
     Raises:
-        ConfigError: ``kind`` is unknown, or a gain in the configuration is bad or belongs to
-            another controller.
+        ConfigError: ``kind`` is unknown, a gain in the configuration is bad or belongs to
+            another controller, or a registered builder returns no :class:`~rise_arm.control.Controller`.
     """
-    if kind not in _BUILDERS:
-        raise ConfigError(f"{kind!r} is not a known controller; known: {', '.join(CONTROLLERS)}")
     section = scenario.config.get("controller", {})
+    if kind in _BUILDERS:
+        check_gain_tables(section, (kind,))
+        return _BUILDERS[kind](scenario, section.get(kind) or {})
+    check_controller_name(kind)
     check_gain_tables(section, (kind,))
-    return _BUILDERS[kind](scenario, section.get(kind) or {})
+    controller = controller_builder(kind)(scenario)
+    if not isinstance(controller, Controller):
+        missing = [m for m in ("reset", "__call__", "signals") if not callable(getattr(controller, m, None))]
+        raise ConfigError(
+            f"the builder of controller {kind!r} returned {type(controller).__name__}, which lacks "
+            f"{', '.join(missing)}; expected reset(), __call__(t, q, v) and signals()"
+        )
+    return controller
