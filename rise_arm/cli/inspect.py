@@ -4,8 +4,7 @@ import json
 
 import numpy as np
 
-from ..control.rise_gains import BETA_RATIO, NOISE_SHARE, PERIOD_RATE
-from ..experiment.gains import MATRIX_BELOW, SLOW_MODE_BELOW
+from ..control.gains import BETA_RATIO, MATRIX_BELOW, NOISE_SHARE, PERIOD_RATE, SLOW_MODE_BELOW
 from ..experiment.truth import (
     AMPLITUDE_MAX,
     DISTINCT_FREQUENCIES,

@@ -66,7 +66,7 @@ def _track(args) -> int:
         print(f"note: {notice}", file=sys.stderr)
     if not result.success:
         raise SimulationError(
-            f"{scenario.robot.name} with {scenario.kind} {result.message}; lower the gains "
+            f"{scenario.robot.name} with {scenario.default_controller} {result.message}; lower the gains "
             "(controller.bandwidth) or the trajectory's speed"
         )
     summary = summarise(result)

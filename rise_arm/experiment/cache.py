@@ -12,7 +12,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-__all__ = ["BuildCache", "TABLE_BUDGET"]
+__all__ = ["BuildCache", "TABLE_BUDGET", "cached", "piece_keys"]
 
 #: Largest memory the kept pieces that declare a size (the desired tables) may hold [bytes].
 TABLE_BUDGET = 512 * 2**20
@@ -63,3 +63,34 @@ class BuildCache:
 
 def _plain(value):
     return value.tolist() if isinstance(value, np.ndarray) else str(value)
+
+
+def piece_keys(config: dict, gamma_bar: np.ndarray, duration: float, dt: float) -> dict:
+    """The configuration each cached piece of a scenario depends on, by the name it is cached under.
+
+    The robot depends on ``[robot]``, its regressor also on the friction guesses; the
+    trajectory (sized to the run by default) on ``[trajectory]`` and the duration; the nominal
+    torque's rate along it also on the control period; the desired regressor on all of these.
+    Gains, controller, plant mismatch and seed are resolved per run.
+
+    Args:
+        config: The merged configuration.
+        gamma_bar: The regressor's friction guesses, checked.
+        duration: Length of the run [s].
+        dt: Control period [s].
+    """
+    regressor = {"robot": config["robot"], "gamma_bar": gamma_bar}
+    trajectory = {"robot": config["robot"], "trajectory": config["trajectory"], "duration": duration}
+    return {
+        "regressor": regressor,
+        "trajectory": trajectory,
+        "torque rate": trajectory | {"dt": dt},
+        "desired": regressor | trajectory | {"dt": dt},
+    }
+
+
+def cached(cache: BuildCache | None, kind: str, keys: dict, build):
+    """``build()``, or the object ``cache`` holds of ``kind`` under its key of ``keys`` (:func:`piece_keys`)."""
+    if cache is None:
+        return build()
+    return cache.get(kind, keys["desired" if kind == "desired samples" else kind], build)

@@ -187,7 +187,7 @@ def _scenario(config: dict) -> Scenario:
 
 def _for_controller(scenario: Scenario, kind: str) -> Scenario:
     """The scenario as a run of ``kind`` alone: the other controllers' gain tables left out."""
-    return replace(scenario, kind=kind, config=config_for(scenario.config, kind))
+    return replace(scenario, default_controller=kind, config=config_for(scenario.config, kind))
 
 
 def _run(config: dict, kind: str, seed: int, keep: bool):

@@ -7,35 +7,40 @@ trajectory, disturbance and seeds.
 """
 
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from ..control import RiseGains
 from ..control.conditions import GainConditions, gain_conditions
-from ..control.rise_gains import (
-    Bandwidths,
-    applied_feedback,
-    default_adaptation_gains,
-)
+from ..control.gains import Bandwidths, RiseDesign, default_adaptation_gains
 from ..control.torque_rate import torque_rate
-from ..errors import ConfigError
 from ..model.desired import DesiredRegressor
 from ..model.desired_table import DesiredTable
 from ..model.friction import Friction, FrictionGuess
 from ..model.regressor import Regressor
-from ..model.robot import Robot, load_robot
+from ..model.robot import Robot
 from ..model.trajectory import Trajectory
-from ..sim.engine import ENGINES, make_plant
+from ..sim.engine import make_plant
 from ..sim.mujoco_plant import MujocoPlant
 from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
 from ..sim.sensors import Encoder
 from ..sim.simulate import SimulationResult, initial_state, simulate
-from .cache import BuildCache
-from .config import config_number, config_vector, merge_config
-from .controllers import CONTROLLERS, build_controller
+from .cache import BuildCache, cached, piece_keys
+from .config import merge_config
+from .controllers import build_controller
 from .gains import gains_from_config
+from .settings import (
+    parse_adaptation,
+    parse_default_controller,
+    parse_disturbance_peak,
+    parse_gamma_bar,
+    parse_initial_offset,
+    parse_plant,
+    parse_run,
+    parse_theta_hat_0,
+    robot_from_config,
+)
 from .truth import DISTURBANCE_FRACTION, torque_scale, trajectory_from_config, true_friction
 
 __all__ = ["Scenario"]
@@ -46,6 +51,14 @@ class Scenario:
     """One arm, one trajectory, one simulated truth; controllers to run on it.
 
     Build it with :meth:`from_config`. Attributes hold the resolved values, SI units.
+
+    Attributes:
+        default_controller: The controller :meth:`run` and :meth:`controller` take when given none
+            (``controller.kind``).
+        gains: RISE's gains in use; ``design.gains`` unless replaced.
+        joint_scale: ``D`` of μ in use, ``(nv,)`` or ``(nv, nv)`` [kg·m²].
+        design: The gain design they came from (:func:`~rise_arm.control.design_rise_gains`): the
+            capped bandwidths, the baselines' rule, the reasons; None for a scenario built by hand.
     """
 
     robot: Robot
@@ -59,7 +72,7 @@ class Scenario:
     disturbance_peak: np.ndarray
     counts_per_rev: float | None
     substeps: int | None
-    kind: str
+    default_controller: str
     gains: RiseGains
     joint_scale: np.ndarray
     Gamma: np.ndarray
@@ -67,29 +80,42 @@ class Scenario:
     initial_offset: np.ndarray
     engine: str = "pinocchio"
     contacts: bool = False
-    bandwidths: Bandwidths | None = None
-    #: The ``(gains, joint_scale)`` the baselines derive theirs from: the per-joint rule, α1 = ω/3.75
-    #: (see :func:`~rise_arm.experiment.gains.gains_from_config`); None: RISE's own.
-    baseline_rule: tuple[RiseGains, np.ndarray] | None = None
-    #: What ``controller.joint_scale = "auto"`` decided on, in one line; "" where the rule was given.
-    joint_scale_reason: str = ""
-    #: Largest rate of the nominal torque (rigid body and URDF friction) along the desired motion per joint
-    #: [N·m/s, N/s on a prismatic joint], which the default β reaches.
-    torque_rate: np.ndarray | None = None
+    design: RiseDesign | None = None
     config: dict = field(default_factory=dict)
     cache: BuildCache | None = field(default=None, repr=False, compare=False)
     keys: dict = field(default_factory=dict, repr=False, compare=False)
     # Without a cache, the desired motion of each kind, shared by the copies dataclasses.replace makes.
     _references: dict = field(default_factory=dict, repr=False, compare=False)
 
+    @property
+    def bandwidths(self) -> Bandwidths | None:
+        """The capped bandwidths of RISE's gain rule (``design.bandwidths``)."""
+        return None if self.design is None else self.design.bandwidths
+
+    @property
+    def baseline_rule(self) -> tuple[RiseGains, np.ndarray] | None:
+        """The ``(gains, joint_scale)`` the baselines derive theirs from (``design.baseline``); None: RISE's own."""
+        return None if self.design is None else self.design.baseline
+
+    @property
+    def joint_scale_reason(self) -> str:
+        """What ``controller.joint_scale = "auto"`` decided on, in one line; "" where the rule was given."""
+        return "" if self.design is None else self.design.joint_scale_reason
+
+    @property
+    def torque_rate(self) -> np.ndarray | None:
+        """Largest rate of the nominal torque along the desired motion per joint [N·m/s], which β reaches."""
+        return None if self.design is None else self.design.torque_rate
+
     @classmethod
     def from_config(
         cls, config: dict | None = None, robot: Robot | None = None, cache: BuildCache | None = None
     ) -> "Scenario":
-        """Resolve a configuration into a scenario.
+        """Resolve a configuration into a scenario: each section parsed into typed values, then one build.
 
         Args:
-            config: Sections and keys as in :data:`DEFAULTS`; missing ones take defaults.
+            config: Sections and keys as in :data:`~rise_arm.experiment.config.DEFAULTS`; missing ones
+                take defaults.
             robot: An already loaded robot, used instead of ``[robot]``.
             cache: Where the robot, its regressor, the trajectory and the desired regressor along
                 it are looked up before being built, and kept; unused when ``robot`` is given.
@@ -101,106 +127,65 @@ class Scenario:
             GainError: A gain breaks the paper's conditions.
         """
         c = merge_config(config or {})
+        ctrl = c["controller"]
+        # Parse: the sections that need no model.
+        run, plant = parse_run(c["sensing"], c["run"]), parse_plant(c["plant"])
+        default_controller = parse_default_controller(ctrl)
+        gamma_bar = parse_gamma_bar(ctrl)
+        keys = piece_keys(c, gamma_bar, run.duration, run.dt)
         if robot is None and cache is not None:
-            robot = cache.get("robot", c["robot"], lambda: _robot_from(c["robot"]))
+            robot = cache.get("robot", c["robot"], lambda: robot_from_config(c["robot"]))
         else:
             cache = None
-            robot = robot or _robot_from(c["robot"])
-        nv = robot.nv
-        ctrl = c["controller"]
-        if ctrl["kind"] not in CONTROLLERS:
-            raise ConfigError(f"controller.kind = {ctrl['kind']!r}; known: {', '.join(CONTROLLERS)}")
-        sensing, run, plant_c = c["sensing"], c["run"], c["plant"]
-        dt = config_number(sensing["dt"], "sensing.dt", 1e-5, 0.1)
-        duration = config_number(run["duration"], "run.duration", dt)
-        seed = config_number(run["seed"], "run.seed", 0, integer=True)
-        initial_offset = config_vector(run["initial_offset"], nv, "run.initial_offset")
-        counts = sensing["counts_per_rev"]
-        if counts is not None and counts is not False:
-            counts = config_number(counts, "sensing.counts_per_rev", 1)
-        else:
-            counts = None
-        mismatch = config_number(plant_c["mismatch"], "plant.mismatch", 0.0, 0.9)
-        substeps = plant_c["substeps"]
-        if substeps is not None:
-            substeps = config_number(substeps, "plant.substeps", 1, 1000, integer=True)
-        engine, contacts = plant_c["engine"], plant_c["contacts"]
-        if engine not in ENGINES:
-            raise ConfigError(f"plant.engine = {engine!r}; known: {', '.join(ENGINES)}")
-        if not isinstance(contacts, bool):
-            raise ConfigError(f"plant.contacts = {contacts!r}; expected true or false")
-        if contacts and engine != "mujoco":
-            raise ConfigError("plant.contacts = true needs plant.engine = 'mujoco'; Pinocchio's plant has no contacts")
-        gamma_bar = config_vector(ctrl["gamma_bar"], 3, "controller.gamma_bar", nonnegative=True)
-        keys = _keys(c, gamma_bar, duration, dt)
-        regressor = _cached(cache, "regressor", keys, lambda: Regressor(robot, FrictionGuess(*gamma_bar)))
+            robot = robot or robot_from_config(c["robot"])
+        # Parse: the values sized by the robot and its regressor.
+        initial_offset = parse_initial_offset(run, robot.nv)
+        peak = parse_disturbance_peak(c["plant"]["disturbance_peak"], robot.nv)
+        regressor = cached(cache, "regressor", keys, lambda: Regressor(robot, FrictionGuess(*gamma_bar)))
+        Gamma, adaptation = parse_adaptation(ctrl, regressor.n_base)
+        theta_0 = parse_theta_hat_0(ctrl, regressor.n_base)
 
-        trajectory, scale_of_torque = _cached(
+        # Build: the trajectory, the simulated truth, the gain design, Γ and θ̂(0).
+        duration, dt = run.duration, run.dt
+        trajectory, scale_of_torque = cached(
             cache, "trajectory", keys, lambda: _trajectory_and_scale(c["trajectory"], robot, duration)
         )
-        friction = true_friction(plant_c["friction"], robot, trajectory, duration, scale_of_torque)
-        peak = plant_c["disturbance_peak"]
-        peak = (
-            DISTURBANCE_FRACTION * scale_of_torque
-            if peak is None
-            else config_vector(peak, nv, "plant.disturbance_peak", nonnegative=True)
+        friction = true_friction(c["plant"]["friction"], robot, trajectory, duration, scale_of_torque)
+        peak = DISTURBANCE_FRACTION * scale_of_torque if peak is None else peak
+        rate = cached(cache, "torque rate", keys, lambda: torque_rate(robot, trajectory, duration, dt))
+        design = gains_from_config(
+            ctrl, robot, trajectory, dt, duration=duration, counts_per_rev=run.counts_per_rev, torque_rate=rate
         )
-
-        rate = _cached(cache, "torque rate", keys, lambda: torque_rate(robot, trajectory, duration, dt))
-        bandwidths, gains, scale, baseline, why = gains_from_config(ctrl, robot, rate, duration, dt, counts, trajectory)
-
-        Gamma = ctrl["Gamma"]
         if Gamma is None:
-            adaptation = config_number(ctrl["adaptation"], "controller.adaptation", 0.0)
-            if adaptation <= 0:
-                raise ConfigError("controller.adaptation must be positive")
-            Y_d, Y_d_dot = _cached(
+            Y_d, Y_d_dot = cached(
                 cache, "desired samples", keys, lambda: _regressor_samples(regressor, trajectory, dt, duration)
             )
-            feedback = applied_feedback(scale, gains.for_joints(nv).k_s + 1.0)
-            Gamma = default_adaptation_gains(Y_d, Y_d_dot, feedback, adaptation)
-        else:
-            Gamma = config_vector(Gamma, regressor.n_base, "controller.Gamma", nonnegative=True)
-
-        theta_0 = ctrl["theta_hat_0"]
-        if isinstance(theta_0, str):
-            if theta_0 == "nominal":
-                theta_0 = regressor.base_parameters(
-                    regressor.full_parameters(robot.model, Friction.nominal(robot.model))
-                )
-            elif theta_0 == "zero":
-                theta_0 = np.zeros(regressor.n_base)
-            else:
-                raise ConfigError(
-                    f"controller.theta_hat_0 = {theta_0!r}; expected 'nominal', 'zero' or a list of "
-                    f"{regressor.n_base} numbers"
-                )
-        else:
-            theta_0 = config_vector(theta_0, regressor.n_base, "controller.theta_hat_0")
+            Gamma = default_adaptation_gains(Y_d, Y_d_dot, design.feedback, adaptation)
+        if isinstance(theta_0, str) and theta_0 == "nominal":
+            theta_0 = regressor.base_parameters(regressor.full_parameters(robot.model, Friction.nominal(robot.model)))
+        elif isinstance(theta_0, str):  # "zero"
+            theta_0 = np.zeros(regressor.n_base)
         return cls(
             robot=robot,
             regressor=regressor,
             trajectory=trajectory,
             duration=duration,
             dt=dt,
-            seed=seed,
-            mismatch=mismatch,
+            seed=run.seed,
+            mismatch=plant.mismatch,
             friction=friction,
             disturbance_peak=peak,
-            counts_per_rev=counts,
-            substeps=substeps,
-            kind=ctrl["kind"],
-            gains=gains,
-            joint_scale=scale,
+            counts_per_rev=run.counts_per_rev,
+            substeps=plant.substeps,
+            default_controller=default_controller,
+            gains=design.gains,
+            joint_scale=design.joint_scale,
             Gamma=Gamma,
             theta_hat_0=theta_0,
             initial_offset=initial_offset,
-            engine=engine,
-            contacts=contacts,
-            bandwidths=bandwidths,
-            baseline_rule=baseline,
-            joint_scale_reason=why,
-            torque_rate=rate,
+            engine=plant.engine,
+            contacts=plant.contacts,
+            design=design,
             config=c,
             cache=cache,
             keys=keys,
@@ -266,7 +251,7 @@ class Scenario:
             ConfigError: ``kind`` is unknown, or ``[controller]`` holds a bad gain or a gain table
                 of another controller (see :mod:`rise_arm.experiment.controllers`).
         """
-        return build_controller(self, kind or self.kind)
+        return build_controller(self, kind or self.default_controller)
 
     def initial_state(self) -> tuple[np.ndarray, np.ndarray]:
         """``(q, v)`` a run starts from: at rest on the trajectory's start, less ``initial_offset``."""
@@ -274,7 +259,7 @@ class Scenario:
 
     def run(self, kind: str | None = None, seed: int | None = None, progress=None) -> SimulationResult:
         """Simulate controller ``kind`` on the arm of run ``seed``."""
-        kind = kind or self.kind
+        kind = kind or self.default_controller
         seed = self.seed if seed is None else seed
         controller = self.controller(kind)
         plant = self.plant(seed)
@@ -317,63 +302,9 @@ class Scenario:
         return gain_conditions(self.gains, self.robot.nv, self.joint_scale, N_d, self.dt)
 
 
-def _keys(c: dict, gamma_bar: np.ndarray, duration: float, dt: float) -> dict:
-    """The configuration each cached piece depends on, by the name it is cached under.
-
-    The robot depends on ``[robot]``, its regressor also on the friction guesses; the
-    trajectory (sized to the run by default) on ``[trajectory]`` and the duration; the nominal
-    torque's rate along it also on the control period; the desired regressor on all of these.
-    Gains, controller, plant mismatch and seed are resolved per run.
-    """
-    regressor = {"robot": c["robot"], "gamma_bar": gamma_bar}
-    trajectory = {"robot": c["robot"], "trajectory": c["trajectory"], "duration": duration}
-    return {
-        "regressor": regressor,
-        "trajectory": trajectory,
-        "torque rate": trajectory | {"dt": dt},
-        "desired": regressor | trajectory | {"dt": dt},
-    }
-
-
-def _cached(cache: BuildCache | None, kind: str, keys: dict, build):
-    if cache is None:
-        return build()
-    return cache.get(kind, keys["desired" if kind == "desired samples" else kind], build)
-
-
 def _trajectory_and_scale(section: dict, robot: Robot, duration: float) -> tuple[Trajectory, np.ndarray]:
     trajectory = trajectory_from_config(section, robot, duration)
     return trajectory, torque_scale(robot, trajectory, duration)
-
-
-def _robot_from(section: dict) -> Robot:
-    name, urdf = section["name"], section["urdf"]
-    if (name is None) == (urdf is None):
-        raise ConfigError("give exactly one of robot.name or robot.urdf")
-    lock = section["lock"]
-    if lock is not None and not (isinstance(lock, list) and all(isinstance(n, str) for n in lock)):
-        raise ConfigError(f"robot.lock = {lock!r}; expected a list of joint names")
-    dirs = section["package_dirs"]
-    if not (isinstance(dirs, list) and all(isinstance(d, str) for d in dirs)):
-        raise ConfigError(f"robot.package_dirs = {dirs!r}; expected a list of folders")
-    source = urdf if urdf is not None else name
-    if not isinstance(source, str):
-        raise ConfigError(f"robot {'urdf' if urdf is not None else 'name'} = {source!r}; expected a string")
-    home = section["home"]
-    if home is not None:
-        try:
-            home = np.array(home, dtype=float)
-        except (TypeError, ValueError):
-            raise ConfigError(
-                f"robot.home = {home!r}; expected a list of numbers, one per configuration entry"
-            ) from None
-    return load_robot(
-        Path(source) if urdf is not None else source,
-        package_dirs=dirs,
-        lock=lock,
-        armature=section["armature"],
-        home=home,
-    )
 
 
 def _regressor_samples(regressor: Regressor, trajectory: Trajectory, dt: float, duration: float):

@@ -9,11 +9,13 @@ import scipy.linalg
 from helpers import run_cli
 
 from rise_arm import ConfigError, Scenario
-from rise_arm.control.rise_gains import (
+from rise_arm.control.gains import (
     BETA_RATIO,
+    MATRIX_BELOW,
     MIN_BANDWIDTH,
     NOISE_SHARE,
     PERIOD_RATE,
+    SLOW_MODE_BELOW,
     capped_bandwidths,
     default_adaptation_gains,
     default_rise_gains,
@@ -22,7 +24,6 @@ from rise_arm.control.rise_gains import (
     slowest_mode_ratio,
 )
 from rise_arm.control.torque_rate import friction_rates, inverse_dynamics_rates, torque_rate
-from rise_arm.experiment.gains import MATRIX_BELOW, SLOW_MODE_BELOW
 from rise_arm.model.friction import Friction
 from rise_arm.sim.sensors import velocity_noise
 
