@@ -64,6 +64,15 @@ def add_joint_scale_argument(parser) -> None:
     )
 
 
+def controller_name(text: str) -> str:
+    """An argparse type: a built-in, registered or installed controller's name, listed when the option is read."""
+    from ..experiment.registry import controller_names, known_controllers_hint
+
+    if text not in controller_names():
+        raise argparse.ArgumentTypeError(f"invalid choice: {text!r}; {known_controllers_hint(text)}")
+    return text
+
+
 def progress(total: int, label: str, quiet: bool):
     from tqdm import tqdm
 

@@ -5,8 +5,8 @@ import json
 import sys
 
 from ..errors import SimulationError
-from ..experiment.controllers import CONTROLLERS
 from ..experiment.metrics import summarise
+from ..experiment.registry import controller_names
 from ..experiment.scenario import Scenario
 from ..plots import save_figures, track_figures
 from ._options import (
@@ -14,6 +14,7 @@ from ._options import (
     add_robot_arguments,
     add_run_arguments,
     config_from_args,
+    controller_name,
     number,
     numbers,
 )
@@ -95,7 +96,12 @@ def add_parser(commands) -> None:
     )
     add_robot_arguments(track, required=False)
     track.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
-    track.add_argument("--controller", choices=CONTROLLERS, default=None, help="default rise-adaptive")
+    track.add_argument(
+        "--controller",
+        type=controller_name,
+        default=None,
+        help=f"one of {', '.join(controller_names())} (default rise-adaptive)",
+    )
     add_run_arguments(track, seed_help="seed of the plant's draws (default 0)")
     track.add_argument("--bandwidth", type=number, default=None, help="gain rule's bandwidth [rad/s] (default 150)")
     track.add_argument("--k-s", dest="k_s", type=numbers, default=None, help="k_s, one value or one per joint")

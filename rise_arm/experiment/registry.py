@@ -32,6 +32,7 @@ __all__ = [
     "unregister_controller",
     "controller_names",
     "check_controller_name",
+    "known_controllers_hint",
     "controller_builder",
 ]
 
@@ -112,14 +113,19 @@ def check_controller_name(name, key: str | None = None) -> str:
     Raises:
         ConfigError: Not a known name; the message lists the known ones and the closest match.
     """
-    known = controller_names()
-    if isinstance(name, str) and name in known:
+    if isinstance(name, str) and name in controller_names():
         return name
+    what = f"{key} = {name!r}" if key else f"{name!r} is not a known controller"
+    raise ConfigError(f"{what}; {known_controllers_hint(name)}")
+
+
+def known_controllers_hint(name) -> str:
+    """``known: a, b, ...``, the closest known name to ``name`` and any refused plug-in, for a message."""
+    known = controller_names()
     close = difflib.get_close_matches(name, known, n=1) if isinstance(name, str) else []
     hint = f"; did you mean {close[0]!r}?" if close else ""
     refused = f" ({'; '.join(_refused)})" if _refused else ""
-    what = f"{key} = {name!r}" if key else f"{name!r} is not a known controller"
-    raise ConfigError(f"{what}; known: {', '.join(known)}{hint}{refused}")
+    return f"known: {', '.join(known)}{hint}{refused}"
 
 
 def controller_builder(name: str) -> Callable:

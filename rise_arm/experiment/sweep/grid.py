@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 from ...errors import ConfigError
 from ..config import DEFAULTS
-from ..controllers import CONTROLLERS, GAIN_TABLES, check_gain_tables, config_for
+from ..controllers import GAIN_TABLES, check_gain_tables, config_for
+from ..registry import controller_names
 
 __all__ = ["Grid", "Point"]
 
@@ -91,9 +92,9 @@ class Grid:
             parent = next((other for other in values if key.startswith(other + ".")), None)
             if parent:
                 raise ConfigError(f"sweep keys {parent} and {key} both set {key}; sweep one of them")
-        unknown = [k for k in values.get("controller.kind", []) if k not in CONTROLLERS]
+        unknown = [k for k in values.get("controller.kind", []) if k not in controller_names()]
         if unknown:
-            raise ConfigError(f"sweep key controller.kind lists {unknown[0]!r}; known: {', '.join(CONTROLLERS)}")
+            raise ConfigError(f"sweep key controller.kind lists {unknown[0]!r}; known: {', '.join(controller_names())}")
         grid = cls(base=base, keys=tuple(values), values=values)
         section = base.get("controller") or {}
         if not isinstance(section, dict):
@@ -138,8 +139,8 @@ class Grid:
             node[last] = copy.deepcopy(value)
         controller = config.get("controller") or {}
         kind = controller.get("kind", DEFAULTS["controller"]["kind"])
-        if kind not in CONTROLLERS:
-            raise ConfigError(f"controller.kind = {kind!r}; known: {', '.join(CONTROLLERS)}")
+        if kind not in controller_names():
+            raise ConfigError(f"controller.kind = {kind!r}; known: {', '.join(controller_names())}")
         # The other controllers' gain tables stay out, as in rise-arm compare.
         if controller:
             config = config_for(config, kind)
