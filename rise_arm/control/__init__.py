@@ -3,17 +3,10 @@
 from .base import Controller
 from .computed_torque import ComputedTorqueController, ComputedTorqueGains, default_computed_torque_gains
 from .gains import RiseDesign, design_rise_gains
+from .gains.slotine_li import default_slotine_li_adaptation, default_slotine_li_gains, inertia_columns, noise_drift
 from .pd import PDController, PDGains, default_pd_gains
 from .rise import PAPER_DEAD_BAND, RiseController, RiseGains, sgn
-from .slotine_li import (
-    SlotineLiController,
-    SlotineLiGains,
-    SlotineLiRegressor,
-    default_slotine_li_adaptation,
-    default_slotine_li_gains,
-    inertia_columns,
-    noise_drift,
-)
+from .slotine_li import SlotineLiController, SlotineLiGains, SlotineLiRegressor
 
 __all__ = [
     "Controller",

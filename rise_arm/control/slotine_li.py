@@ -1,4 +1,4 @@
-r"""Slotine–Li adaptive control on rise_arm's base parameters.
+r"""Slotine–Li adaptive control on rise_arm's base parameters: its regressor, gains and controller.
 
 .. math::
     s = \dot e + \Lambda e,\qquad \dot q_r = \dot q_d + \Lambda e,\qquad \ddot q_r = \ddot q_d + \Lambda\dot e,
@@ -13,39 +13,13 @@ on the base parameters of :class:`rise_arm.Regressor`. With :math:`V = \tfrac12 
 friction that grows with speed because :math:`s = \dot q_r - \dot q`: that is why the friction
 columns are taken at :math:`\dot q_r` (which is also free of the measured velocity's noise).
 
-Default gains (:func:`default_slotine_li_gains`), the rule of :mod:`rise_arm.control.pd`:
-:math:`K_D = K = D(k_s + 1)` and :math:`\Lambda = \alpha_1 + \alpha_2`, so that the feedback
-:math:`K_D s = K\dot e + K(\alpha_1 + \alpha_2)e` has the RISE loop's damping and stiffness; the
-nominal error poles are :math:`-\omega` and :math:`-\Lambda` (−150 and −70 rad/s by default).
-
-Γ (:func:`default_slotine_li_adaptation`) gives every parameter the same share and adapts as
-fast as RISE's default rule does, :math:`0.3\,\alpha_2 \approx 9` 1/s (its Γ is a feedback of 0.3 K
-on :math:`r \approx \dot e_2 + \alpha_2 e_2`, an integral of rate :math:`0.3\,\alpha_2` on :math:`e_2`), unless the
-sensing noise would drive the estimates (:func:`noise_drift`): :math:`\ddot q_r = \ddot q_d + \Lambda\dot e`
-and :math:`s` carry the same velocity-measurement noise :math:`n` (backward differences of encoder
-counts), so :math:`\mathrm{E}[Y_j^T s]` holds a bias :math:`\sigma_n^2\sum_i\Lambda_i(\partial M/\partial\theta_j)_{ii}`
-that pushes the inertia estimates up whatever the tracking error; the feedforward applies them
-to the noisy :math:`\Lambda\dot e`, adding damping until the sampled loop breaks. Γ is scaled down
-until that drift, over the run, adds at most :data:`DRIFT_SHARE` (once :math:`K_D`) of damping. The
-estimate is a worst case that leaves out the tracking error's pull back towards the truth; seen
-here with the default sensing: on the disc 9 1/s diverges within 2 s and the limit (0.2 1/s over
-20 s) keeps it; on ur5 and panda it cuts 9 1/s to about 1.5 1/s where 9 1/s would have run
-stably with about a quarter less error. The bias is structural: RISE's feedforward uses :math:`Y_d`,
-which holds no measurement.
-
-That limit alone does not hold: the loop's own high-frequency velocity error enters
-:math:`Y_j^T s` as the noise does (:math:`\dot e^T\Lambda\,\partial M/\partial\theta_j\,\dot e \ge 0` for an
-armature), more so as :math:`\hat M` grows. Measured with the defaults, the armature estimates of
-borinot and simple_humanoid_classical rise about three times as fast as :func:`noise_drift` says;
-:math:`\hat M` stays positive definite but grows to 13 times :math:`M` (largest generalised eigenvalue)
-by 1.4 s and 1.7 s, and the 1 ms loop breaks; on double_pendulum (seed 2, 20 s) the drift goes down,
-to a negative definite :math:`\hat M`.
-An integral has no restoring force against such a bias (parameter drift), so θ̂ is projected onto
-the box Ω of :meth:`rise_arm.Regressor.base_bounds` over :meth:`rise_arm.Regressor.plausible_box`
-at ρ = :data:`DEFAULT_UNCERTAINTY` (``uncertainty`` of ``[controller.slotine-li]``), which holds the
-simulated arms' parameters at the default 20 % mismatch. For Γ diagonal, clipping each coordinate
-is the projection in the metric Γ⁻¹: for θ in Ω it never increases :math:`\tilde\theta^T\Gamma^{-1}\tilde\theta`,
-so V keeps its decrease, and θ̂ stays bounded whatever drives it.
+An integral has no restoring force against a bias (parameter drift: the velocity noise and the
+loop's own high-frequency error both push the inertia estimates up), so θ̂ is projected onto the box
+Ω of :meth:`rise_arm.Regressor.base_bounds` over :meth:`rise_arm.Regressor.plausible_box` at
+ρ = :data:`DEFAULT_UNCERTAINTY`. For Γ diagonal, clipping each coordinate is the projection in the
+metric Γ⁻¹: for θ in Ω it never increases :math:`\tilde\theta^T\Gamma^{-1}\tilde\theta`, so V keeps its
+decrease, and θ̂ stays bounded whatever drives it. The default gains are the rule of
+:mod:`rise_arm.control.gains.slotine_li`.
 
 References:
     J.-J. E. Slotine, W. Li, "On the adaptive control of robot manipulators", IJRR 6(3), 1987.
@@ -64,27 +38,15 @@ from .._arrays import as_vector, check_state, positive_gain, read_only, show
 from ..errors import DimensionError, GainError, RobotError
 from ..model.regressor import Regressor
 from ._tracking import TrackingController
-from .gains.adaptation import DEFAULT_ADAPTATION
-from .rise import RiseGains
 
 __all__ = [
     "SlotineLiRegressor",
     "SlotineLiGains",
     "SlotineLiController",
-    "default_slotine_li_gains",
-    "default_slotine_li_adaptation",
-    "inertia_columns",
-    "noise_drift",
     "DEFAULT_UNCERTAINTY",
 ]
 
 
-# Relative RMS column norm below which a parameter counts as unexcited by the trajectory.
-_UNEXCITED = 0.1
-#: Share of the RISE feedback given to RISE's adaptive loop by its default rule (gains.py).
-RISE_ADAPTATION_SHARE = DEFAULT_ADAPTATION
-#: Largest damping, relative to K_D, that noise-driven drift of θ̂ may add over a run.
-DRIFT_SHARE = 1.0
 #: Default relative uncertainty ρ of the nominal model that sizes the projection's box Ω.
 DEFAULT_UNCERTAINTY = 0.5
 
@@ -202,112 +164,6 @@ class SlotineLiGains:
 
     def __repr__(self) -> str:
         return f"SlotineLiGains(K_D={show(self.K_D)}, Lambda={show(self.Lambda)}, Gamma={show(self.Gamma)})"
-
-
-def default_slotine_li_adaptation(Y: np.ndarray, feedback_gain: np.ndarray, rate: float) -> np.ndarray:
-    r"""Diagonal Γ from regressor samples, the adaptive loop sized against the feedback.
-
-    Through :math:`\dot{\hat\theta} = \Gamma Y^T s` the feedforward moves as :math:`Y\dot{\hat\theta} =
-    Y\Gamma Y^T s`: an integral feedback on s of gain :math:`G = Y\Gamma Y^T`. The rule, like
-    :func:`rise_arm.control.rise_gains.default_adaptation_gains` for RISE,
-
-    - gives every parameter the same share, :math:`\Gamma_{jj} \propto 1/\lVert Y_j\rVert^2` (RMS norm
-      along the trajectory), since a uniform Γ adapts parameters of very different scales at
-      very different rates; a column whose RMS norm is below a tenth of the median counts as
-      a tenth of it, so that a parameter the trajectory does not excite gets no huge gain;
-    - scales Γ so that the largest eigenvalue of :math:`K^{-1/2} G K^{-1/2}` along the trajectory
-      is ``rate``, with :math:`K = K_D`: the adaptive integral is at most that fast.
-
-    Args:
-        Y: Regressor samples along the desired trajectory, shape ``(N, nv, p)``.
-        feedback_gain: ``K_D`` per joint [N·m·s/rad].
-        rate: Largest rate of the adaptive loop [1/s].
-    """
-    size = np.mean(np.sum(np.square(Y), axis=1), axis=0)
-    # A column the trajectory barely excites must not get a huge gain: off the path it is not small.
-    shape = 1.0 / np.maximum(size, _UNEXCITED**2 * max(float(np.median(size)), 1e-300))
-    weighted = Y / np.sqrt(np.asarray(feedback_gain, dtype=float))[None, :, None]
-    G = np.einsum("nij,j,nkj->nik", weighted, shape, weighted)
-    largest = max(float(np.max(np.linalg.eigvalsh(G))), 1e-300)
-    return rate * shape / largest
-
-
-def inertia_columns(regressor: Regressor, q: np.ndarray) -> np.ndarray:
-    """``∂M/∂θ_b`` at ``q``: column ``i`` of ``M`` per base parameter, shape ``(nv, nv, p)``.
-
-    The base regressor is affine in the acceleration, so its response to the unit
-    acceleration of joint ``i`` at rest, less gravity, is column ``i`` of ``M``.
-    """
-    nv = regressor.robot.nv
-    zero = np.zeros(nv)
-    gravity = regressor(q, zero, zero)
-    return np.stack([regressor(q, zero, unit) - gravity for unit in np.eye(nv)], axis=1)
-
-
-def noise_drift(Gamma: np.ndarray, feedback_gain, Lambda, inertia: np.ndarray, sigma: float, duration: float) -> float:
-    r"""Damping that velocity noise adds through the drift of θ̂ over a run, relative to ``K_D``.
-
-    With a measured velocity :math:`\dot q + n`, :math:`\mathrm{E}[n n^T] = \sigma^2 I`, the noise
-    enters both :math:`\ddot q_r` (as :math:`-\Lambda n`) and :math:`s` (as :math:`-n`), so that
-    :math:`\dot{\hat\theta}_j = \Gamma_{jj} Y_j^T s` drifts on average by
-    :math:`b_j = \Gamma_{jj}\sigma^2\sum_i\Lambda_i(\partial M/\partial\theta_j)_{ii}` whatever the tracking
-    error. After ``duration`` the estimated inertia has moved by
-    :math:`\Delta M = \sum_j b_j T\,\partial M/\partial\theta_j`, which the feedforward applies to the
-    noisy :math:`\Lambda\dot e`: an added damping :math:`\Delta M\Lambda`. The figure returned is the
-    largest :math:`\lVert K^{-1/2}\Delta M\Lambda K^{-1/2}\rVert_2` along the trajectory, a worst case
-    that leaves out the tracking error's pull back towards the truth.
-
-    Args:
-        Gamma: Diagonal of Γ, shape ``(p,)``.
-        feedback_gain: ``K_D`` per joint [N·m·s/rad].
-        Lambda: Λ per joint [1/s].
-        inertia: :func:`inertia_columns` at samples of the trajectory, shape ``(N, nv, nv, p)``.
-        sigma: Standard deviation of the velocity measurement's noise [rad/s].
-        duration: Length of the run [s].
-    """
-    Lambda = np.asarray(Lambda, dtype=float)
-    bias = Gamma * sigma**2 * np.mean(np.einsum("niij,i->nj", inertia, Lambda), axis=0)
-    weight = 1.0 / np.sqrt(np.asarray(feedback_gain, dtype=float))
-    added = np.einsum("i,nikj,j,k,k->nik", weight, inertia, bias * duration, Lambda, weight)
-    return float(np.max(np.linalg.norm(added, ord=2, axis=(1, 2))))
-
-
-def default_slotine_li_gains(
-    rise_gains: RiseGains,
-    joint_scale,
-    Y: np.ndarray,
-    rate: float | None = None,
-    K_D=None,
-    Lambda=None,
-    inertia: np.ndarray | None = None,
-    sigma: float = 0.0,
-    duration: float = 0.0,
-) -> SlotineLiGains:
-    """Slotine–Li gains with the RISE loop's stiffness and damping, by the rule of this module.
-
-    Args:
-        rise_gains: The RISE gains the comparison uses.
-        joint_scale: The per-joint scale ``D`` of μ [kg·m²].
-        Y: Base regressor samples along the desired trajectory, shape ``(N, nv, p)``.
-        rate: Largest rate of the adaptive loop [1/s]; RISE's, ``0.3 min(α2)``, by default.
-        K_D: Feedback gain [N·m·s/rad] to use instead of ``D (k_s + 1)``; Γ is sized against it.
-        Lambda: Error filter [1/s] to use instead of ``α1 + α2``; the noise drift scales with it.
-        inertia: :func:`inertia_columns` along the trajectory, for the noise-drift limit.
-        sigma: Velocity-measurement noise [rad/s]; 0 (or no ``inertia``) sets no drift limit.
-        duration: Length of the run [s], for the noise-drift limit.
-    """
-    nv = Y.shape[1]
-    g = rise_gains.for_joints(nv)
-    if K_D is None:
-        K_D = as_vector(joint_scale, nv, "joint_scale", positive=True) * (g.k_s + 1.0)
-    K_D = as_vector(K_D, nv, "K_D", positive=True)
-    Lambda = g.alpha_1 + g.alpha_2 if Lambda is None else as_vector(Lambda, nv, "Lambda", positive=True)
-    rate = RISE_ADAPTATION_SHARE * float(np.min(g.alpha_2)) if rate is None else rate
-    Gamma = default_slotine_li_adaptation(Y, K_D, rate)
-    if inertia is not None and sigma > 0.0 and duration > 0.0:
-        drift = noise_drift(Gamma, K_D, Lambda, inertia, sigma, duration)
-        Gamma = Gamma * min(1.0, DRIFT_SHARE / max(drift, 1e-300))
-    return SlotineLiGains(K_D=K_D, Lambda=Lambda, Gamma=Gamma)
 
 
 @dataclass

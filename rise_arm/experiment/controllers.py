@@ -27,14 +27,10 @@ import numpy as np
 
 from ..control.base import Controller
 from ..control.computed_torque import ComputedTorqueController, default_computed_torque_gains
+from ..control.gains.slotine_li import default_slotine_li_gains, inertia_columns
 from ..control.pd import PDController, default_pd_gains
 from ..control.rise import RiseController
-from ..control.slotine_li import (
-    DEFAULT_UNCERTAINTY,
-    SlotineLiController,
-    default_slotine_li_gains,
-    inertia_columns,
-)
+from ..control.slotine_li import DEFAULT_UNCERTAINTY, SlotineLiController
 from ..errors import ConfigError
 from ..model.desired import DesiredRegressor
 from ..model.friction import Friction

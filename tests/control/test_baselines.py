@@ -31,8 +31,8 @@ from rise_arm.control import (
     inertia_columns,
     noise_drift,
 )
+from rise_arm.control.gains.slotine_li import DRIFT_SHARE
 from rise_arm.control.rise_gains import NOISE_SHARE
-from rise_arm.control.slotine_li import DRIFT_SHARE
 from rise_arm.experiment.controllers import CONTROLLERS, GAIN_TABLES
 
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova"]
