@@ -63,7 +63,7 @@ def default_computed_torque_gains(
     term it adds stays within ``NOISE_SHARE`` :math:`\tau_{max,i}/\sqrt{n_i}` (:math:`n_i` joints
     coupled to :math:`i`, at home),
     so that each joint's noise torque stays within ``NOISE_SHARE`` of its limit, as RISE's encoder
-    cap (:func:`~rise_arm.control.rise_gains.capped_bandwidths`); :math:`K_p` follows with the square,
+    cap (:func:`~rise_arm.control.gains.capped_bandwidths`); :math:`K_p` follows with the square,
     which keeps the loop's damping ratio.
 
     Args:

@@ -3,8 +3,8 @@ r"""The largest rates of the nominal torque along a desired motion, which β of 
 With RISE alone the whole desired torque is unstructured: condition (25) asks
 :math:`d_i\beta_i > \zeta_{N_d} + \zeta_{N_{d2}}/\alpha_2` with :math:`N_d` containing the rate of
 :math:`M(q_d)\ddot q_d + V_m(q_d, \dot q_d)\dot q_d + G(q_d) + f(\dot q_d)`. The nominal model states the first
-term of that bound; :func:`default_rise_gains <rise_arm.control.rise_gains.default_rise_gains>` raises β to it.
-On a light joint of a large tree (g1's wrists) the motion of the other joints loads it at a rate far
+term of that bound; :func:`~rise_arm.control.gains.default_rise_gains` raises β to it.
+On a light joint of a large tree the motion of the other joints loads it at a rate far
 above what β = 1.15 ω of the joint's own inertia covers.
 
 References:

@@ -179,6 +179,7 @@ def design_rise_gains(
         torque_rate = nominal_torque_rate(robot, trajectory, duration, dt)
     else:
         torque_rate = as_vector(torque_rate, nv, "torque_rate", nonnegative=True, error=GainError)
+        torque_rate.setflags(write=False)  # the design hands it out
     noise = encoder_velocity_noise(counts_per_rev, dt)
 
     def caps(horizon: float, full: bool) -> Bandwidths:
