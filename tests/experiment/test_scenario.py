@@ -1,11 +1,13 @@
 """Scenarios: configuration checks, model-derived defaults, and short tracking runs on every robot."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from expected import TRACK_JSON_KEYS
 
 from rise_arm import ConfigError, GainError, RobotError, Scenario, TrajectoryError, summarise
-from rise_arm.control.rise_gains import DEFAULT_BANDWIDTH, effective_inertias
+from rise_arm.control.gains import DEFAULT_BANDWIDTH, effective_inertias
 from rise_arm.experiment.controllers import CONTROLLERS
 
 #: A short run that starts 5 mrad off the trajectory, so that convergence shows in 3 s.
@@ -108,6 +110,19 @@ def test_waypoints_trajectory_runs():
     assert summary["success"] and max(summary["rms_error"]) < 1e-3
 
 
+def test_default_controller_is_controller_kind_and_the_design_is_kept():
+    """controller.kind becomes default_controller; the gain design's provenance is read through design."""
+    scenario = Scenario.from_config(config("disc", controller={"kind": "pd"}, run={"duration": 0.5}))
+    assert scenario.default_controller == "pd" and not hasattr(scenario, "kind")
+    assert scenario.run().controller == "pd"
+    design = scenario.design
+    assert scenario.gains is design.gains and scenario.joint_scale is design.joint_scale
+    assert scenario.bandwidths is design.bandwidths and scenario.baseline_rule is design.baseline
+    assert scenario.torque_rate is design.torque_rate and scenario.joint_scale_reason == design.joint_scale_reason
+    by_hand = replace(scenario, design=None)
+    assert by_hand.bandwidths is None and by_hand.baseline_rule is None and by_hand.joint_scale_reason == ""
+
+
 @pytest.mark.parametrize(
     ("sections", "error", "match"),
     [
@@ -129,6 +144,22 @@ def test_waypoints_trajectory_runs():
         ({"sensing": {"dt": 0.5}}, ConfigError, "sensing.dt"),
         ({"robot": {"name": "ur5", "urdf": "x.urdf"}}, ConfigError, "exactly one of robot.name or robot.urdf"),
         ({"robot": {"name": "iiwa"}}, RobotError, "not a known robot"),
+        ({"controller": {"kind": "rise-adaptve"}}, ConfigError, r"did you mean 'rise-adaptive'\?"),
+        ({"controller": {"joint_scale": "diag"}}, ConfigError, r"controller.joint_scale = 'diag'; expected 'auto'"),
+        ({"controller": {"joint_scale": [1.0, -1.0] * 3}}, ConfigError, "controller.joint_scale"),
+        ({"controller": {"dead_band": -1.0}}, ConfigError, r"controller.dead_band = -1.0; expected a finite number >="),
+        ({"controller": {"bandwidth": 1.0}}, ConfigError, r"controller.bandwidth = 1.0; expected a finite number >="),
+        ({"controller": {"adaptation": 0.0}}, ConfigError, "controller.adaptation must be positive"),
+        ({"controller": {"gamma_bar": [1.0, 2.0]}}, ConfigError, "controller.gamma_bar"),
+        ({"run": {"initial_offset": [0.1, 0.2]}}, ConfigError, "run.initial_offset"),
+        ({"run": {"seed": 1.5}}, ConfigError, "run.seed = 1.5; expected a whole number"),
+        ({"plant": {"disturbance_peak": -1.0}}, ConfigError, "plant.disturbance_peak"),
+        ({"plant": {"substeps": 0}}, ConfigError, r"plant.substeps = 0; expected a finite number in \[1, 1000\]"),
+        ({"plant": {"engine": "bullet"}}, ConfigError, "plant.engine = 'bullet'; known: pinocchio, mujoco"),
+        ({"plant": {"contacts": "yes"}}, ConfigError, "plant.contacts = 'yes'; expected true or false"),
+        ({"plant": {"contacts": True}}, ConfigError, "plant.contacts = true needs plant.engine = 'mujoco'"),
+        ({"sensing": {"counts_per_rev": 0.5}}, ConfigError, "sensing.counts_per_rev = 0.5"),
+        ({"controller": {"theta_hat_0": [1.0, 2.0]}}, ConfigError, "controller.theta_hat_0"),
     ],
 )
 def test_bad_config_names_the_key(sections, error, match):
