@@ -43,7 +43,8 @@ def add_parser(commands) -> None:
         "compare",
         help="run several controllers on the same simulated arm and compare them",
         description="Run the baselines (pd, computed-torque, slotine-li) and RISE, alone and with the "
-        "adaptive feedforward, on the same arm, trajectory, simulated truth and disturbance over several "
+        "adaptive feedforward, with any controller an installed package declares (entry-point group "
+        "rise_arm.controllers), on the same arm, trajectory, simulated truth and disturbance over several "
         "seeds; print mean ± std figures and one-tailed t-tests of rise-adaptive against each. "
         "Options override --config.",
     )
