@@ -187,3 +187,19 @@ def test_broken_plugin_is_refused_in_one_line_naming_it(tmp_path):
     ]
     misspelt = _cli(tmp_path, "track", "--robot", "disc", "--controller", "broken-p", "--duration", "0.1")
     assert misspelt.returncode == 2 and "did you mean 'broken-pd'?" in misspelt.stderr
+
+
+def test_registered_controller_is_a_sweep_axis(registered):
+    """A sweep's controller.kind axis takes a registered controller; its points build and run it."""
+    from rise_arm.experiment.sweep.grid import Grid
+    from rise_arm.experiment.sweep.runner import check_points
+
+    registered("hold-sweep", HoldStill)
+    base = {"robot": {"name": "disc"}, "run": {"duration": 0.2}}
+    grid = Grid.from_config(base | {"sweep": {"controller.kind": ["rise", "hold-sweep"]}})
+    assert grid.controllers() == ("rise", "hold-sweep")
+    check_points(grid.points())
+    runs = [Scenario.from_config(point.config).run() for point in grid.points()]
+    assert [run.controller for run in runs] == ["rise", "hold-sweep"] and all(run.success for run in runs)
+    with pytest.raises(ConfigError, match=r"sweep key controller.kind lists 'hold-swep'; known: pd"):
+        Grid.from_config(base | {"sweep": {"controller.kind": ["hold-swep"]}})
