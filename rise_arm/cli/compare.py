@@ -5,7 +5,7 @@ import sys
 import time
 
 from ..errors import ConfigError
-from ..experiment.controllers import CONTROLLERS
+from ..experiment.registry import controller_names
 from ._options import add_robot_arguments, add_run_arguments, config_from_args, names, positive_int, progress
 
 
@@ -43,7 +43,8 @@ def add_parser(commands) -> None:
         "compare",
         help="run several controllers on the same simulated arm and compare them",
         description="Run the baselines (pd, computed-torque, slotine-li) and RISE, alone and with the "
-        "adaptive feedforward, on the same arm, trajectory, simulated truth and disturbance over several "
+        "adaptive feedforward, with any controller an installed package declares (entry-point group "
+        "rise_arm.controllers), on the same arm, trajectory, simulated truth and disturbance over several "
         "seeds; print mean ± std figures and one-tailed t-tests of rise-adaptive against each. "
         "Options override --config.",
     )
@@ -54,7 +55,7 @@ def add_parser(commands) -> None:
         type=names,
         default=None,
         metavar="A,B",
-        help=f"controllers to run (default all: {','.join(CONTROLLERS)})",
+        help=f"controllers to run (default all: {','.join(controller_names())})",
     )
     compare.add_argument("--runs", type=positive_int, default=3, help="runs (seeds) per controller (default 3)")
     add_run_arguments(compare, seed_help="seed of the first run (default 0)")
