@@ -6,10 +6,13 @@ of the README. ``--all`` runs every name example-robot-data knows (and the shipp
 plant and prints the corpus table, listing the models that cannot be simulated with the reason.
 ``--duration`` shortens the runs for a quick look; ``--config`` applies an experiment file's settings
 (its ``[controller]``, ``[plant]`` ... sections) to every robot, checked on the first before any run;
-the robot, the duration, the engine and the controller are the script's own.
+the robot, the duration, the engine and the controller are the script's own. ``--markdown FILE`` also
+writes the table to FILE, its first line naming the command and the date (the docs include such files).
 """
 
 import argparse
+import datetime
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
@@ -77,33 +80,68 @@ def corpus_row(robot: str, by_kind: dict, joint_scale: str) -> str:
     )
 
 
-def corpus_table(results: dict, duration: float) -> None:
-    """Print the corpus table, the models not simulated, and the counts the README quotes."""
-    print(
+def corpus_table(results: dict, duration: float) -> list[str]:
+    """The corpus table's lines, the models not simulated, and the counts the docs quote."""
+    lines = [
         f"Final-window (last 25 % of {duration:g} s) RMS error of the worst joint [rad, or m on a prismatic "
-        "joint], RISE alone and RISE + adaptive; peak |τ| / effort limit over both runs"
-    )
-    print()
-    print("| robot | nv | base params | joint scale D | RISE | RISE + adaptive | adaptive / RISE | peak τ / limit |")
-    print("|---|---|---|---|---|---|---|---|")
+        "joint], RISE alone and RISE + adaptive; peak |τ| / effort limit over both runs",
+        "",
+        "| robot | nv | base params | joint scale D | RISE | RISE + adaptive | adaptive / RISE | peak τ / limit |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     tracked = {r: v["pinocchio"] for r, v in results.items() if not isinstance(v, str)}
-    for robot, by_kind in tracked.items():
-        print(corpus_row(robot, by_kind, results[robot]["joint_scale"]))
-    print()
-    print("Not simulated:")
-    for robot, reason in results.items():
-        if isinstance(reason, str):
-            print(f"- {robot}: {reason}")
+    lines += [corpus_row(robot, by_kind, results[robot]["joint_scale"]) for robot, by_kind in tracked.items()]
+    lines += ["", "Not simulated:", ""]
+    lines += [f"- {robot}: {reason}" for robot, reason in results.items() if isinstance(reason, str)]
     lower = sum(
         max(r["rise-adaptive"]["rms_error_final"]) < max(r["rise"]["rms_error_final"]) for r in tracked.values()
     )
     within = sum(all(s["success"] and max(s["rms_error_final"]) <= 1e-3 for s in r.values()) for r in tracked.values())
-    print()
     matrix = sum(results[r]["joint_scale"] == "matrix" for r in tracked)
-    print(
+    lines += [
+        "",
         f"{within} of {len(tracked)} models within 1e-3 on every joint and within the effort limits under both; "
-        f"RISE + adaptive below RISE alone on {lower} of {len(tracked)}; the full joint scale on {matrix}."
-    )
+        f"RISE + adaptive below RISE alone on {lower} of {len(tracked)}; the full joint scale on {matrix}.",
+    ]
+    return lines
+
+
+def robots_table(results: dict, duration: float) -> list[str]:
+    """The lines of the table of a few robots on both engines."""
+    lines = [
+        f"Final-window (last 25 % of {duration:g} s) RMS error [rad]: worst joint, and norm over joints",
+        "",
+        "| robot | nv | base params | RISE worst | RISE norm | RISE+adaptive worst | RISE+adaptive norm "
+        "| adaptive / RISE (norm) | peak τ / limit | MuJoCo: RISE norm | MuJoCo: RISE+adaptive norm "
+        "| MuJoCo: worst joint |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for robot, by_engine in results.items():
+        if isinstance(by_engine, str):
+            lines.append(f"| {robot}: {by_engine} |")
+            continue
+        rise, adaptive = by_engine["pinocchio"]["rise"], by_engine["pinocchio"]["rise-adaptive"]
+        norms = [np.linalg.norm(s["rms_error_final"]) for s in (rise, adaptive)]
+        on_mujoco = [by_engine["mujoco"][kind] for kind in KINDS]
+        mujoco_norms = [np.linalg.norm(s["rms_error_final"]) for s in on_mujoco]
+        mujoco_worst = max(max(s["rms_error_final"]) for s in on_mujoco)
+        limits = np.array([e if e is not None else np.inf for e in adaptive["effort_limit"]])
+        ratio = max(np.max(np.array(s["max_abs_torque"]) / limits) for s in (rise, adaptive, *on_mujoco))
+        ok = "" if all(s["success"] for s in (rise, adaptive, *on_mujoco)) else " (failed)"
+        lines.append(
+            f"| {robot}{ok} | {adaptive['nv']} | {adaptive['n_base_params']} | {max(rise['rms_error_final']):.2e} "
+            f"| {norms[0]:.2e} | {max(adaptive['rms_error_final']):.2e} | {norms[1]:.2e} | {norms[1] / norms[0]:.2f} "
+            f"| {ratio:.2f} | {mujoco_norms[0]:.2e} | {mujoco_norms[1]:.2e} | {mujoco_worst:.2e} |"
+        )
+    return lines
+
+
+def write_markdown(path: str, lines: list[str]) -> None:
+    """Write the table's ``lines`` to ``path``, after a first line naming this command and today's date."""
+    command = " ".join(["python", "examples/all_robots_table.py", *sys.argv[1:]])
+    stamp = f"*Generated by `{command}` on {datetime.date.today().isoformat()}.*"
+    with open(path, "w", encoding="utf-8") as file:
+        file.write("\n".join([stamp, "", *lines]) + "\n")
 
 
 def main() -> None:
@@ -112,6 +150,7 @@ def main() -> None:
     parser.add_argument("--all", action="store_true", help="every robot rise_arm knows: the corpus table")
     parser.add_argument("--jobs", type=int, default=2, help="processes to run at once (default 2)")
     parser.add_argument("--config", help="experiment file (TOML) whose settings every robot's runs take")
+    parser.add_argument("--markdown", metavar="FILE", help="also write the table to FILE, naming the command")
     args = parser.parse_args()
     robots = known_robots() if args.all else ROBOTS
     try:
@@ -124,34 +163,10 @@ def main() -> None:
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = pool.map(measure, robots, [args.duration] * len(robots), engines, [settings] * len(robots))
         results = dict(zip(robots, runs))
-    if args.all:
-        corpus_table(results, args.duration)
-        return
-    print(f"Final-window (last 25 % of {args.duration:g} s) RMS error [rad]: worst joint, and norm over joints")
-    print()
-    print(
-        "| robot | nv | base params | RISE worst | RISE norm | RISE+adaptive worst | RISE+adaptive norm "
-        "| adaptive / RISE (norm) | peak τ / limit | MuJoCo: RISE norm | MuJoCo: RISE+adaptive norm "
-        "| MuJoCo: worst joint |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for robot, by_engine in results.items():
-        if isinstance(by_engine, str):
-            print(f"| {robot}: {by_engine} |")
-            continue
-        rise, adaptive = by_engine["pinocchio"]["rise"], by_engine["pinocchio"]["rise-adaptive"]
-        norms = [np.linalg.norm(s["rms_error_final"]) for s in (rise, adaptive)]
-        on_mujoco = [by_engine["mujoco"][kind] for kind in KINDS]
-        mujoco_norms = [np.linalg.norm(s["rms_error_final"]) for s in on_mujoco]
-        mujoco_worst = max(max(s["rms_error_final"]) for s in on_mujoco)
-        limits = np.array([e if e is not None else np.inf for e in adaptive["effort_limit"]])
-        ratio = max(np.max(np.array(s["max_abs_torque"]) / limits) for s in (rise, adaptive, *on_mujoco))
-        ok = "" if all(s["success"] for s in (rise, adaptive, *on_mujoco)) else " (failed)"
-        print(
-            f"| {robot}{ok} | {adaptive['nv']} | {adaptive['n_base_params']} | {max(rise['rms_error_final']):.2e} "
-            f"| {norms[0]:.2e} | {max(adaptive['rms_error_final']):.2e} | {norms[1]:.2e} | {norms[1] / norms[0]:.2f} "
-            f"| {ratio:.2f} | {mujoco_norms[0]:.2e} | {mujoco_norms[1]:.2e} | {mujoco_worst:.2e} |"
-        )
+    lines = corpus_table(results, args.duration) if args.all else robots_table(results, args.duration)
+    print("\n".join(lines))
+    if args.markdown:
+        write_markdown(args.markdown, lines)
 
 
 if __name__ == "__main__":
