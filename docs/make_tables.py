@@ -1,0 +1,244 @@
+"""Render the docs' measured tables from the JSON the measuring commands print.
+
+Re-render every table from the JSON files already in ``docs/_generated/`` (one command, no measuring)::
+
+    python docs/make_tables.py
+
+Measure again, then render (each command's output, date and wall time are kept in its JSON file)::
+
+    python docs/make_tables.py --measure paper compare-ur5 compare-panda bench
+
+The commands are those of :data:`COMMANDS`; a JSON file may also hold a command's bare output
+(``rise-arm bench --json > docs/_generated/bench.json``), whose table then names the command without a date.
+Each ``docs/_generated/NAME.md`` names in its first line the command that measured it and the date;
+the pages include them with MyST's ``{include}`` directive. The corpus table is written by
+``python examples/all_robots_table.py --all --duration 10 --markdown docs/_generated/corpus.md`` itself.
+"""
+
+import argparse
+import datetime
+import json
+import math
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+GENERATED = Path(__file__).resolve().parent / "_generated"
+
+#: Name of each measurement → the command whose JSON output it renders.
+COMMANDS = {
+    "paper": "rise-arm paper --json",
+    "compare-ur5": "rise-arm compare --robot ur5 --json",
+    "compare-panda": "rise-arm compare --robot panda --json",
+    "bench": "rise-arm bench --json",
+}
+
+CONTROLLERS = ("pd", "computed-torque", "slotine-li", "rise", "rise-adaptive")
+
+
+def measure(name: str) -> Path:
+    """Run the command of ``name``, keep its JSON output with the command, the date and the wall time."""
+    command = COMMANDS[name]
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as folder:  # the figures some commands write go nowhere
+        done = subprocess.run(shlex.split(command), capture_output=True, text=True, check=True, cwd=folder)
+    record = {
+        "command": command,
+        "date": datetime.date.today().isoformat(),
+        "wall_s": round(time.perf_counter() - start, 1),
+        "output": json.loads(done.stdout),
+    }
+    path = GENERATED / f"{name}.json"
+    path.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    return path
+
+
+def load(name: str) -> tuple[dict, str]:
+    """The output of measurement ``name`` and the first line that names its command and date."""
+    record = json.loads((GENERATED / f"{name}.json").read_text(encoding="utf-8"))
+    if "output" not in record:  # a command's bare output
+        record = {"command": COMMANDS[name], "output": record}
+    when = f" on {record['date']} ({record['wall_s']:g} s of wall time)" if "date" in record else ""
+    stamp = f"*Measured by `{record['command']}`{when}; rendered by `python docs/make_tables.py`.*"
+    return record["output"], stamp
+
+
+def _sig(x: float, digits: int = 4) -> str:
+    """``x`` with ``digits`` significant digits, in the form a reader compares by eye."""
+    if x == 0 or not math.isfinite(x):
+        return f"{x:g}"
+    return f"{x:.{digits - 1}e}" if abs(x) < 1e-2 or abs(x) >= 1e4 else f"{x:.{digits}g}"
+
+
+def paper_tables(out: dict) -> list[str]:
+    """Tables I and II beside the paper's, and each run's figures."""
+    paper = out["paper"]["tables"]
+    t_e, t_t = out["t_test_error"], out["t_test_torque"]
+    reduction = out["paper"]["reduction_percent"]
+    lines = [
+        f"{out['runs']} runs of each experiment, {out['duration']:g} s each, "
+        f"seeds {out['seeds'][0]}–{out['seeds'][-1]}, on the {out['plant']} plant.",
+        "",
+        "| | RISE alone (1) | RISE + adaptive (2) | change | paper (1) → (2) |",
+        "|---|---|---|---|---|",
+        f"| mean RMS error [deg] | {_sig(t_e['mean_1'])} | {_sig(t_e['mean_2'])} | "
+        f"{-out['error_reduction_percent']:+.1f} % | {paper['error']['mean'][0]:g} → {paper['error']['mean'][1]:g} "
+        f"({-reduction['error']:+.1f} %) |",
+        f"| mean RMS torque [N·m] | {t_t['mean_1']:.2f} | {t_t['mean_2']:.2f} "
+        f"| {-out['torque_reduction_percent']:+.1f} % "
+        f"| {paper['torque']['mean'][0]:g} → {paper['torque']['mean'][1]:g} ({-reduction['torque']:+.1f} %) |",
+        "",
+    ]
+    for title, ours, theirs in (
+        ("I: RMS error [deg]", t_e, paper["error"]),
+        ("II: RMS torque [N·m]", t_t, paper["torque"]),
+    ):
+        lines += [
+            f"**Table {title}**, t-test of two samples assuming equal variances",
+            "",
+            "| | this run (1) | this run (2) | paper (1) | paper (2) |",
+            "|---|---|---|---|---|",
+            f"| mean | {_sig(ours['mean_1'])} | {_sig(ours['mean_2'])} | {theirs['mean'][0]:g} "
+            f"| {theirs['mean'][1]:g} |",
+            f"| variance | {_sig(ours['variance_1'])} | {_sig(ours['variance_2'])} | {theirs['variance'][0]:g} "
+            f"| {theirs['variance'][1]:g} |",
+            f"| observations | {ours['observations_1']} | {ours['observations_2']} | {theirs['observations'][0]} "
+            f"| {theirs['observations'][1]} |",
+            f"| pooled variance | {_sig(ours['pooled_variance'])} | | {theirs['pooled_variance']:g} | |",
+            f"| df | {ours['df']} | | {theirs['df']} | |",
+            f"| t | {ours['t']:.3f} | | {theirs['t']:g} | |",
+            f"| P(T ≤ t) one-tail | {ours['p_one_tail']:.3g} | | {theirs['p_one_tail']:g} | |",
+            f"| t critical one-tail | {ours['t_critical_one_tail']:.3f} | | {theirs['t_critical_one_tail']:g} | |",
+            f"| P(T ≤ t) two-tail | {ours['p_two_tail']:.3g} | | {theirs['p_two_tail']:g} | |",
+            f"| t critical two-tail | {ours['t_critical_two_tail']:.3f} | | {theirs['t_critical_two_tail']:g} | |",
+            "",
+        ]
+    lines += [
+        "**Each run**",
+        "",
+        "| seed | RMS error (1) [deg] | RMS error (2) [deg] | RMS torque (1) [N·m] | RMS torque (2) [N·m] |",
+    ]
+    lines.append("|---|---|---|---|---|")
+    e = out["experiments"]
+    for i, seed in enumerate(out["seeds"]):
+        lines.append(
+            f"| {seed} | {_sig(e['rise']['rms_error_deg'][i])} | {_sig(e['rise_adaptive']['rms_error_deg'][i])} "
+            f"| {e['rise']['rms_torque'][i]:.2f} | {e['rise_adaptive']['rms_torque'][i]:.2f} |"
+        )
+    return lines
+
+
+def _norm(values: list[float]) -> float:
+    return math.sqrt(sum(v * v for v in values))
+
+
+def _mean_std(values: list[float]) -> str:
+    mean = sum(values) / len(values)
+    std = math.sqrt(sum((v - mean) ** 2 for v in values) / (len(values) - 1)) if len(values) > 1 else 0.0
+    return f"{mean:.3e} ± {std:.1e}"
+
+
+def compare_table(out: dict) -> list[str]:
+    """Five controllers on one arm: error and torque norms over the seeds, and the t-tests."""
+    seeds = out["seeds"]
+    joints = f"{out['nv']} joint{'s' if out['nv'] > 1 else ''}"
+    lines = [
+        f"**{out['robot']}** ({joints}), {len(seeds)} seeds ({seeds[0]}–{seeds[-1]}), {out['duration']:g} s each, "
+        f"mismatch {out['mismatch']:g}, {out['plant']} plant; mean ± std over the seeds, norms over joints",
+        "",
+        "| controller | RMS ‖e‖ [rad] | final 25 % ‖e‖ [rad] | RMS ‖τ‖ [N·m] | peak τ / limit | t, one-tailed p "
+        "of rise-adaptive lower |",
+        "|---|---|---|---|---|---|",
+    ]
+    for kind in [k for k in CONTROLLERS if k in out["controllers"]]:
+        c = out["controllers"][kind]
+        runs = c["runs"]
+        peak = max(
+            max(abs(t) / limit for t, limit in zip(r["max_abs_torque"], r["effort_limit"]) if limit) for r in runs
+        )
+        test = out["t_tests"].get(kind)
+        t = f"{test['t']:.1f}, {test['p_one_tail']:.1e}" if test else "—"
+        flag = "" if all(r["success"] for r in runs) else " (a run failed)"
+        lines.append(
+            f"| {kind}{flag} | {_mean_std([_norm(r['rms_error']) for r in runs])} "
+            f"| {_mean_std([_norm(r['rms_error_final']) for r in runs])} "
+            f"| {sum(_norm(r['rms_torque']) for r in runs) / len(runs):.1f} | {peak:.2f} | {t} |"
+        )
+    return lines
+
+
+def bench_table(out: dict) -> list[str]:
+    """Cost of a step against its Pinocchio floor, one row a robot; MuJoCo's step; memory; the paper's time."""
+    lines = [
+        f"Machine: {out['machine']}.",
+        "",
+        "| robot | nv | control step [µs] | floor | ratio | on a table [µs] | simulated step [µs] "
+        "| floor (aba calls) | ratio | the same calls natively | of it, blocks | sharing the table | general loop "
+        "| × real time, wall / CPU | MuJoCo step [µs] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in out["robots"].items():
+        native = "—" if r.get("native_sim_floor_us") is None else f"{r['native_sim_floor_us']:.1f}"
+        mujoco = "—" if r.get("mujoco_sim_step_us") is None else f"{r['mujoco_sim_step_us']:.1f}"
+        lines.append(
+            f"| {name} | {r['nv']} | {r['controller_step_us']:.1f} | {r['controller_floor_us']:.1f} "
+            f"| {r['controller_ratio']:.1f} | {r['controller_table_step_us']:.1f} | {r['sim_step_us']:.1f} "
+            f"| {r['sim_floor_us']:.1f} ({r['aba_per_step']}) | {r['sim_ratio']:.2f} | {native} | {r['blocks_us']:.1f} "
+            f"| {r['sim_step_shared_us']:.1f} | {r['sim_step_general_us']:.1f} "
+            f"| {r['realtime_factor']:.3g} / {r['realtime_factor_cpu']:.3g} | {mujoco} |"
+        )
+    if "memory_panda" in out:
+        lines.append("")
+        for duration, m in out["memory_panda"].items():
+            lines.append(
+                f"- panda, a {duration} s run in a fresh process: peak {m['peak_mb']:.0f} MB, added by the run "
+                f"{m['run_mb']:.0f} MB, of which the log {m['log_mb']:.1f} MB."
+            )
+    if "paper_wall_s" in out:
+        lines += ["", f"- The default `rise-arm paper`: {out['paper_wall_s']:.1f} s of wall time."]
+    profiles = [(name, r["profile"]) for name, r in out["robots"].items() if r.get("profile")]
+    if profiles:
+        lines += ["", "Own time of a simulated step's top functions (cProfile):", ""]
+        for name, profile in profiles:
+            items = ", ".join(f"`{p['function']}` {100 * p['share']:.0f} %" for p in profile)
+            lines.append(f"- {name}: {items}")
+    return lines
+
+
+RENDERERS = {
+    "paper": paper_tables,
+    "compare-ur5": compare_table,
+    "compare-panda": compare_table,
+    "bench": bench_table,
+}
+
+
+def render(name: str) -> Path:
+    """Write ``docs/_generated/NAME.md`` from ``NAME.json``."""
+    out, stamp = load(name)
+    path = GENERATED / f"{name}.md"
+    path.write_text("\n".join([stamp, "", *RENDERERS[name](out)]) + "\n", encoding="utf-8")
+    return path
+
+
+def main() -> int:
+    """Measure what ``--measure`` names, then render every table whose JSON is there."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--measure", nargs="*", choices=sorted(COMMANDS), default=[], help="measure these again first")
+    args = parser.parse_args()
+    for name in args.measure:
+        print(f"measuring {name}: {COMMANDS[name]}", file=sys.stderr)
+        measure(name)
+    for name in RENDERERS:
+        if (GENERATED / f"{name}.json").exists():
+            print(render(name))
+        else:
+            print(f"skipped {name}: no {GENERATED / name}.json (python docs/make_tables.py --measure {name})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
