@@ -198,7 +198,9 @@ def bench_table(out: dict) -> list[str]:
                 f"{m['run_mb']:.0f} MB, of which the log {m['log_mb']:.1f} MB."
             )
     if "paper_wall_s" in out:
-        lines += ["", f"- The default `rise-arm paper`: {out['paper_wall_s']:.1f} s of wall time."]
+        if "memory_panda" not in out:
+            lines.append("")
+        lines.append(f"- The default `rise-arm paper`: {out['paper_wall_s']:.1f} s of wall time.")
     profiles = [(name, r["profile"]) for name, r in out["robots"].items() if r.get("profile")]
     if profiles:
         lines += ["", "Own time of a simulated step's top functions (cProfile):", ""]
