@@ -218,11 +218,16 @@ RENDERERS = {
 }
 
 
+def rendered(name: str) -> str:
+    """The text of ``docs/_generated/NAME.md``, rendered from ``NAME.json``."""
+    out, stamp = load(name)
+    return "\n".join([stamp, "", *RENDERERS[name](out)]) + "\n"
+
+
 def render(name: str) -> Path:
     """Write ``docs/_generated/NAME.md`` from ``NAME.json``."""
-    out, stamp = load(name)
     path = GENERATED / f"{name}.md"
-    path.write_text("\n".join([stamp, "", *RENDERERS[name](out)]) + "\n", encoding="utf-8")
+    path.write_text(rendered(name), encoding="utf-8")
     return path
 
 
