@@ -17,6 +17,7 @@ __all__ = [
     "SimulationError",
     "ViewerError",
     "OutputError",
+    "MissingExtraError",
 ]
 
 
@@ -65,3 +66,17 @@ class ViewerError(RiseArmError, RuntimeError):
 
 class OutputError(RiseArmError, OSError):
     """An output file or folder cannot be written."""
+
+
+class MissingExtraError(RiseArmError, ImportError):
+    """A feature needs an optional extra of rise_arm that is not installed.
+
+    Attributes:
+        extra: Name of the extra, as in ``pip install "rise_arm[extra]"``.
+        hint: The command that installs it.
+    """
+
+    def __init__(self, what: str, extra: str, packages: tuple[str, ...]):
+        self.extra = extra
+        self.hint = f'pip install "rise_arm[{extra}]"'
+        super().__init__(f"{what} needs the {extra!r} extra ({', '.join(packages)}): {self.hint}")
