@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._kernels import driven_torque
+from .._optional import require
 from ..errors import DimensionError, RobotError
 from ..model.friction import Friction
 from ..model.robot import Robot
@@ -29,11 +30,7 @@ _MESH_SUFFIXES = (".stl", ".obj", ".msh")
 
 
 def _mujoco():
-    try:
-        import mujoco
-    except ImportError:
-        raise RobotError("the MuJoCo plant needs the mujoco package: pip install mujoco") from None
-    return mujoco
+    return require("mujoco", extra="mujoco")
 
 
 def _mesh_path(filename: str, robot: Robot) -> str:

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .._optional import require
 from ..errors import RobotError
 from ..model.robot import Robot
 
@@ -40,15 +41,17 @@ _TRACE_POINTS = 2000
 
 
 def _meshcat():
-    """The meshcat package, imported on first use without its warning about a pyzmq module."""
+    """The meshcat package, imported on first use without its warning about a pyzmq module.
+
+    Raises:
+        MissingExtraError: The ``viz`` extra is not installed.
+    """
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "zmq.eventloop.ioloop is deprecated", DeprecationWarning)
-        import meshcat
-        import meshcat.animation
-        import meshcat.geometry
-        import meshcat.servers.tree
-        import meshcat.servers.zmqserver
-        import pinocchio.visualize  # noqa: F401  (imports meshcat too)
+        meshcat = require("meshcat", extra="viz")
+        for module in ("meshcat.animation", "meshcat.geometry", "meshcat.servers.tree", "meshcat.servers.zmqserver"):
+            require(module, extra="viz")
+        require("pinocchio.visualize", extra="viz")  # imports meshcat too
     return meshcat
 
 

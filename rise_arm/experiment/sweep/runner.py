@@ -16,6 +16,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from ..._optional import require
 from ..._parallel import named
 from ...errors import ConfigError, RiseArmError
 from ..cache import BuildCache
@@ -120,10 +121,8 @@ def check_points(points: list[Point], cache: BuildCache | None = None) -> None:
 @contextmanager
 def _client(scheduler: str | None, workers: int | None):
     """A Dask client of the cluster at ``scheduler``, or of a new local one of ``workers`` processes."""
-    try:
-        from distributed import Client, LocalCluster
-    except ModuleNotFoundError:
-        raise ConfigError("sweeps need Dask: pip install 'dask[distributed]' pandas pyarrow") from None
+    distributed = require("distributed", extra="sweep")
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
     cluster = None
     try:
         if scheduler:
@@ -258,7 +257,7 @@ class _Tally:
 
 def _gather(client, todo: list[Point], store: ResultStore, save_series: bool, progress, retries: int, tally) -> None:
     """Submit the runs and store each row as its run finishes, a batch at a time."""
-    from distributed import as_completed
+    as_completed = require("distributed", extra="sweep").as_completed
 
     for point in todo:
         key = f"rise-arm-run-{point.run_id}"

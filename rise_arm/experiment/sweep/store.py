@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..._optional import check_extra, require
 from ...errors import ConfigError, OutputError
 from .grid import Grid, Point
 from .worker import METRIC_COLUMNS
@@ -38,7 +39,7 @@ class ResultStore:
     """
 
     def __init__(self, out, grid: Grid):
-        import pandas  # noqa: F401 - fail early, with the dependency named, if pandas is missing
+        check_extra("sweep")
 
         self.out = Path(out)
         self.grid = grid
@@ -86,7 +87,7 @@ class ResultStore:
 
     def table(self):
         """Every stored row, one per run, in grid order (a pandas DataFrame)."""
-        import pandas as pd
+        pd = require("pandas", extra="sweep")
 
         files = self._files()
         if not files:
@@ -101,7 +102,7 @@ class ResultStore:
         """Store the rows of finished runs, as one part."""
         if not rows:
             return
-        import pandas as pd
+        pd = require("pandas", extra="sweep")
 
         self._prepare()
         records = [{"run_id": p.run_id} | {k: _cell(p.values[k]) for k in self.grid.keys} | row for p, row in rows]
@@ -113,7 +114,7 @@ class ResultStore:
 
     def write_series(self, point: Point, series: dict) -> Path:
         """Store a run's time series as ``series/RUN.parquet``."""
-        import pandas as pd
+        pd = require("pandas", extra="sweep")
 
         self._prepare()
         path = self.out / "series" / f"{point.run_id}.parquet"
