@@ -1,12 +1,20 @@
-"""RISE feedback with adaptive feedforward (Patre et al., IEEE TCST 2008) for any URDF arm."""
+"""RISE feedback with adaptive feedforward (Patre et al., IEEE TCST 2008) for any URDF arm.
 
+The public names are imported on first use (PEP 562), so that ``import rise_arm`` and the
+``rise-arm`` command's parser start without loading Pinocchio, numba or SciPy. ``MujocoPlant``
+needs the ``mujoco`` extra: without it, reading ``rise_arm.MujocoPlant`` raises
+:class:`~rise_arm.errors.MissingExtraError`, and it is left out of ``__all__``.
+"""
+
+import importlib
+import importlib.util
 from importlib import metadata as _metadata
 
-from .control import Controller, RiseController, RiseGains
 from .errors import (
     ConfigError,
     DimensionError,
     GainError,
+    MissingExtraError,
     OutputError,
     RiseArmError,
     RobotError,
@@ -14,23 +22,48 @@ from .errors import (
     TrajectoryError,
     ViewerError,
 )
-from .experiment.config import load_config
-from .experiment.metrics import summarise
-from .experiment.scenario import Scenario
-from .model.desired import DesiredRegressor, Reference
-from .model.friction import Friction, FrictionGuess
-from .model.regressor import Regressor
-from .model.robot import Robot, known_robots, load_robot
-from .model.trajectory import SoftStartSinusoid, Trajectory, Waypoints
-from .sim.mujoco_plant import MujocoPlant
-from .sim.plant import Plant, SmoothDisturbance, perturbed_model
-from .sim.sensors import Encoder
-from .sim.simulate import SimulationResult, simulate
 
 try:
     __version__ = _metadata.version("rise_arm")
 except _metadata.PackageNotFoundError:  # a source tree that was not installed
     __version__ = "0+unknown"
+
+# Each lazily imported public name, and the module that defines it.
+_LAZY = {
+    "Controller": ".control",
+    "RiseController": ".control",
+    "RiseGains": ".control",
+    "load_config": ".experiment.config",
+    "summarise": ".experiment.metrics",
+    "Scenario": ".experiment.scenario",
+    "DesiredRegressor": ".model.desired",
+    "Reference": ".model.desired",
+    "Friction": ".model.friction",
+    "FrictionGuess": ".model.friction",
+    "Regressor": ".model.regressor",
+    "Robot": ".model.robot",
+    "known_robots": ".model.robot",
+    "load_robot": ".model.robot",
+    "SoftStartSinusoid": ".model.trajectory",
+    "Trajectory": ".model.trajectory",
+    "Waypoints": ".model.trajectory",
+    "MujocoPlant": ".sim.mujoco_plant",
+    "Plant": ".sim.plant",
+    "SmoothDisturbance": ".sim.plant",
+    "perturbed_model": ".sim.plant",
+    "Encoder": ".sim.sensors",
+    "SimulationResult": ".sim.simulate",
+    "simulate": ".sim.simulate",
+}
+# The names that need an extra, and which.
+_NEEDS_EXTRA = {"MujocoPlant": "mujoco"}
+
+
+def _installed(extra: str) -> bool:
+    from ._optional import EXTRAS
+
+    return all(importlib.util.find_spec(package) is not None for package in EXTRAS[extra])
+
 
 __all__ = [
     "ConfigError",
@@ -41,7 +74,7 @@ __all__ = [
     "Friction",
     "FrictionGuess",
     "GainError",
-    "MujocoPlant",
+    "MissingExtraError",
     "OutputError",
     "Plant",
     "Reference",
@@ -68,3 +101,22 @@ __all__ = [
     "summarise",
     "__version__",
 ]
+__all__ += [name for name, extra in _NEEDS_EXTRA.items() if _installed(extra)]
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        if not name.startswith("__") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
+            return importlib.import_module(f".{name}", __name__)  # a subpackage, as `import rise_arm` once loaded
+        raise AttributeError(f"module 'rise_arm' has no attribute {name!r}")
+    if name in _NEEDS_EXTRA:
+        from ._optional import require
+
+        require(_NEEDS_EXTRA[name], extra=_NEEDS_EXTRA[name], what=f"rise_arm.{name}")
+    value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
