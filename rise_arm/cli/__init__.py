@@ -1,13 +1,15 @@
 """The ``rise-arm`` command: one module per sub-command."""
 
+import argparse
 import sys
 
+from .._optional import check_extra
 from ..errors import RiseArmError
 from . import bench, compare, inspect, paper, sweep, track
 from ._options import Parser
 from ._view import add_view_arguments, check_view_args, view_from_args
 
-__all__ = ["add_view_arguments", "build_parser", "check_view_args", "main", "view_from_args"]
+__all__ = ["add_view_arguments", "build_parser", "check_extras", "check_view_args", "main", "view_from_args"]
 
 
 def build_parser() -> Parser:
@@ -23,11 +25,28 @@ def build_parser() -> Parser:
     return parser
 
 
+def check_extras(args: argparse.Namespace) -> None:
+    """Refuse, before any work, options whose extra is not installed.
+
+    Raises:
+        MissingExtraError: ``sweep`` without the ``sweep`` extra, ``--plant mujoco`` without
+            ``mujoco``, or ``--meshcat``, ``--zmq-url`` or ``--html`` without ``viz``.
+    """
+    if args.command == "sweep":
+        check_extra("sweep", what="the sweep command")
+    if getattr(args, "plant", None) == "mujoco":
+        check_extra("mujoco", what="--plant mujoco")
+    viewing = [f"--{o.replace('_', '-')}" for o in ("meshcat", "zmq_url", "html") if getattr(args, o, None)]
+    if viewing:
+        check_extra("viz", what=" and ".join(viewing))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``rise-arm``; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        check_extras(args)
         return args.run(args)
     except RiseArmError as error:
         print(f"rise-arm: error: {error}", file=sys.stderr)
