@@ -8,7 +8,6 @@ needs the ``mujoco`` extra: without it, reading ``rise_arm.MujocoPlant`` raises
 
 import importlib
 import importlib.util
-from importlib import metadata as _metadata
 
 from .errors import (
     ConfigError,
@@ -22,11 +21,6 @@ from .errors import (
     TrajectoryError,
     ViewerError,
 )
-
-try:
-    __version__ = _metadata.version("rise_arm")
-except _metadata.PackageNotFoundError:  # a source tree that was not installed
-    __version__ = "0+unknown"
 
 # Each lazily imported public name, and the module that defines it.
 _LAZY = {
@@ -104,7 +98,19 @@ __all__ = [
 __all__ += [name for name, extra in _NEEDS_EXTRA.items() if _installed(extra)]
 
 
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("rise_arm")
+    except metadata.PackageNotFoundError:  # a source tree that was not installed
+        return "0+unknown"
+
+
 def __getattr__(name: str):
+    if name == "__version__":  # read on first use: importing importlib.metadata is slow
+        globals()[name] = _version()
+        return globals()[name]
     if name not in _LAZY:
         if not name.startswith("__") and importlib.util.find_spec(f"{__name__}.{name}") is not None:
             return importlib.import_module(f".{name}", __name__)  # a subpackage, as `import rise_arm` once loaded

@@ -1,9 +1,8 @@
 """Option types and option groups shared by the sub-commands, and the configuration they build."""
 
 import argparse
+import math
 import sys
-
-import numpy as np
 
 from ..errors import ConfigError
 
@@ -39,7 +38,7 @@ def number(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not np.isfinite(value):
+    if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
     return value
 
@@ -97,10 +96,14 @@ def add_robot_arguments(parser, required: bool = True) -> None:
 
 def add_plant_argument(parser) -> None:
     """``--plant``, the physics engine of the simulated arm (``plant.engine``)."""
-    from ..sim.engine import ENGINES
+    from ._names import ENGINES
 
     parser.add_argument(
-        "--plant", choices=ENGINES, default=None, help="physics engine of the simulated arm (default pinocchio)"
+        "--plant",
+        choices=ENGINES,
+        default=None,
+        metavar="ENGINE",
+        help="physics engine of the simulated arm: %(choices)s (default pinocchio)",
     )
 
 

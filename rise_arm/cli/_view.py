@@ -1,19 +1,16 @@
 """The viewing options of the command line: record a run to a page, play it live, or both."""
 
 import argparse
+import math
 import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from ..model.robot import Robot
-from ..sim.simulate import SimulationResult
-from ..viz.live import CONNECT_TIMEOUT, LiveView, _probe
-from ..viz.recording import check_output_path, record_html
-from ..viz.scene import _check_speed, end_effector_frame
-from ..viz.visuals import _arm_geometry
+if TYPE_CHECKING:  # the viewer and the model are imported when a run is shown, not when options are parsed
+    from ..model.robot import Robot
+    from ..sim.simulate import SimulationResult
 
 
 def _speed(text: str) -> float:
@@ -21,7 +18,7 @@ def _speed(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (np.isfinite(value) and value > 0.0):
+    if not (math.isfinite(value) and value > 0.0):
         raise argparse.ArgumentTypeError(f"{text!r} must be a positive factor (1 = real time)")
     return value
 
@@ -55,7 +52,7 @@ def _wants_live(args) -> bool:
     return bool(getattr(args, "meshcat", False) or getattr(args, "zmq_url", None))
 
 
-def check_view_args(args: argparse.Namespace, robot: Robot) -> None:
+def check_view_args(args: argparse.Namespace, robot: "Robot") -> None:
     """Check the viewing options against ``robot`` before anything is simulated.
 
     Raises:
@@ -64,6 +61,11 @@ def check_view_args(args: argparse.Namespace, robot: Robot) -> None:
             or nothing answers at ``--zmq-url``.
         RobotError: A view is asked for and the robot has no geometry to draw.
     """
+    from ..viz.live import CONNECT_TIMEOUT, _probe
+    from ..viz.recording import check_output_path
+    from ..viz.scene import _check_speed, end_effector_frame
+    from ..viz.visuals import _arm_geometry
+
     html = getattr(args, "html", None)
     if html:
         check_output_path(html)
@@ -77,8 +79,8 @@ def check_view_args(args: argparse.Namespace, robot: Robot) -> None:
 
 def view_from_args(
     args: argparse.Namespace,
-    robot: Robot,
-    result: SimulationResult,
+    robot: "Robot",
+    result: "SimulationResult",
     html_path: str | os.PathLike | None = None,
 ) -> list[Path]:
     """Do what the viewing options ask for ``result``: record it, play it live, or both.
@@ -96,6 +98,9 @@ def view_from_args(
     Returns:
         The pages written.
     """
+    from ..viz.live import LiveView
+    from ..viz.recording import record_html
+
     written = []
     html = html_path if html_path is not None else getattr(args, "html", None)
     frame, speed = getattr(args, "frame", None), getattr(args, "speed", 1.0)

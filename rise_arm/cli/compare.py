@@ -5,7 +5,6 @@ import sys
 import time
 
 from ..errors import ConfigError
-from ..experiment.controllers import CONTROLLERS
 from ._options import add_robot_arguments, add_run_arguments, config_from_args, names, positive_int, progress
 
 
@@ -54,7 +53,7 @@ def add_parser(commands) -> None:
         type=names,
         default=None,
         metavar="A,B",
-        help=f"controllers to run (default all: {','.join(CONTROLLERS)})",
+        help="controllers to run (default all: those of track --controller)",
     )
     compare.add_argument("--runs", type=positive_int, default=3, help="runs (seeds) per controller (default 3)")
     add_run_arguments(compare, seed_help="seed of the first run (default 0)")

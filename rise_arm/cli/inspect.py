@@ -2,27 +2,27 @@
 
 import json
 
-import numpy as np
-
-from ..control.rise_gains import BETA_RATIO, NOISE_SHARE, PERIOD_RATE
-from ..experiment.gains import MATRIX_BELOW, SLOW_MODE_BELOW
-from ..experiment.truth import (
-    AMPLITUDE_MAX,
-    DISTINCT_FREQUENCIES,
-    ROOM_SHARE,
-    SPEED_SHARE,
-    TORQUE_SHARE,
-    peak_nominal_torque,
-    peak_speed,
-)
-from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
-from ..model.posture import gravity_load
-from ..model.trajectory import SoftStartSinusoid
 from ._options import add_joint_scale_argument, add_robot_arguments, config_from_args
 
 
 def _inspect(args) -> int:
+    import numpy as np
+
+    from ..control.rise_gains import BETA_RATIO, NOISE_SHARE, PERIOD_RATE
+    from ..experiment.gains import MATRIX_BELOW, SLOW_MODE_BELOW
     from ..experiment.scenario import Scenario
+    from ..experiment.truth import (
+        AMPLITUDE_MAX,
+        DISTINCT_FREQUENCIES,
+        ROOM_SHARE,
+        SPEED_SHARE,
+        TORQUE_SHARE,
+        peak_nominal_torque,
+        peak_speed,
+    )
+    from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
+    from ..model.posture import gravity_load
+    from ..model.trajectory import SoftStartSinusoid
 
     args.config = None
     scenario = Scenario.from_config(config_from_args(args))
@@ -194,6 +194,8 @@ def _inspect(args) -> int:
 
 
 def _finite(x: float):
+    import numpy as np
+
     return float(x) if np.isfinite(x) else None
 
 

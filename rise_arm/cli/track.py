@@ -5,10 +5,7 @@ import json
 import sys
 
 from ..errors import SimulationError
-from ..experiment.controllers import CONTROLLERS
-from ..experiment.metrics import summarise
-from ..experiment.scenario import Scenario
-from ..plots import save_figures, track_figures
+from ._names import CONTROLLERS
 from ._options import (
     add_joint_scale_argument,
     add_robot_arguments,
@@ -45,6 +42,10 @@ def _track_table(summary: dict, scenario) -> str:
 
 
 def _track(args) -> int:
+    from ..experiment.metrics import summarise
+    from ..experiment.scenario import Scenario
+    from ..plots import save_figures, track_figures
+
     config = config_from_args(args)
     scenario = Scenario.from_config(config)
     check_view_args(args, scenario.robot)
@@ -95,7 +96,9 @@ def add_parser(commands) -> None:
     )
     add_robot_arguments(track, required=False)
     track.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
-    track.add_argument("--controller", choices=CONTROLLERS, default=None, help="default rise-adaptive")
+    track.add_argument(
+        "--controller", choices=CONTROLLERS, default=None, metavar="NAME", help="%(choices)s (default rise-adaptive)"
+    )
     add_run_arguments(track, seed_help="seed of the plant's draws (default 0)")
     track.add_argument("--bandwidth", type=number, default=None, help="gain rule's bandwidth [rad/s] (default 150)")
     track.add_argument("--k-s", dest="k_s", type=numbers, default=None, help="k_s, one value or one per joint")
