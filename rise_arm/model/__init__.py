@@ -1,10 +1,25 @@
-"""The model layer: robots from URDF, friction, regressors, desired trajectories. Knows Pinocchio."""
+"""The model layer: robots from URDF, friction, regressors, desired trajectories. Knows Pinocchio.
 
-from .desired import DesiredRegressor, Reference
-from .friction import Friction, FrictionGuess
-from .regressor import Regressor
-from .robot import Robot, known_robots, load_robot
-from .trajectory import SoftStartSinusoid, Trajectory, Waypoints
+The names below are imported on first use (PEP 562), so that a light module of the layer
+(``catalog``, the robot names) can be imported without Pinocchio and the compiled kernels.
+"""
+
+import importlib
+
+# Each public name, and the module that defines it.
+_LAZY = {
+    "DesiredRegressor": ".desired",
+    "Reference": ".desired",
+    "Friction": ".friction",
+    "FrictionGuess": ".friction",
+    "Regressor": ".regressor",
+    "Robot": ".robot",
+    "known_robots": ".robot",
+    "load_robot": ".robot",
+    "SoftStartSinusoid": ".trajectory",
+    "Trajectory": ".trajectory",
+    "Waypoints": ".trajectory",
+}
 
 __all__ = [
     "DesiredRegressor",
@@ -19,3 +34,15 @@ __all__ = [
     "known_robots",
     "load_robot",
 ]
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
