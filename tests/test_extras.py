@@ -139,6 +139,36 @@ def test_parser_loads_no_numerical_module():
     assert done.stdout.strip() == "[]"
 
 
+def test_unknown_robot_loads_no_numerical_module():
+    """track --robot with an unknown name is refused in one line before NumPy or Pinocchio is imported."""
+    code = (
+        "import sys\n"
+        "from rise_arm.cli import main\n"
+        "code = main(['track', '--robot', 'pandaa'])\n"
+        f"print(code, sorted(set({NUMERICAL!r}) & set(sys.modules)))\n"
+    )
+    done = run_python(os.environ, code)
+    assert done.stdout.strip() == "1 []", done.stderr
+    assert done.stderr.startswith("rise-arm: error: 'pandaa' is not a known robot; did you mean 'panda'? known: ")
+    assert len(done.stderr.splitlines()) == 1
+
+
+def test_robot_names_read_without_import():
+    """example-robot-data's names read from its loader's source are the keys of the imported ROBOTS table."""
+    code = (
+        "import sys\n"
+        "from rise_arm.model.catalog import _example_robot_data_names\n"
+        "read = _example_robot_data_names()\n"
+        "assert 'pinocchio' not in sys.modules\n"
+        "import example_robot_data\n"
+        "assert read == set(example_robot_data.robots_loader.ROBOTS), read ^ set(example_robot_data.ROBOTS)\n"
+        "print(len(read))\n"
+    )
+    done = run_python(os.environ, code)
+    assert done.returncode == 0, done.stderr
+    assert int(done.stdout) > 50
+
+
 def test_require_names_the_extra():
     """require() of a module that cannot be imported raises MissingExtraError, an ImportError and a RiseArmError."""
     with pytest.raises(MissingExtraError, match=r"^the sweep command needs the .sweep. extra .*\[sweep\]") as info:

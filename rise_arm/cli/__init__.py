@@ -2,6 +2,7 @@
 
 import argparse
 import sys
+from pathlib import Path
 
 from .._optional import check_extra
 from ..errors import RiseArmError
@@ -9,7 +10,7 @@ from . import bench, compare, inspect, paper, sweep, track
 from ._options import Parser
 from ._view import add_view_arguments, check_view_args, view_from_args
 
-__all__ = ["add_view_arguments", "build_parser", "check_extras", "check_view_args", "main", "view_from_args"]
+__all__ = ["add_view_arguments", "build_parser", "check_early", "check_view_args", "main", "view_from_args"]
 
 
 def build_parser() -> Parser:
@@ -25,13 +26,19 @@ def build_parser() -> Parser:
     return parser
 
 
-def check_extras(args: argparse.Namespace) -> None:
-    """Refuse, before any work, options whose extra is not installed.
+def check_early(args: argparse.Namespace) -> None:
+    """Refuse, before the numerical stack is imported, what can be refused without it.
 
     Raises:
         MissingExtraError: ``sweep`` without the ``sweep`` extra, ``--plant mujoco`` without
             ``mujoco``, or ``--meshcat``, ``--zmq-url`` or ``--html`` without ``viz``.
+        RobotError: ``--robot`` is neither a path nor a known robot name.
     """
+    robot = getattr(args, "robot", None)
+    if robot and "/" not in robot and not Path(robot).suffix:  # a name, as load_robot tells them apart
+        from ..model.catalog import robot_name
+
+        robot_name(robot)
     if args.command == "sweep":
         check_extra("sweep", what="the sweep command")
     if getattr(args, "plant", None) == "mujoco":
@@ -46,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        check_extras(args)
+        check_early(args)
         return args.run(args)
     except RiseArmError as error:
         print(f"rise-arm: error: {error}", file=sys.stderr)
