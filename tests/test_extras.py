@@ -67,8 +67,9 @@ def test_track_runs_without_extras(without_extras, tmp_path):
         (["track", "--robot", "panda", "--duration", "1", "--html", "x.html"], "viz"),
         (["track", "--robot", "panda", "--duration", "1", "--meshcat", "--no-wait"], "viz"),
         (["paper", "--runs", "1", "--duration", "1", "--plant", "mujoco"], "mujoco"),
+        (["bench", "--robots", "disc", "--no-memory", "--no-paper"], "mujoco"),
     ],
-    ids=["sweep", "track-mujoco", "track-html", "track-meshcat", "paper-mujoco"],
+    ids=["sweep", "track-mujoco", "track-html", "track-meshcat", "paper-mujoco", "bench"],
 )
 def test_missing_extra_is_one_line(without_extras, tmp_path, argv, extra):
     """A command that needs a missing extra prints one line naming it and its pip install, and exits non-zero."""

@@ -30,8 +30,9 @@ def check_early(args: argparse.Namespace) -> None:
     """Refuse, before the numerical stack is imported, what can be refused without it.
 
     Raises:
-        MissingExtraError: ``sweep`` without the ``sweep`` extra, ``--plant mujoco`` without
-            ``mujoco``, or ``--meshcat``, ``--zmq-url`` or ``--html`` without ``viz``.
+        MissingExtraError: ``sweep`` without the ``sweep`` extra, ``bench`` (which times the
+            MuJoCo plant too) or ``--plant mujoco`` without ``mujoco``, or ``--meshcat``,
+            ``--zmq-url`` or ``--html`` without ``viz``.
         RobotError: ``--robot`` is neither a path nor a known robot name.
     """
     robot = getattr(args, "robot", None)
@@ -41,6 +42,8 @@ def check_early(args: argparse.Namespace) -> None:
         robot_name(robot)
     if args.command == "sweep":
         check_extra("sweep", what="the sweep command")
+    if args.command == "bench":
+        check_extra("mujoco", what="the bench command (it times the MuJoCo plant too)")
     if getattr(args, "plant", None) == "mujoco":
         check_extra("mujoco", what="--plant mujoco")
     viewing = [f"--{o.replace('_', '-')}" for o in ("meshcat", "zmq_url", "html") if getattr(args, o, None)]
