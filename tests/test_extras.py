@@ -15,8 +15,8 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-# The extras' packages, and the numerical stack the parser must not load.
-BLOCKED = ("dask", "distributed", "pandas", "pyarrow", "mujoco", "meshcat")
+# The extras' packages (and Meshcat's own: pyzmq, tornado, u-msgpack), and the numerical stack the parser must not load.
+BLOCKED = ("dask", "distributed", "pandas", "pyarrow", "mujoco", "meshcat", "zmq", "tornado", "umsgpack")
 NUMERICAL = ("numpy", "pinocchio", "numba", "scipy", "matplotlib")
 # Put first on the path of a child process (and of any process it starts): the extras cannot be imported.
 SITECUSTOMIZE = f"import sys\nfor name in {BLOCKED!r}:\n    sys.modules[name] = None\n"
@@ -112,19 +112,22 @@ def test_import_without_extras(without_extras):
 
 
 def test_viz_without_extra(without_extras):
-    """rise_arm.viz imports without meshcat; building a view raises the one-line error."""
+    """rise_arm.viz imports without meshcat; starting a live view raises the one-line error."""
     code = (
-        "import rise_arm.viz\n"
+        "from rise_arm import load_robot\n"
         "from rise_arm.errors import MissingExtraError\n"
-        "from rise_arm.viz.visuals import _meshcat\n"
+        "from rise_arm.viz import LiveView\n"
         "try:\n"
-        "    _meshcat()\n"
+        "    LiveView(load_robot('disc'))\n"
         "except MissingExtraError as error:\n"
         "    print(error)\n"
     )
     done = run_python(without_extras, code)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.strip().endswith("needs the 'viz' extra (meshcat): pip install \"rise_arm[viz]\"")
+    assert done.stdout == (
+        "the Meshcat view (rise_arm.viz, --meshcat, --html) needs the 'viz' extra (meshcat): "
+        'pip install "rise_arm[viz]"\n'
+    )
 
 
 def test_parser_loads_no_numerical_module():

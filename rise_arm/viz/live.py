@@ -11,6 +11,7 @@ from contextlib import redirect_stdout
 
 import numpy as np
 
+from .._optional import require
 from ..errors import ConfigError, ViewerError
 from ..model.robot import Robot
 from ..sim.simulate import SimulationResult
@@ -71,7 +72,7 @@ def _start_loopback_server() -> tuple[subprocess.Popen, str, str]:
 
 def _probe(zmq_url: str, timeout: float) -> str:
     """Web URL of the Meshcat server at ``zmq_url``, asked with a deadline."""
-    import zmq
+    zmq = require("zmq", extra="viz")
 
     context = zmq.Context.instance()
     socket = context.socket(zmq.REQ)
@@ -128,9 +129,8 @@ class LiveView:
         frame: str | None = None,
         timeout: float = CONNECT_TIMEOUT,
     ):
-        import zmq
-
         meshcat = _meshcat()
+        zmq = require("zmq", extra="viz")
         end_effector_frame(robot, frame)
         _arm_geometry(robot)
         self.robot = robot
@@ -187,7 +187,7 @@ class LiveView:
             DimensionError: ``result`` does not match the robot.
             ViewerError: The server stopped answering.
         """
-        import zmq
+        zmq = require("zmq", extra="viz")
 
         _check_speed(speed, fps)
         _check_result(self.robot, result)
