@@ -319,7 +319,7 @@ def test_unreachable_zmq_url_fails_fast(robots, monkeypatch):
     start = time.monotonic()
     with pytest.raises(ViewerError, match=r"^no Meshcat server answered at tcp://127.0.0.1:1 within 1 s"):
         viz.LiveView(robot, "tcp://127.0.0.1:1", timeout=1.0)
-    monkeypatch.setattr(view_cli._view, "CONNECT_TIMEOUT", 1.0)
+    monkeypatch.setattr(viz.live, "CONNECT_TIMEOUT", 1.0)  # read by check_view_args when it runs
     with pytest.raises(ViewerError, match="no Meshcat server answered"):
         view_cli.check_view_args(view_args("--zmq-url", "tcp://127.0.0.1:1"), robot)
     assert time.monotonic() - start < 6.0
