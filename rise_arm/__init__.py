@@ -124,5 +124,5 @@ def __getattr__(name: str):
     return value
 
 
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+def __dir__() -> list[str]:  # without the names whose extra is missing, which getattr would refuse
+    return sorted(set(globals()) | set(__all__))

@@ -95,11 +95,12 @@ def test_mujoco_config_without_extra_is_one_line(without_extras, tmp_path):
 
 
 def test_import_without_extras(without_extras):
-    """import rise_arm works; rise_arm.MujocoPlant raises the one-line error and is left out of __all__."""
+    """import rise_arm works; rise_arm.MujocoPlant raises the one-line error and is left out of __all__ and dir()."""
     code = (
         "import rise_arm\n"
         "from rise_arm import *\n"
         "assert 'MujocoPlant' not in rise_arm.__all__ and callable(simulate)\n"
+        "assert 'MujocoPlant' not in dir(rise_arm) and all(getattr(rise_arm, n) is not None for n in dir(rise_arm))\n"
         "try:\n"
         "    rise_arm.MujocoPlant\n"
         "except rise_arm.MissingExtraError as error:\n"
