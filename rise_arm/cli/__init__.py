@@ -1,13 +1,16 @@
 """The ``rise-arm`` command: one module per sub-command."""
 
+import argparse
 import sys
+from pathlib import Path
 
+from .._optional import check_extra
 from ..errors import RiseArmError
 from . import bench, compare, inspect, paper, sweep, track
 from ._options import Parser
 from ._view import add_view_arguments, check_view_args, view_from_args
 
-__all__ = ["add_view_arguments", "build_parser", "check_view_args", "main", "view_from_args"]
+__all__ = ["add_view_arguments", "build_parser", "check_early", "check_view_args", "main", "view_from_args"]
 
 
 def build_parser() -> Parser:
@@ -23,11 +26,37 @@ def build_parser() -> Parser:
     return parser
 
 
+def check_early(args: argparse.Namespace) -> None:
+    """Refuse, before the numerical stack is imported, what can be refused without it.
+
+    Raises:
+        MissingExtraError: ``sweep`` without the ``sweep`` extra, ``bench`` (which times the
+            MuJoCo plant too) or ``--plant mujoco`` without ``mujoco``, or ``--meshcat``,
+            ``--zmq-url`` or ``--html`` without ``viz``.
+        RobotError: ``--robot`` is neither a path nor a known robot name.
+    """
+    robot = getattr(args, "robot", None)
+    if robot and "/" not in robot and not Path(robot).suffix:  # a name, as load_robot tells them apart
+        from ..model.catalog import robot_name
+
+        robot_name(robot)
+    if args.command == "sweep":
+        check_extra("sweep", what="the sweep command")
+    if args.command == "bench":
+        check_extra("mujoco", what="the bench command (it times the MuJoCo plant too)")
+    if getattr(args, "plant", None) == "mujoco":
+        check_extra("mujoco", what="--plant mujoco")
+    viewing = [f"--{o.replace('_', '-')}" for o in ("meshcat", "zmq_url", "html") if getattr(args, o, None)]
+    if viewing:
+        check_extra("viz", what=" and ".join(viewing))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``rise-arm``; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        check_early(args)
         return args.run(args)
     except RiseArmError as error:
         print(f"rise-arm: error: {error}", file=sys.stderr)

@@ -2,26 +2,26 @@
 
 import json
 
-import numpy as np
-
-from ..control.gains import BETA_RATIO, MATRIX_BELOW, NOISE_SHARE, PERIOD_RATE, SLOW_MODE_BELOW
-from ..experiment.truth import (
-    AMPLITUDE_MAX,
-    DISTINCT_FREQUENCIES,
-    ROOM_SHARE,
-    SPEED_SHARE,
-    TORQUE_SHARE,
-    peak_nominal_torque,
-    peak_speed,
-)
-from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
-from ..model.posture import gravity_load
-from ..model.trajectory import SoftStartSinusoid
 from ._options import add_joint_scale_argument, add_robot_arguments, config_from_args
 
 
 def _inspect(args) -> int:
+    import numpy as np
+
+    from ..control.gains import BETA_RATIO, MATRIX_BELOW, NOISE_SHARE, PERIOD_RATE, SLOW_MODE_BELOW
     from ..experiment.scenario import Scenario
+    from ..experiment.truth import (
+        AMPLITUDE_MAX,
+        DISTINCT_FREQUENCIES,
+        ROOM_SHARE,
+        SPEED_SHARE,
+        TORQUE_SHARE,
+        peak_nominal_torque,
+        peak_speed,
+    )
+    from ..model.limits import DEFAULT_VELOCITY_LIMIT, EFFORT_ACCELERATION, EFFORT_FACTOR, EFFORT_REACH
+    from ..model.posture import gravity_load
+    from ..model.trajectory import SoftStartSinusoid
 
     args.config = None
     scenario = Scenario.from_config(config_from_args(args))
@@ -109,7 +109,7 @@ def _inspect(args) -> int:
         *[f"note: {n}" for n in robot.notices],
         f"parameters: {regressor.n_full} full (10 per body, armature, 3 friction per joint), {regressor.n_base} base",
         f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
-        f"simulation loop of {scenario.kind}: {loop}"
+        f"simulation loop of {scenario.default_controller}: {loop}"
         + (f" ({loop_reason})" if loop_reason else " (one compiled call a block of steps)"),
         f"home posture q_home = [{', '.join(f'{x:.4g}' for x in robot.q_home)}]: gravity takes at most "
         f"{np.max(load):.0%} of an effort limit there ({robot.joint_names[int(np.argmax(load))]})",
@@ -207,7 +207,7 @@ def _loop(scenario) -> tuple[str, str]:
 
     setting = scenario.config["run"]["loop"]
     encoder = Encoder(scenario.robot, scenario.dt, scenario.counts_per_rev)
-    args = scenario.plant(scenario.seed), scenario.controller(scenario.kind), scenario.trajectory
+    args = scenario.plant(scenario.seed), scenario.controller(scenario.default_controller), scenario.trajectory
     taken, why = loop_choice(*args, dt=scenario.dt, encoder=encoder, loop="general" if setting == "general" else "auto")
     if setting == "fused" and taken != "fused":
         why = f"run.loop = 'fused' refuses: {why}"
@@ -215,6 +215,8 @@ def _loop(scenario) -> tuple[str, str]:
 
 
 def _finite(x: float):
+    import numpy as np
+
     return float(x) if np.isfinite(x) else None
 
 

@@ -5,10 +5,7 @@ import json
 import sys
 
 from ..errors import SimulationError
-from ..experiment.metrics import summarise
-from ..experiment.registry import controller_names
-from ..experiment.scenario import Scenario
-from ..plots import save_figures, track_figures
+from ._names import CONTROLLERS
 from ._options import (
     add_joint_scale_argument,
     add_robot_arguments,
@@ -47,6 +44,10 @@ def _track_table(summary: dict, scenario) -> str:
 
 
 def _track(args) -> int:
+    from ..experiment.metrics import summarise
+    from ..experiment.scenario import Scenario
+    from ..plots import save_figures, track_figures
+
     config = config_from_args(args)
     scenario = Scenario.from_config(config)
     check_view_args(args, scenario.robot)
@@ -100,8 +101,10 @@ def add_parser(commands) -> None:
     track.add_argument(
         "--controller",
         type=controller_name,
+        choices=CONTROLLERS,
         default=None,
-        help=f"one of {', '.join(controller_names())} (default rise-adaptive)",
+        metavar="NAME",
+        help="%(choices)s (default rise-adaptive)",
     )
     add_run_arguments(track, seed_help="seed of the plant's draws (default 0)")
     track.add_argument("--bandwidth", type=number, default=None, help="gain rule's bandwidth [rad/s] (default 150)")
