@@ -19,7 +19,7 @@ if sys.version_info >= (3, 11):
 else:
     import tomli as tomllib
 
-__all__ = ["DEFAULTS", "config_number", "config_vector", "load_config", "merge_config"]
+__all__ = ["DEFAULTS", "DESCRIPTIONS", "config_number", "config_vector", "load_config", "merge_config"]
 
 #: The configuration keys, by section, with their defaults (None: derived from the model).
 DEFAULTS = {
@@ -62,6 +62,69 @@ DEFAULTS = {
     "sensing": {"counts_per_rev": PAPER_COUNTS_PER_REV, "dt": 1e-3},
     "run": {"duration": 20.0, "seed": 0, "initial_offset": 0.0},
     "output": {"out": None, "json": False},
+}
+
+#: Each key of :data:`DEFAULTS`, by section, as ``(unit, meaning)``: the unit of its value ("" where it has
+#: none; "per joint" where one number or one per joint is taken) and what it sets, in one line.
+DESCRIPTIONS = {
+    "robot": {
+        "name": ("", "a robot shipped with rise_arm or of example-robot-data; give this or robot.urdf"),
+        "urdf": ("", "path of a URDF file; give this or robot.name"),
+        "package_dirs": ("", "folders searched for the URDF's package:// meshes"),
+        "lock": ("", "joints fixed at their home value; unset locks the tool joints, [] locks none"),
+        "armature": (
+            "kg·m², per joint",
+            'rotor inertia: "auto" gives geared joints that declare none a default, "model" keeps the URDF\'s',
+        ),
+        "home": ("rad (m on a prismatic joint)", "home configuration, one entry per configuration coordinate"),
+    },
+    "trajectory": {
+        "kind": ("", '"sinusoid" (eq. (28) per joint around home) or "waypoints"'),
+        "amplitude": ("rad, per joint", "amplitude A of the sinusoid; unset: sized within the limits and efforts"),
+        "omega": ("rad/s, per joint", "frequency ω of the sinusoid; unset: 1 rad/s and up by joint"),
+        "phase": ("rad, per joint", "phase φ of the sinusoid"),
+        "soft_start": ("1/s³", "c of the soft start 1 − exp(−c t³) of eq. (28)"),
+        "points": ("rad, per joint", "waypoints, one row of joint offsets from home each"),
+        "times": ("s", "the waypoints' times, one per row of trajectory.points"),
+    },
+    "controller": {
+        "kind": ("", "the controller run: rise-adaptive, rise, pd, computed-torque or slotine-li"),
+        "bandwidth": ("rad/s", "velocity-loop bandwidth K_i / m_i the default gains are designed for"),
+        "k_s": ("N·m·s/rad, per joint", "k_s of eq. (12); unset: from the bandwidth and the joint's inertia"),
+        "beta": ("N·m/s, per joint", "β of eq. (12); unset: reaches the rate of the nominal torque, as (24) asks"),
+        "alpha_1": ("1/s, per joint", "α1 of eq. (5); unset: from the bandwidth"),
+        "alpha_2": ("1/s, per joint", "α2 of eqs. (6) and (12); unset: from the bandwidth"),
+        "joint_scale": ("", '"auto", "per-joint", "matrix", or the joint scale D: one number or one per joint'),
+        "dead_band": ("rad/s", "dead band of sgn(e_2) in eq. (12); unset: one encoder count per period"),
+        "Gamma": ("per parameter", "adaptation gains Γ of eq. (14), one per base parameter; unset: from adaptation"),
+        "adaptation": ("", "share of the RISE feedback the default Γ gives the adaptive feedback"),
+        "theta_hat_0": ("", 'initial estimate θ̂(0): "nominal" (the model\'s), "zero", or one number per parameter'),
+        "gamma_bar": ("", "the regressor's friction guesses γ̄2, γ̄3, γ̄5 of eq. (2), three numbers"),
+        "pd": ("", "table of the PD baseline's gains: Kp, Kd"),
+        "computed-torque": ("", "table of the computed-torque baseline's gains: Kp, Kd, friction"),
+        "slotine-li": ("", "table of the Slotine–Li baseline's gains: K_D, Lambda, Gamma, adaptation, uncertainty"),
+    },
+    "plant": {
+        "mismatch": ("", "relative spread of the simulated arm's inertias about the model's, in [0, 0.9]"),
+        "friction": ("", "table of the true friction's gamma_1 ... gamma_6 of eq. (2); unset: sized to the torque"),
+        "disturbance_peak": ("N·m, per joint", "peak of the smooth disturbance τ_d; unset: 3 % of the peak torque"),
+        "substeps": ("", "integration steps per control period; unset: enough for the friction's stiffness"),
+        "engine": ("", 'the simulated arm\'s physics: "pinocchio" or "mujoco"'),
+        "contacts": ("", 'contacts of the collision meshes in the simulated arm; true needs plant.engine = "mujoco"'),
+    },
+    "sensing": {
+        "counts_per_rev": ("counts/rev", "encoder resolution of the measured positions; false: exact positions"),
+        "dt": ("s", "control period: the controller's sampling time and the velocity difference's step"),
+    },
+    "run": {
+        "duration": ("s", "length of the run"),
+        "seed": ("", "seed of the random inertia mismatch and disturbance"),
+        "initial_offset": ("rad, per joint", "initial position error q_d(0) − q(0)"),
+    },
+    "output": {
+        "out": ("", "folder the plots are written to; unset: no plots"),
+        "json": ("", "print one JSON object instead of the table"),
+    },
 }
 
 
