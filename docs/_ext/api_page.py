@@ -1,0 +1,171 @@
+"""The API reference: every public module of ``rise_arm`` and every public name, found by walking the package.
+
+A module is public when no part of its dotted name starts with an underscore; each gets a page of its own, written
+at each build into ``docs/reference/api/`` (not versioned). Each object is described once, in its home: the public
+module that defines it, or, for what a private module defines, the deepest public package that exports it. A
+package's page opens with a table of what it exports (its ``__all__``), linked to the homes.
+"""
+
+import ast
+import importlib
+import inspect
+import pkgutil
+from pathlib import Path
+
+from sphinx.pycode import ModuleAnalyzer
+
+PACKAGE = "rise_arm"
+
+
+def public_modules(package: str = PACKAGE) -> list[str]:
+    """The dotted names of the package and of its public subpackages and modules, sorted."""
+    root = importlib.import_module(package)
+    names = [package]
+    for info in pkgutil.walk_packages(root.__path__, package + ".", onerror=_refuse):
+        if not any(part.startswith("_") for part in info.name.split(".")):
+            names.append(info.name)
+    return sorted(names)
+
+
+def _refuse(name):
+    raise ImportError(f"the API reference cannot import {name}")
+
+
+def _assigned_names(module) -> set[str]:
+    """The names a module's own source assigns at its top level (its data, as opposed to what it imports)."""
+    path = getattr(module, "__file__", None)
+    if not path or not Path(path).suffix == ".py":
+        return set()
+    names = set()
+    for node in ast.parse(Path(path).read_text(encoding="utf-8")).body:
+        if isinstance(node, ast.Assign):
+            targets = node.targets
+        elif isinstance(node, ast.AnnAssign):
+            targets = [node.target]
+        else:
+            continue
+        for target in targets:
+            names |= {n.id for n in ast.walk(target) if isinstance(n, ast.Name)}
+    return names
+
+
+def _exports(module) -> list[str]:
+    """The public names of a module: its ``__all__``, or else the public names its own source defines."""
+    if hasattr(module, "__all__"):
+        return list(module.__all__)
+    own = _assigned_names(module)
+    names = []
+    for name, value in vars(module).items():
+        if name.startswith("_") or inspect.ismodule(value):
+            continue
+        defined_here = getattr(value, "__module__", None) == module.__name__
+        if (inspect.isclass(value) or inspect.isroutine(value)) and defined_here or name in own:
+            names.append(name)
+    return names
+
+
+def _defines(module, name, value) -> bool:
+    if inspect.isclass(value) or inspect.isroutine(value):
+        return getattr(value, "__module__", None) == module.__name__ and value.__name__ == name
+    return name in _assigned_names(module)
+
+
+def homes(modules: list[str]) -> dict[tuple[str, str], str]:
+    """``(module, name) → home module`` for each public name of each module."""
+    loaded = {name: importlib.import_module(name) for name in modules}
+    result = {}
+    for modname, module in loaded.items():
+        for name in _exports(module):
+            value = getattr(module, name)
+            definers = [
+                m for m in modules if getattr(loaded[m], name, _MISSING) is value and _defines(loaded[m], name, value)
+            ]
+            if definers:
+                result[modname, name] = definers[0]
+                continue
+            exporters = [m for m in modules if name in _exports(loaded[m]) and getattr(loaded[m], name) is value]
+            result[modname, name] = max(exporters, key=lambda m: m.count("."))
+    return result
+
+
+_MISSING = object()
+
+
+def _directive(value) -> str:
+    if inspect.isclass(value):
+        return "autoexception" if issubclass(value, BaseException) else "autoclass"
+    if inspect.isroutine(value):
+        return "autofunction"
+    return "autodata"
+
+
+def summary(modname: str, name: str, value) -> str:
+    """The first line of an object's docstring (for data, of its ``#:`` comment); "" without one."""
+    if inspect.isclass(value) or inspect.isroutine(value):
+        doc = inspect.getdoc(value) or ""
+    else:
+        comments = ModuleAnalyzer.for_module(modname).find_attr_docs().get(("", name), [])
+        doc = "\n".join(comments)
+    return doc.strip().split("\n")[0].strip()
+
+
+def exports_table(modname: str, home: dict[tuple[str, str], str]) -> list[str]:
+    """The reStructuredText table of a package's exports: a link to each one's description, and its summary."""
+    module = importlib.import_module(modname)
+    rst = [".. rubric:: Exports", "", ".. list-table::", "   :widths: 30 70", ""]
+    for name in _exports(module):
+        where = home[modname, name]
+        rst += [f"   * - :py:obj:`~{where}.{name}`", f"     - {summary(where, name, getattr(module, name))}"]
+    return rst + [""]
+
+
+def module_rst(modname: str, home: dict[tuple[str, str], str]) -> str:
+    """The reStructuredText of one module: its docstring, the table of its exports, the names it is home to."""
+    module = importlib.import_module(modname)
+    rst = [f".. automodule:: {modname}", "   :no-members:", ""]
+    if hasattr(module, "__path__") and _exports(module):
+        rst += exports_table(modname, home)
+    for name in _exports(module):
+        if home[modname, name] == modname:
+            rst += [f".. {_directive(getattr(module, name))}:: {modname}.{name}", ""]
+    return "\n".join(rst)
+
+
+def module_page(modname: str, home: dict[tuple[str, str], str]) -> str:
+    """The MyST page of one module."""
+    return f"# `{modname}`\n\n```{{eval-rst}}\n{module_rst(modname, home)}\n```\n"
+
+
+def write_module_pages(folder: Path) -> list[str]:
+    """Write one page per public module but the package itself into ``folder`` (emptied first); their names."""
+    modules = public_modules()
+    home = homes(modules)
+    folder.mkdir(parents=True, exist_ok=True)
+    for old in folder.glob("*.md"):
+        old.unlink()
+    for modname in modules[1:]:
+        (folder / f"{modname}.md").write_text(module_page(modname, home), encoding="utf-8")
+    return modules[1:]
+
+
+def api_reference() -> str:
+    """The package's own section, and the table of contents of the module pages."""
+    modules = public_modules()
+    home = homes(modules)
+    toc = "\n".join(f"api/{name}" for name in modules[1:])
+    return (
+        f"```{{eval-rst}}\n{module_rst(PACKAGE, home)}\n```\n\n"
+        f"## Modules\n\n```{{toctree}}\n:maxdepth: 1\n\n{toc}\n```\n"
+    )
+
+
+def skip_tuple_fields(app, what, name, obj, skip, options):
+    """Leave out a named tuple's field accessors: its docstring's ``Attributes:`` section describes the fields.
+
+    Without this, each field would be described twice (by napoleon and by autodoc), a duplicate object warning.
+    """
+    return True if what == "class" and _is_tuple_field(obj) else None
+
+
+def _is_tuple_field(obj) -> bool:
+    return type(obj).__name__ == "_tuplegetter" or (obj.__doc__ or "").startswith("Alias for field number")
