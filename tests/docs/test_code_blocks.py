@@ -1,0 +1,78 @@
+"""Every Python and shell block of the README and of the site's pages runs as pasted."""
+
+import os
+import re
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from helpers import ROOT
+
+DOCS = ROOT / "docs"
+# A block preceded by one of these comments is not run here, for the reason given.
+NEEDS = {
+    "<!-- needs a browser -->": "waits for a browser to open the live view",
+    "<!-- needs SLURM -->": "needs a SLURM cluster and dask-jobqueue",
+    "<!-- set-up -->": "installs the package: CI's set-up does that before the tests",
+    "<!-- test-command -->": "runs the tests themselves: CI runs it, the tests cannot",
+    "<!-- docs-command -->": "builds the site: tests/docs/test_site.py runs it",
+}
+LANGUAGES = {"python": "python", "py": "python", "bash": "shell", "sh": "shell", "shell": "shell"}
+FENCE = re.compile(
+    r"(?P<before>[^\n]*)\n+(?P<indent>[ \t]*)```(?P<language>[\w-]*)[ \t]*\n(?P<code>.*?)\n(?P=indent)```", re.S
+)
+
+
+def pages() -> list[Path]:
+    """The README, CONTRIBUTING (included by the site) and the site's Markdown pages, generated ones left out."""
+    found = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", *sorted(DOCS.rglob("*.md"))]
+    skipped = (DOCS / "_build", DOCS / "reference" / "api", DOCS / "jupyter_execute")
+    return [p for p in found if p.is_file() and not any(p.is_relative_to(s) for s in skipped)]
+
+
+def code_blocks(path: Path, root: Path = ROOT) -> list[tuple[str, int, str, str, str | None]]:
+    """``(page, line, language, code, why it is skipped or None)`` of each Python or shell block of a page."""
+    text = path.read_text(encoding="utf-8")
+    blocks = []
+    for match in FENCE.finditer(text):
+        language = LANGUAGES.get(match["language"].lower())
+        if language is None:
+            continue
+        line = text[: match.start("code")].count("\n") + 1
+        code = textwrap.dedent("\n".join(row[len(match["indent"]) :] for row in match["code"].split("\n")))
+        blocks.append((str(path.relative_to(root)), line, language, code, NEEDS.get(match["before"].strip())))
+    return blocks
+
+
+BLOCKS = [block for path in pages() for block in code_blocks(path)]
+
+
+def test_readme_has_python_and_shell_blocks():
+    """The README shows Python and shell, so the test below has something to run."""
+    languages = [language for page, _, language, _, _ in BLOCKS if page == "README.md"]
+    assert languages.count("python") >= 2 and "shell" in languages
+
+
+def test_blocks_are_found_in_markdown_lists_and_after_markers(tmp_path):
+    """An indented fence is found and dedented; a marker comment right above a block skips it, with its reason."""
+    page = tmp_path / "page.md"
+    page.write_text("1. Run:\n\n   ```sh\n   echo hi\n   ```\n\n<!-- needs SLURM -->\n```python\nprint(1)\n```\n")
+    found = [(language, code, needs) for _, _, language, code, needs in code_blocks(page, tmp_path)]
+    assert found == [("shell", "echo hi", None), ("python", "print(1)", NEEDS["<!-- needs SLURM -->"])]
+
+
+@pytest.mark.parametrize(
+    ("page", "line", "language", "code", "needs"), BLOCKS, ids=[f"{page}:{line}" for page, line, *_ in BLOCKS]
+)
+def test_block_runs(page, line, language, code, needs, tmp_path):
+    """The block exits 0 in a fresh interpreter or shell, in an empty folder, with the package's commands on PATH."""
+    if needs:
+        pytest.skip(f"{page} block at line {line} {needs}")
+    env = dict(
+        os.environ, MPLBACKEND="Agg", PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ["PATH"]])
+    )
+    command = [sys.executable, "-c", code] if language == "python" else ["bash", "-e", "-o", "pipefail", "-c", code]
+    done = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
+    assert done.returncode == 0, f"{page} block at line {line} failed:\n{done.stdout[-1500:]}\n{done.stderr[-3000:]}"
