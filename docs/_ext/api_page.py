@@ -12,7 +12,9 @@ import inspect
 import pkgutil
 from pathlib import Path
 
+from sphinx.ext.napoleon import GoogleDocstring
 from sphinx.pycode import ModuleAnalyzer
+from sphinx.util.nodes import make_refnode
 
 PACKAGE = "rise_arm"
 
@@ -71,14 +73,21 @@ def _defines(module, name, value) -> bool:
 
 
 def homes(modules: list[str]) -> dict[tuple[str, str], str]:
-    """``(module, name) → home module`` for each public name of each module."""
+    """``(module, name) → home module`` for each public name of each module.
+
+    The home is the public module that defines and exports the name; else the deepest public module exporting it.
+    """
     loaded = {name: importlib.import_module(name) for name in modules}
     result = {}
     for modname, module in loaded.items():
         for name in _exports(module):
             value = getattr(module, name)
             definers = [
-                m for m in modules if getattr(loaded[m], name, _MISSING) is value and _defines(loaded[m], name, value)
+                m
+                for m in modules
+                if getattr(loaded[m], name, _MISSING) is value
+                and _defines(loaded[m], name, value)
+                and name in _exports(loaded[m])
             ]
             if definers:
                 result[modname, name] = definers[0]
@@ -127,7 +136,11 @@ def module_rst(modname: str, home: dict[tuple[str, str], str]) -> str:
         rst += exports_table(modname, home)
     for name in _exports(module):
         if home[modname, name] == modname:
-            rst += [f".. {_directive(getattr(module, name))}:: {modname}.{name}", ""]
+            value = getattr(module, name)
+            rst += [f".. {_directive(value)}:: {modname}.{name}"]
+            if _directive(value) == "autodata" and len(repr(value)) > 80:
+                rst.append("   :no-value:")  # a long table: its docstring says what it holds
+            rst.append("")
     return "\n".join(rst)
 
 
@@ -169,3 +182,53 @@ def skip_tuple_fields(app, what, name, obj, skip, options):
 
 def _is_tuple_field(obj) -> bool:
     return type(obj).__name__ == "_tuplegetter" or (obj.__doc__ or "").startswith("Alias for field number")
+
+
+class WholeAttributeDocstrings:
+    """Stop napoleon from reading a data or property docstring's first words, up to a colon, as its type.
+
+    Napoleon takes ``#: Velocity limit given to joints without one: ...`` as of the type "Velocity limit given to
+    joints without one". This project states types in annotations and units in brackets, never inline, so such a
+    docstring is parsed as any other: :meth:`before` (ahead of napoleon) keeps its text, :meth:`after` (behind
+    napoleon) parses that text again as a Google docstring with no name, which has no inline type.
+    """
+
+    KINDS = ("attribute", "data", "property")
+
+    def __init__(self):
+        self.kept = {}
+
+    def before(self, app, what, name, obj, options, lines):
+        if what in self.KINDS:
+            self.kept[what, name] = list(lines)
+
+    def after(self, app, what, name, obj, options, lines):
+        if (what, name) in self.kept:
+            lines[:] = GoogleDocstring(self.kept.pop((what, name)), app.config, app, "", "", obj, options).lines()
+
+
+def resolve_short_names(app, env, node, contnode):
+    """Link a Python name the domain missed to the one object its dotted tail names, if exactly one.
+
+    Docstrings name objects as their readers do: ``:func:`load_robot``` from another module, or the re-exported
+    ``rise_arm.Regressor`` whose description lives in its home, ``rise_arm.model.regressor.Regressor``. The
+    longest tail of the target that names a single object of a fitting kind wins; otherwise the name stays text.
+    """
+    if node.get("refdomain") != "py":
+        return None
+    domain = env.get_domain("py")
+    kinds = set(domain.objtypes_for_role(node["reftype"]) or ())
+    parts = node["reftarget"].lstrip("~.").split(".")
+    for start in range(len(parts)):
+        tail = ".".join(parts[start:])
+        found = [
+            (name, entry)
+            for name, entry in domain.objects.items()
+            if (name == tail or name.endswith("." + tail)) and entry.objtype in kinds and not entry.aliased
+        ]
+        if len(found) == 1:
+            name, entry = found[0]
+            return make_refnode(app.builder, node["refdoc"], entry.docname, entry.node_id, contnode, name)
+        if found:
+            return None
+    return None

@@ -9,7 +9,7 @@ read again at every build, so that they follow the code even when their own text
 import re
 from pathlib import Path
 
-from api_page import api_reference, skip_tuple_fields, write_module_pages
+from api_page import WholeAttributeDocstrings, api_reference, resolve_short_names, skip_tuple_fields, write_module_pages
 from cli_page import cli_reference
 from config_page import config_reference
 
@@ -55,4 +55,8 @@ def setup(app):
     app.connect("source-read", _source_read)
     app.connect("env-get-outdated", _always_outdated)
     app.connect("autodoc-skip-member", skip_tuple_fields)
+    app.connect("missing-reference", resolve_short_names)
+    whole = WholeAttributeDocstrings()
+    app.connect("autodoc-process-docstring", whole.before, priority=400)  # napoleon's runs at 500
+    app.connect("autodoc-process-docstring", whole.after, priority=600)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
