@@ -54,6 +54,9 @@ napoleon_numpy_docstring = False
 napoleon_use_rtype = False
 napoleon_attr_annotations = True
 
+# Straight quotes and dashes: "--config" in a help text must not become an en dash.
+smartquotes = False
+
 html_theme = "furo"
 html_title = f"rise_arm {release}"
 html_last_updated_fmt = None
