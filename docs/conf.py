@@ -30,7 +30,8 @@ extensions = [
 
 source_suffix = {".md": "myst-nb", ".ipynb": "myst-nb"}
 root_doc = "index"
-exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "**.ipynb_checkpoints", "notes/*"]
+# notes/ and _generated/ hold pieces that pages include, not pages of their own.
+exclude_patterns = ["_build", "Thumbs.db", ".DS_Store", "**.ipynb_checkpoints", "notes/*", "_generated"]
 templates_path = []
 
 # MyST: $...$ and $$...$$ math, ::: fences, anchors on headings down to ### for links across pages.
