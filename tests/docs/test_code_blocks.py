@@ -19,6 +19,8 @@ NEEDS = {
     "<!-- test-command -->": "runs the tests themselves: CI runs it, the tests cannot",
     "<!-- docs-command -->": "builds the site: tests/docs/test_site.py runs it",
 }
+# The folders of a clone that blocks name by relative path, as seen from the repository's root.
+CHECKOUT = ("examples", "robots")
 LANGUAGES = {"python": "python", "py": "python", "bash": "shell", "sh": "shell", "shell": "shell"}
 FENCE = re.compile(
     r"(?P<before>[^\n]*)\n+(?P<indent>[ \t]*)```(?P<language>[\w-]*)[ \t]*\n(?P<code>.*?)\n(?P=indent)```", re.S
@@ -67,9 +69,11 @@ def test_blocks_are_found_in_markdown_lists_and_after_markers(tmp_path):
     ("page", "line", "language", "code", "needs"), BLOCKS, ids=[f"{page}:{line}" for page, line, *_ in BLOCKS]
 )
 def test_block_runs(page, line, language, code, needs, tmp_path):
-    """The block exits 0 in a fresh interpreter or shell, in an empty folder, with the package's commands on PATH."""
+    """The block exits 0 in a fresh interpreter or shell, in a folder holding only the clone's examples/, robots/."""
     if needs:
         pytest.skip(f"{page} block at line {line} {needs}")
+    for folder in CHECKOUT:  # paths such as examples/ur5_tracking.toml resolve as in a clone; outputs stay here
+        (tmp_path / folder).symlink_to(ROOT / folder, target_is_directory=True)
     env = dict(
         os.environ, MPLBACKEND="Agg", PATH=os.pathsep.join([str(Path(sys.executable).parent), os.environ["PATH"]])
     )
