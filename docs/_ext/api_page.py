@@ -232,3 +232,8 @@ def resolve_short_names(app, env, node, contnode):
         if found:
             return None
     return None
+
+
+def drop_object_base(app, name, obj, options, bases):
+    """Show a class's bases only where it has some beyond ``object``, which every class has."""
+    bases[:] = [base for base in bases if base is not object]

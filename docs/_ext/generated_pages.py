@@ -9,7 +9,14 @@ read again at every build, so that they follow the code even when their own text
 import re
 from pathlib import Path
 
-from api_page import WholeAttributeDocstrings, api_reference, resolve_short_names, skip_tuple_fields, write_module_pages
+from api_page import (
+    WholeAttributeDocstrings,
+    api_reference,
+    drop_object_base,
+    resolve_short_names,
+    skip_tuple_fields,
+    write_module_pages,
+)
 from cli_page import cli_reference
 from config_page import config_reference
 
@@ -56,6 +63,7 @@ def setup(app):
     app.connect("env-get-outdated", _always_outdated)
     app.connect("autodoc-skip-member", skip_tuple_fields)
     app.connect("missing-reference", resolve_short_names)
+    app.connect("autodoc-process-bases", drop_object_base)
     whole = WholeAttributeDocstrings()
     app.connect("autodoc-process-docstring", whole.before, priority=400)  # napoleon's runs at 500
     app.connect("autodoc-process-docstring", whole.after, priority=600)
