@@ -7,6 +7,7 @@ package's page opens with a table of what it exports (its ``__all__``), linked t
 """
 
 import ast
+import functools
 import importlib
 import inspect
 import pkgutil
@@ -33,11 +34,14 @@ def _refuse(name):
     raise ImportError(f"the API reference cannot import {name}")
 
 
-def _assigned_names(module) -> set[str]:
+def _assigned_names(module) -> frozenset[str]:
     """The names a module's own source assigns at its top level (its data, as opposed to what it imports)."""
     path = getattr(module, "__file__", None)
-    if not path or not Path(path).suffix == ".py":
-        return set()
+    return _assigned_in(path) if path and Path(path).suffix == ".py" else frozenset()
+
+
+@functools.cache
+def _assigned_in(path: str) -> frozenset[str]:
     names = set()
     for node in ast.parse(Path(path).read_text(encoding="utf-8")).body:
         if isinstance(node, ast.Assign):
@@ -48,7 +52,7 @@ def _assigned_names(module) -> set[str]:
             continue
         for target in targets:
             names |= {n.id for n in ast.walk(target) if isinstance(n, ast.Name)}
-    return names
+    return frozenset(names)
 
 
 def _exports(module) -> list[str]:
