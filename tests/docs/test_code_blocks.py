@@ -1,4 +1,4 @@
-"""Every Python and shell block of the README and of the site's pages runs as pasted."""
+"""Every Python and shell block of the README and of the site's pages runs as pasted; every TOML block is read."""
 
 import os
 import re
@@ -9,6 +9,11 @@ from pathlib import Path
 
 import pytest
 from helpers import ROOT
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:
+    import tomli as tomllib
 
 DOCS = ROOT / "docs"
 # A block preceded by one of these comments is not run here, for the reason given.
@@ -21,7 +26,7 @@ NEEDS = {
 }
 # The folders of a clone that blocks name by relative path, as seen from the repository's root.
 CHECKOUT = ("examples", "robots")
-LANGUAGES = {"python": "python", "py": "python", "bash": "shell", "sh": "shell", "shell": "shell"}
+LANGUAGES = {"python": "python", "py": "python", "bash": "shell", "sh": "shell", "shell": "shell", "toml": "toml"}
 FENCE = re.compile(
     r"(?P<before>[^\n]*)\n+(?P<indent>[ \t]*)```(?P<language>[\w-]*)[ \t]*\n(?P<code>.*?)\n(?P=indent)```", re.S
 )
@@ -35,7 +40,7 @@ def pages() -> list[Path]:
 
 
 def code_blocks(path: Path, root: Path = ROOT) -> list[tuple[str, int, str, str, str | None]]:
-    """``(page, line, language, code, why it is skipped or None)`` of each Python or shell block of a page."""
+    """``(page, line, language, code, why it is skipped or None)`` of each Python, shell or TOML block of a page."""
     text = path.read_text(encoding="utf-8")
     blocks = []
     for match in FENCE.finditer(text):
@@ -49,6 +54,18 @@ def code_blocks(path: Path, root: Path = ROOT) -> list[tuple[str, int, str, str,
 
 
 BLOCKS = [block for path in pages() for block in code_blocks(path)]
+
+
+def check_toml(code: str) -> None:
+    """A TOML block parses; an experiment file (its sections those of the schema) or a sweep file is accepted."""
+    from rise_arm.experiment.config import DEFAULTS, merge_config
+    from rise_arm.experiment.sweep.grid import Grid
+
+    config = tomllib.loads(code)
+    if "sweep" in config:
+        Grid.from_config(config)
+    elif config and set(config) <= set(DEFAULTS):
+        merge_config(config)
 
 
 def test_readme_has_python_and_shell_blocks():
@@ -69,9 +86,15 @@ def test_blocks_are_found_in_markdown_lists_and_after_markers(tmp_path):
     ("page", "line", "language", "code", "needs"), BLOCKS, ids=[f"{page}:{line}" for page, line, *_ in BLOCKS]
 )
 def test_block_runs(page, line, language, code, needs, tmp_path):
-    """The block exits 0 in a fresh interpreter or shell, in a folder holding only the clone's examples/, robots/."""
+    """The block exits 0 in a fresh interpreter or shell, in a folder holding the clone's examples/ and robots/.
+
+    A TOML block is a file rise_arm accepts: it parses, and an experiment or a sweep file passes the schema.
+    """
     if needs:
         pytest.skip(f"{page} block at line {line} {needs}")
+    if language == "toml":
+        check_toml(code)
+        return
     for folder in CHECKOUT:  # paths such as examples/ur5_tracking.toml resolve as in a clone; outputs stay here
         (tmp_path / folder).symlink_to(ROOT / folder, target_is_directory=True)
     env = dict(
