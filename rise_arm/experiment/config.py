@@ -120,6 +120,7 @@ DESCRIPTIONS = {
         "duration": ("s", "length of the run"),
         "seed": ("", "seed of the random inertia mismatch and disturbance"),
         "initial_offset": ("rad, per joint", "initial position error q_d(0) − q(0)"),
+        "loop": ("", "simulation loop: 'auto' (fused where it can run), 'fused' (refused if it cannot), 'general'"),
     },
     "output": {
         "out": ("", "folder the plots are written to; unset: no plots"),
