@@ -1,8 +1,11 @@
 """The package's shape: layers import one way, no cycles, no module past 400 lines, lint clean."""
 
 import ast
+import io
+import re
 import subprocess
 import sys
+import tokenize
 from pathlib import Path
 
 import pytest
@@ -124,3 +127,34 @@ def test_lint_and_format_are_clean():
     for command in (["check", "."], ["format", "--check", "."]):
         done = subprocess.run([sys.executable, "-m", "ruff", *command], cwd=ROOT, capture_output=True, text=True)
         assert done.returncode == 0, done.stdout + done.stderr
+
+
+def _docstrings_and_comments(source: str):
+    """``(line, text)`` of every comment and string statement (docstrings, attribute docstrings) of ``source``."""
+    for token in tokenize.generate_tokens(io.StringIO(source).readline):
+        if token.type == tokenize.COMMENT:
+            yield token.start[0], token.string
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant) and isinstance(node.value.value, str):
+            yield node.lineno, node.value.value
+
+
+def test_no_docstring_or_comment_names_a_corpus_robot():
+    """Docstrings and comments state contracts: no robot of example-robot-data's corpus is named in them.
+
+    Two-character names (a1, g1, ...) are symbols of the code too, and a few names are English words; both are
+    left out of the search. Measured behaviour of particular robots belongs in docs/design-notes.md.
+    """
+    from rise_arm.model.robot import known_robots
+
+    words = {"human", "quadruped", "bolt", "iris", "hector", "alexander", "disc"}
+    names = sorted((n for n in known_robots() if len(n) > 2 and n not in words), key=len, reverse=True)
+    assert "panda" in names and "so101" in names
+    pattern = re.compile(r"\b(" + "|".join(map(re.escape, names)) + r")\b", re.IGNORECASE)
+    hits = [
+        f"{path.relative_to(ROOT)}:{line}: {match[0]}"
+        for path in sorted(PACKAGE.rglob("*.py"))
+        for line, text in _docstrings_and_comments(path.read_text(encoding="utf-8"))
+        for match in pattern.finditer(text)
+    ]
+    assert hits == []

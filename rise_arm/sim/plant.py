@@ -125,8 +125,7 @@ def stable_substeps(
 def _semidefinite(inertia: np.ndarray) -> np.ndarray:
     """The rotational inertia with rounding-level negative eigenvalues set to zero [kg·m²].
 
-    URDF point masses (icub's ``r_hip_pitch``) come with eigenvalues of -5e-20, which
-    ``pin.Inertia`` rejects.
+    A URDF point mass can come with rounding-level negative eigenvalues, which ``pin.Inertia`` rejects.
     """
     values, vectors = np.linalg.eigh(0.5 * (inertia + inertia.T))
     return (vectors * np.maximum(values, 0.0)) @ vectors.T

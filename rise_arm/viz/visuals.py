@@ -144,8 +144,7 @@ def _collada_parts(path: str) -> list[str] | None:
     """A Collada file split into one file per top-level node, or None when it needs no split.
 
     Meshcat 0.3.2's viewer drops the triangles of a multi-material geometry when the file
-    holds several geometries (meshcat-dev/meshcat#170): the ur5's wrists lose their bodies.
-    One geometry per file draws whole.
+    holds several geometries (meshcat-dev/meshcat#170). One geometry per file draws whole.
     """
     import xml.etree.ElementTree as ET
 

@@ -3,7 +3,7 @@
 The runs are the Cartesian product of the lists over the base experiment::
 
     [robot]
-    name = "ur5"
+    urdf = "my_arm.urdf"
     [sweep]
     "controller.kind" = ["rise", "rise-adaptive"]
     "controller.bandwidth" = [100.0, 150.0]
