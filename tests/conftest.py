@@ -1,12 +1,9 @@
 """Shared fixtures: robots and regressors loaded once per test session, and the robot matrix."""
 
 import pytest
+from helpers import MATRIX_ROBOTS
 
 from rise_arm import Regressor, load_robot
-
-#: The robots every model-level identity is tested on: the paper's disc and example-robot-data arms
-#: with continuous joints (kinova), armature (talos_arm), URDF friction and damping (z1, xarm7).
-MATRIX_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7")
 
 
 def pytest_generate_tests(metafunc):

@@ -31,3 +31,7 @@ def run_cli(capsys, *argv):
 ROOT = Path(__file__).resolve().parents[1]
 #: Test data: URDFs, meshes, packages.
 DATA = ROOT / "tests" / "data"
+
+#: The robots every model-level identity is tested on: the paper's disc and example-robot-data arms
+#: with continuous joints (kinova), armature (talos_arm), URDF friction and damping (z1, xarm7).
+MATRIX_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7")

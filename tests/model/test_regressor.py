@@ -6,8 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from analytic import disc_desired_regressor
-from conftest import MATRIX_ROBOTS
-from helpers import friction_with_guessed_slopes
+from helpers import MATRIX_ROBOTS, friction_with_guessed_slopes
 
 from rise_arm import DesiredRegressor, Friction, FrictionGuess, Regressor, SoftStartSinusoid, perturbed_model
 from rise_arm.control.slotine_li import DEFAULT_UNCERTAINTY
