@@ -20,6 +20,8 @@ DOCS = ROOT / "docs"
 NEEDS = {
     "<!-- needs a browser -->": "waits for a browser to open the live view",
     "<!-- needs SLURM -->": "needs a SLURM cluster and dask-jobqueue",
+    "<!-- needs a cluster -->": "needs a Dask scheduler on another machine",
+    "<!-- needs half an hour -->": "runs the whole corpus three times over",
     "<!-- set-up -->": "installs the package: CI's set-up does that before the tests",
     "<!-- test-command -->": "runs the tests themselves: CI runs it, the tests cannot",
     "<!-- docs-command -->": "builds the site: tests/docs/test_site.py runs it",
@@ -28,7 +30,7 @@ NEEDS = {
 CHECKOUT = ("examples", "robots")
 LANGUAGES = {"python": "python", "py": "python", "bash": "shell", "sh": "shell", "shell": "shell", "toml": "toml"}
 FENCE = re.compile(
-    r"(?P<before>[^\n]*)\n+(?P<indent>[ \t]*)```(?P<language>[\w-]*)[ \t]*\n(?P<code>.*?)\n(?P=indent)```", re.S
+    r"(?P<before>[^\n]*)\n+(?P<indent>[ \t]*)```(?P<language>[^`\n]*)\n(?P<code>.*?)(?<=\n)(?P=indent)```", re.S
 )
 
 
@@ -44,11 +46,14 @@ def code_blocks(path: Path, root: Path = ROOT) -> list[tuple[str, int, str, str,
     text = path.read_text(encoding="utf-8")
     blocks = []
     for match in FENCE.finditer(text):
-        language = LANGUAGES.get(match["language"].lower())
+        # The info string's first word; a MyST directive ({include} FILE ...) is not code.
+        language = LANGUAGES.get((match["language"].split() or [""])[0].lower())
         if language is None:
             continue
         line = text[: match.start("code")].count("\n") + 1
-        code = textwrap.dedent("\n".join(row[len(match["indent"]) :] for row in match["code"].split("\n")))
+        code = textwrap.dedent(
+            "\n".join(row[len(match["indent"]) :] for row in match["code"].removesuffix("\n").split("\n"))
+        )
         blocks.append((str(path.relative_to(root)), line, language, code, NEEDS.get(match["before"].strip())))
     return blocks
 
@@ -103,3 +108,11 @@ def test_block_runs(page, line, language, code, needs, tmp_path):
     command = [sys.executable, "-c", code] if language == "python" else ["bash", "-e", "-o", "pipefail", "-c", code]
     done = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
     assert done.returncode == 0, f"{page} block at line {line} failed:\n{done.stdout[-1500:]}\n{done.stderr[-3000:]}"
+
+
+def test_directive_fences_do_not_hide_the_code_blocks_after_them(tmp_path):
+    """An empty MyST directive fence ({include} FILE) is skipped, and the marked shell block after it is found."""
+    page = tmp_path / "page.md"
+    page.write_text("Text.\n\n```{include} other.md\n```\n\n<!-- needs SLURM -->\n```sh\necho one\necho two\n```\n")
+    blocks = code_blocks(page, root=tmp_path)
+    assert blocks == [("page.md", 8, "shell", "echo one\necho two", NEEDS["<!-- needs SLURM -->"])]
