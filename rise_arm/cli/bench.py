@@ -18,7 +18,7 @@ def _bench(args) -> int:
 
 
 def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool) -> int:
-    """Measure ``robots`` (and the memory of a long run, the paper's wall time), then print the figures or their JSON."""
+    """Measure ``robots`` (and a long run's memory, the paper's wall time), then print the figures or their JSON."""
     from .. import bench
     from ..plots import save_figures
 
