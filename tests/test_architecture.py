@@ -158,3 +158,15 @@ def test_no_docstring_or_comment_names_a_corpus_robot():
         for match in pattern.finditer(text)
     ]
     assert hits == []
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists every package of rise_arm: an editable install finds a missing one, a wheel does not."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:
+        import tomli as tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]["packages"])
+    found = {module_name(path) for path in PACKAGE.rglob("__init__.py")}
+    assert found - listed == set()
