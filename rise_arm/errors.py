@@ -18,6 +18,7 @@ __all__ = [
     "ViewerError",
     "OutputError",
     "MissingExtraError",
+    "RiseArmNotice",
 ]
 
 
@@ -80,3 +81,11 @@ class MissingExtraError(RiseArmError, ImportError):
         self.extra = extra
         self.hint = f'pip install "rise_arm[{extra}]"'
         super().__init__(f"{what} needs the {extra!r} extra ({', '.join(packages)}): {self.hint}")
+
+
+class RiseArmNotice(UserWarning):
+    """What rise_arm changed on the way from a source to what it runs (a joint locked, a home moved).
+
+    Issued through :mod:`warnings` so that a script sees what the command line prints as
+    ``note: ...``; silence it with ``warnings.filterwarnings("ignore", category=RiseArmNotice)``.
+    """

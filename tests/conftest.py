@@ -6,6 +6,11 @@ from helpers import MATRIX_ROBOTS
 from rise_arm import Regressor, load_robot
 
 
+def pytest_configure(config):
+    """Silence rise_arm's notices, which a test loading many robots would drown in; ``pytest.warns`` still sees them."""
+    config.addinivalue_line("filterwarnings", "ignore::rise_arm.errors.RiseArmNotice")
+
+
 def pytest_generate_tests(metafunc):
     """A test that takes ``matrix_robot`` runs once per robot of :data:`MATRIX_ROBOTS`."""
     if "matrix_robot" in metafunc.fixturenames:

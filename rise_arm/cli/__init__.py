@@ -2,10 +2,11 @@
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from .._optional import check_extra
-from ..errors import RiseArmError
+from ..errors import RiseArmError, RiseArmNotice
 from . import bench, compare, inspect, paper, sweep, track
 from ._options import Parser
 from ._view import add_view_arguments, check_view_args, view_from_args
@@ -56,8 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        check_early(args)
-        return args.run(args)
+        with warnings.catch_warnings():
+            # The commands print a robot's notices as "note: ..." lines; the warnings would repeat them.
+            warnings.simplefilter("ignore", RiseArmNotice)
+            check_early(args)
+            return args.run(args)
     except RiseArmError as error:
         print(f"rise-arm: error: {error}", file=sys.stderr)
         return 1
