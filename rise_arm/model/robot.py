@@ -28,6 +28,7 @@ from .tools import (
     unique_frame_names,
 )
 from .urdf import read_urdf
+from .urdf_checks import captured_fd2, check_urdf, parser_errors, read_urdf_xml
 
 __all__ = [
     "Robot",
@@ -215,9 +216,13 @@ def load_robot(
         home: Home configuration of the prepared robot, shape ``(nq,)``; the model's
             reference posture (or neutral) by default. Kept inside the limits by a margin.
 
+    Each of the returned robot's ``notices`` is also issued as a :class:`~rise_arm.errors.RiseArmNotice`
+    warning. A URDF file is checked before it is read (:func:`rise_arm.model.urdf_checks.check_urdf`);
+    an example-robot-data model whose file gives an impossible inertia is kept, with a notice.
+
     Raises:
-        RobotError: Unknown name, missing or malformed URDF, unknown joint to lock,
-            mimic joints, or no movable joint left.
+        RobotError: Unknown name, missing, malformed or physically impossible URDF (urdfdom's
+            errors included), unknown joint to lock, mimic joints, or no movable joint left.
     """
     notices = []
     text = str(source)
@@ -234,16 +239,24 @@ def load_robot(
         import example_robot_data
 
         text = robot_name(text)
+        printed = []
         try:
-            wrapper = example_robot_data.load(text)
+            with captured_fd2(printed):
+                wrapper = example_robot_data.load(text)
         except Exception as error:  # the loaders raise many kinds on broken installs
             raise RobotError(f"example-robot-data could not load {text!r}: {error}") from None
+        errors = parser_errors("".join(printed))
+        if errors:
+            raise RobotError(f"example-robot-data's {text!r} could not be parsed: {'; '.join(errors)}")
         model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
         q0 = np.array(wrapper.q0, dtype=float)
         label = name or text
         mimics = {}
         loader = example_robot_data.robots_loader
         urdf = Path(wrapper.urdf) if loader.ROBOTS[text].urdf_filename else None
+        if urdf is not None:
+            # A distributed model that Pinocchio simulates: an impossible inertia is a notice, not a refusal.
+            check_urdf(urdf, read_urdf_xml(urdf), notices, strict=False)
         # The loaders' package folder: the one above the package example-robot-data.
         package_dirs = [str(Path(loader.getModelPath(loader.ROBOTS[text].path)).parent.parent)]
     robot = prepare_robot(
