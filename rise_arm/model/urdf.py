@@ -1,5 +1,6 @@
 """Reading URDF files into Pinocchio models, checked first (see :mod:`rise_arm.model.urdf_checks`)."""
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pinocchio as pin
@@ -8,7 +9,7 @@ from ..errors import RobotError
 from .tools import mimic_joints
 from .urdf_checks import captured_fd2, check_urdf, parser_errors, read_urdf_xml
 
-__all__ = ["read_urdf"]
+__all__ = ["mesh_hint", "read_urdf"]
 
 
 def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool = True):
@@ -52,9 +53,45 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
             collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=dirs)
     except (RuntimeError, ValueError) as error:
         # Dynamics need no meshes; only a viewer does, and it says so with this notice.
-        notices.append(
-            f"meshes not loaded ({str(error).splitlines()[0]}); pass --package-dir with the folder that "
-            "holds the package named in the package:// paths"
-        )
+        notices.append(f"meshes not loaded ({str(error).splitlines()[0]}); {mesh_hint(urdf, root, dirs)}")
         visual = collision = None
     return model, visual, collision, mimics
+
+
+def mesh_hint(urdf: Path, root: ET.Element, dirs: list[str]) -> str:
+    """What to do so that the meshes of a URDF load, naming the kinds of path it uses and a missing file.
+
+    Args:
+        urdf: The file.
+        root: Its ``<robot>`` element.
+        dirs: The folders searched for ``package://`` paths.
+    """
+    names = [mesh.get("filename", "") for mesh in root.iter("mesh") if mesh.get("filename")]
+    packages = sorted({n.removeprefix("package://").split("/", 1)[0] for n in names if n.startswith("package://")})
+    relative = [n for n in names if "://" not in n and not Path(n).is_absolute()]
+    absolute = [n.removeprefix("file://") for n in names if n.startswith("file://") or Path(n).is_absolute()]
+    missing = next((n for n in names if _mesh_file(n, urdf, dirs) is None), None)
+    hints = []
+    if packages:
+        hints.append(
+            f"pass --package-dir with the folder that holds the package{'s' if len(packages) > 1 else ''} "
+            f"{', '.join(packages)} of its package:// paths"
+        )
+    if relative:
+        hints.append(f"its relative mesh paths are resolved against the file's folder {urdf.parent}")
+    if absolute:
+        hints.append("its absolute mesh paths must exist as written")
+    if missing is not None:
+        hints.append(f"not found: {missing}")
+    return "; ".join(hints) or "the file names no mesh files"
+
+
+def _mesh_file(name: str, urdf: Path, dirs: list[str]) -> Path | None:
+    """Where a mesh file name is found, or None."""
+    if name.startswith("package://"):
+        candidates = [Path(d) / name.removeprefix("package://") for d in dirs]
+    elif name.startswith("file://") or Path(name).is_absolute():
+        candidates = [Path(name.removeprefix("file://"))]
+    else:
+        candidates = [urdf.parent / name]
+    return next((c for c in candidates if c.is_file()), None)
