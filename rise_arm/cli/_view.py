@@ -59,7 +59,6 @@ def check_view_args(args: argparse.Namespace, robot: "Robot") -> None:
         OutputError: ``--html`` cannot be written.
         ConfigError: ``--frame`` is not a frame of the robot, ``--speed`` is not positive,
             or nothing answers at ``--zmq-url``.
-        RobotError: A view is asked for and the robot has no geometry to draw.
     """
     from ..viz.live import CONNECT_TIMEOUT, _probe
     from ..viz.recording import check_output_path

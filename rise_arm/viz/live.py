@@ -113,7 +113,6 @@ class LiveView:
 
     Raises:
         ConfigError: ``zmq_url`` is malformed or nothing answers there, or ``frame`` is unknown.
-        RobotError: The robot has no geometry to draw.
 
     Example:
         >>> with LiveView(robot) as view:

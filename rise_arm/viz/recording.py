@@ -173,7 +173,6 @@ def record_html(
         OutputError: ``path`` cannot be written.
         ConfigError: ``frame`` is not a frame of the robot, or ``fps`` or ``speed`` is not positive.
         DimensionError: ``result`` does not match the robot.
-        RobotError: The robot has no geometry to draw.
     """
     target = check_output_path(path)
     _check_speed(speed, fps)

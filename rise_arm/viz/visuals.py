@@ -7,7 +7,6 @@ import numpy as np
 import pinocchio as pin
 
 from .._optional import require
-from ..errors import RobotError
 from ..model.robot import Robot
 
 #: Frames per second of recorded pages and of live playback [1/s].
@@ -56,11 +55,101 @@ def _meshcat():
 
 
 def _arm_geometry(robot: Robot) -> pin.GeometryModel:
+    """The arm's visual geometry, else its collision geometry, else its skeleton (:func:`skeleton_geometry`)."""
     for geometry in (robot.visual_model, robot.collision_model):
         if geometry is not None and geometry.ngeoms:
             return geometry
-    reason = next((n for n in robot.notices if n.startswith("meshes not loaded")), "")
-    raise RobotError(f"{robot.name} has no visual or collision geometry to draw" + (f": {reason}" if reason else ""))
+    return skeleton_geometry(robot)
+
+
+#: Colours of the skeleton: links, joints, and the end-effector frame's x, y and z axes (RGBA).
+SKELETON_LINK_RGBA = (0.55, 0.58, 0.62, 1.0)
+SKELETON_JOINT_RGBA = (0.16, 0.38, 0.72, 1.0)
+SKELETON_AXES_RGBA = ((0.85, 0.1, 0.1, 1.0), (0.1, 0.7, 0.1, 1.0), (0.1, 0.2, 0.9, 1.0))
+# Link radius as a share of the model's extent, and its floor [m].
+_SKELETON_RADIUS = 0.025
+_SKELETON_MIN_RADIUS = 1e-3
+
+
+def _segment_placement(start: np.ndarray, end: np.ndarray) -> pin.SE3:
+    """Placement whose z axis runs from ``start`` to ``end``, at their middle."""
+    axis = (end - start) / np.linalg.norm(end - start)
+    rotation = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), axis).matrix()
+    return pin.SE3(rotation, 0.5 * (start + end))
+
+
+def skeleton_geometry(robot: Robot) -> pin.GeometryModel:
+    """The kinematic skeleton of a model without geometry, to draw in its place.
+
+    Links are capsules from each joint's or fixed link's parent frame to its origin (a last link,
+    which carries no joint, to its centre of mass), joints are spheres at their origins, and the
+    end-effector frame (see :func:`rise_arm.viz.scene.end_effector_frame`) carries three short
+    axes, red, green and blue along x, y and z. Sizes follow the model's extent: the largest
+    distance between frame origins at the home posture. Every part's name starts with ``skeleton_``.
+    """
+    import coal
+
+    from .scene import end_effector_frame
+
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.asarray(robot.q_home, dtype=float))
+    origins = np.array([placement.translation for placement in data.oMf])
+    extent = float(np.ptp(origins, axis=0).max()) if len(origins) > 1 else 0.0
+    radius = max(_SKELETON_RADIUS * extent, _SKELETON_MIN_RADIUS)
+    geometry = pin.GeometryModel()
+
+    def add(name, joint, frame, placement, shape, rgba):
+        obj = pin.GeometryObject(f"skeleton_{name}", joint, frame, placement, shape)
+        obj.meshColor = np.array(rgba)
+        geometry.addGeometryObject(obj)
+
+    for index, frame in enumerate(model.frames):
+        if index == 0 or frame.type not in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT):
+            continue
+        parent = model.frames[frame.parentFrame]
+        # Both ends are fixed in the parent frame's joint, whatever the posture.
+        if frame.type == pin.FrameType.JOINT:
+            end = model.jointPlacements[frame.parentJoint].translation
+        else:
+            end = frame.placement.translation
+        start = parent.placement.translation
+        if np.linalg.norm(end - start) > 1e-3 * radius:
+            shape = coal.Capsule(radius, float(np.linalg.norm(end - start)))
+            placement = _segment_placement(start, end)
+            add(f"link_{frame.name}", parent.parentJoint, frame.parentFrame, placement, shape, SKELETON_LINK_RGBA)
+        if frame.type == pin.FrameType.JOINT:
+            add(
+                f"joint_{frame.name}",
+                frame.parentJoint,
+                index,
+                pin.SE3.Identity(),
+                coal.Sphere(1.6 * radius),
+                SKELETON_JOINT_RGBA,
+            )
+    # A link that carries no other ends at its centre of mass.
+    carrying = set(model.parents[1:]) | {
+        f.parentJoint
+        for f in model.frames
+        if f.type == pin.FrameType.FIXED_JOINT and np.linalg.norm(f.placement.translation) > 0
+    }
+    for joint in range(1, model.njoints):
+        lever = model.inertias[joint].lever
+        if joint not in carrying and np.linalg.norm(lever) > 1e-3 * radius:
+            shape = coal.Capsule(radius, float(np.linalg.norm(lever)))
+            placement = _segment_placement(np.zeros(3), lever)
+            frame = next(
+                i for i, f in enumerate(model.frames) if f.parentJoint == joint and f.type == pin.FrameType.JOINT
+            )
+            add(f"link_{model.names[joint]}_com", joint, frame, placement, shape, SKELETON_LINK_RGBA)
+    tool_id = model.getFrameId(end_effector_frame(robot))
+    tool = model.frames[tool_id]
+    length = 6.0 * radius
+    for k, (axis, rgba) in enumerate(zip("xyz", SKELETON_AXES_RGBA)):
+        direction = np.eye(3)[k]
+        placement = tool.placement * _segment_placement(np.zeros(3), length * direction)
+        add(f"tool_{axis}", tool.parentJoint, tool_id, placement, coal.Cylinder(0.3 * radius, length), rgba)
+    return geometry
 
 
 def _ghost_geometry(robot: Robot) -> pin.GeometryModel:
@@ -70,7 +159,9 @@ def _ghost_geometry(robot: Robot) -> pin.GeometryModel:
     in the arm wherever the arm is on its desired pose. (Collision meshes poke through it.)
     """
     ghost = pin.GeometryModel()
-    for source in (robot.visual_model, robot.collision_model):
+    arm = _arm_geometry(robot)
+    meshes = (robot.visual_model, robot.collision_model)
+    for source in meshes if any(arm is m for m in meshes) else (arm,):
         if source is None:
             continue
         moving = [g for g in source.geometryObjects if g.parentJoint > 0]

@@ -1,5 +1,9 @@
 """Damaged URDFs refused in one line by track and inspect; valid oddities that complete."""
 
+import base64
+import gzip
+import re
+
 import pytest
 from helpers import run_cli as run
 
@@ -139,4 +143,8 @@ def test_meshless_arm_is_recorded_with_html(capfd, tmp_path):
     page = tmp_path / "arm.html"
     code, _, err = run(capfd, "track", "--urdf", str(urdf), "--duration", "0.2", "--html", str(page))
     assert code == 0, err
-    assert page.is_file() and "skeleton" in page.read_text(encoding="utf-8")
+    html = page.read_text(encoding="utf-8")
+    payload = re.search(r'<script id="rise-arm-scene" type="application/octet-stream">(.*?)</script>', html, re.S)
+    scene = gzip.decompress(base64.b64decode(payload.group(1)))
+    for part in (b"skeleton_link_elbow", b"skeleton_joint_shoulder", b"skeleton_tool_z"):
+        assert part in scene
