@@ -29,32 +29,10 @@ from .visuals import (
     _ghost_geometry,
     _ghost_visualizer_class,
     _trace,
+    end_effector_frame,
 )
 
-
-def end_effector_frame(robot: Robot, name: str | None = None) -> str:
-    """Name of the frame whose path is traced.
-
-    Args:
-        robot: The arm.
-        name: A frame of ``robot.model``; None picks the last frame attached to the
-            deepest joint of the kinematic tree (the tool frame of a serial arm).
-
-    Returns:
-        The frame name.
-
-    Raises:
-        ConfigError: ``name`` is not a frame of the model; the message lists its frames.
-    """
-    model = robot.model
-    if name is not None:
-        if not model.existFrame(name):
-            frames = ", ".join(frame.name for frame in model.frames[1:])
-            raise ConfigError(f"frame {name!r} is not a frame of {robot.name}; frames: {frames}")
-        return name
-    deepest = max(range(model.njoints), key=lambda j: (len(model.supports[j]), j))
-    attached = [frame.name for frame in model.frames if frame.parentJoint == deepest]
-    return attached[-1] if attached else model.frames[-1].name
+__all__ = ["end_effector_frame"]
 
 
 def _check_result(robot: Robot, result: SimulationResult) -> None:

@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._optional import require
+from ..errors import ConfigError
 from ..model.robot import Robot
 
 #: Frames per second of recorded pages and of live playback [1/s].
@@ -54,6 +55,31 @@ def _meshcat():
     return meshcat
 
 
+def end_effector_frame(robot: Robot, name: str | None = None) -> str:
+    """Name of the frame whose path is traced.
+
+    Args:
+        robot: The arm.
+        name: A frame of ``robot.model``; None picks the last frame attached to the
+            deepest joint of the kinematic tree (the tool frame of a serial arm).
+
+    Returns:
+        The frame name.
+
+    Raises:
+        ConfigError: ``name`` is not a frame of the model; the message lists its frames.
+    """
+    model = robot.model
+    if name is not None:
+        if not model.existFrame(name):
+            frames = ", ".join(frame.name for frame in model.frames[1:])
+            raise ConfigError(f"frame {name!r} is not a frame of {robot.name}; frames: {frames}")
+        return name
+    deepest = max(range(model.njoints), key=lambda j: (len(model.supports[j]), j))
+    attached = [frame.name for frame in model.frames if frame.parentJoint == deepest]
+    return attached[-1] if attached else model.frames[-1].name
+
+
 def _arm_geometry(robot: Robot) -> pin.GeometryModel:
     """The arm's visual geometry, else its collision geometry, else its skeleton (:func:`skeleton_geometry`)."""
     for geometry in (robot.visual_model, robot.collision_model):
@@ -83,13 +109,11 @@ def skeleton_geometry(robot: Robot) -> pin.GeometryModel:
 
     Links are capsules from each joint's or fixed link's parent frame to its origin (a last link,
     which carries no joint, to its centre of mass), joints are spheres at their origins, and the
-    end-effector frame (see :func:`rise_arm.viz.scene.end_effector_frame`) carries three short
+    end-effector frame (see :func:`end_effector_frame`) carries three short
     axes, red, green and blue along x, y and z. Sizes follow the model's extent: the largest
     distance between frame origins at the home posture. Every part's name starts with ``skeleton_``.
     """
     import coal
-
-    from .scene import end_effector_frame
 
     model = robot.model
     data = model.createData()
