@@ -201,6 +201,7 @@ def load_robot(
     name: str | None = None,
     armature="auto",
     home=None,
+    balance_inertia: bool = False,
 ) -> Robot:
     """Load an arm by name (shipped or example-robot-data) or from a URDF file.
 
@@ -215,6 +216,9 @@ def load_robot(
             ``"model"`` keeps the model's as they are; a number or per-joint list sets them.
         home: Home configuration of the prepared robot, shape ``(nq,)``; the model's
             reference posture (or neutral) by default. Kept inside the limits by a margin.
+        balance_inertia: For a URDF file, balance each inertia that breaks the triangle
+            inequality as MuJoCo's ``balanceinertia`` does (its principal moments set to their
+            mean), with a notice, instead of refusing the file. This changes the model.
 
     Each of the returned robot's ``notices`` is also issued as a :class:`~rise_arm.errors.RiseArmNotice`
     warning. A URDF file is checked before it is read (:func:`rise_arm.model.urdf_checks.check_urdf`);
@@ -232,7 +236,7 @@ def load_robot(
         text = text if is_path else text.lower()
         urdf = Path(text) if is_path else shipped[text]
         label = name or (urdf.stem if is_path else text)
-        model, visual, collision, mimics = read_urdf(urdf, package_dirs or [], notices)
+        model, visual, collision, mimics = read_urdf(urdf, package_dirs or [], notices, balance_inertia=balance_inertia)
         q0 = pin.neutral(model)
         package_dirs = [str(urdf.parent), *map(str, package_dirs or [])]
     else:

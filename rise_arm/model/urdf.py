@@ -12,7 +12,7 @@ from .urdf_checks import captured_fd2, check_urdf, parser_errors, read_urdf_xml
 __all__ = ["mesh_hint", "read_urdf"]
 
 
-def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool = True):
+def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool = True, balance_inertia: bool = False):
     """Pinocchio's model, visual and collision geometry of a URDF file, and its mimic joints.
 
     The file is checked first (:func:`rise_arm.model.urdf_checks.check_urdf`); what urdfdom prints
@@ -24,6 +24,8 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
         notices: Gathers a notice when the meshes cannot be loaded (dynamics need none).
         strict: Refuse an impossible inertia (see :func:`check_urdf`); False keeps it
             with a notice.
+        balance_inertia: Balance inertias that break the triangle inequality, as MuJoCo's
+            ``balanceinertia`` does, with a notice each; the model is then read from the changed XML.
 
     Raises:
         RobotError: A missing, malformed or physically impossible file, or one urdfdom reports errors in.
@@ -33,13 +35,14 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
     if not urdf.is_file():
         raise RobotError(f"URDF file {urdf} does not exist")
     root = read_urdf_xml(urdf)
-    check_urdf(urdf, root, notices, strict=strict)
+    changed = check_urdf(urdf, root, notices, strict=strict, balance=balance_inertia)
     mimics = mimic_joints(urdf)
     dirs = [str(urdf.parent)] + [str(d) for d in package_dirs]
+    xml = _changed_xml(urdf, root) if changed else None
     printed = []
     try:
         with captured_fd2(printed):
-            model = pin.buildModelFromUrdf(str(urdf))
+            model = pin.buildModelFromUrdf(str(urdf)) if xml is None else pin.buildModelFromXML(xml)
     except (RuntimeError, ValueError) as error:
         errors = parser_errors("".join(printed)) or [str(error).splitlines()[0]]
         raise RobotError(f"{urdf} could not be parsed: {'; '.join(errors)}") from None
@@ -49,13 +52,26 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
         raise RobotError(f"{urdf} could not be parsed: {'; '.join(errors)}")
     try:
         with captured_fd2(printed):
-            visual = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.VISUAL, package_dirs=dirs)
-            collision = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, package_dirs=dirs)
+            visual, collision = (
+                pin.buildGeomFromUrdf(model, str(urdf), kind, package_dirs=dirs)
+                if xml is None
+                else pin.buildGeomFromUrdfString(model, xml, kind, package_dirs=dirs)
+                for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION)
+            )
     except (RuntimeError, ValueError) as error:
         # Dynamics need no meshes; only a viewer does, and it says so with this notice.
         notices.append(f"meshes not loaded ({str(error).splitlines()[0]}); {mesh_hint(urdf, root, dirs)}")
         visual = collision = None
     return model, visual, collision, mimics
+
+
+def _changed_xml(urdf: Path, root: ET.Element) -> str:
+    """``root`` as URDF text, its relative mesh paths made absolute (they were relative to the file)."""
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name and "://" not in name and not Path(name).is_absolute():
+            mesh.set("filename", str(urdf.parent.resolve() / name))
+    return ET.tostring(root, encoding="unicode")
 
 
 def mesh_hint(urdf: Path, root: ET.Element, dirs: list[str]) -> str:

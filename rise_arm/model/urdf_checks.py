@@ -108,8 +108,12 @@ def inertia_problem(moments: np.ndarray) -> str | None:
     return None
 
 
-def _check_inertial(urdf: Path, link: ET.Element) -> str | None:
-    """Refuse an unreadable ``<inertial>``; return what makes a readable one impossible, or None."""
+def _check_inertial(urdf: Path, link: ET.Element, balance: bool, notices: list) -> str | None:
+    """Refuse an unreadable ``<inertial>``; return what makes a readable one impossible, or None.
+
+    With ``balance``, an inertia that breaks the triangle inequality alone is replaced in ``link``
+    as MuJoCo's ``balanceinertia`` does (its principal moments set to their mean), with a notice.
+    """
     inertial = link.find("inertial")
     if inertial is None:
         return None
@@ -147,6 +151,15 @@ def _check_inertial(urdf: Path, link: ET.Element) -> str | None:
     if problem is None:
         return None
     eig = ", ".join(f"{e:.4g}" for e in np.linalg.eigvalsh(moments))
+    if problem == "triangle" and balance:
+        mean = float(np.trace(moments)) / 3.0
+        for key in _INERTIA_KEYS:
+            inertia.set(key, repr(mean if key in ("ixx", "iyy", "izz") else 0.0))
+        notices.append(
+            f"inertia of link {link.get('name')!r} balanced as MuJoCo's balanceinertia does, on request: "
+            f"principal moments {eig} kg·m² made {mean:.4g} each"
+        )
+        return None
     if problem == "triangle":
         what = (
             f"<inertia> breaks the triangle inequality (principal moments {eig} kg·m²: the two smaller sum to "
@@ -194,7 +207,7 @@ def _check_joint(urdf: Path, joint: ET.Element, links: set) -> tuple[str, str]:
     return ends[0], ends[1]
 
 
-def check_urdf(urdf: Path, root: ET.Element, notices: list, strict: bool = True) -> None:
+def check_urdf(urdf: Path, root: ET.Element, notices: list, strict: bool = True, balance: bool = False) -> bool:
     """Refuse a URDF whose model would not be the one the file describes.
 
     Checked: link and joint names unique; each joint's parent and child links exist; one root
@@ -208,6 +221,11 @@ def check_urdf(urdf: Path, root: ET.Element, notices: list, strict: bool = True)
         root: Its ``<robot>`` element (:func:`read_urdf_xml`).
         notices: Gathers one notice naming the impossible inertias when ``strict`` is False.
         strict: Refuse an impossible inertia (the default), rather than keep it with a notice.
+        balance: Balance an inertia that breaks the triangle inequality (and is positive
+            semi-definite) in ``root``, as MuJoCo's ``balanceinertia`` does, with a notice.
+
+    Returns:
+        Whether ``root`` was changed (an inertia balanced): it then differs from the file.
 
     Raises:
         RobotError: One line naming the link or joint and what is wrong with it.
@@ -224,11 +242,14 @@ def check_urdf(urdf: Path, root: ET.Element, notices: list, strict: bool = True)
                 raise RobotError(f"{urdf}: two <{kind}> elements are named {name!r}; expected unique {kind} names")
             seen.add(name)
     names = {link.get("name") for link in links}
-    impossible = [p for p in map(lambda link: _check_inertial(urdf, link), links) if p]
+    count = len(notices)
+    impossible = [p for p in (_check_inertial(urdf, link, balance, notices) for link in links) if p]
+    balanced = len(notices) > count
     if impossible and strict:
         raise RobotError(
             f"{urdf}: {impossible[0]}; expected principal moments ≥ 0, the two smaller summing to at least "
             "the largest: fix the file's inertia"
+            + (" (or load_robot(..., balance_inertia=True) to balance it)" if "triangle" in impossible[0] else "")
         )
     if impossible:
         more = f" (and {len(impossible) - 1} more links)" if len(impossible) > 1 else ""
@@ -257,6 +278,7 @@ def check_urdf(urdf: Path, root: ET.Element, notices: list, strict: bool = True)
                 raise RobotError(f"{urdf}: the joints above link {name!r} form a loop; a URDF is a tree")
             seen.add(link)
             link = parent_of[link][0]
+    return balanced
 
 
 @contextlib.contextmanager

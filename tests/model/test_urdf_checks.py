@@ -115,3 +115,24 @@ def test_mesh_hint_names_the_kind_of_path_the_urdf_uses(tmp_path, filename, word
         assert word in notice
     if not filename.startswith("package://"):
         assert "--package-dir" not in notice
+
+
+def test_balance_inertia_on_request_changes_only_the_broken_inertia(tmp_path):
+    """balance_inertia=True sets a triangle-breaking link's principal moments to their mean, with a notice."""
+    import shutil
+
+    from helpers import DATA
+
+    shutil.copytree(DATA / "meshes", tmp_path / "meshes")
+    path = write_urdf(tmp_path / "arm.urdf", ixx="0.3", visual=mesh("meshes/box.stl"))
+    with pytest.warns(RiseArmNotice, match=r"inertia of link 'l1' balanced .* made 0\.1667 each"):
+        robot = load_robot(path, balance_inertia=True)
+    inertia = robot.model.inertias[robot.model.getJointId("j1")].inertia
+    assert inertia == pytest.approx(np.eye(3) * 0.5 / 3)
+    assert robot.visual_model is not None and robot.visual_model.ngeoms == 1  # its relative mesh still found
+
+
+def test_balance_inertia_does_not_repair_a_negative_moment(tmp_path):
+    """A negative principal moment is refused even when balancing is asked for."""
+    with pytest.raises(RobotError, match="not positive semi-definite"):
+        load_robot(write_urdf(tmp_path / "arm.urdf", ixx="-0.1"), balance_inertia=True)
