@@ -45,11 +45,11 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
             model = pin.buildModelFromUrdf(str(urdf)) if xml is None else pin.buildModelFromXML(xml)
     except (RuntimeError, ValueError) as error:
         errors = parser_errors("".join(printed)) or [str(error).splitlines()[0]]
-        raise RobotError(f"{urdf} could not be parsed: {'; '.join(errors)}") from None
+        raise RobotError(f"{urdf} could not be parsed by Pinocchio: {'; '.join(errors)}") from None
     errors = parser_errors("".join(printed))
     if errors:
         # urdfdom leaves out what it cannot parse: the model would not be the file's.
-        raise RobotError(f"{urdf} could not be parsed: {'; '.join(errors)}")
+        raise RobotError(f"{urdf} could not be parsed by Pinocchio: {'; '.join(errors)}")
     try:
         with captured_fd2(printed):
             visual, collision = (

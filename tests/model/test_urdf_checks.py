@@ -51,7 +51,7 @@ def test_urdfdom_messages_become_one_line_and_none_reach_fd2(capfd, tmp_path):
     """A limit urdfdom cannot parse refuses the file in one line; nothing of urdfdom's reaches fd 2."""
     path = write_urdf(tmp_path / "arm.urdf")
     path.write_text(path.read_text().replace('lower="-1"', 'lower="low"'))
-    with pytest.raises(RobotError, match=r"could not be parsed: joint \[j1\]: lower value \(low\)") as error:
+    with pytest.raises(RobotError, match=r"parsed by Pinocchio: joint \[j1\]: lower value \(low\)") as error:
         load_robot(path)
     assert "\n" not in str(error.value) and capfd.readouterr().err == ""
 
