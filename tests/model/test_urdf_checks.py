@@ -1,6 +1,8 @@
 """URDF checks at the model level: urdfdom's output captured, impossible inertias, notices as warnings, mesh hints."""
 
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -90,13 +92,14 @@ def test_notices_are_warnings_in_python():
     assert [str(w.message) for w in record if w.category is RiseArmNotice] == [f"so101: {n}" for n in robot.notices]
 
 
-def test_the_cli_prints_each_notice_once(capfd):
-    """The CLI prints its 'note:' lines and no warning repeats them."""
-    from rise_arm.cli import main
-
-    assert main(["inspect", "--robot", "so101"]) == 0
-    out, err = capfd.readouterr()
-    assert "RiseArmNotice" not in err and (out + err).count("floating root joint") == 1
+def test_the_cli_prints_each_notice_once():
+    """The CLI, in a process of its own (pytest's warning capture aside), prints its 'note:' line and no warning."""
+    code = "import sys; from rise_arm.cli import main; sys.exit(main())"
+    done = subprocess.run(
+        [sys.executable, "-c", code, "inspect", "--robot", "so101"], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    assert "RiseArmNotice" not in done.stderr and (done.stdout + done.stderr).count("floating root joint") == 1
 
 
 @pytest.mark.parametrize(
