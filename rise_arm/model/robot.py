@@ -5,6 +5,7 @@ of example-robot-data's loaders (:func:`known_robots` lists both) or a URDF file
 model has a fixed base, its tool joints locked, and a home posture inside its limits.
 """
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._arrays import check_state
-from ..errors import RobotError
+from ..errors import RiseArmNotice, RobotError
 from .catalog import known_robots, robot_name, shipped_robots
 from .limits import ROTOR_INERTIA_PER_EFFORT, default_limits, is_prismatic, reconcile_limits, set_armature
 from .posture import TORQUE_SHARE, holdable_home, home_posture
@@ -27,6 +28,7 @@ from .tools import (
     unique_frame_names,
 )
 from .urdf import read_urdf
+from .urdf_checks import captured_fd2, check_urdf, parser_errors, read_urdf_xml
 
 __all__ = [
     "Robot",
@@ -199,6 +201,7 @@ def load_robot(
     name: str | None = None,
     armature="auto",
     home=None,
+    balance_inertia: bool = False,
 ) -> Robot:
     """Load an arm by name (shipped or example-robot-data) or from a URDF file.
 
@@ -213,10 +216,17 @@ def load_robot(
             ``"model"`` keeps the model's as they are; a number or per-joint list sets them.
         home: Home configuration of the prepared robot, shape ``(nq,)``; the model's
             reference posture (or neutral) by default. Kept inside the limits by a margin.
+        balance_inertia: For a URDF file, balance each inertia that breaks the triangle
+            inequality as MuJoCo's ``balanceinertia`` does (its principal moments set to their
+            mean), with a notice, instead of refusing the file. This changes the model.
+
+    Each of the returned robot's ``notices`` is also issued as a :class:`~rise_arm.errors.RiseArmNotice`
+    warning. A URDF file is checked before it is read (:func:`rise_arm.model.urdf_checks.check_urdf`);
+    an example-robot-data model whose file gives an impossible inertia is kept, with a notice.
 
     Raises:
-        RobotError: Unknown name, missing or malformed URDF, unknown joint to lock,
-            mimic joints, or no movable joint left.
+        RobotError: Unknown name, missing, malformed or physically impossible URDF (urdfdom's
+            errors included), unknown joint to lock, mimic joints, or no movable joint left.
     """
     notices = []
     text = str(source)
@@ -226,23 +236,31 @@ def load_robot(
         text = text if is_path else text.lower()
         urdf = Path(text) if is_path else shipped[text]
         label = name or (urdf.stem if is_path else text)
-        model, visual, collision, mimics = read_urdf(urdf, package_dirs or [], notices)
+        model, visual, collision, mimics = read_urdf(urdf, package_dirs or [], notices, balance_inertia=balance_inertia)
         q0 = pin.neutral(model)
         package_dirs = [str(urdf.parent), *map(str, package_dirs or [])]
     else:
         import example_robot_data
 
         text = robot_name(text)
+        printed = []
         try:
-            wrapper = example_robot_data.load(text)
+            with captured_fd2(printed):
+                wrapper = example_robot_data.load(text)
         except Exception as error:  # the loaders raise many kinds on broken installs
             raise RobotError(f"example-robot-data could not load {text!r}: {error}") from None
+        errors = parser_errors("".join(printed))
+        if errors:
+            raise RobotError(f"example-robot-data's {text!r} could not be parsed: {'; '.join(errors)}")
         model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
         q0 = np.array(wrapper.q0, dtype=float)
         label = name or text
         mimics = {}
         loader = example_robot_data.robots_loader
         urdf = Path(wrapper.urdf) if loader.ROBOTS[text].urdf_filename else None
+        if urdf is not None:
+            # A distributed model that Pinocchio simulates: an impossible inertia is a notice, not a refusal.
+            check_urdf(urdf, read_urdf_xml(urdf), notices, strict=False)
         # The loaders' package folder: the one above the package example-robot-data.
         package_dirs = [str(Path(loader.getModelPath(loader.ROBOTS[text].path)).parent.parent)]
     robot = prepare_robot(
@@ -259,6 +277,8 @@ def load_robot(
         mimics=mimics,
     )
     robot.urdf, robot.package_dirs = urdf, tuple(package_dirs)
+    for notice in robot.notices:
+        warnings.warn(f"{robot.name}: {notice}", RiseArmNotice, stacklevel=2)
     return robot
 
 
