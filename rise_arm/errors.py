@@ -45,7 +45,16 @@ class GainError(RiseArmError, ValueError):
 
 
 class ConfigError(RiseArmError, ValueError):
-    """A key or value of an experiment configuration (or the option that sets it) is invalid."""
+    """A key or value of an experiment configuration (or the option that sets it) is invalid.
+
+    Attributes:
+        key: The configuration key the error is about (``"plant.mismatch"``), or None; the command
+            line names the option that set it instead, where one did.
+    """
+
+    def __init__(self, message: str, *, key: str | None = None, **about):
+        super().__init__(message, **about)
+        self.key = key
 
 
 class RobotError(RiseArmError, ValueError):

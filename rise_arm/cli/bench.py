@@ -2,6 +2,7 @@
 
 import json
 
+from .._names import known_hint
 from ..errors import ConfigError
 from ._options import names
 
@@ -13,12 +14,13 @@ def _bench(args) -> int:
     robots = args.robots or list(bench.DEFAULT_ROBOTS)
     unknown = [r for r in robots if r not in known_robots()]
     if unknown:
-        raise ConfigError(f"unknown robots {', '.join(unknown)}; known: {', '.join(known_robots())}")
+        hint = known_hint(unknown[0], known_robots())
+        raise ConfigError(f"unknown robots {', '.join(unknown)}; {hint}")
     return _report(robots, args.out, args.json, memory=not args.no_memory, paper=not args.no_paper)
 
 
 def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool) -> int:
-    """Measure ``robots`` (and the memory of a long run, the paper's wall time), then print the figures or their JSON."""
+    """Measure ``robots`` (and the memory of a long run, the paper's wall time); print the figures or their JSON."""
     from .. import bench
     from ..plots import save_figures
 

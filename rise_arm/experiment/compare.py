@@ -19,7 +19,7 @@ from ..errors import ConfigError
 from .cache import BuildCache
 from .controllers import check_gain_tables, config_for
 from .metrics import FINAL_WINDOW, TTest, summarise, t_test
-from .registry import controller_names
+from .registry import controller_names, known_controllers_hint
 from .scenario import Scenario
 
 __all__ = ["CompareReport", "METRICS", "REFERENCE", "run_compare", "format_report", "resolve_controllers"]
@@ -52,7 +52,7 @@ def resolve_controllers(names=None) -> tuple[str, ...]:
     unknown = [n for n in names if n not in known]
     if unknown:
         what = "is not a known controller" if len(unknown) == 1 else "are not known controllers"
-        raise ConfigError(f"{', '.join(repr(n) for n in unknown)} {what}; known: {', '.join(known)}")
+        raise ConfigError(f"{', '.join(repr(n) for n in unknown)} {what}; {known_controllers_hint(unknown[0])}")
     if not names:
         raise ConfigError(f"no controllers given; known: {', '.join(known)}")
     return tuple(dict.fromkeys(names))

@@ -10,6 +10,7 @@ import sys
 import numpy as np
 
 from .._arrays import as_vector
+from .._names import known_hint
 from ..control.gains import DEFAULT_ADAPTATION, DEFAULT_BANDWIDTH
 from ..errors import ConfigError
 from ..sim.sensors import PAPER_COUNTS_PER_REV
@@ -155,12 +156,14 @@ def merge_config(config: dict) -> dict:
     merged = {section: dict(values) for section, values in DEFAULTS.items()}
     for section, values in config.items():
         if section not in DEFAULTS:
-            raise ConfigError(f"unknown config section [{section}]; known: {', '.join(DEFAULTS)}")
+            raise ConfigError(f"unknown config section [{section}]; {known_hint(section, DEFAULTS)}")
         if not isinstance(values, dict):
             raise ConfigError(f"config section [{section}] must be a table of keys")
         for key, value in values.items():
             if key not in DEFAULTS[section]:
-                raise ConfigError(f"unknown config key {section}.{key}; known: {', '.join(DEFAULTS[section])}")
+                raise ConfigError(
+                    f"unknown config key {section}.{key}; {known_hint(key, DEFAULTS[section])}", key=f"{section}.{key}"
+                )
             merged[section][key] = value
     return merged
 
@@ -171,7 +174,11 @@ def config_vector(value, n: int, key: str, *, positive: bool = False, nonnegativ
     Raises:
         ConfigError: Naming ``key``: not numbers, a wrong count, NaN, or a wrong sign.
     """
-    return as_vector(value, n, key, positive=positive, nonnegative=nonnegative, error=ConfigError)
+    try:
+        return as_vector(value, n, key, positive=positive, nonnegative=nonnegative, error=ConfigError)
+    except ConfigError as error:
+        error.key = key
+        raise
 
 
 def config_number(value, key: str, low=None, high=None, integer: bool = False) -> float:
@@ -181,10 +188,12 @@ def config_number(value, key: str, low=None, high=None, integer: bool = False) -
         ConfigError: Naming ``key``: not a number, out of range, or not whole when it must be.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{key} = {value!r}; expected a number")
+        raise ConfigError(f"{key} = {value!r}; expected a number", key=key, value=value)
     if not np.isfinite(value) or (low is not None and value < low) or (high is not None and value > high):
         bounds = f"in [{low}, {high}]" if high is not None else f">= {low}"
-        raise ConfigError(f"{key} = {value!r}; expected a finite number {bounds}", value=value, limit=(low, high))
+        raise ConfigError(
+            f"{key} = {value!r}; expected a finite number {bounds}", key=key, value=value, limit=(low, high)
+        )
     if integer and int(value) != value:
-        raise ConfigError(f"{key} = {value!r}; expected a whole number")
+        raise ConfigError(f"{key} = {value!r}; expected a whole number", key=key, value=value)
     return int(value) if integer else float(value)

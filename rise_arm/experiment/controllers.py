@@ -25,6 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .._names import known_hint
 from ..control.base import Controller
 from ..control.computed_torque import ComputedTorqueController, default_computed_torque_gains
 from ..control.gains.slotine_li import default_slotine_li_gains, inertia_columns
@@ -175,7 +176,7 @@ def check_gain_tables(section: dict, kinds) -> None:
             raise ConfigError(f"controller.{name} must be a table of gains; keys: {', '.join(keys)}")
         for key in table:
             if key not in keys:
-                raise ConfigError(f"unknown config key controller.{name}.{key}; known: {', '.join(keys)}")
+                raise ConfigError(f"unknown config key controller.{name}.{key}; {known_hint(key, keys)}")
         if table and name not in kinds:
             key = next(iter(table))
             raise ConfigError(

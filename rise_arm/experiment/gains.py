@@ -6,6 +6,7 @@ References:
 
 import numpy as np
 
+from .._names import did_you_mean
 from ..control.gains import JOINT_SCALE_RULES, RiseDesign, design_rise_gains
 from ..errors import ConfigError
 from ..model.robot import Robot
@@ -48,7 +49,9 @@ def gains_from_config(
     choice = "auto" if ctrl["joint_scale"] is None else ctrl["joint_scale"]
     if isinstance(choice, str) and choice not in JOINT_SCALE_RULES:
         raise ConfigError(
-            f"controller.joint_scale = {choice!r}; expected {', '.join(map(repr, JOINT_SCALE_RULES))} or {nv} numbers"
+            f"controller.joint_scale = {choice!r}; {did_you_mean(choice, JOINT_SCALE_RULES)}"
+            f"expected {', '.join(map(repr, JOINT_SCALE_RULES))} or {nv} numbers",
+            key="controller.joint_scale",
         )
     if not isinstance(choice, str):
         choice = config_vector(choice, nv, "controller.joint_scale", positive=True)

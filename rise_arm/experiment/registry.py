@@ -19,10 +19,10 @@ points anew in each worker; a controller registered from Python reaches forked w
 was registered before they started, and must be registered again by the worker otherwise.
 """
 
-import difflib
 from collections.abc import Callable
 from importlib import metadata
 
+from .._names import known_hint
 from ..errors import ConfigError
 
 __all__ = [
@@ -116,16 +116,16 @@ def check_controller_name(name, key: str | None = None) -> str:
     if isinstance(name, str) and name in controller_names():
         return name
     what = f"{key} = {name!r}" if key else f"{name!r} is not a known controller"
-    raise ConfigError(f"{what}; {known_controllers_hint(name)}")
+    raise ConfigError(f"{what}; {known_controllers_hint(name)}", key=key, value=name)
 
 
 def known_controllers_hint(name) -> str:
-    """``known: a, b, ...``, the closest known name to ``name`` and any refused plug-in, for a message."""
-    known = controller_names()
-    close = difflib.get_close_matches(name, known, n=1) if isinstance(name, str) else []
-    hint = f"; did you mean {close[0]!r}?" if close else ""
+    """``did you mean 'x'? known: a, b, ...``: the closest known name to ``name``, every one, and any refused plug-in.
+
+    The same tail as every other name's (:func:`rise_arm._names.known_hint`).
+    """
     refused = f" ({'; '.join(_refused)})" if _refused else ""
-    return f"known: {', '.join(known)}{hint}{refused}"
+    return f"{known_hint(name, controller_names())}{refused}"
 
 
 def controller_builder(name: str) -> Callable:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._names import did_you_mean, known_hint
 from ..errors import ConfigError
 from ..model.robot import Robot, load_robot
 from ..sim.engine import ENGINES
@@ -108,7 +109,7 @@ def parse_plant(plant: dict) -> PlantSettings:
         substeps = config_number(substeps, "plant.substeps", 1, 1000, integer=True)
     engine, contacts = plant["engine"], plant["contacts"]
     if engine not in ENGINES:
-        raise ConfigError(f"plant.engine = {engine!r}; known: {', '.join(ENGINES)}")
+        raise ConfigError(f"plant.engine = {engine!r}; {known_hint(engine, ENGINES)}", key="plant.engine", value=engine)
     if not isinstance(contacts, bool):
         raise ConfigError(f"plant.contacts = {contacts!r}; expected true or false")
     if contacts and engine != "mujoco":
@@ -162,7 +163,9 @@ def parse_theta_hat_0(ctrl: dict, n_base: int) -> np.ndarray | str:
     if isinstance(theta_0, str):
         if theta_0 not in ("nominal", "zero"):
             raise ConfigError(
-                f"controller.theta_hat_0 = {theta_0!r}; expected 'nominal', 'zero' or a list of {n_base} numbers"
+                f"controller.theta_hat_0 = {theta_0!r}; {did_you_mean(theta_0, ('nominal', 'zero'))}"
+                f"expected 'nominal', 'zero' or a list of {n_base} numbers",
+                key="controller.theta_hat_0",
             )
         return theta_0
     return config_vector(theta_0, n_base, "controller.theta_hat_0")

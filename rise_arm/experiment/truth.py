@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 
+from .._names import known_hint
 from ..control.rise_gains import joint_inertias
 from ..errors import ConfigError, RiseArmError
 from ..model.friction import Friction
@@ -224,7 +225,7 @@ def true_friction(value, robot: Robot, trajectory: Trajectory, duration: float, 
             raise ConfigError("plant.friction must be a table of gamma_1 ... gamma_6")
         for key, entry in value.items():
             if key not in defaults:
-                raise ConfigError(f"unknown config key plant.friction.{key}; known: {', '.join(sorted(defaults))}")
+                raise ConfigError(f"unknown config key plant.friction.{key}; {known_hint(key, sorted(defaults))}")
             defaults[key] = config_vector(entry, nv, f"plant.friction.{key}", nonnegative=True)
     return Friction(**{k: defaults[k] for k in sorted(defaults)})
 
@@ -273,6 +274,8 @@ def trajectory_from_config(section: dict, robot: Robot, duration: float) -> Traj
         except RiseArmError as error:
             raise ConfigError(f"trajectory: {error}") from None
     else:
-        raise ConfigError(f"trajectory.kind = {kind!r}; known: sinusoid, waypoints")
+        raise ConfigError(
+            f"trajectory.kind = {kind!r}; {known_hint(kind, ('sinusoid', 'waypoints'))}", key="trajectory.kind"
+        )
     check_trajectory(robot, trajectory, duration)
     return trajectory

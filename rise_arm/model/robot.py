@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._arrays import check_state
+from .._names import known_hint
 from ..errors import RobotError
 from .catalog import known_robots, robot_name, shipped_robots
 from .limits import ROTOR_INERTIA_PER_EFFORT, default_limits, is_prismatic, reconcile_limits, set_armature
@@ -318,7 +319,8 @@ def prepare_robot(
     else:
         unknown = [n for n in lock if n not in names]
         if unknown:
-            raise RobotError(f"cannot lock {', '.join(unknown)}: not joints of {name}; joints: {', '.join(names)}")
+            hint = known_hint(unknown[0], names, label="joints")
+            raise RobotError(f"cannot lock {', '.join(unknown)}: not joints of {name}; {hint}")
         to_lock += [n for n in lock if n not in to_lock]
     followers = locked_mimics(mimics or {}, to_lock, name)
     if followers:

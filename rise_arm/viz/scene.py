@@ -6,6 +6,7 @@ The arm, the desired configuration as a ghost, the end-effector traces, and a ca
 import numpy as np
 import pinocchio as pin
 
+from .._names import known_hint
 from ..errors import ConfigError, DimensionError
 from ..model.robot import Robot
 from ..sim.simulate import SimulationResult
@@ -49,8 +50,8 @@ def end_effector_frame(robot: Robot, name: str | None = None) -> str:
     model = robot.model
     if name is not None:
         if not model.existFrame(name):
-            frames = ", ".join(frame.name for frame in model.frames[1:])
-            raise ConfigError(f"frame {name!r} is not a frame of {robot.name}; frames: {frames}")
+            hint = known_hint(name, [frame.name for frame in model.frames[1:]], label="frames")
+            raise ConfigError(f"frame {name!r} is not a frame of {robot.name}; {hint}")
         return name
     deepest = max(range(model.njoints), key=lambda j: (len(model.supports[j]), j))
     attached = [frame.name for frame in model.frames if frame.parentJoint == deepest]

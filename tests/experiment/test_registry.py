@@ -100,7 +100,7 @@ def test_unregister_refuses_a_name_not_registered():
 def test_unknown_name_suggests_the_closest():
     """A misspelt name lists the known ones and the closest of them."""
     with pytest.raises(
-        ConfigError, match=r"'rise-adaptve' is not a known controller; known: pd, .*did you mean 'rise-adaptive'"
+        ConfigError, match=r"'rise-adaptve' is not a known controller; did you mean 'rise-adaptive'\? known: pd, "
     ):
         check_controller_name("rise-adaptve")
     with pytest.raises(ConfigError, match=r"controller.kind = 'lqr'; known: pd, computed-torque"):
@@ -201,5 +201,5 @@ def test_registered_controller_is_a_sweep_axis(registered):
     check_points(grid.points())
     runs = [Scenario.from_config(point.config).run() for point in grid.points()]
     assert [run.controller for run in runs] == ["rise", "hold-sweep"] and all(run.success for run in runs)
-    with pytest.raises(ConfigError, match=r"sweep key controller.kind lists 'hold-swep'; known: pd"):
+    with pytest.raises(ConfigError, match=r"lists 'hold-swep'; did you mean 'hold-sweep'\? known: pd"):
         Grid.from_config(base | {"sweep": {"controller.kind": ["hold-swep"]}})

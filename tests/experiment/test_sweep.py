@@ -120,7 +120,10 @@ def test_other_controllers_gain_tables_are_left_out_of_each_run():
         ({"sweep": {"run.seed": 3}}, r"run\.seed = 3; expected a non-empty list"),
         ({"sweep": {"run.seed": []}}, r"run\.seed = \[\]; expected a non-empty list"),
         ({"sweep": {"run.seed": [0, 1, 0]}}, r"run\.seed lists 0 twice"),
-        ({"sweep": {"controller.kind": ["rise", "risee"]}}, r"controller\.kind lists 'risee'; known: pd"),
+        (
+            {"sweep": {"controller.kind": ["rise", "risee"]}},
+            r"controller\.kind lists 'risee'; did you mean 'rise'\? known: pd",
+        ),
         (
             {"sweep": {"controller.pd": [{"Kp": 1.0}], "controller.pd.Kp": [2.0]}},
             r"sweep keys controller\.pd and controller\.pd\.Kp both set",

@@ -64,7 +64,10 @@ def test_true_friction_takes_the_given_coefficients(ur5):
     ("value", "match"),
     [
         (3.0, r"^plant\.friction must be a table of gamma_1 \.\.\. gamma_6$"),
-        ({"gamma_9": 1.0}, r"^unknown config key plant\.friction\.gamma_9; known: gamma_1, gamma_2, gamma_3,"),
+        (
+            {"gamma_9": 1.0},
+            r"^unknown config key plant\.friction\.gamma_9; did you mean 'gamma_6'\? known: gamma_1, gamma_2,",
+        ),
         ({"gamma_1": -1.0}, r"^plant\.friction\.gamma_1 must be non-negative"),
         ({"gamma_6": [1.0, 2.0]}, r"^plant\.friction\.gamma_6 has shape \(2,\); expected a scalar or \(6,\)$"),
     ],

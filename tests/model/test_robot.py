@@ -163,7 +163,10 @@ def test_mimic_joint_with_a_free_master_is_refused(tmp_path):
 
 def test_unknown_joint_to_lock():
     """Locking a joint the robot does not have lists its joints."""
-    with pytest.raises(RobotError, match="cannot lock elbow: not joints of ur5; joints: shoulder_pan_joint"):
+    with pytest.raises(
+        RobotError,
+        match="cannot lock elbow: not joints of ur5; did you mean 'elbow_joint'\\? joints: shoulder_pan_joint",
+    ):
         load_robot("ur5", lock=["elbow"])
 
 

@@ -18,10 +18,11 @@ import itertools
 import json
 from dataclasses import dataclass
 
+from ..._names import known_hint
 from ...errors import ConfigError
 from ..config import DEFAULTS
 from ..controllers import GAIN_TABLES, check_gain_tables, config_for
-from ..registry import controller_names
+from ..registry import controller_names, known_controllers_hint
 
 __all__ = ["Grid", "Point"]
 
@@ -94,7 +95,7 @@ class Grid:
                 raise ConfigError(f"sweep keys {parent} and {key} both set {key}; sweep one of them")
         unknown = [k for k in values.get("controller.kind", []) if k not in controller_names()]
         if unknown:
-            raise ConfigError(f"sweep key controller.kind lists {unknown[0]!r}; known: {', '.join(controller_names())}")
+            raise ConfigError(f"sweep key controller.kind lists {unknown[0]!r}; {known_controllers_hint(unknown[0])}")
         grid = cls(base=base, keys=tuple(values), values=values)
         section = base.get("controller") or {}
         if not isinstance(section, dict):
@@ -140,7 +141,7 @@ class Grid:
         controller = config.get("controller") or {}
         kind = controller.get("kind", DEFAULTS["controller"]["kind"])
         if kind not in controller_names():
-            raise ConfigError(f"controller.kind = {kind!r}; known: {', '.join(controller_names())}")
+            raise ConfigError(f"controller.kind = {kind!r}; {known_controllers_hint(kind)}")
         # The other controllers' gain tables stay out, as in rise-arm compare.
         if controller:
             config = config_for(config, kind)
@@ -169,7 +170,9 @@ def _check_key(key: str) -> None:
         known = ", ".join(s for s in DEFAULTS if s not in _FIXED)
         raise ConfigError(f"unknown sweep key {key}; expected section.key with a section among {known}")
     if parts[1] not in DEFAULTS[section]:
-        raise ConfigError(f"unknown sweep key {key}; known keys of [{section}]: {', '.join(DEFAULTS[section])}")
+        raise ConfigError(
+            f"unknown sweep key {key}; {known_hint(parts[1], DEFAULTS[section], label=f'known keys of [{section}]')}"
+        )
     if len(parts) == 3 and (section, parts[1]) in _TABLES:
         if parts[2] not in _TABLES[section, parts[1]]:
             known = ", ".join(_TABLES[section, parts[1]])
