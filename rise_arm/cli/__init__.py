@@ -7,7 +7,7 @@ from pathlib import Path
 from .._optional import check_extra
 from ..errors import RiseArmError
 from . import bench, compare, inspect, paper, sweep, track
-from ._options import Parser
+from ._options import Parser, error_line
 from ._view import add_view_arguments, check_view_args, view_from_args
 
 __all__ = ["add_view_arguments", "build_parser", "check_early", "check_view_args", "main", "view_from_args"]
@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         check_early(args)
         return args.run(args)
     except RiseArmError as error:
-        print(f"rise-arm: error: {error}", file=sys.stderr)
+        print(f"rise-arm: error: {error_line(error, args)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("rise-arm: interrupted", file=sys.stderr)

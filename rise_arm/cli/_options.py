@@ -4,7 +4,31 @@ import argparse
 import math
 import sys
 
-from ..errors import ConfigError
+from .._names import did_you_mean, known_hint
+from ..errors import ConfigError, RiseArmError
+
+#: The option that sets each configuration key, as ``config_from_args`` maps them.
+OPTION_KEYS = {
+    "robot.name": "--robot",
+    "robot.urdf": "--urdf",
+    "robot.package_dirs": "--package-dir",
+    "robot.lock": "--lock",
+    "run.duration": "--duration",
+    "run.seed": "--seed",
+    "plant.mismatch": "--mismatch",
+    "plant.engine": "--plant",
+    "controller.kind": "--controller",
+    "controller.bandwidth": "--bandwidth",
+    "controller.k_s": "--k-s",
+    "controller.beta": "--beta",
+    "controller.alpha_1": "--alpha-1",
+    "controller.alpha_2": "--alpha-2",
+    "controller.joint_scale": "--joint-scale",
+    "controller.theta_hat_0": "--theta0",
+    "output.out": "--out",
+}
+#: The words ``--joint-scale`` takes besides numbers.
+JOINT_SCALE_WORDS = ("auto", "per-joint", "matrix")
 
 
 class Parser(argparse.ArgumentParser):
@@ -48,8 +72,16 @@ def numbers(text: str) -> list[float]:
 
 
 def joint_scale(text: str) -> list[float] | str:
-    """``auto``, ``per-joint``, ``matrix``, or numbers: one, or one per joint."""
-    return text.strip() if text.strip() in ("auto", "per-joint", "matrix") else numbers(text)
+    """``auto``, ``per-joint``, ``matrix``, or numbers (one, or one per joint); else refused with the choices."""
+    if text.strip() in JOINT_SCALE_WORDS:
+        return text.strip()
+    try:
+        return numbers(text)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: {did_you_mean(text.strip(), JOINT_SCALE_WORDS)}expected "
+            f"{', '.join(JOINT_SCALE_WORDS)}, or numbers [kg·m²] (one, or one per joint, comma-separated)"
+        ) from None
 
 
 def add_joint_scale_argument(parser) -> None:
@@ -69,6 +101,15 @@ def controller_name(text: str) -> str:
 
     if text not in controller_names():
         raise argparse.ArgumentTypeError(f"invalid choice: {text!r}; {known_controllers_hint(text)}")
+    return text
+
+
+def engine_name(text: str) -> str:
+    """An argparse type: a plant engine's name; a misspelt one is refused with the closest and every name."""
+    from ._names import ENGINES
+
+    if text not in ENGINES:
+        raise argparse.ArgumentTypeError(f"invalid choice: {text!r}; {known_hint(text, ENGINES)}")
     return text
 
 
@@ -109,6 +150,7 @@ def add_plant_argument(parser) -> None:
 
     parser.add_argument(
         "--plant",
+        type=engine_name,
         choices=ENGINES,
         default=None,
         metavar="ENGINE",
@@ -134,6 +176,7 @@ def config_from_args(args) -> dict:
     from ..experiment.config import load_config
 
     config = load_config(args.config) if getattr(args, "config", None) else {}
+    args.option_keys = {}  # key -> the option as typed, for error_line
     config = {section: dict(values) if isinstance(values, dict) else values for section, values in config.items()}
 
     def put(section, key, value):
@@ -142,6 +185,9 @@ def config_from_args(args) -> dict:
             if not isinstance(config[section], dict):
                 raise ConfigError(f"config section [{section}] must be a table of keys")
             config[section][key] = value
+            option = OPTION_KEYS.get(f"{section}.{key}")
+            if option:
+                args.option_keys[f"{section}.{key}"] = f"{option} {_typed(value)}"
 
     if args.robot is not None or args.urdf is not None:
         robot = config.setdefault("robot", {})
@@ -166,3 +212,28 @@ def config_from_args(args) -> dict:
     if "robot" not in config or not ({"name", "urdf"} & set(config["robot"])):
         raise ConfigError("no robot given: use --robot NAME, --urdf PATH, or [robot] in --config")
     return config
+
+
+def _typed(value) -> str:
+    """An option's value as it reads on a command line: ``20`` for 20.0, ``a,b`` for a list."""
+    if isinstance(value, (list, tuple)):
+        return ",".join(_typed(v) for v in value)
+    return format(value, "g") if isinstance(value, float) else str(value)
+
+
+def error_line(error: RiseArmError, args) -> str:
+    """The one line an error prints: a configuration key's name replaced by the option that set it.
+
+    ``plant.mismatch = 20.0; expected ...`` reads ``--mismatch 20: expected ...`` and
+    ``controller.k_s has shape (2,) ...`` reads ``--k-s 1,2 has shape (2,) ...`` when the option gave
+    the value; a value read from the experiment file keeps the key's name.
+    """
+    text = str(error)
+    key = getattr(error, "key", None)
+    typed = getattr(args, "option_keys", {}).get(key) if key else None
+    if typed is None or not text.startswith(key):
+        return text
+    rest = text[len(key) :]
+    if rest.startswith(" = ") and "; " in rest:
+        return f"{typed}: {rest.split('; ', 1)[1]}"
+    return f"{typed}{rest}"
