@@ -8,6 +8,7 @@ import pinocchio as pin
 
 from .._names import known_hint
 from ..errors import ConfigError, DimensionError
+from ..model.posture import HOME_CLEARANCE, base_plane, frame_heights
 from ..model.robot import Robot
 from ..sim.simulate import SimulationResult
 from .visuals import (
@@ -159,7 +160,7 @@ class _Scene:
 
         The camera looks from a fixed direction at the centre of the swept points' box and
         backs off until every point is inside the 4:3 view. A floor grid sized to the
-        workspace lies under it.
+        workspace lies under it, at :func:`floor_height`.
         """
         points = self.workspace_points(configurations)
         low, high = points.min(axis=0), points.max(axis=0)
@@ -182,7 +183,8 @@ class _Scene:
         # Meshcat's orbit controls turn about the world origin: move the scene, not the target.
         shift = pin.SE3(np.eye(3), -center).homogeneous
         self.vis[_ROOT].set_transform(shift)
-        self.vis["/Grid"].set_transform(shift @ _grid_placement(center, low[2], distance * np.cos(elevation)))
+        floor = floor_height(self.model, configurations, low[2])
+        self.vis["/Grid"].set_transform(shift @ _grid_placement(center, floor, distance * np.cos(elevation)))
         self.vis["/Cameras/default"].set_transform(np.eye(4))
         # The camera lives in meshcat's y-up frame: (x, y, z) of the world is (x, z, -y) there.
         self.vis["/Cameras/default/rotated/<object>"].set_property(
@@ -270,17 +272,31 @@ def _outline(geometry_object, most: int = 300) -> np.ndarray:
     return points * np.asarray(geometry_object.meshScale)
 
 
-def _grid_placement(center: np.ndarray, lowest: float, horizontal_distance: float) -> np.ndarray:
+def floor_height(model: pin.Model, configurations: np.ndarray, lowest: float) -> float:
+    """Height [m] of the floor drawn under the arm: its base plane, unless the arm reaches below it.
+
+    The base plane is :func:`~rise_arm.model.posture.base_plane`, on which a fixed-base arm stands
+    (the home posture keeps its links above it). Where a frame of a moving link passes more than
+    :data:`~rise_arm.model.posture.HOME_CLEARANCE` below the plane at one of ``configurations`` (an
+    arm that hangs, legs under a fixed trunk), the floor lies at ``lowest`` [m], the lowest point
+    the arm's outline reaches, so that the arm never passes through it.
+    """
+    plane = base_plane(model)
+    data = model.createData()
+    heights = [np.min(frame_heights(model, q, data), initial=plane) for q in configurations]
+    return float(min(plane, lowest)) if min(heights, default=plane) < plane - HOME_CLEARANCE else plane
+
+
+def _grid_placement(center: np.ndarray, floor: float, horizontal_distance: float) -> np.ndarray:
     """Transform of meshcat's 20 m grid (40 cells) that lays a round cell size under the arm.
 
-    The grid is centred under the workspace, in the world's z = 0 plane or under the lowest
-    point the arm reaches, so that the arm never passes through it. It ends short of the
-    camera: lines that pass behind the camera vanish in software renderers.
+    The grid is centred under the workspace, at the height ``floor`` [m] (:func:`floor_height`).
+    It ends short of the camera: lines that pass behind the camera vanish in software renderers.
     """
     cell = 0.6 * horizontal_distance / 20.0
     decade = 10.0 ** np.floor(np.log10(cell))
     cell = max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= cell)
     T = np.diag([cell / 0.5] * 3 + [1.0])
     T[:2, 3] = np.round(center[:2] / cell) * cell
-    T[2, 3] = min(0.0, lowest)
+    T[2, 3] = floor
     return T
