@@ -52,7 +52,7 @@ def test_cli_table(capsys):
         ),
         (["--controllers", ","], "rise-arm: error: no controllers given"),
         (["--runs", "0"], "rise-arm compare: error: argument --runs: 0 must be at least 1"),
-        (["--mismatch", "2"], "rise-arm: error: plant.mismatch = 2.0; expected a finite number in [0.0, 0.9]"),
+        (["--mismatch", "2"], "rise-arm: error: --mismatch 2: expected a finite number in [0.0, 0.9]"),
     ],
 )
 def test_cli_bad_input_is_one_line_and_writes_nothing(capsys, tmp_path, argv, message):

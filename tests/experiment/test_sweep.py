@@ -111,7 +111,7 @@ def test_other_controllers_gain_tables_are_left_out_of_each_run():
         ({"sweep": {"seed": [0]}}, r"unknown sweep key seed; expected section\.key"),
         (
             {"sweep": {"controller.bandwith": [1.0]}},
-            r"unknown sweep key controller\.bandwith; known keys of \[controller\]",
+            r"unknown sweep key controller\.bandwith; did you mean 'bandwidth'\? known keys of \[controller\]",
         ),
         ({"sweep": {"output.out": ["a"]}}, r"unknown sweep key output\.out"),
         ({"sweep": {"controller.pd.Kq": [1.0]}}, r"unknown sweep key controller\.pd\.Kq; known keys of controller\.pd"),
