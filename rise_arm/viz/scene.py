@@ -8,7 +8,7 @@ import pinocchio as pin
 
 from .._names import known_hint
 from ..errors import ConfigError, DimensionError
-from ..model.posture import HOME_CLEARANCE, base_plane, frame_heights
+from ..model.posture import base_plane, mounting_floor
 from ..model.robot import Robot
 from ..sim.simulate import SimulationResult
 from .visuals import (
@@ -183,7 +183,7 @@ class _Scene:
         # Meshcat's orbit controls turn about the world origin: move the scene, not the target.
         shift = pin.SE3(np.eye(3), -center).homogeneous
         self.vis[_ROOT].set_transform(shift)
-        floor = floor_height(self.model, configurations, low[2])
+        floor = floor_height(self.model, self.robot.q_home, low[2])
         self.vis["/Grid"].set_transform(shift @ _grid_placement(center, floor, distance * np.cos(elevation)))
         self.vis["/Cameras/default"].set_transform(np.eye(4))
         # The camera lives in meshcat's y-up frame: (x, y, z) of the world is (x, z, -y) there.
@@ -272,19 +272,17 @@ def _outline(geometry_object, most: int = 300) -> np.ndarray:
     return points * np.asarray(geometry_object.meshScale)
 
 
-def floor_height(model: pin.Model, configurations: np.ndarray, lowest: float) -> float:
-    """Height [m] of the floor drawn under the arm: its base plane, unless the arm reaches below it.
+def floor_height(model: pin.Model, q_home: np.ndarray, lowest: float) -> float:
+    """Height [m] of the floor drawn under the arm: the base plane it stands on, else under its lowest point.
 
-    The base plane is :func:`~rise_arm.model.posture.base_plane`, on which a fixed-base arm stands
-    (the home posture keeps its links above it). Where a frame of a moving link passes more than
-    :data:`~rise_arm.model.posture.HOME_CLEARANCE` below the plane at one of ``configurations`` (an
-    arm that hangs, legs under a fixed trunk), the floor lies at ``lowest`` [m], the lowest point
-    the arm's outline reaches, so that the arm never passes through it.
+    A model that stands on its base at ``q_home`` (:func:`~rise_arm.model.posture.mounting_floor`)
+    gets its floor at :func:`~rise_arm.model.posture.base_plane`, where it is mounted, even where its
+    motion dips below it (the simulation has no contacts). Any other (legs under a fixed trunk, an arm
+    whose home hangs below its base) gets it at ``lowest`` [m], the lowest point its outline reaches,
+    if that is lower, so that it never passes through the floor.
     """
     plane = base_plane(model)
-    data = model.createData()
-    heights = [np.min(frame_heights(model, q, data), initial=plane) for q in configurations]
-    return float(min(plane, lowest)) if min(heights, default=plane) < plane - HOME_CLEARANCE else plane
+    return plane if mounting_floor(model, q_home) is not None else float(min(plane, lowest))
 
 
 def _grid_placement(center: np.ndarray, floor: float, horizontal_distance: float) -> np.ndarray:
