@@ -7,6 +7,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ConfigError, DimensionError
+from ..model.posture import base_plane, mounting_floor
 from ..model.robot import Robot
 from ..sim.simulate import SimulationResult
 from .visuals import (
@@ -136,7 +137,7 @@ class _Scene:
 
         The camera looks from a fixed direction at the centre of the swept points' box and
         backs off until every point is inside the 4:3 view. A floor grid sized to the
-        workspace lies under it.
+        workspace lies under it, at :func:`floor_height`.
         """
         points = self.workspace_points(configurations)
         low, high = points.min(axis=0), points.max(axis=0)
@@ -159,7 +160,8 @@ class _Scene:
         # Meshcat's orbit controls turn about the world origin: move the scene, not the target.
         shift = pin.SE3(np.eye(3), -center).homogeneous
         self.vis[_ROOT].set_transform(shift)
-        self.vis["/Grid"].set_transform(shift @ _grid_placement(center, low[2], distance * np.cos(elevation)))
+        floor = floor_height(self.model, self.robot.q_home, low[2])
+        self.vis["/Grid"].set_transform(shift @ _grid_placement(center, floor, distance * np.cos(elevation)))
         self.vis["/Cameras/default"].set_transform(np.eye(4))
         # The camera lives in meshcat's y-up frame: (x, y, z) of the world is (x, z, -y) there.
         self.vis["/Cameras/default/rotated/<object>"].set_property(
@@ -247,17 +249,29 @@ def _outline(geometry_object, most: int = 300) -> np.ndarray:
     return points * np.asarray(geometry_object.meshScale)
 
 
-def _grid_placement(center: np.ndarray, lowest: float, horizontal_distance: float) -> np.ndarray:
+def floor_height(model: pin.Model, q_home: np.ndarray, lowest: float) -> float:
+    """Height [m] of the floor drawn under the arm: the base plane it stands on, else under its lowest point.
+
+    A model that stands on its base at ``q_home`` (:func:`~rise_arm.model.posture.mounting_floor`)
+    gets its floor at :func:`~rise_arm.model.posture.base_plane`, where it is mounted, even where its
+    motion dips below it (the simulation has no contacts). Any other (legs under a fixed trunk, an arm
+    whose home hangs below its base) gets it at ``lowest`` [m], the lowest point its outline reaches,
+    if that is lower, so that it never passes through the floor.
+    """
+    plane = base_plane(model)
+    return plane if mounting_floor(model, q_home) is not None else float(min(plane, lowest))
+
+
+def _grid_placement(center: np.ndarray, floor: float, horizontal_distance: float) -> np.ndarray:
     """Transform of meshcat's 20 m grid (40 cells) that lays a round cell size under the arm.
 
-    The grid is centred under the workspace, in the world's z = 0 plane or under the lowest
-    point the arm reaches, so that the arm never passes through it. It ends short of the
-    camera: lines that pass behind the camera vanish in software renderers.
+    The grid is centred under the workspace, at the height ``floor`` [m] (:func:`floor_height`).
+    It ends short of the camera: lines that pass behind the camera vanish in software renderers.
     """
     cell = 0.6 * horizontal_distance / 20.0
     decade = 10.0 ** np.floor(np.log10(cell))
     cell = max(m * decade for m in (1.0, 2.0, 5.0) if m * decade <= cell)
     T = np.diag([cell / 0.5] * 3 + [1.0])
     T[:2, 3] = np.round(center[:2] / cell) * cell
-    T[2, 3] = min(0.0, lowest)
+    T[2, 3] = floor
     return T
