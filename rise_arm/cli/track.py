@@ -4,7 +4,7 @@ import argparse
 import json
 import sys
 
-from ..errors import SimulationError
+from ..errors import ConfigError, SimulationError
 from ._names import CONTROLLERS
 from ._options import (
     add_joint_scale_argument,
@@ -18,38 +18,76 @@ from ._options import (
 from ._view import add_view_arguments, check_view_args, view_from_args
 
 
+def _cell(value: str, unit: str, width: int) -> str:
+    return f"{value} {unit}".rjust(width)
+
+
 def _track_table(summary: dict, scenario) -> str:
+    from ..experiment.metrics import FINAL_WINDOW
+
     head = (
         f"rise-arm track: {summary['robot']} ({summary['nv']} joints), {summary['controller']}, "
         f"{summary['duration']:g} s at {1 / scenario.dt:g} Hz, seed {summary['seed']}, "
         f"mismatch {100 * scenario.mismatch:g} %, {summary['plant']} plant, {summary['loop']} loop"
         + (f" ({summary['loop_reason']})" if summary["loop_reason"] else "")
     )
+    start = (1.0 - FINAL_WINDOW) * summary["duration"]
     rows = [
         head,
-        f"{'joint':24s}{'RMS e':>11s}{'final 25%':>11s}{'':5s}{'RMS τ':>10s}{'peak |τ|':>10s}{'limit':>10s}",
+        f"trajectory: {scenario.config['trajectory']['kind']}; its amplitudes or waypoints, the gains per joint, "
+        'Γ and the simulated truth: add --print-config (an experiment file) or see --json\'s "resolved"',
+        f"{'joint':24s}{'RMS e':>15s}{'final 25 %':>15s}{'RMS τ':>13s}{'peak |τ|':>13s}{'limit':>13s}",
     ]
     units = summary["units"]
     for i, name in enumerate(summary["joint_names"]):
         limit = summary["effort_limit"][i]
         flag = " EXCEEDED" if limit is not None and summary["max_abs_torque"][i] > limit else ""
+        position, effort = units["position"][i], units["effort"][i]
         rows.append(
-            f"{name[:23]:24s}{summary['rms_error'][i]:11.3e}{summary['rms_error_final'][i]:11.3e}"
-            f" {units['position'][i]:4s}{summary['rms_torque'][i]:10.4g}{summary['max_abs_torque'][i]:10.4g}"
-            f"{'-' if limit is None else f'{limit:g}':>10s} {units['effort'][i]}{flag}"
+            f"{name[:23]:24s}"
+            + _cell(f"{summary['rms_error'][i]:.3e}", position, 15)
+            + _cell(f"{summary['rms_error_final'][i]:.3e}", position, 15)
+            + _cell(f"{summary['rms_torque'][i]:.4g}", effort, 13)
+            + _cell(f"{summary['max_abs_torque'][i]:.4g}", effort, 13)
+            + ("-".rjust(13) if limit is None else _cell(f"{limit:g}", effort, 13))
+            + flag
         )
+    rows.append(
+        f"RMS e: RMS of the position error q_d - q over the run; final 25 %: RMS over the last quarter of the run "
+        f"({start:g} s to {summary['duration']:g} s); RMS τ, peak |τ|: the applied torque; limit: the effort limit"
+    )
     verdict = "yes" if summary["success"] else f"no ({summary['message']})"
     rows.append(f"success: {verdict}")
     return "\n".join(rows)
 
 
-def _track(args) -> int:
-    from ..experiment.metrics import summarise
-    from ..experiment.scenario import Scenario
-    from ..plots import save_figures, track_figures
+def _check_print_config(args) -> None:
+    """Refuse the options that ask for a run along with ``--print-config``, which prints the file and runs nothing."""
+    clashing = [
+        f"--{name.replace('_', '-')}" for name in ("json", "meshcat", "zmq_url", "html") if getattr(args, name, None)
+    ]
+    if clashing:
+        raise ConfigError(
+            f"--print-config prints the resolved experiment file and runs nothing; {' and '.join(clashing)} "
+            "needs a run: drop one"
+        )
 
+
+def _track(args) -> int:
+    from ..experiment.scenario import Scenario
+
+    if args.print_config:
+        _check_print_config(args)
     config = config_from_args(args)
     scenario = Scenario.from_config(config)
+    if args.print_config:
+        from ..experiment.resolved import resolved_toml
+
+        sys.stdout.write(resolved_toml(_resolved(scenario), header=_HEADER))
+        return 0
+    from ..experiment.metrics import summarise
+    from ..plots import save_figures, track_figures
+
     check_view_args(args, scenario.robot)
     output = scenario.config["output"]
     steps = int(round(scenario.duration / scenario.dt))
@@ -79,13 +117,53 @@ def _track(args) -> int:
         argparse.Namespace(**{**vars(args), "meshcat": False, "zmq_url": None}), scenario.robot, result
     )
     if output["json"]:
-        print(json.dumps(summary | {"figures": [str(p) for p in paths]}, indent=2), flush=True)
+        extra = {"figures": [str(p) for p in paths], "resolved": _resolved(scenario)}
+        print(json.dumps(summary | extra, indent=2), flush=True)
     else:
         print(_track_table(summary, scenario), flush=True)
         if paths:
             print(f"written: {', '.join(str(p) for p in paths)}", flush=True)
     view_from_args(argparse.Namespace(**{**vars(args), "html": None}), scenario.robot, result)
     return 0 if summary["success"] else 3
+
+
+_HEADER = """\
+# The experiment rise-arm track resolved: every key of the schema with the value the run takes, the
+# defaults derived from the model (trajectory, gains per joint, Γ, friction, disturbance, substeps,
+# home posture, locked joints) written out. rise-arm track --config THIS_FILE runs it again, bit for bit."""
+
+
+def _resolved(scenario) -> dict:
+    from ..experiment.resolved import resolved_config
+
+    return resolved_config(scenario)
+
+
+def add_scenario_arguments(parser) -> None:
+    """The options that change a scenario: ``--config``, the robot, the controller, the run and the gains."""
+    add_robot_arguments(parser, required=False)
+    parser.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
+    parser.add_argument(
+        "--controller",
+        type=controller_name,
+        choices=CONTROLLERS,
+        default=None,
+        metavar="NAME",
+        help="%(choices)s (default rise-adaptive)",
+    )
+    add_run_arguments(parser, seed_help="seed of the plant's draws (default 0)")
+    parser.add_argument("--bandwidth", type=number, default=None, help="gain rule's bandwidth [rad/s] (default 150)")
+    parser.add_argument("--k-s", dest="k_s", type=numbers, default=None, help="k_s, one value or one per joint")
+    parser.add_argument("--beta", type=numbers, default=None, help="β, one value or one per joint")
+    parser.add_argument("--alpha-1", dest="alpha_1", type=numbers, default=None, help="α1, one or per joint")
+    parser.add_argument("--alpha-2", dest="alpha_2", type=numbers, default=None, help="α2, one or per joint")
+    add_joint_scale_argument(parser)
+    parser.add_argument(
+        "--theta0",
+        choices=("nominal", "zero"),
+        default=None,
+        help="θ̂(0): the URDF's parameters (default) or zero as in the paper",
+    )
 
 
 def add_parser(commands) -> None:
@@ -96,31 +174,15 @@ def add_parser(commands) -> None:
         description="Simulate RISE (+ adaptive feedforward) tracking on an arm with perturbed inertias, "
         "friction of eq. (2), a smooth disturbance and encoder sensing. Options override --config.",
     )
-    add_robot_arguments(track, required=False)
-    track.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
-    track.add_argument(
-        "--controller",
-        type=controller_name,
-        choices=CONTROLLERS,
-        default=None,
-        metavar="NAME",
-        help="%(choices)s (default rise-adaptive)",
-    )
-    add_run_arguments(track, seed_help="seed of the plant's draws (default 0)")
-    track.add_argument("--bandwidth", type=number, default=None, help="gain rule's bandwidth [rad/s] (default 150)")
-    track.add_argument("--k-s", dest="k_s", type=numbers, default=None, help="k_s, one value or one per joint")
-    track.add_argument("--beta", type=numbers, default=None, help="β, one value or one per joint")
-    track.add_argument("--alpha-1", dest="alpha_1", type=numbers, default=None, help="α1, one or per joint")
-    track.add_argument("--alpha-2", dest="alpha_2", type=numbers, default=None, help="α2, one or per joint")
-    add_joint_scale_argument(track)
-    track.add_argument(
-        "--theta0",
-        choices=("nominal", "zero"),
-        default=None,
-        help="θ̂(0): the URDF's parameters (default) or zero as in the paper",
-    )
+    add_scenario_arguments(track)
     track.add_argument("--out", default=None, help="folder for the plots (default: no plots)")
     track.add_argument("--json", action="store_true", default=None, help="print one JSON object")
+    track.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print the resolved experiment file (every key, the defaults derived from the model written out) "
+        "and run nothing; it runs as it is with --config",
+    )
 
     add_view_arguments(track)
     track.set_defaults(run=_track)
