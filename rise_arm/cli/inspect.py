@@ -2,7 +2,8 @@
 
 import json
 
-from ._options import add_joint_scale_argument, add_robot_arguments, config_from_args
+from ._options import config_from_args
+from .track import add_scenario_arguments
 
 
 def _inspect(args) -> int:
@@ -23,7 +24,6 @@ def _inspect(args) -> int:
     from ..model.posture import gravity_load
     from ..model.trajectory import SoftStartSinusoid
 
-    args.config = None
     scenario = Scenario.from_config(config_from_args(args))
     robot, regressor = scenario.robot, scenario.regressor
     residual = regressor.identity_residual()
@@ -101,6 +101,9 @@ def _inspect(args) -> int:
         "joints": joints,
     }
     if args.json:
+        from ..experiment.resolved import resolved_config
+
+        info["resolved"] = resolved_config(scenario)
         print(json.dumps(info, indent=2))
         return 0
     lines = [
@@ -138,7 +141,7 @@ def _inspect(args) -> int:
             "rad/s, then A lowered until the nominal torque (the URDF's friction and damping included) stays "
             f"within {TORQUE_SHARE:.0%} of the effort limit"
             if sinusoid
-            else ""
+            else _waypoints_line(trajectory)
         ),
         f"{'joint':24s}{'A':>12s}{'ω [rad/s]':>11s}{'peak v':>13s}{'peak τ/τmax':>13s}",
     ]
@@ -214,6 +217,17 @@ def _loop(scenario) -> tuple[str, str]:
     return taken, why
 
 
+def _waypoints_line(trajectory) -> str:
+    """How a waypoint trajectory moves, in one clause; "" for another trajectory."""
+    times = getattr(trajectory, "times", None)
+    if times is None:
+        return ""
+    return (
+        f"; {len(times)} waypoints (offsets from home): the arm starts at the first, holds it until "
+        f"{times[0]:g} s, and rests at the last from {times[-1]:g} s (trajectory.points at trajectory.times)"
+    )
+
+
 def _finite(x: float):
     import numpy as np
 
@@ -232,9 +246,8 @@ def add_parser(commands) -> None:
         description="Joints, units and limits (with the defaults used where the model gives none), the home "
         "posture and its gravity load, the desired trajectory per joint, parameter counts, the regressor "
         "identity, per-joint bandwidths and their caps, default gains and the conditions (24)-(25). Run it "
-        "first on your own URDF.",
+        "first on your own URDF. The options and --config set the scenario as track's do.",
     )
-    add_robot_arguments(inspect)
-    add_joint_scale_argument(inspect)
+    add_scenario_arguments(inspect)
     inspect.add_argument("--json", action="store_true", help="print one JSON object")
     inspect.set_defaults(run=_inspect)

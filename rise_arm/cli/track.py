@@ -34,8 +34,8 @@ def _track_table(summary: dict, scenario) -> str:
     start = (1.0 - FINAL_WINDOW) * summary["duration"]
     rows = [
         head,
-        f"trajectory: {scenario.config['trajectory']['kind']}; its amplitudes or waypoints, the gains per joint, "
-        'Γ and the simulated truth: add --print-config (an experiment file) or see --json\'s "resolved"',
+        f"resolved: --print-config writes this run's trajectory ({scenario.config['trajectory']['kind']}), "
+        "gains per joint, Γ and simulated truth as an experiment file",
         f"{'joint':24s}{'RMS e':>15s}{'final 25 %':>15s}{'RMS τ':>13s}{'peak |τ|':>13s}{'limit':>13s}",
     ]
     units = summary["units"]
@@ -53,8 +53,8 @@ def _track_table(summary: dict, scenario) -> str:
             + flag
         )
     rows.append(
-        f"RMS e: RMS of the position error q_d - q over the run; final 25 %: RMS over the last quarter of the run "
-        f"({start:g} s to {summary['duration']:g} s); RMS τ, peak |τ|: the applied torque; limit: the effort limit"
+        f"RMS e: of the error q_d - q over the run; final 25 %: RMS over the last quarter of the run "
+        f"({start:g} s to {summary['duration']:g} s); τ: the applied torque; limit: the effort limit"
     )
     verdict = "yes" if summary["success"] else f"no ({summary['message']})"
     rows.append(f"success: {verdict}")

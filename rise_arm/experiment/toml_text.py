@@ -36,13 +36,13 @@ def toml_value(value, indent: str = "") -> str:
     if isinstance(value, str):
         return json.dumps(value, ensure_ascii=False)  # JSON's escapes are TOML's basic-string escapes
     if isinstance(value, int):
-        return str(value)
+        return str(int(value))
     if isinstance(value, float):
         if math.isnan(value):
             return "nan"
         if math.isinf(value):
             return "inf" if value > 0 else "-inf"
-        return repr(value)
+        return repr(float(value))  # a NumPy float64 is a float whose repr names its type
     if hasattr(value, "tolist"):  # a NumPy array or scalar
         return toml_value(value.tolist(), indent)
     if isinstance(value, (list, tuple)):
