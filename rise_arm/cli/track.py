@@ -81,9 +81,14 @@ def _track(args) -> int:
     config = config_from_args(args)
     scenario = Scenario.from_config(config)
     if args.print_config:
-        from ..experiment.resolved import resolved_toml
+        from ..experiment.resolved import resolved_toml, template_config
 
-        sys.stdout.write(resolved_toml(_resolved(scenario), header=_HEADER))
+        if args.print_config == "template":
+            config, commented = template_config(scenario)
+            header = _TEMPLATE.format(robot=scenario.robot.name, nv=scenario.robot.nv, duration=scenario.duration)
+            sys.stdout.write(resolved_toml(config, header=header, commented=commented))
+        else:
+            sys.stdout.write(resolved_toml(_resolved(scenario), header=_HEADER))
         return 0
     from ..experiment.metrics import summarise
     from ..plots import save_figures, track_figures
@@ -132,6 +137,11 @@ _HEADER = """\
 # defaults derived from the model (trajectory, gains per joint, Γ, friction, disturbance, substeps,
 # home posture, locked joints) written out. rise-arm track --config THIS_FILE runs it again, bit for bit."""
 
+_TEMPLATE = """\
+# Every key of the experiment schema for {robot} ({nv} joints, {duration:g} s), as a template: a key left to
+# the model is a comment holding the value the model gives it here (uncomment it to fix that value).
+# Written by rise-arm track --print-config template; run it with rise-arm track --config THIS_FILE."""
+
 
 def _resolved(scenario) -> dict:
     from ..experiment.resolved import resolved_config
@@ -179,9 +189,14 @@ def add_parser(commands) -> None:
     track.add_argument("--json", action="store_true", default=None, help="print one JSON object")
     track.add_argument(
         "--print-config",
-        action="store_true",
-        help="print the resolved experiment file (every key, the defaults derived from the model written out) "
-        "and run nothing; it runs as it is with --config",
+        nargs="?",
+        const="resolved",
+        choices=("resolved", "template"),
+        default=None,
+        metavar="resolved|template",
+        help="print the experiment file and run nothing: 'resolved' (the default) writes every key with the "
+        "value the run takes, the defaults derived from the model included, and runs again bit for bit with "
+        "--config; 'template' writes the keys left to the model as comments holding those values",
     )
 
     add_view_arguments(track)

@@ -16,7 +16,7 @@ from .config import DEFAULTS, DESCRIPTIONS
 from .controllers import GAIN_TABLES
 from .toml_text import toml_key, toml_value
 
-__all__ = ["derived_keys", "resolved_config", "resolved_toml"]
+__all__ = ["derived_keys", "resolved_config", "resolved_toml", "template_config"]
 
 
 def _floats(x) -> list:
@@ -82,6 +82,28 @@ def resolved_config(scenario) -> dict:
     if c["sensing"]["counts_per_rev"] is None:
         c["sensing"]["counts_per_rev"] = False
     return c
+
+
+def template_config(scenario) -> tuple[dict, set[tuple[str, str]]]:
+    """An experiment file's template for ``scenario``: its settings, and what the model gives the keys left unset.
+
+    Returns:
+        ``(config, commented)``: the scenario's merged configuration with each key it leaves to the
+        model (None) holding the value the model gives it, every baseline's gain table included, and
+        those keys, to be written as comments (:func:`resolved_toml`), so that the file runs as the
+        scenario does and shows what each default comes to.
+    """
+    merged = scenario.config
+    resolved = resolved_config(scenario)
+    for kind in GAIN_TABLES:
+        if resolved["controller"][kind] is None:
+            resolved["controller"][kind] = _baseline_table(scenario, kind, {})
+    commented = derived_keys(merged, resolved)
+    config = {
+        section: {k: (resolved[section][k] if (section, k) in commented else v) for k, v in values.items()}
+        for section, values in merged.items()
+    }
+    return config, commented
 
 
 def derived_keys(given: dict, resolved: dict) -> set[tuple[str, str]]:
