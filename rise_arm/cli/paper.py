@@ -8,7 +8,17 @@ from ..errors import ConfigError
 from ._options import add_plant_argument, number, numbers, positive_int, progress, seed
 
 
+def _times(runs: float, command: float, count: int, jobs) -> str:
+    """What the command's time went to, each figure named for what it covers."""
+    workers = f"{jobs} worker processes" if jobs else "all cores"
+    return (
+        f"time: {runs:.1f} s for the {count} runs ({workers}); {command:.1f} s from the command line read to "
+        f"the end (imports, the runs, figures and pages: {command - runs:.1f} s besides the runs)"
+    )
+
+
 def _paper(args) -> int:
+    command_start = time.perf_counter()  # before the numerical stack is imported
     from dataclasses import replace
 
     from ..control import RiseGains
@@ -35,7 +45,7 @@ def _paper(args) -> int:
     start = time.perf_counter()
     with progress(2 * args.runs, "paper", args.json) as bar:
         report = run_paper(setup, runs=args.runs, seed=args.seed, jobs=args.jobs, progress=bar.update)
-    elapsed = time.perf_counter() - start
+    elapsed = time.perf_counter() - start  # the runs alone
     paths = save_figures(paper_figures(report), args.out) if args.out else []
     if args.html:
         from ..model.robot import load_robot
@@ -47,12 +57,17 @@ def _paper(args) -> int:
             record_html(disc, result, Path(args.html) / f"paper_{name}.html")
             for name, result in report.examples.items()
         ]
+    command = time.perf_counter() - command_start
     if args.json:
-        out = report.as_dict() | {"wall_time_s": elapsed, "figures": [str(p) for p in paths]}
-        print(json.dumps(out, indent=2))
+        times = {"wall_time_s": elapsed, "runs_time_s": elapsed, "command_time_s": command}
+        print(json.dumps(report.as_dict() | times | {"figures": [str(p) for p in paths]}, indent=2))
     else:
         print(format_report(report))
-        print(f"\nwall time {elapsed:.1f} s" + (f"; figures in {args.out}/" if args.out else ""))
+        print(
+            "\n"
+            + _times(elapsed, command, 2 * args.runs, args.jobs)
+            + (f"; figures in {args.out}/" if args.out else "")
+        )
         if args.html:
             print(f"pages: {', '.join(str(p) for p in paths if p.suffix == '.html')}")
     return 0

@@ -135,7 +135,9 @@ class Waypoints(Trajectory):
 
     Each segment follows a degree-9 smoothstep, so velocity, acceleration, jerk and snap
     are zero at every waypoint. Before the first time the trajectory rests at the first
-    waypoint, after the last at the last one.
+    waypoint, after the last at the last one. A run therefore starts at rest on the first
+    waypoint, ``q_home`` plus ``points[0]`` (home only where that row is zero), and holds it
+    until ``times[0]``; a first time above zero is a pause, not a move from home.
 
     Attributes:
         points: Waypoint offsets, shape ``(m, nv)`` [rad].

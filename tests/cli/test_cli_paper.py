@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -47,6 +48,8 @@ def test_paper_writes_figures_2_to_9(tmp_path, capsys):
     assert call(["paper", "--runs", "2", "--duration", "2", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "TABLE I." in printed and "TABLE II." in printed and f"figures in {out}/" in printed
+    times = re.search(r"time: ([0-9.]+) s for the 4 runs \(all cores\); ([0-9.]+) s from the command line", printed)
+    assert times and 0 < float(times[1]) <= float(times[2]), printed
     assert sorted(p.stem for p in out.iterdir()) == FIGURES
     for name in FIGURES:
         assert (out / f"{name}.png").read_bytes()[:8] == PNG_SIGNATURE
@@ -66,6 +69,7 @@ def test_paper_json_has_the_documented_keys(tmp_path, capsys):
     for test in ("t_test_error", "t_test_torque"):
         assert isinstance(data[test]["t"], float) and 0.0 <= data[test]["p_one_tail"] <= 1.0
     assert len(data["figures"]) == len(FIGURES)
+    assert 0 < data["runs_time_s"] == data["wall_time_s"] <= data["command_time_s"]
 
 
 def test_gain_options_reach_the_experiment(tmp_path, capsys):
