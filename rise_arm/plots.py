@@ -62,6 +62,7 @@ def plot_joint_series(
         ax.grid(alpha=0.3)
     for ax in axes[-2:]:
         ax.set_xlabel("time [s]")
+        ax.tick_params(labelbottom=True)  # the panel above an empty cell keeps its time ticks
     if labels is not None:
         axes[0].legend(fontsize=8, loc="upper right")
     fig.suptitle(title)
@@ -224,6 +225,38 @@ def plot_parameter_convergence(result: SimulationResult, title: str = "Parameter
     return fig
 
 
+#: A limit within this factor of a trace's peak is brought onto its axis; a farther one is named in the title.
+LIMIT_IN_REACH = 1.25
+
+
+def _effort_axis(ax, tau: np.ndarray, limit: float, unit: str) -> None:
+    """Scale a joint's effort axis to its trace; draw ± the limit where it is in range, else name it in the title.
+
+    The axis spans the trace with a 10 % margin, and reaches out to the limit when that lies within
+    :data:`LIMIT_IN_REACH` of the peak, so that a trace near its limit shows how near.
+    """
+    peak = float(np.max(np.abs(tau))) if tau.size else 0.0
+    low, high = (float(np.min(tau)), float(np.max(tau))) if tau.size else (0.0, 0.0)
+    margin = 0.1 * max(high - low, 1e-9 * max(peak, 1.0), 1e-12)
+    low, high = low - margin, high + margin
+    ax.lines[0].set_label("τ")
+    if np.isfinite(limit) and limit <= LIMIT_IN_REACH * peak:
+        low, high = min(low, -1.05 * limit), max(high, 1.05 * limit)
+    drawn = False
+    for sign in (-1.0, 1.0):
+        if np.isfinite(limit) and low <= sign * limit <= high:
+            ax.axhline(sign * limit, color="C3", lw=0.8, ls=":", label=None if drawn else "± effort limit")
+            drawn = True
+    ax.set_ylim(low, high)
+    if drawn:
+        ax.legend(fontsize=7, loc="upper right")
+    elif np.isfinite(limit):
+        title = ax.get_title(loc="left")
+        share = f"{100 * peak / limit:.2g} %"
+        ax.set_title(f"{title}: effort limit ±{limit:g} {unit} off the axis (peak |τ| {share} of it)", loc="left",
+                     fontsize=9)  # fmt: skip
+
+
 def track_figures(result: SimulationResult) -> dict[str, Figure]:
     """The figures ``rise-arm track`` saves: tracking error, torque, and parameter estimates."""
     name = f"{result.robot}, {result.controller}, seed {result.seed}"
@@ -234,14 +267,10 @@ def track_figures(result: SimulationResult) -> dict[str, Figure]:
         "tracking_error": plot_joint_series([result], "e_1", title=f"Tracking error e_1 ({name})", ylabel=position),
         "torque": plot_joint_series([result], "tau", title=f"Joint effort ({name})", ylabel=effort),
     }
-    effort = result.effort_limit
-    if effort is not None:
-        for ax, limit in zip(figures["torque"].axes, effort):
-            if np.isfinite(limit):
-                ax.lines[0].set_label("τ")
-                for sign in (-1.0, 1.0):
-                    ax.axhline(sign * limit, color="C3", lw=0.8, ls=":", label="± effort limit" if sign > 0 else None)
-                ax.legend(fontsize=7, loc="upper right")
+    units = result.units.get("effort", ("N·m",) * nv)
+    limits = np.full(nv, np.inf) if result.effort_limit is None else np.asarray(result.effort_limit, dtype=float)
+    for i, ax in enumerate([ax for ax in figures["torque"].axes if ax.get_visible()]):
+        _effort_axis(ax, result.tau[:, i], limits[i], units[i])
     if result.theta_hat is not None:
         figures["parameter_estimates"] = plot_parameter_convergence(result, f"Parameter estimates ({name})")
     return figures
