@@ -30,6 +30,7 @@ def _where(args) -> str:
 def _sweep(args) -> int:
     from ..experiment.config import load_config
     from ..experiment.sweep import Grid, ResultStore, check_points, run_sweep, sweep_figures
+    from ..experiment.sweep.plots import summary_rows, summary_table
     from ..plots import save_figures
 
     if args.workers is not None and args.scheduler:
@@ -63,9 +64,11 @@ def _sweep(args) -> int:
             progress=bar.update,
             check=False,
         )
-    paths = save_figures(sweep_figures(store.table(), grid), args.out)
+    table = store.table()
+    paths = save_figures(sweep_figures(table, grid), args.out)
     if args.json:
-        print(json.dumps(report.as_dict() | {"figures": [str(p) for p in paths]}, indent=2))
+        out = report.as_dict() | {"summary": summary_rows(table, grid), "figures": [str(p) for p in paths]}
+        print(json.dumps(out, indent=2))
     else:
         rate = f"; {report.runs_per_s:.2f} runs/s on {report.workers} workers" if report.runs_per_s else ""
         print(
@@ -73,6 +76,7 @@ def _sweep(args) -> int:
             f"{report.failed} failed (success false){rate}\nresults: {report.results}"
             + (f"\nplots: {', '.join(str(p) for p in paths)}" if paths else "")
         )
+        print("\n" + summary_table(table, grid))
     if report.interrupted:
         print(
             f"rise-arm: interrupted; {report.runs - len(store.missing())} of {report.runs} runs are saved in "

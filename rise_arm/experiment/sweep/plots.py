@@ -13,11 +13,15 @@ from matplotlib.figure import Figure
 
 from .grid import Grid
 
-__all__ = ["numeric_keys", "sweep_figures"]
+__all__ = ["key_label", "numeric_keys", "summary_rows", "summary_table", "sweep_figures"]
 
 #: The figure of merit the plots show.
 METRIC = "rms_error_final_norm"
-_LABEL = "final 25 % RMS ‖e‖ [rad]"
+_LABEL = "final 25 % RMS ‖e‖ (last quarter of each run) [rad]"
+#: What :data:`METRIC` is, in one line, where it is printed.
+METRIC_MEANING = (
+    "final 25 % RMS ‖e‖: the norm over the joints of each joint's RMS position error over the last quarter of a run"
+)
 # Keys that are not axes: the seed is the spread, the controller the line or the panel.
 _NOT_AXES = ("run.seed", "controller.kind")
 
@@ -29,6 +33,73 @@ def numeric_keys(grid: Grid) -> list[str]:
         for k in grid.keys
         if k not in _NOT_AXES and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in grid.values[k])
     ]
+
+
+def key_label(key: str) -> str:
+    """A swept dotted key with its unit from the schema's descriptions, ``"controller.bandwidth [rad/s]"``."""
+    from ..config import DESCRIPTIONS
+
+    section, _, name = key.partition(".")
+    unit = DESCRIPTIONS.get(section, {}).get(name, ("",))[0].replace(", per joint", "").replace("per joint", "")
+    return f"{key} [{unit}]" if unit and unit != "per parameter" else key
+
+
+def summary_rows(table, grid: Grid) -> list[dict]:
+    """One row per grid point, seeds pooled: the swept values, and per controller the final error over seeds.
+
+    Returns:
+        Dictionaries of the swept keys' values (the seed and controller aside), ``"runs"`` per
+        controller, and for each controller ``{"mean", "min", "max", "failed"}`` of :data:`METRIC` [rad]
+        over its successful runs (None where every run failed).
+    """
+    keys = [k for k in grid.keys if k not in _NOT_AXES]
+    rows = []
+    for combo in itertools.product(*(grid.values[k] for k in keys)):
+        selected = table
+        for key, value in zip(keys, combo):
+            selected = selected[selected[key] == _cell(value)]
+        row = dict(zip(keys, combo))
+        for kind in grid.controllers():
+            runs = _of_kind(selected, kind)
+            good = runs[runs["success"].astype(bool)][METRIC].to_numpy(dtype=float)
+            figures = (
+                {"mean": float(good.mean()), "min": float(good.min()), "max": float(good.max())} if good.size else None
+            )
+            row[kind] = (figures or {"mean": None, "min": None, "max": None}) | {
+                "runs": int(len(runs)),
+                "failed": int(len(runs) - good.size),
+            }
+        rows.append(row)
+    return rows
+
+
+def summary_table(table, grid: Grid) -> str:
+    """:func:`summary_rows` as a text table: the swept values with their units, the final error per controller."""
+    rows = summary_rows(table, grid)
+    kinds = list(grid.controllers())
+    keys = [k for k in grid.keys if k not in _NOT_AXES]
+    seeds = len(grid.values.get("run.seed", [None]))
+
+    def cell(figures: dict) -> str:
+        if figures["mean"] is None:
+            return f"failed ({figures['runs']})"
+        spread = f" ({figures['min']:.2e} - {figures['max']:.2e})" if figures["runs"] - figures["failed"] > 1 else ""
+        return f"{figures['mean']:.3e}{spread}" + (f", {figures['failed']} failed" if figures["failed"] else "")
+
+    head = [key_label(k) for k in keys] + [f"{kind} [rad]" for kind in kinds]
+    body = [[_show(row[k]) for k in keys] + [cell(row[kind]) for kind in kinds] for row in rows]
+    widths = [max(len(h), *(len(r[i]) for r in body)) if body else len(h) for i, h in enumerate(head)]
+    lines = [
+        f"{METRIC_MEANING}; per controller, "
+        + (f"the mean over {seeds} seeds (min - max)" if seeds > 1 else "one run a cell"),
+        "  ".join(h.ljust(w) for h, w in zip(head, widths)).rstrip(),
+        *("  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in body),
+    ]
+    return "\n".join(lines)
+
+
+def _show(value) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 def sweep_figures(table, grid: Grid) -> dict[str, Figure]:
@@ -83,12 +154,14 @@ def _lines(rows, key: str, values: list, kinds: list, title: str) -> Figure:
         high = np.array([g.max() if g.size else np.nan for g in groups])
         (line,) = ax.plot(x, mean, marker="o", label=kind)
         ax.fill_between(x, low, high, color=line.get_color(), alpha=0.2, lw=0)
-    ax.set_xlabel(key)
+    ax.set_xlabel(key_label(key))
     ax.set_ylabel(_LABEL)
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(title="mean over seeds, band min-max", fontsize=8)
-    ax.set_title((title + "\n" if title else "") + f"final error against {key}{_failed_note(rows)}", fontsize=10)
+    ax.set_title(
+        (title + "\n" if title else "") + f"final error against {key_label(key)}{_failed_note(rows)}", fontsize=10
+    )
     return fig
 
 
@@ -118,8 +191,8 @@ def _heat_maps(rows, keys: list, values: list, kinds: list, title: str) -> Figur
             ax.text(j, i, text, ha="center", va="center", fontsize=7, color="k" if light else "w")
         ax.set_xticks(range(len(x_values)), [f"{v:g}" for v in x_values])
         ax.set_yticks(range(len(y_values)), [f"{v:g}" for v in y_values])
-        ax.set_xlabel(keys[1])
-        ax.set_ylabel(keys[0])
+        ax.set_xlabel(key_label(keys[1]))
+        ax.set_ylabel(key_label(keys[0]))
         ax.set_title(kind, fontsize=10)
     fig.colorbar(image, ax=list(panels), label=f"{_LABEL}, mean over seeds")
     fig.suptitle((title + ": " if title else "") + f"final error{_failed_note(rows)}", fontsize=10)

@@ -1,0 +1,70 @@
+"""rise-arm sweep's summary: one row per grid point, the final error per controller, every column with its unit."""
+
+import json
+
+import numpy as np
+import pytest
+from helpers import run_cli as run
+
+from rise_arm.experiment.sweep import Grid
+from rise_arm.experiment.sweep.plots import key_label, summary_rows, summary_table
+
+pd = pytest.importorskip("pandas")
+
+
+def _grid(sweep: dict) -> Grid:
+    return Grid.from_config({"robot": {"name": "double_pendulum"}, "sweep": sweep})
+
+
+def _table(grid: Grid, errors) -> "pd.DataFrame":
+    rows = [
+        {"run_id": p.run_id} | p.values | {"success": bool(np.isfinite(e)), "rms_error_final_norm": e}
+        for p, e in zip(grid.points(), errors)
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_summary_pools_the_seeds_per_grid_point_and_controller():
+    """Each bandwidth is a row; each controller a column of the mean, min and max over seeds, failures counted."""
+    grid = _grid({"controller.bandwidth": [100.0, 150.0], "controller.kind": ["rise", "pd"], "run.seed": [0, 1]})
+    # points: bandwidth, then kind, then seed varying fastest
+    errors = [1.0, 3.0, 10.0, 30.0, 2.0, np.nan, np.nan, np.nan]
+    rows = summary_rows(_table(grid, errors), grid)
+    assert [row["controller.bandwidth"] for row in rows] == [100.0, 150.0]
+    assert rows[0]["rise"] == {"mean": 2.0, "min": 1.0, "max": 3.0, "runs": 2, "failed": 0}
+    assert rows[1]["rise"]["mean"] == 2.0 and rows[1]["rise"]["failed"] == 1
+    assert rows[1]["pd"] == {"mean": None, "min": None, "max": None, "runs": 2, "failed": 2}
+    text = summary_table(_table(grid, errors), grid)
+    lines = text.splitlines()
+    assert "last quarter of a run" in lines[0] and "mean over 2 seeds (min - max)" in lines[0]
+    assert lines[1].split() == ["controller.bandwidth", "[rad/s]", "rise", "[rad]", "pd", "[rad]"]
+    assert lines[2].split()[:2] == ["100", "2.000e+00"] and "failed (2)" in lines[3] and "1 failed" in lines[3]
+
+
+@pytest.mark.parametrize(
+    ("key", "label"),
+    [
+        ("controller.bandwidth", "controller.bandwidth [rad/s]"),
+        ("controller.k_s", "controller.k_s [N·m·s/rad]"),
+        ("run.duration", "run.duration [s]"),
+        ("plant.mismatch", "plant.mismatch"),
+        ("robot.name", "robot.name"),
+    ],
+)
+def test_swept_keys_carry_their_units(key, label):
+    """An axis or column of a swept key names its unit from the schema, and none where it has none."""
+    assert key_label(key) == label
+
+
+def test_sweep_prints_its_summary_table(capsys, tmp_path):
+    """The sweep command prints the summary table after the files; --json carries the same rows."""
+    config = tmp_path / "sweep.toml"
+    config.write_text('[robot]\nname = "disc"\n[run]\nduration = 0.2\n[sweep]\n"controller.kind" = ["rise", "pd"]\n')
+    code, out, err = run(capsys, "sweep", "--config", str(config), "--out", str(tmp_path / "out"), "--workers", "1")
+    assert code == 0, err
+    head = next(line for line in out.splitlines() if line.startswith("rise [rad]"))
+    assert head.split() == ["rise", "[rad]", "pd", "[rad]"] and "one run a cell" in out
+    code, out, err = run(capsys, "sweep", "--config", str(config), "--out", str(tmp_path / "out"), "--json")
+    assert code == 0, err
+    (row,) = json.loads(out)["summary"]
+    assert row["rise"]["runs"] == 1 and row["rise"]["mean"] > 0
