@@ -210,7 +210,12 @@ def plot_parameter_convergence(result: SimulationResult, title: str = "Parameter
     left.plot(span, span, color="k", lw=0.8, ls="--", label="estimate = true")
     left.scatter(truth, start, s=12, marker="x", color="C7", label="θ̂(0)")
     left.scatter(truth, final, s=14, color="C0", label=f"θ̂({result.t[-1]:g} s)")
-    left.set(xlabel="true base parameter", ylabel="estimate", title=f"{truth.size} base parameters")
+    # Base parameters mix units (kg, kg·m, kg·m², N·m, N·m·s/rad): each is in SI, its estimate in the same.
+    left.set(
+        xlabel="true base parameter [SI unit of each: kg, kg·m, kg·m², N·m, N·m·s/rad]",
+        ylabel="estimate [the parameter's unit]",
+        title=f"{truth.size} base parameters",
+    )
     left.set_xscale("symlog", linthresh=1e-3)
     left.set_yscale("symlog", linthresh=1e-3)
     left.legend(fontsize=8)
