@@ -91,7 +91,6 @@ def _track(args) -> int:
             sys.stdout.write(resolved_toml(_resolved(scenario), header=_HEADER))
         return 0
     from ..experiment.metrics import summarise
-    from ..plots import save_figures, track_figures
 
     check_view_args(args, scenario.robot)
     output = scenario.config["output"]
@@ -116,7 +115,11 @@ def _track(args) -> int:
             "(controller.bandwidth) or the trajectory's speed"
         )
     summary = summarise(result) | {"loop": result.loop, "loop_reason": result.loop_reason}
-    paths = save_figures(track_figures(result), output["out"]) if output["out"] else []
+    paths = []
+    if output["out"]:
+        from ..plots import save_figures, track_figures  # matplotlib, only where plots are asked for
+
+        paths = save_figures(track_figures(result), output["out"])
     # The recording first, so that the output lists it; the live view last, as it waits.
     paths += view_from_args(
         argparse.Namespace(**{**vars(args), "meshcat": False, "zmq_url": None}), scenario.robot, result

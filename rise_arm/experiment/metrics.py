@@ -3,7 +3,6 @@
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import scipy.stats
 
 from ..sim.simulate import SimulationResult
 
@@ -64,6 +63,8 @@ def t_test(sample_1, sample_2, alpha: float = 0.05) -> TTest:
         sample_2: Values of the second group (RISE with adaptation).
         alpha: Significance level of the critical values.
     """
+    import scipy.stats  # here, not at import: a run's summary needs none of it, and it takes a while to load
+
     a, b = np.asarray(sample_1, dtype=float), np.asarray(sample_2, dtype=float)
     n_a, n_b = a.size, b.size
     df = n_a + n_b - 2
