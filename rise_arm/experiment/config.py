@@ -133,7 +133,7 @@ def load_config(path) -> dict:
     """Read a TOML experiment file.
 
     Raises:
-        ConfigError: The file is missing or is not valid TOML.
+        ConfigError: The file is missing, a folder, unreadable, not UTF-8 or not valid TOML.
     """
     try:
         with open(path, "rb") as file:
@@ -144,6 +144,10 @@ def load_config(path) -> dict:
         raise ConfigError(f"config file {path} is a directory; expected a TOML file") from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigError(f"config file {path} is not valid TOML: {error}") from None
+    except UnicodeDecodeError as error:
+        raise ConfigError(f"config file {path} is not UTF-8 text (byte {error.start}); expected a TOML file") from None
+    except OSError as error:
+        raise ConfigError(f"config file {path} cannot be read: {error.strerror}") from None
 
 
 def merge_config(config: dict) -> dict:
