@@ -229,6 +229,26 @@ def true_friction(value, robot: Robot, trajectory: Trajectory, duration: float, 
     return Friction(**{k: defaults[k] for k in sorted(defaults)})
 
 
+def _numbers(value, key: str, expected: str) -> np.ndarray:
+    """``value`` as a float array, if it is a number or (nested) lists of numbers: no text, no booleans.
+
+    Raises:
+        ConfigError: Naming ``key`` and what it expects.
+    """
+
+    def numeric(x) -> bool:
+        if isinstance(x, list):
+            return all(numeric(v) for v in x)
+        return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+    if not numeric(value):
+        raise ConfigError(f"{key} = {value!r}; expected {expected}")
+    try:
+        return np.array(value, dtype=float)
+    except ValueError:  # ragged rows
+        raise ConfigError(f"{key} has rows of different lengths; expected {expected}") from None
+
+
 def trajectory_from_config(section: dict, robot: Robot, duration: float) -> Trajectory:
     """The desired trajectory of a ``[trajectory]`` section, defaults sized to the robot, checked against its limits.
 
@@ -265,7 +285,8 @@ def trajectory_from_config(section: dict, robot: Robot, duration: float) -> Traj
     elif kind == "waypoints":
         if section["points"] is None or section["times"] is None:
             raise ConfigError("trajectory.kind = 'waypoints' needs trajectory.points and trajectory.times")
-        points = np.array(section["points"], dtype=float)
+        points = _numbers(section["points"], "trajectory.points", f"rows of {nv} joint offsets [rad]")
+        _numbers(section["times"], "trajectory.times", "one time [s] per row of trajectory.points")
         if points.ndim != 2 or points.shape[1] != nv:
             raise ConfigError(f"trajectory.points has shape {points.shape}; expected (m, {nv}) joint offsets [rad]")
         try:
