@@ -73,6 +73,18 @@ def _check_print_config(args) -> None:
         )
 
 
+def _check_output(output: dict) -> None:
+    """``[output]``: ``out`` a folder name or unset, ``json`` true or false.
+
+    Raises:
+        ConfigError: Naming the key and what it takes.
+    """
+    if output["out"] is not None and not (isinstance(output["out"], str) and output["out"]):
+        raise ConfigError(f"output.out = {output['out']!r}; expected the name of a folder for the plots")
+    if not isinstance(output["json"], bool):
+        raise ConfigError(f"output.json = {output['json']!r}; expected true or false")
+
+
 def _track(args) -> int:
     from ..experiment.scenario import Scenario
 
@@ -80,6 +92,7 @@ def _track(args) -> int:
         _check_print_config(args)
     config = config_from_args(args)
     scenario = Scenario.from_config(config)
+    _check_output(scenario.config["output"])
     if args.print_config:
         from ..experiment.resolved import resolved_toml, template_config
 

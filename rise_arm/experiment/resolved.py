@@ -13,7 +13,7 @@ import numpy as np
 
 from ..model.trajectory import SoftStartSinusoid, Waypoints
 from .config import DEFAULTS, DESCRIPTIONS
-from .controllers import GAIN_TABLES
+from .controllers import GAIN_TABLES, check_gain_tables
 from .toml_text import toml_key, toml_value
 
 __all__ = ["derived_keys", "resolved_config", "resolved_toml", "template_config"]
@@ -48,6 +48,9 @@ def resolved_config(scenario) -> dict:
     Args:
         scenario: A :class:`~rise_arm.experiment.scenario.Scenario` built by ``from_config``.
 
+    Raises:
+        ConfigError: A gain table of a controller other than the scenario's, as its run refuses it.
+
     Returns:
         Sections and keys as :data:`~rise_arm.experiment.config.DEFAULTS`, plain Python values
         (lists, floats, strings); None where a key stays unset (the other of ``robot.name`` and
@@ -72,6 +75,7 @@ def resolved_config(scenario) -> dict:
         ctrl["joint_scale"] = scenario.design.rule  # "auto" decides on the rule's gains, not on given ones
     ctrl["Gamma"] = _floats(scenario.Gamma)
     kind = scenario.default_controller
+    check_gain_tables(ctrl, (kind,))  # as a run does: a table of a controller not run is a mistake
     for name in GAIN_TABLES:
         ctrl[name] = _baseline_table(scenario, name, ctrl.get(name) or {}) if name == kind else None
     f = scenario.friction
