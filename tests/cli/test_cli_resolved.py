@@ -1,5 +1,6 @@
 """The resolved experiment: track --print-config, track --json's "resolved", inspect --config."""
 
+import importlib.util
 import json
 import sys
 
@@ -47,12 +48,24 @@ def test_printed_config_runs_the_same_run_bit_for_bit(capsys, tmp_path):
             "controller": {"kind": "rise", "joint_scale": "matrix"},
             "trajectory": {"kind": "waypoints", "points": [[0.0] * 6, [0.1] * 6], "times": [0.1, 0.4]},
         },
+        {"robot": {"name": "kinova"}, "controller": {"theta_hat_0": "zero"}, "run": {"initial_offset": 0.05}},
+        pytest.param(
+            {"robot": {"name": "disc"}, "plant": {"engine": "mujoco"}},
+            marks=pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="needs the mujoco extra"),
+        ),
     ],
-    ids=("ur5-pd", "double_pendulum-slotine-li", "disc-computed-torque-exact", "ur5-waypoints-rise"),
+    ids=(
+        "ur5-pd",
+        "double_pendulum-slotine-li",
+        "disc-computed-torque-exact",
+        "ur5-waypoints-rise",
+        "kinova-continuous-joints",
+        "disc-mujoco",
+    ),
 )
 def test_resolved_file_reproduces_every_signal(config):
     """The resolved file, read back, gives the same t, q, v, τ and e_1 arrays, for baselines and waypoints too."""
-    config = config | {"run": {"duration": 0.3}}
+    config = config | {"run": config.get("run", {}) | {"duration": 0.3}}
     first = Scenario.from_config(config)
     text = resolved_toml(resolved_config(first))
     again = Scenario.from_config(tomllib.loads(text))
