@@ -53,8 +53,9 @@ def _track_table(summary: dict, scenario) -> str:
             + flag
         )
     rows.append(
-        f"RMS e: of the error q_d - q over the run; final 25 %: RMS over the last quarter of the run "
-        f"({start:g} s to {summary['duration']:g} s); τ: the applied torque; limit: the effort limit"
+        f"RMS e: RMS of the position error q_d - q over the run; final 25 %: RMS over the last quarter of the "
+        f"run ({start:g} s to {summary['duration']:g} s)\nRMS τ, peak |τ|: the applied effort; limit: the model's "
+        "effort limit"
     )
     verdict = "yes" if summary["success"] else f"no ({summary['message']})"
     rows.append(f"success: {verdict}")
