@@ -72,6 +72,8 @@ class Constant(IntEnum):
     SENSING = 3  #: A :class:`Sensing` value.
     LIMIT = 4  #: The divergence velocity [rad/s].
     BLOCK_STEPS = 5  #: Steps of a reference block.
+    LOG_EVERY = 6  #: The log keeps samples ``0, K, 2K, ...``: ``K``.
+    LOG_ROW = 7  #: The run's log row of the log buffer's first row.
 
 
 class Sensing(IntEnum):
@@ -157,8 +159,9 @@ def control(k, a_4, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
         Y: Its ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at ``entries``, ``(B, 3, E)``.
         tau_d: Disturbance at the block's stage times, ``(2 substeps B + 1, nv)``
             (:meth:`~rise_arm.sim.plant.Plant.disturbance_block`).
-        log: The run's log, ``(steps, 8, nv)`` in the order of ``LOGGED``.
-        log_theta: The run's θ̂, ``(steps, p)``.
+        log: The log buffer, ``(rows, 8, nv)`` in the order of ``LOGGED``: sample ``k``, when a
+            multiple of ``K = C[LOG_EVERY]``, goes to row ``k // K - C[LOG_ROW]``.
+        log_theta: The θ̂ buffer, ``(rows, p)``, rows as ``log``'s.
 
     Returns:
         0 to go on; 1 if the state reached at ``k`` diverged; 2 if the law met a non-finite
@@ -188,17 +191,20 @@ def control(k, a_4, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     half_dt = 0.0 if k == 0 else 0.5 * (k * dt - (k - 1) * dt)  # as the controller's 0.5 (t_k - t_k-1)
     if not rise_law(W, P, S, X[_X.E_1], d[i, 1], X[_X.V_M], Y[i], entries, half_dt, k == 0):
         return 2
-    for j in range(nv):
-        log[k, 0, j] = X[_X.Q, j]
-        log[k, 1, j] = X[_X.V, j]
-        log[k, 2, j] = q_d[i, j]
-        log[k, 3, j] = d[i, 1, j]
-        log[k, 4, j] = q_d[i, j] - X[_X.Q, j]
-        log[k, 5, j] = W[_J.TAU, j]
-        log[k, 6, j] = W[_J.MU, j]
-        log[k, 7, j] = W[_J.FEEDFORWARD, j]
-    for j in range(P.shape[1]):
-        log_theta[k, j] = P[ParameterRow.THETA, j]
+    every = int(C[_C.LOG_EVERY])
+    if k % every == 0:
+        r = k // every - int(C[_C.LOG_ROW])
+        for j in range(nv):
+            log[r, 0, j] = X[_X.Q, j]
+            log[r, 1, j] = X[_X.V, j]
+            log[r, 2, j] = q_d[i, j]
+            log[r, 3, j] = d[i, 1, j]
+            log[r, 4, j] = q_d[i, j] - X[_X.Q, j]
+            log[r, 5, j] = W[_J.TAU, j]
+            log[r, 6, j] = W[_J.MU, j]
+            log[r, 7, j] = W[_J.FEEDFORWARD, j]
+        for j in range(P.shape[1]):
+            log_theta[r, j] = P[ParameterRow.THETA, j]
     stages = X.shape[0] - _X.HELD - 1
     for s in range(stages + 1):
         for j in range(nv):
@@ -291,13 +297,24 @@ def fused_refusal(plant, controller, trajectory, dt: float, encoder) -> str | No
     return None
 
 
-def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder | None, limit: float, progress):
+def named(buffers, names) -> dict:
+    """The log buffers ``(log, theta_hat)`` of :func:`run` as arrays by name, those of ``names`` in order."""
+    log, theta = buffers
+    arrays = {name: log[:, i] for i, name in enumerate(LOGGED)} | {"theta_hat": theta}
+    return {name: arrays[name] for name in names}
+
+
+def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder | None, limit: float, progress,
+        every: int = 1, sink=None):  # fmt: skip
     """The loop of :func:`rise_arm.sim.simulate.simulate` for a combination :func:`fused_refusal` accepts.
 
+    Samples ``0, every, 2 every, ...`` are logged. With a ``sink``, the buffers hold one block's
+    rows and ``sink(log, theta_hat, rows)`` takes them after each block.
+
     Returns:
-        ``(log, theta_hat, last, v)``: the log ``(steps, 8, nv)`` in the order of ``LOGGED``, θ̂
-        ``(steps, p)``, the number of samples logged (fewer than ``steps`` if the state reached
-        at sample ``last`` diverged) and the velocity reached last [rad/s].
+        ``(buffers, last, v)``: the log ``(log, theta_hat)``, ``(rows, 8, nv)`` in the order of
+        ``LOGGED`` and ``(rows, p)`` (None with a sink), the number of samples logged (fewer than
+        ``steps`` if the state reached at sample ``last`` diverged) and the velocity reached last [rad/s].
 
     Raises:
         DimensionError: The start holds NaN or infinite values.
@@ -312,12 +329,13 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     if plant.friction is not None:
         X[_X.FRICTION : _X.FRICTION + 6] = plant.friction.table
     X[_X.Q] = q_0
-    C = np.zeros(6)
-    C[_C.DT], C[_C.H], C[_C.LIMIT], C[_C.BLOCK_STEPS] = dt, h, limit, B
+    C = np.zeros(len(Constant))
+    C[_C.DT], C[_C.H], C[_C.LIMIT], C[_C.BLOCK_STEPS], C[_C.LOG_EVERY] = dt, h, limit, B, every
     if encoder is not None:
         C[_C.SENSING] = Sensing.TRUE_VELOCITY if encoder.exact_velocity else Sensing.BACKWARD
         C[_C.RESOLUTION] = encoder.resolution or 0.0
-    log, theta_hat = np.empty((steps, len(LOGGED), nv)), np.empty((steps, P.shape[1]))
+    rows = (steps - 1) // every + 1 if sink is None else B // every + 1
+    log, theta_hat = np.empty((rows, len(LOGGED), nv)), np.empty((rows, P.shape[1]))
     model, data, aba = plant.model, plant.data, pin.aba
     q_s, v_s, driven = X[_X.QS], X[_X.VS], X[_X.DRIVEN]
     stages = range(4 * substeps - 1)
@@ -363,8 +381,14 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
             if status:
                 last = k
                 break
+            if sink is not None:
+                logged = (end - 1) // every + 1 - int(C[_C.LOG_ROW])
+                sink(log, theta_hat, logged)
+                C[_C.LOG_ROW] += logged
             if progress is not None:
                 progress(end - start)
+        if sink is not None and status:
+            sink(log, theta_hat, (last - 1) // every + 1 - int(C[_C.LOG_ROW]))
     finally:
         if ahead:
             ahead.shutdown(cancel_futures=True)
@@ -372,4 +396,4 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         check_state(X[_X.Q_M], nv, "q")
         check_state(X[_X.V_M], nv, "v")
     controller.mark_called((last - 1) * dt)
-    return log, theta_hat, last, X[_X.V].copy()
+    return (None if sink is not None else (log, theta_hat)), last, X[_X.V].copy()

@@ -11,6 +11,7 @@ from ..errors import ConfigError
 from ..model.trajectory import Trajectory
 from . import _fused
 from .kernels import state_within
+from .log import LogFile, check_fits, check_log_every, check_log_file, log_rows
 from .plant import Plant
 from .sensors import Encoder
 
@@ -31,7 +32,10 @@ class SimulationResult:
     """Time series of one closed-loop run; arrays are time-major and read-only.
 
     Attributes:
-        t: Sample times, shape ``(N,)`` [s].
+        t: The logged instants, shape ``(N,)`` [s]: every sample ``k dt``, or with ``log_every`` ``K`` the
+            samples ``0, K dt, 2 K dt, ...`` (the simulation itself is the same; only the log is decimated).
+            Every other array has one row per entry of ``t``. With ``log_file`` the arrays are read-only
+            maps of that file.
         q: True configuration, shape ``(N, nq)``.
         v: True velocity, shape ``(N, nv)`` [rad/s].
         q_d: Desired configuration, shape ``(N, nq)``.
@@ -57,6 +61,8 @@ class SimulationResult:
         theta_true: The simulated arm's parameters in the estimate's basis, shape ``(p,)``, or None.
         loop: The loop that ran: ``"fused"`` (one compiled call a block of steps) or ``"general"``.
         loop_reason: Why the general loop ran, in one line; ``""`` for the fused loop.
+        log_every: The decimation of the log: one logged row every ``log_every`` samples.
+        log_file: The ``.npy`` file the log was streamed to, or None.
     """
 
     t: np.ndarray
@@ -83,6 +89,8 @@ class SimulationResult:
     theta_true: np.ndarray | None = field(default=None, repr=False)
     loop: str = "general"
     loop_reason: str = ""
+    log_every: int = 1
+    log_file: str | None = None
 
 
 def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | None = None):
@@ -144,6 +152,8 @@ def simulate(
     parameter_names: tuple[str, ...] = (),
     theta_true: np.ndarray | None = None,
     loop: str = "auto",
+    log_every: int = 1,
+    log_file=None,
 ) -> SimulationResult:
     """Run ``controller`` on ``plant`` along ``trajectory`` for ``duration`` seconds.
 
@@ -170,41 +180,65 @@ def simulate(
             of steps, the same numbers) where it can run, else the general one; ``"fused"`` requires
             it; ``"general"`` takes the general loop. The result records the loop taken and why
             (:func:`loop_choice`).
+        log_every: Keep every ``log_every``-th sample in the log (1: every one); the run is the same.
+        log_file: A ``.npy`` path: the log is streamed there a block at a time instead of kept in
+            memory (:class:`~rise_arm.sim.log.LogFile`), and the result maps that file.
 
     Returns:
         The logged run. A divergence ends it early with ``success`` False.
 
     Raises:
         ConfigError: ``duration`` or ``dt`` is not a positive time; ``loop`` is not one of
-            :data:`LOOPS`, or ``"fused"`` where that loop cannot run.
+            :data:`LOOPS`, or ``"fused"`` where that loop cannot run; ``log_every`` is not a positive
+            integer; ``log_file`` is not a ``.npy`` path in an existing folder.
+        SimulationError: The log would not fit in the memory available (before anything is allocated).
+        OutputError: ``log_file`` cannot be written.
     """
+    for name, value in (("duration", duration), ("dt", dt)):
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ConfigError(f"{name} = {value!r}; expected a positive number of seconds", value=value)
     if not (np.isfinite(duration) and duration > 0.0):
         raise ConfigError(f"duration = {duration}; expected a positive number of seconds", value=duration)
     if not (np.isfinite(dt) and 0.0 < dt <= duration):
         raise ConfigError(f"dt = {dt}; expected a positive period no longer than the duration", value=dt)
+    every, path = check_log_every(log_every), check_log_file(log_file)
     robot = plant.robot
-    taken, reason = loop_choice(plant, controller, trajectory, dt=dt, encoder=encoder, loop=loop)
     steps = int(round(duration / dt)) + 1
-    t = np.arange(steps) * dt
+    if path is None:
+        check_run_fits(steps, every, robot.nq, robot.nv, int(getattr(controller, "n_params", 0) or 0))
+    taken, reason = loop_choice(plant, controller, trajectory, dt=dt, encoder=encoder, loop=loop)
     controller.reset()
     if encoder is not None:
         encoder.reset()
 
     q, v = initial_state(robot, trajectory, initial_offset)
-    if taken == "fused":
-        log, theta_hat, last, v = _fused.run(plant, controller, q, steps, dt, encoder, DIVERGENCE_VELOCITY, progress)
-        log = {name: log[:, i] for i, name in enumerate(_fused.LOGGED)} | {"theta_hat": theta_hat}
-        log = {name: log[name] for name in ("q", "v", "q_d", "v_d", "e_1", "tau", *controller.signals())}
-    else:
-        log, last, v = _loop(plant, controller, trajectory, q, v, t, dt, encoder, progress)
+    sink = None if path is None else _Sink(path, robot, controller, parameter_names, dt, every)
+    try:
+        if taken == "fused":
+            log, last, v = _fused.run(
+                plant, controller, q, steps, dt, encoder, DIVERGENCE_VELOCITY, progress, every, sink and sink.fused
+            )
+            if log is not None:
+                log = _fused.named(log, ("q", "v", "q_d", "v_d", "e_1", "tau", *controller.signals()))
+        else:
+            log, last, v = _loop(plant, controller, trajectory, q, v, steps, dt, encoder, progress, every, sink)
+    except BaseException:
+        if sink is not None:
+            sink.file.abort()
+        raise
     success, message = True, "completed"
     if last < steps:
         worst = int(np.nanargmax(np.where(np.isfinite(v), np.abs(v), np.inf)))
         success = False
-        message = f"diverged at t = {t[last]:.3f} s: joint {robot.joint_names[worst]!r} velocity {v[worst]:.3g} rad/s"
-    arrays = {key: read_only(value[:last]) for key, value in log.items()}
+        message = f"diverged at t = {last * dt:.3f} s: joint {robot.joint_names[worst]!r} velocity {v[worst]:.3g} rad/s"
+    rows = log_rows(last, every)
+    if sink is None:
+        t = read_only(np.arange(0, last, every) * dt)
+        arrays = {key: read_only(value[:rows]) for key, value in log.items()}
+    else:
+        t, arrays = sink.close()
     return SimulationResult(
-        t=read_only(t[:last]),
+        t=t,
         q=arrays["q"],
         v=arrays["v"],
         q_d=arrays["q_d"],
@@ -228,41 +262,127 @@ def simulate(
         theta_true=None if theta_true is None else read_only(np.array(theta_true, dtype=float)),
         loop=taken,
         loop_reason=reason,
+        log_every=every,
+        log_file=None if path is None else str(path),
     )
 
 
-def _loop(plant, controller, trajectory: Trajectory, q, v, t: np.ndarray, dt: float, encoder, progress):
-    """The loop for any plant and controller: ``(log, last, v)``, as :func:`_fused.run`'s."""
+def check_run_fits(
+    steps: int, every: int, nq: int, nv: int, n_params: int, *, streamed: bool = False, build: float = 0.0
+) -> None:
+    """Refuse a run whose log kept in memory (and what its build samples) would not fit in the memory available.
+
+    Args:
+        steps: Samples of the run.
+        every: The log's decimation.
+        nq: Configuration coordinates.
+        nv: Joints.
+        n_params: Estimated parameters logged (θ̂), 0 for none.
+        streamed: The log goes to a file (``log_file``), not to memory.
+        build: What building the run samples along the trajectory holds at once [bytes].
+
+    Raises:
+        SimulationError: The two need more than :func:`~rise_arm.sim.log.memory_available`.
+    """
+    rows = log_rows(steps, every)
+    log = 0.0 if streamed else 8.0 * rows * (1 + 2 * nq + 6 * nv + n_params)
+    what = f"a run of {steps:.4g} steps" + ("" if streamed else f" logging {rows:.4g} samples (every {every})")
+    check_fits(
+        log + build,
+        what,
+        "shorten run.duration" + ("" if streamed else ", log less (run.log_every) or stream the log (run.log_file)"),
+    )
+
+
+class _Sink:
+    """The columns of a run's log and the :class:`LogFile` they are streamed to."""
+
+    def __init__(self, path, robot, controller, parameter_names, dt: float, every: int):
+        self.dt, self.every, self.row = dt, every, 0
+        joints = list(robot.joint_names)
+        configuration = joints if robot.nq == robot.nv else [str(i) for i in range(robot.nq)]
+        p = int(getattr(controller, "n_params", 0) or 0)
+        parameters = list(parameter_names) if len(parameter_names) == p else [str(i) for i in range(p)]
+        labels = {"q": configuration, "q_d": configuration, "theta_hat": parameters}
+        self.groups = ["q", "v", "q_d", "v_d", "e_1", "tau", *controller.signals()]
+        self.labels = {name: labels.get(name, joints) for name in self.groups}
+        names = ["t"] + [f"{name}[{label}]" for name in self.groups for label in self.labels[name]]
+        self.file = LogFile(path, names)
+
+    def __call__(self, log: dict, rows: int) -> None:
+        """Append the first ``rows`` rows of ``log``, name → ``(rows, width)``."""
+        if rows == 0:
+            return
+        t = (np.arange(self.row, self.row + rows) * self.every * self.dt)[:, None]
+        self.file.write(np.hstack([t] + [np.reshape(log[name][:rows], (rows, -1)) for name in self.groups]))
+        self.row += rows
+
+    def fused(self, log: np.ndarray, theta: np.ndarray, rows: int) -> None:
+        """Append the first ``rows`` rows of the fused loop's buffers."""
+        self(_fused.named((log, theta), self.groups), rows)
+
+    def close(self):
+        """``(t, arrays)``: the finished file's columns, read-only maps."""
+        mapped, start, arrays = self.file.close(), 1, {}
+        for name in self.groups:
+            width = len(self.labels[name])
+            arrays[name], start = mapped[:, start : start + width], start + width
+        return mapped[:, 0], arrays
+
+
+def _loop(plant, controller, trajectory: Trajectory, q, v, steps: int, dt: float, encoder, progress, every, sink):
+    """The loop for any plant and controller: ``(log, last, v)``, as :func:`_fused.run`'s.
+
+    Samples ``0, every, 2 every, ...`` are logged; with a ``sink`` the log is handed to it a block at
+    a time and ``log`` is None.
+    """
     robot = plant.robot
-    steps = t.size
+    rows = log_rows(steps, every) if sink is None else _BLOCK // every + 1
     log = {
-        "q": np.empty((steps, robot.nq)),
-        "v": np.empty((steps, robot.nv)),
-        "q_d": np.empty((steps, robot.nq)),
-        "v_d": np.empty((steps, robot.nv)),
-        "e_1": np.empty((steps, robot.nv)),
-        "tau": np.empty((steps, robot.nv)),
+        "q": np.empty((rows, robot.nq)),
+        "v": np.empty((rows, robot.nv)),
+        "q_d": np.empty((rows, robot.nq)),
+        "v_d": np.empty((rows, robot.nv)),
+        "e_1": np.empty((rows, robot.nv)),
+        "tau": np.empty((rows, robot.nv)),
     }
-    for k, t_k in enumerate(t.tolist()):  # floats: a NumPy scalar's arithmetic costs ten times theirs
+    first = 0  # the run's row of the buffers' first
+
+    def flush(samples: int) -> None:
+        nonlocal first
+        if sink is not None:
+            logged = log_rows(samples, every) - first
+            sink(log, logged)
+            first += logged
+
+    last = steps
+    for k in range(steps):
+        t_k = k * dt  # a float: a NumPy scalar's arithmetic costs ten times a float's
         if k % _BLOCK == 0:  # the trajectory a block at a time, so memory does not grow with duration
-            offsets = trajectory.sample(t[k : k + _BLOCK])
-        q_d = robot.integrate(robot.q_home, offsets[k % _BLOCK, 0])
-        log["v_d"][k] = offsets[k % _BLOCK, 1]
+            if k:
+                flush(k)
+            offsets = trajectory.sample(np.arange(k, min(k + _BLOCK, steps)) * dt)
         q_m, v_m = (q, v) if encoder is None else encoder.measure(q, v)
         tau = controller(t_k, q_m, v_m)
-        log["q"][k], log["v"][k], log["q_d"][k], log["tau"][k] = q, v, q_d, tau
-        log["e_1"][k] = robot.difference(q, q_d)
         if k == 0:  # what the controller logs, and its shapes, are known after its first call
-            log |= {name: np.empty((steps, np.size(value))) for name, value in controller.signals().items()}
-        for name, value in controller.signals().items():
-            log[name][k] = value
+            log |= {name: np.empty((rows, np.size(value))) for name, value in controller.signals().items()}
+        if k % every == 0:
+            r = k // every - first
+            q_d = robot.integrate(robot.q_home, offsets[k % _BLOCK, 0])
+            log["v_d"][r] = offsets[k % _BLOCK, 1]
+            log["q"][r], log["v"][r], log["q_d"][r], log["tau"][r] = q, v, q_d, tau
+            log["e_1"][r] = robot.difference(q, q_d)
+            for name, value in controller.signals().items():
+                log[name][r] = value
         if k + 1 == steps:
             break
         q, v = (np.asarray(x, dtype=float) for x in plant.step(t_k, q, v, tau, dt))
         if not state_within(q, v, DIVERGENCE_VELOCITY):  # a NaN or a runaway
-            return log, k + 1, v
+            last = k + 1
+            break
         if progress is not None and (k + 1) % 1000 == 0:
             progress(1000)
-    if progress is not None:  # the samples since the last report, the final one included
+    if progress is not None and last == steps:  # the samples since the last report, the final one included
         progress(steps - (steps - 1) // 1000 * 1000)
-    return log, steps, v
+    flush(last)
+    return (None if sink is not None else log), last, v

@@ -1,0 +1,165 @@
+"""A run's log: its size checked against the memory before it is allocated, decimated, or streamed to a file.
+
+A run of ``steps`` samples logged every ``every``-th sample keeps :func:`log_rows` rows, the samples
+``0, every, 2 every, ...``. :func:`check_fits` refuses, in one line, an allocation larger than the memory
+available. :class:`LogFile` streams the rows to a ``.npy`` file block by block: one record a logged
+sample, every field a float64 named ``t``, ``q[joint]``, ``tau[joint]``, ``theta_hat[parameter]`` ...,
+so that ``pandas.DataFrame(numpy.load(path))`` reads it with its column names and
+``numpy.load(path, mmap_mode="r")`` reads it without loading it.
+"""
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError, OutputError, SimulationError
+
+__all__ = ["LOG_SUFFIXES", "LogFile", "check_fits", "check_log_every", "check_log_file", "log_rows", "memory_available"]
+
+#: The file types :class:`LogFile` writes.
+LOG_SUFFIXES = (".npy",)
+
+
+def memory_available() -> int:
+    """Memory the process may still allocate [bytes]: ``MemAvailable`` of ``/proc/meminfo``, else the physical."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 2**63 - 1  # unknown: nothing is refused
+
+
+def _size(nbytes: float) -> str:
+    """``nbytes`` in the binary unit that suits it."""
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.3g} {unit}"
+    return f"{int(nbytes)} B"
+
+
+def check_fits(nbytes: float, what: str, hint: str) -> None:
+    """Refuse an allocation of ``nbytes`` that the memory available cannot hold.
+
+    Args:
+        nbytes: Size of what is about to be allocated [bytes].
+        what: What it is, for the message ("a run of 1e+12 steps").
+        hint: What to change so that it fits.
+
+    Raises:
+        SimulationError: ``nbytes`` exceeds :func:`memory_available`.
+    """
+    available = memory_available()
+    if nbytes > available:
+        raise SimulationError(f"{what} needs {_size(nbytes)}; {_size(available)} of memory is available: {hint}")
+
+
+def check_log_every(value, name: str = "log_every") -> int:
+    """``value`` as a decimation of the log: a positive integer (an integral float is accepted, a bool is not).
+
+    Raises:
+        ConfigError: Not a positive integer.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ConfigError(f"{name} = {value!r}; expected a positive integer (keep every k-th sample)", value=value)
+    if not (math.isfinite(value) and value >= 1 and float(value).is_integer()):
+        raise ConfigError(f"{name} = {value!r}; expected a positive integer (keep every k-th sample)", value=value)
+    return int(value)
+
+
+def check_log_file(value, name: str = "log_file") -> Path | None:
+    """``value`` as the path a log is streamed to, or None: a ``.npy`` file in an existing folder.
+
+    Raises:
+        ConfigError: Not a path, another file type, or its folder does not exist.
+    """
+    if value is None or value is False or value == "":
+        return None
+    if not isinstance(value, (str, os.PathLike)):
+        raise ConfigError(f"{name} = {value!r}; expected the path of a .npy file", value=value)
+    path = Path(value)
+    if path.suffix.lower() not in LOG_SUFFIXES:
+        raise ConfigError(f"{name} = {str(value)!r}; expected a path ending in {', '.join(LOG_SUFFIXES)}", value=value)
+    if not path.parent.is_dir():
+        raise ConfigError(f"{name} = {str(value)!r}: the folder {str(path.parent)!r} does not exist", value=value)
+    return path
+
+
+def log_rows(steps: int, every: int) -> int:
+    """Rows a log of ``steps`` samples keeps, every ``every``-th from the first."""
+    return (steps - 1) // every + 1
+
+
+class LogFile:
+    """A ``.npy`` file of records written a block of rows at a time, moved into place when complete.
+
+    The rows go to a hidden file beside ``path``; :meth:`close` writes the header with the rows
+    written and renames it, :meth:`abort` removes it, so no half-written log is left at ``path``.
+
+    Args:
+        path: The file, ending in ``.npy``.
+        names: The float64 fields of a record, in the order of a row's columns.
+
+    Raises:
+        OutputError: The file cannot be written.
+    """
+
+    def __init__(self, path, names: list[str]):
+        self.path, self.names, self.rows = Path(path), list(names), 0
+        self._partial = self.path.with_name(f".{self.path.name}.partial")
+        self._dtype = np.dtype([(name, np.float64) for name in self.names])
+        # The header is written again with the rows at the end: room for any count, a multiple of 64 bytes.
+        self._length = -(-(12 + len(self._text(10**19)) + 1) // 64) * 64 - 12
+        try:
+            self._file = open(self._partial, "wb")
+            self._file.write(self._header(0))
+        except OSError as error:
+            raise OutputError(f"cannot write the log {str(self.path)!r}: {error.strerror}") from None
+
+    def _text(self, rows: int) -> str:
+        return repr({"descr": self._dtype.descr, "fortran_order": False, "shape": (rows,)})
+
+    def _header(self, rows: int) -> bytes:
+        """The ``.npy`` version 2.0 header of ``rows`` records, padded to a fixed size."""
+        text = self._text(rows).ljust(self._length - 1) + "\n"
+        return b"\x93NUMPY\x02\x00" + self._length.to_bytes(4, "little") + text.encode()
+
+    def write(self, block: np.ndarray) -> None:
+        """Append ``block``, shape ``(rows, len(names))``, float64."""
+        block = np.ascontiguousarray(block, dtype=np.float64)
+        try:
+            self._file.write(block.tobytes())
+        except OSError as error:
+            self.abort()
+            raise OutputError(f"cannot write the log {str(self.path)!r}: {error.strerror}") from None
+        self.rows += len(block)
+
+    def close(self) -> np.ndarray:
+        """Finish the file and return it mapped read-only, shape ``(rows, len(names))`` float64."""
+        try:
+            self._file.seek(0)
+            self._file.write(self._header(self.rows))
+            self._file.close()
+            os.replace(self._partial, self.path)
+        except OSError as error:
+            self.abort()
+            raise OutputError(f"cannot write the log {str(self.path)!r}: {error.strerror}") from None
+        if self.rows == 0:
+            return np.zeros((0, len(self.names)))
+        records = np.load(self.path, mmap_mode="r", max_header_size=self._length + 1)
+        return records.view(np.float64).reshape(self.rows, len(self.names))
+
+    def abort(self) -> None:
+        """Close and remove the partial file."""
+        try:
+            self._file.close()
+            self._partial.unlink(missing_ok=True)
+        except OSError:
+            pass
