@@ -11,6 +11,8 @@ References:
     Patre et al., IEEE TCST 2008, eqs. (19), (25).
 """
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -23,6 +25,7 @@ __all__ = ["torque_rate", "friction_rates", "inverse_dynamics_rates"]
 #: Instants a second at which :func:`torque_rate` takes the rigid body's rate, and the fewest.
 RIGID_SAMPLES_PER_S = 50
 RIGID_SAMPLES_MIN = 400
+_CHUNK = 100_000  # grid steps sampled at once
 
 
 def torque_rate(robot: Robot, trajectory: Trajectory, duration: float, dt: float) -> np.ndarray:
@@ -41,12 +44,15 @@ def torque_rate(robot: Robot, trajectory: Trajectory, duration: float, dt: float
         duration: Length of the run [s].
         dt: Control period [s].
     """
-    fine = np.arange(0.0, duration + dt / 2, dt)
+    steps = math.ceil((duration + dt / 2) / dt)  # the length of np.arange(0, duration + dt / 2, dt), k dt each
     coarse = np.linspace(0.0, duration, max(RIGID_SAMPLES_MIN, int(RIGID_SAMPLES_PER_S * duration)))
     rigid_coarse = inverse_dynamics_rates(robot, trajectory, coarse)
-    rigid = np.stack([np.interp(fine, coarse, rigid_coarse[:, i]) for i in range(robot.nv)], axis=1)
-    d = trajectory.sample(fine)
-    rate = np.max(np.abs(friction_rates(robot, d[:, 1], d[:, 2]) + rigid), axis=0)
+    rate = np.zeros(robot.nv)
+    for start in range(0, steps, _CHUNK):  # the grid a chunk at a time: memory bounded whatever the duration
+        fine = np.arange(start, min(start + _CHUNK, steps)) * dt
+        rigid = np.stack([np.interp(fine, coarse, rigid_coarse[:, i]) for i in range(robot.nv)], axis=1)
+        d = trajectory.sample(fine)
+        rate = np.maximum(rate, np.max(np.abs(friction_rates(robot, d[:, 1], d[:, 2]) + rigid), axis=0))
     rate.setflags(write=False)  # shared by the runs a cache serves
     return rate
 
