@@ -60,7 +60,7 @@ DEFAULTS = {
         "contacts": False,
     },
     "sensing": {"counts_per_rev": PAPER_COUNTS_PER_REV, "dt": 1e-3},
-    "run": {"duration": 20.0, "seed": 0, "initial_offset": 0.0, "loop": "auto"},
+    "run": {"duration": 20.0, "seed": 0, "initial_offset": 0.0, "loop": "auto", "log_every": 1, "log_file": None},
     "output": {"out": None, "json": False},
 }
 
@@ -121,6 +121,8 @@ DESCRIPTIONS = {
         "seed": ("", "seed of the random inertia mismatch and disturbance"),
         "initial_offset": ("rad, per joint", "initial position error q_d(0) − q(0)"),
         "loop": ("", "simulation loop: 'auto' (fused where it can run), 'fused' (refused if it cannot), 'general'"),
+        "log_every": ("", "keep every k-th sample in the log (the simulation is unchanged); 1 keeps all"),
+        "log_file": ("", "a .npy file the log is streamed to instead of kept in memory; unset: in memory"),
     },
     "output": {
         "out": ("", "folder the plots are written to; unset: no plots"),

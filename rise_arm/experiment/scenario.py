@@ -22,10 +22,11 @@ from ..model.regressor import Regressor
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
 from ..sim.engine import make_plant
+from ..sim.log import check_log_every, check_log_file
 from ..sim.mujoco_plant import MujocoPlant
 from ..sim.plant import Plant, SmoothDisturbance, perturbed_model
 from ..sim.sensors import Encoder
-from ..sim.simulate import SimulationResult, initial_state, simulate
+from ..sim.simulate import SimulationResult, check_run_fits, initial_state, simulate
 from .cache import BuildCache, cached, piece_keys
 from .config import merge_config
 from .controllers import build_controller
@@ -144,6 +145,7 @@ class Scenario:
         regressor = cached(cache, "regressor", keys, lambda: Regressor(robot, FrictionGuess(*gamma_bar)))
         Gamma, adaptation = parse_adaptation(ctrl, regressor.n_base)
         theta_0 = parse_theta_hat_0(ctrl, regressor.n_base)
+        _check_size(c["run"], run.duration, run.dt, robot, regressor.n_base)
 
         # Build: the trajectory, the simulated truth, the gain design, Γ and θ̂(0).
         duration, dt = run.duration, run.dt
@@ -200,9 +202,9 @@ class Scenario:
         trajectory and kind, so that every run on it (the seeds of ``compare``) shares the blocks
         a simulation computes.
         """
-        if self.cache is not None and with_regressor:
-            steps = int(round(self.duration / self.dt)) + 1
-            size = DesiredTable.nbytes(steps, self.robot.nq, self.robot.nv, int(self.regressor.support().sum()))
+        steps = int(round(self.duration / self.dt)) + 1
+        size = DesiredTable.nbytes(steps, self.robot.nq, self.robot.nv, int(self.regressor.support().sum()))
+        if self.cache is not None and with_regressor and size <= self.cache.budget:  # else streamed: the same values
             # The table keeps what it needs; its streaming regressor keeps no blocks of its own.
             stream = DesiredRegressor(self.regressor, self.trajectory, self.dt, memory=0)
             return self.cache.get("desired table", self.keys["desired"], lambda: DesiredTable(stream, steps), size)
@@ -277,6 +279,8 @@ class Scenario:
             parameter_names=self.regressor.base_names,
             theta_true=self._base_parameters_of(plant.model),
             loop=self.config.get("run", {}).get("loop", "auto"),
+            log_every=self.config.get("run", {}).get("log_every", 1),
+            log_file=self.config.get("run", {}).get("log_file"),
         )
 
     def conditions(self, seed: int | None = None) -> GainConditions:
@@ -301,6 +305,19 @@ class Scenario:
         tau_d = disturbance.at(times)
         N_d = np.gradient(W_d + tau_d, self.dt, axis=0)
         return gain_conditions(self.gains, self.robot.nv, self.joint_scale, N_d, self.dt)
+
+
+def _check_size(run: dict, duration: float, dt: float, robot: Robot, n_params: int) -> None:
+    """Refuse ``run.log_every`` or ``run.log_file`` that are not one, and a run that would not fit in memory."""
+    every, path = (
+        check_log_every(run.get("log_every", 1), "run.log_every"),
+        check_log_file(run.get("log_file"), "run.log_file"),
+    )
+    # The build checks the trajectory at 50 instants a second, each with its derivatives and a rate per joint.
+    build = 8.0 * 50 * duration * (robot.nq + 7 * robot.nv)
+    check_run_fits(
+        int(round(duration / dt)) + 1, every, robot.nq, robot.nv, n_params, streamed=path is not None, build=build
+    )
 
 
 def _trajectory_and_scale(section: dict, robot: Robot, duration: float) -> tuple[Trajectory, np.ndarray]:
