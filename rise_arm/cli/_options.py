@@ -151,7 +151,7 @@ def config_from_args(args) -> dict:
     put("robot", "urdf", args.urdf)
     put("robot", "package_dirs", args.package_dirs)
     put("robot", "lock", args.lock)
-    for key in ("duration", "seed"):
+    for key in ("duration", "seed", "log_every", "log_file"):
         put("run", key, getattr(args, key, None))
     put("plant", "mismatch", getattr(args, "mismatch", None))
     put("plant", "engine", getattr(args, "plant", None))

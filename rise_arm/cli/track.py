@@ -14,6 +14,7 @@ from ._options import (
     controller_name,
     number,
     numbers,
+    whole_number,
 )
 from ._view import add_view_arguments, check_view_args, view_from_args
 
@@ -121,6 +122,10 @@ def add_parser(commands) -> None:
     )
     track.add_argument("--out", default=None, help="folder for the plots (default: no plots)")
     track.add_argument("--json", action="store_true", default=None, help="print one JSON object")
+    track.add_argument("--log-every", dest="log_every", type=whole_number(1), default=None, metavar="K",
+                       help="keep every K-th sample in the log; the run is unchanged (run.log_every)")  # fmt: skip
+    track.add_argument("--log-file", dest="log_file", default=None, metavar="FILE.npy",
+                       help="stream the log to a .npy file instead of memory (run.log_file)")  # fmt: skip
 
     add_view_arguments(track)
     track.set_defaults(run=_track)

@@ -123,13 +123,13 @@ class LogFile:
         except OSError as error:
             raise OutputError(f"cannot write the log {str(self.path)!r}: {error.strerror}") from None
 
-    def _text(self, rows: int) -> str:
-        return repr({"descr": self._dtype.descr, "fortran_order": False, "shape": (rows,)})
+    def _text(self, rows: int) -> bytes:
+        return repr({"descr": self._dtype.descr, "fortran_order": False, "shape": (rows,)}).encode("utf8")
 
     def _header(self, rows: int) -> bytes:
-        """The ``.npy`` version 2.0 header of ``rows`` records, padded to a fixed size."""
-        text = self._text(rows).ljust(self._length - 1) + "\n"
-        return b"\x93NUMPY\x02\x00" + self._length.to_bytes(4, "little") + text.encode()
+        """The ``.npy`` version 3.0 header (UTF-8 field names) of ``rows`` records, padded to a fixed size."""
+        text = self._text(rows).ljust(self._length - 1) + b"\n"
+        return b"\x93NUMPY\x03\x00" + self._length.to_bytes(4, "little") + text
 
     def write(self, block: np.ndarray) -> None:
         """Append ``block``, shape ``(rows, len(names))``, float64."""
