@@ -6,7 +6,52 @@ import numpy as np
 
 from .errors import DimensionError, GainError
 
-__all__ = ["as_vector", "check_state", "check_time", "positive_gain", "read_only", "show"]
+__all__ = [
+    "as_vector",
+    "check_state",
+    "check_time",
+    "check_time_order",
+    "float_array",
+    "positive_gain",
+    "read_only",
+    "show",
+]
+
+
+def _described(value) -> str:
+    """``value`` for a message: its repr, cut to one short line."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def float_array(value, name: str, expected: str, *, error: type[Exception] = DimensionError) -> np.ndarray:
+    """``value`` as a float array, refusing what is not numbers: strings, None, dicts, booleans.
+
+    Integers (and integer arrays) are numbers and are converted. A float64 array comes back
+    without a copy.
+
+    Args:
+        value: The value to convert.
+        name: Name used in error messages.
+        expected: What is expected, for the message ("(7,) numbers").
+        error: The exception raised.
+
+    Raises:
+        DimensionError: (or ``error``) ``value`` holds something other than numbers.
+    """
+    if type(value) is np.ndarray and value.dtype.kind in "fiu":
+        return np.asarray(value, dtype=float)
+    if isinstance(value, (str, bytes, dict, bool, np.bool_)) or value is None:
+        raise error(f"{name} = {_described(value)}; expected {expected}")
+    try:
+        array = np.asarray(value)
+        if array.dtype.kind not in "fiu":  # booleans, strings, objects (None, nested lists of odd lengths)
+            if array.dtype.kind != "O" or any(isinstance(x, (str, bool, np.bool_)) for x in array.flat):
+                raise TypeError
+            array = array.astype(float)
+        return np.asarray(array, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{name} = {_described(value)}; expected {expected}") from None
 
 
 def as_vector(
@@ -33,10 +78,7 @@ def as_vector(
         DimensionError: (or ``error``) Not numbers, wrong length, NaN or infinite entries, or
             a sign the caller excludes.
     """
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise error(f"{name} = {value!r}; expected a number or a list of {n} numbers") from None
+    array = np.array(float_array(value, name, f"a number or a list of {n} numbers", error=error))
     if array.ndim == 0 or array.shape == (1,):
         array = np.full(n, float(array.ravel()[0]))
     if array.shape != (n,):
@@ -60,9 +102,9 @@ def positive_gain(value, name: str, unit: str = "per-joint") -> np.ndarray:
 
     Raises:
         DimensionError: More than one dimension, or empty.
-        GainError: An entry that is not positive and finite.
+        GainError: Not numbers (strings, None, booleans), or an entry that is not positive and finite.
     """
-    array = np.array(value, dtype=float)
+    array = np.array(float_array(value, name, f"a positive number or a {unit} vector", error=GainError))
     if array.ndim > 1 or array.size == 0:
         raise DimensionError(f"{name} has shape {array.shape}; expected a scalar or a {unit} vector")
     if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
@@ -71,7 +113,7 @@ def positive_gain(value, name: str, unit: str = "per-joint") -> np.ndarray:
     return array
 
 
-def check_state(array, n: int, name: str) -> np.ndarray:
+def check_state(array, n: int, name: str, *, finite: bool = True) -> np.ndarray:
     """Return ``array`` as a float vector of length ``n`` after checking shape and finiteness.
 
     Unlike :func:`as_vector`, a scalar is not broadcast, and a float64 array comes back
@@ -81,14 +123,16 @@ def check_state(array, n: int, name: str) -> np.ndarray:
         array: The value to check.
         n: Expected length.
         name: Name used in error messages.
+        finite: Refuse NaN and infinite entries.
 
     Raises:
-        DimensionError: Wrong shape, or a NaN or infinite entry.
+        DimensionError: Not numbers (strings, None, booleans), wrong shape, or (``finite``) a NaN or
+            infinite entry.
     """
-    array = np.asarray(array, dtype=float)
+    array = float_array(array, name, f"{n} numbers")
     if array.shape != (n,):
         raise DimensionError(f"{name} has shape {array.shape}; expected ({n},)")
-    if not np.all(np.isfinite(array)):
+    if finite and not np.all(np.isfinite(array)):
         raise DimensionError(f"{name} has NaN or infinite entries: {array}")
     return array
 
@@ -117,6 +161,20 @@ def check_time(t) -> float:
     if not math.isfinite(t):
         raise DimensionError(f"t = {t}; expected a finite time [s]")
     return t
+
+
+def check_time_order(t: float, previous: float | None) -> None:
+    """Refuse a call at time ``t`` [s] earlier than the ``previous`` one (None: the first since a reset).
+
+    Raises:
+        DimensionError: ``t < previous``.
+    """
+    if previous is not None and t < previous:
+        raise DimensionError(
+            f"t = {t} is earlier than the previous call's t = {previous}; expected times that do not go back "
+            "(call reset() to start again)",
+            t=t,
+        )
 
 
 def read_only(array: np.ndarray) -> np.ndarray:

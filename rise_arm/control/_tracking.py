@@ -11,7 +11,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from .._arrays import as_vector, check_state, check_time, positive_gain, read_only, show
+from .._arrays import as_vector, check_state, check_time, check_time_order, positive_gain, read_only, show
 
 __all__ = ["StiffnessDamping", "TrackingController"]
 
@@ -68,20 +68,25 @@ class TrackingController:
         return self.robot.nv
 
     def reset(self) -> None:
-        """Forget the last call (the law has no memory otherwise)."""
+        """Forget the last call (the law has no memory otherwise); the next call may be at any time."""
         self._state = {}
+        self._last_t = None
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
 
         Raises:
-            DimensionError: ``t`` is not finite; ``q`` or ``v`` has the wrong shape or holds NaN.
+            DimensionError: ``t`` is not finite, or earlier than the previous call's (unless :meth:`reset`
+                came between); ``q`` or ``v`` is not numbers, has the wrong shape or holds NaN.
         """
         t = check_time(t)
+        check_time_order(t, self._last_t)
         q = self.robot.check_configuration(q)
         v = check_state(v, self.nv, "v")
         ref = self.reference(t)
-        return self._torque(t, q, v, ref, self.robot.difference(q, ref.q_d))
+        tau = self._torque(t, q, v, ref, self.robot.difference(q, ref.q_d))
+        self._last_t = t
+        return tau
 
     def signals(self) -> dict[str, np.ndarray]:
         """Nothing to log beyond the torque."""

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._arrays import as_vector, check_state, check_time, positive_gain, read_only, show
+from .._arrays import as_vector, check_state, check_time, check_time_order, float_array, positive_gain, read_only, show
 from .._compiled import compiled_entry
 from .._tables import table
 from ..errors import DimensionError, GainError
@@ -28,9 +28,9 @@ PAPER_DEAD_BAND = 0.0005
 _FLOAT64 = np.dtype(np.float64)
 
 
-def _floats(x) -> np.ndarray:
-    """``x`` as a float64 array: itself when it is one (no call of ``np.asarray``)."""
-    return x if type(x) is np.ndarray and x.dtype is _FLOAT64 else np.asarray(x, dtype=float)
+def _floats(x, name: str) -> np.ndarray:
+    """``x`` as a float64 array: itself when it is one (no call of ``np.asarray``); numbers only (not bools)."""
+    return x if type(x) is np.ndarray and x.dtype is _FLOAT64 else float_array(x, name, "one number a joint")
 
 
 @dataclass(frozen=True)
@@ -250,14 +250,17 @@ class RiseController:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
 
         Raises:
-            DimensionError: ``t`` is not a finite number; ``q`` or ``v`` has the wrong shape, or holds
-                NaN or infinite values; the reference's ``v_d`` or ``Y_d`` has the wrong shape; ``q_d ⊖ q``
-                is not one entry a joint, or not finite.
+            DimensionError: ``t`` is not a finite number, or is earlier than the previous call's (unless
+                :meth:`reset` came between); ``q`` or ``v`` is not numbers (strings, None, booleans), has
+                the wrong shape, or holds NaN or infinite values; the reference's ``v_d`` or ``Y_d`` has
+                the wrong shape; ``q_d ⊖ q`` is not one entry a joint, or not finite.
         """
         t = check_time(t)
         # Float64, with the shapes checked below: the types the compiled steps take, the streamed one any strides.
-        q, v = _floats(q), _floats(v)
+        q, v = _floats(q, "q"), _floats(v, "v")
         first = self._t is None
+        if not first and t < self._t:
+            check_time_order(t, self._t)
         half_dt = 0.0 if first else 0.5 * (t - self._t)  # trapezoid rule
         stream = self.reference.stream if self._streaming else None
         if stream is not None and q.shape == v.shape == self._joints:
