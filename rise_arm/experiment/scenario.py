@@ -15,6 +15,7 @@ from ..control import RiseGains
 from ..control.conditions import GainConditions, gain_conditions
 from ..control.gains import Bandwidths, RiseDesign, default_adaptation_gains
 from ..control.torque_rate import torque_rate
+from ..errors import ConfigError
 from ..model.desired import DesiredRegressor
 from ..model.desired_table import DesiredTable
 from ..model.friction import Friction, FrictionGuess
@@ -260,9 +261,17 @@ class Scenario:
         return initial_state(self.robot, self.trajectory, self.initial_offset)
 
     def run(self, kind: str | None = None, seed: int | None = None, progress=None) -> SimulationResult:
-        """Simulate controller ``kind`` on the arm of run ``seed``."""
+        """Simulate controller ``kind`` on the arm of run ``seed``.
+
+        Raises:
+            ConfigError: ``kind`` is not a controller's name; ``seed`` is not a non-negative integer.
+        """
+        if kind is not None and not isinstance(kind, str):
+            raise ConfigError(f"kind = {kind!r}; expected a controller's name, such as {self.default_controller!r}")
         kind = kind or self.default_controller
         seed = self.seed if seed is None else seed
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError(f"seed = {seed!r}; expected a non-negative integer", value=seed)
         controller = self.controller(kind)
         plant = self.plant(seed)
         return simulate(

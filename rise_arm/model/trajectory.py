@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .._arrays import as_vector
+from .._arrays import as_vector, float_array
 from ..errors import TrajectoryError
 
 __all__ = ["Trajectory", "SoftStartSinusoid", "Waypoints", "check_limits"]
@@ -87,20 +87,23 @@ class SoftStartSinusoid(Trajectory):
     soft_start: float = 0.01
 
     def __post_init__(self):
-        amplitude = np.atleast_1d(np.array(self.amplitude, dtype=float))
+        expected = "a number a joint [rad]"
+        amplitude = np.atleast_1d(np.array(float_array(self.amplitude, "trajectory amplitude", expected)))
         n = amplitude.size
-        object.__setattr__(self, "amplitude", as_vector(amplitude, n, "trajectory amplitude"))
-        object.__setattr__(self, "omega", as_vector(self.omega, n, "trajectory omega"))
-        object.__setattr__(self, "phase", as_vector(self.phase, n, "trajectory phase"))
-        if not np.isfinite(self.soft_start) or self.soft_start <= 0.0:
-            raise TrajectoryError(f"soft_start must be positive; got {self.soft_start}")
+        for name, value in (("amplitude", amplitude), ("omega", self.omega), ("phase", self.phase)):
+            object.__setattr__(self, name, as_vector(value, n, f"trajectory {name}"))
+        c = self.soft_start
+        if isinstance(c, (bool, np.bool_)) or not isinstance(c, (int, float, np.integer, np.floating)):
+            raise TrajectoryError(f"soft_start = {c!r}; expected a positive number [1/s³]")
+        if not np.isfinite(c) or c <= 0.0:
+            raise TrajectoryError(f"soft_start must be positive; got {c}")
 
     @property
     def nv(self) -> int:
         return self.amplitude.size
 
     def sample(self, times: np.ndarray) -> np.ndarray:
-        t = np.ascontiguousarray(times, dtype=float)
+        t = np.ascontiguousarray(float_array(times, "times", "a 1-D array of times [s]", error=TrajectoryError))
         if t.ndim != 1:
             raise TrajectoryError(f"times has shape {t.shape}; expected a 1-D array of times")
         c = self.soft_start
@@ -146,8 +149,8 @@ class Waypoints(Trajectory):
     times: np.ndarray
 
     def __post_init__(self):
-        points = np.array(self.points, dtype=float)
-        times = np.array(self.times, dtype=float)
+        points = np.array(float_array(self.points, "points", "(m, nv) joint offsets [rad]", error=TrajectoryError))
+        times = np.array(float_array(self.times, "times", "m increasing times [s]", error=TrajectoryError))
         if points.ndim != 2 or points.shape[0] < 2:
             raise TrajectoryError(f"waypoints have shape {points.shape}; expected (m >= 2, nv)")
         if times.shape != (points.shape[0],):

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .._arrays import check_state, check_time
 from ..errors import ConfigError
 from ..model.friction import Friction
 from ..model.robot import Robot
@@ -219,7 +220,19 @@ class Plant:
 
         Returns:
             ``(q, v)`` at ``t + dt``.
+
+        Raises:
+            DimensionError: ``t`` is not a finite time; ``q``, ``v`` are not ``nq``, ``nv`` finite numbers;
+                ``tau`` is not ``nv`` numbers (a NaN torque gives a NaN state, which ``simulate`` reports
+                as a divergence).
+            ConfigError: ``dt`` is not a positive period.
         """
+        t = check_time(t)
+        if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not (np.isfinite(dt) and dt > 0):
+            raise ConfigError(f"dt = {dt!r}; expected a positive period [s]", value=dt)
+        nv = self.robot.nv
+        q, v = check_state(q, self.robot.nq, "q"), check_state(v, nv, "v")
+        tau = check_state(tau, nv, "tau", finite=False)
         h = dt / self.substeps
         held = tau - self._disturbance_at_stages(t, dt)  # the torque less τ_d at each stage time
         integrate, model, data = self.robot.integrate, self.model, self.data

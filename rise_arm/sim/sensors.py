@@ -6,6 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .._arrays import check_state
 from ..errors import ConfigError, DimensionError
 from ..model.robot import Robot
 from .kernels import quantise, quantise_about
@@ -33,6 +34,8 @@ class Encoder:
     exact_velocity: bool = False
 
     def __post_init__(self):
+        if not isinstance(self.robot, Robot):
+            raise ConfigError(f"robot = {type(self.robot).__name__}; expected a rise_arm Robot (rise_arm.load_robot)")
         counts = self.counts_per_rev
         if counts is not None and (isinstance(counts, bool) or not isinstance(counts, numbers.Real) or not counts > 0):
             raise ConfigError(f"counts_per_rev = {counts!r}; expected a positive number or none")
@@ -70,7 +73,13 @@ class Encoder:
         return self.robot.integrate(self._origin, quantise(angles, self._resolution))
 
     def measure(self, q: np.ndarray, v: np.ndarray):
-        """Measured ``(q, v)`` from the true state at this sample."""
+        """Measured ``(q, v)`` from the true state at this sample.
+
+        Raises:
+            DimensionError: ``q`` is not ``nq`` finite numbers, or ``v`` not ``nv``.
+        """
+        q = check_state(q, self.robot.nq, "q")
+        v = check_state(v, self.robot.nv, "v")
         q_measured = self.quantise(q)
         if self.exact_velocity:
             v_measured = np.array(v, dtype=float)
