@@ -1,17 +1,20 @@
 """Validation of array arguments, shared by every layer: one check for each kind of value."""
 
 import math
+import os
 
 import numpy as np
 
-from .errors import DimensionError, GainError
+from .errors import DimensionError, GainError, SimulationError
 
 __all__ = [
     "as_vector",
+    "check_fits",
     "check_state",
     "check_time",
     "check_time_order",
     "float_array",
+    "memory_available",
     "positive_gain",
     "read_only",
     "show",
@@ -187,3 +190,42 @@ def read_only(array: np.ndarray) -> np.ndarray:
 def show(x) -> str:
     """A gain for ``__repr__``: a scalar plainly, a vector with four significant digits."""
     return np.array2string(np.asarray(x), precision=4, threshold=12) if np.ndim(x) else f"{float(x):.6g}"
+
+
+def memory_available() -> int:
+    """Memory the process may still allocate [bytes]: ``MemAvailable`` of ``/proc/meminfo``, else the physical."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 2**63 - 1  # unknown: nothing is refused
+
+
+def _size(nbytes: float) -> str:
+    """``nbytes`` in the binary unit that suits it."""
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.3g} {unit}"
+    return f"{int(nbytes)} B"
+
+
+def check_fits(nbytes: float, what: str, hint: str) -> None:
+    """Refuse an allocation of ``nbytes`` that the memory available cannot hold.
+
+    Args:
+        nbytes: Size of what is about to be allocated [bytes].
+        what: What it is, for the message ("a run of 1e+12 steps").
+        hint: What to change so that it fits.
+
+    Raises:
+        SimulationError: ``nbytes`` exceeds :func:`memory_available`.
+    """
+    available = memory_available()
+    if nbytes > available:
+        raise SimulationError(f"{what} needs {_size(nbytes)}; {_size(available)} of memory is available: {hint}")

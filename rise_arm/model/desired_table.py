@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from .._arrays import check_fits
 from ..errors import ConfigError
 from .desired import DesiredRegressor, Reference, ReferenceBlock, reference_nbytes
 from .trajectory import Trajectory
@@ -20,6 +21,9 @@ class DesiredTable:
     Args:
         desired: A fresh streaming desired regressor, with or without the regressor (then ``Y`` has E = 0).
         steps: Grid steps of the run, ``t_k = k dt`` for ``k < steps``.
+
+    Raises:
+        SimulationError: The table would not fit in the memory available (checked before it is allocated).
     """
 
     def __init__(self, desired: DesiredRegressor, steps: int):
@@ -29,6 +33,11 @@ class DesiredTable:
         nv, nq = desired.robot.nv, desired.robot.nq
         #: The entries of ``Y_d`` the table holds, as :attr:`DesiredRegressor.entries`.
         self.entries = desired.entries
+        check_fits(
+            reference_nbytes(steps, nq, nv, len(self.entries)),
+            f"a desired table of {steps:.4g} steps",
+            "shorten run.duration, or use the streaming DesiredRegressor (a Scenario without a cache)",
+        )
         self.d, self.q_d = np.empty((steps, 5, nv)), np.empty((steps, nq))
         self.Y = np.empty((steps, 3, len(self.entries)))
         B = self.block_steps

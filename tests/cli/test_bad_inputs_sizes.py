@@ -3,7 +3,7 @@
 import pytest
 from helpers import run_cli
 
-from rise_arm.sim import log as log_module
+from rise_arm import _arrays as log_module
 
 ROBOT = ("track", "--robot", "double_pendulum")
 

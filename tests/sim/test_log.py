@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from rise_arm import Scenario, SimulationError
+from rise_arm import _arrays as log_module
 from rise_arm.control import torque_rate as torque_rate_module
-from rise_arm.sim import log as log_module
 from rise_arm.sim.log import LogFile, log_rows
 from rise_arm.sim.sensors import Encoder
 from rise_arm.sim.simulate import simulate
@@ -108,3 +108,18 @@ def test_the_torque_rate_by_chunks_is_the_same_number(scenario, monkeypatch):
     chunked = torque_rate_module.torque_rate(scenario.robot, scenario.trajectory, 1.0, scenario.dt)
     assert np.array_equal(whole, chunked)
     assert np.array_equal(np.arange(0.0, 3600.0 + 5e-4, 1e-3), np.arange(3_600_001) * 1e-3)
+
+
+def test_a_desired_table_too_large_is_refused_and_a_cache_streams_instead(scenario, monkeypatch):
+    """A DesiredTable beyond the memory is refused in one line; a cached scenario past its budget streams."""
+    from rise_arm.experiment.cache import BuildCache
+    from rise_arm.model.desired import DesiredRegressor
+    from rise_arm.model.desired_table import DesiredTable
+
+    monkeypatch.setattr(log_module, "memory_available", lambda: 2**20)
+    stream = DesiredRegressor(scenario.regressor, scenario.trajectory, scenario.dt, memory=0)
+    with pytest.raises(SimulationError, match=r"a desired table of 1e\+06 steps needs .*; 1 MiB of memory"):
+        DesiredTable(stream, 10**6)
+    config = {"robot": {"name": "double_pendulum"}, "run": {"duration": 1.0}}
+    cached = Scenario.from_config(config, cache=BuildCache(budget=1000))
+    assert type(cached.desired()) is DesiredRegressor
