@@ -334,7 +334,7 @@ def plot_error_norms(results: dict, title: str = "", window: float | None = None
     span = window if window is not None else 0.01 * longest
     for i, (label, result) in enumerate(results.items()):
         norm = np.linalg.norm(result.e_1, axis=1)
-        width = max(int(round(span / result.dt)), 50)
+        width = max(int(round(span / (result.dt * result.log_every))), 50)  # samples of a decimated log
         ax.plot(result.t, np.maximum(_running_rms(norm, width), 1e-300), lw=1.1, color=f"C{i}", label=label)
         if not result.success:
             ax.plot(result.t[-1], _running_rms(norm, width)[-1], "x", color=f"C{i}", ms=8)
