@@ -306,15 +306,25 @@ class _Sink:
         labels = {"q": configuration, "q_d": configuration, "theta_hat": parameters}
         self.groups = ["q", "v", "q_d", "v_d", "e_1", "tau", *controller.signals()]
         self.labels = {name: labels.get(name, joints) for name in self.groups}
-        names = ["t"] + [f"{name}[{label}]" for name in self.groups for label in self.labels[name]]
-        self.file = LogFile(path, names)
+        self.path, self.file = path, LogFile(path, self._names())  # opened now: an unwritable path fails first
+
+    def _names(self) -> list[str]:
+        return ["t"] + [f"{name}[{label}]" for name in self.groups for label in self.labels[name]]
 
     def __call__(self, log: dict, rows: int) -> None:
         """Append the first ``rows`` rows of ``log``, name → ``(rows, width)``."""
         if rows == 0:
             return
+        columns = [np.reshape(log[name][:rows], (rows, -1)) for name in self.groups]
+        if self.row == 0:  # a signal of a width other than expected is labelled by index
+            widths = {name: c.shape[1] for name, c in zip(self.groups, columns)}
+            if any(widths[name] != len(self.labels[name]) for name in self.groups):
+                self.labels = {name: self.labels[name] if widths[name] == len(self.labels[name])
+                               else [str(i) for i in range(widths[name])] for name in self.groups}  # fmt: skip
+                self.file.abort()
+                self.file = LogFile(self.path, self._names())
         t = (np.arange(self.row, self.row + rows) * self.every * self.dt)[:, None]
-        self.file.write(np.hstack([t] + [np.reshape(log[name][:rows], (rows, -1)) for name in self.groups]))
+        self.file.write(np.hstack([t, *columns]))
         self.row += rows
 
     def fused(self, log: np.ndarray, theta: np.ndarray, rows: int) -> None:

@@ -123,3 +123,28 @@ def test_a_desired_table_too_large_is_refused_and_a_cache_streams_instead(scenar
     config = {"robot": {"name": "double_pendulum"}, "run": {"duration": 1.0}}
     cached = Scenario.from_config(config, cache=BuildCache(budget=1000))
     assert type(cached.desired()) is DesiredRegressor
+
+
+def test_a_signal_of_another_width_is_streamed_with_index_labels(scenario, tmp_path):
+    """A user's controller logging a signal of 3 entries on 2 joints streams it as s[0], s[1], s[2]."""
+
+    class Logging:
+        def __init__(self, inner):
+            self.inner = inner
+
+        def reset(self):
+            self.inner.reset()
+
+        def __call__(self, t, q, v):
+            return self.inner(t, q, v)
+
+        def signals(self):
+            return {"s": np.arange(3.0)}
+
+    controller = Logging(scenario.controller("pd"))
+    result = simulate(
+        scenario.plant(), controller, scenario.trajectory, duration=0.1, log_every=5, log_file=tmp_path / "s.npy"
+    )
+    frame_names = np.load(tmp_path / "s.npy").dtype.names
+    assert frame_names[-3:] == ("s[0]", "s[1]", "s[2]") and len(result.t) == 21
+    assert not list(tmp_path.glob(".*.partial"))
