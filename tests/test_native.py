@@ -81,7 +81,7 @@ def replace_reference(controller, desired):
 
 @pytest.mark.parametrize("name", ["disc", "panda"])
 def test_the_streamed_control_step_gives_the_torques_of_the_step_by_step_one(name, regressors, monkeypatch):
-    """Over 600 calls across blocks, repeats, a jump back and a time off the grid: the same τ, bit for bit."""
+    """Over 600 calls across blocks, repeats, jumps back (after a reset) and a time off the grid: the same τ."""
     s = scenario(name)
     dt = s.dt
     times = [k * dt for k in range(600)]
@@ -93,7 +93,13 @@ def test_the_streamed_control_step_gives_the_torques_of_the_step_by_step_one(nam
     for built in (native.library(), None):
         monkeypatch.setattr(native, "library", lambda built=built: built)
         controller, _ = _controller(regressors, name)
-        torques.append(np.array([controller(t, q_k, v_k) for t, q_k, v_k in zip(times, q, v)]))
+        calls, last = [], -np.inf
+        for t, q_k, v_k in zip(times, q, v):
+            if t < last:  # a controller goes back in time only after a reset; its reference jumps back
+                controller.reset()
+            calls.append(controller(t, q_k, v_k))
+            last = t
+        torques.append(np.array(calls))
         assert (controller.reference.stream is not None) == (built is not None)
         assert (controller._streamed is not None) == (built is not None)  # the streamed step was taken
     np.testing.assert_array_equal(torques[0], torques[1])

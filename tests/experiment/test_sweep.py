@@ -211,6 +211,7 @@ def test_controller_on_the_table_calls_no_regressor_on_the_grid(monkeypatch):
     for k in range(1, 200):
         controller(k * scenario.dt, q, v)
     assert not calls
+    controller.reset()  # a time before the last call's needs a reset
     controller(0.0105, q, v)  # off the grid the table's reference streams
     assert calls
 
