@@ -1,12 +1,62 @@
 """Validation of array arguments, shared by every layer: one check for each kind of value."""
 
 import math
+import os
 
 import numpy as np
 
-from .errors import DimensionError, GainError
+from .errors import DimensionError, GainError, SimulationError
 
-__all__ = ["as_vector", "check_state", "check_time", "positive_gain", "read_only", "show"]
+_FLOAT64 = np.dtype(np.float64)
+
+__all__ = [
+    "as_vector",
+    "check_fits",
+    "check_state",
+    "check_time",
+    "check_time_order",
+    "float_array",
+    "memory_available",
+    "positive_gain",
+    "read_only",
+    "show",
+]
+
+
+def _described(value) -> str:
+    """``value`` for a message: its repr, cut to one short line."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def float_array(value, name: str, expected: str, *, error: type[Exception] = DimensionError) -> np.ndarray:
+    """``value`` as a float array, refusing what is not numbers: strings, None, dicts, booleans.
+
+    Integers (and integer arrays) are numbers and are converted. A float64 array comes back
+    without a copy.
+
+    Args:
+        value: The value to convert.
+        name: Name used in error messages.
+        expected: What is expected, for the message ("(7,) numbers").
+        error: The exception raised.
+
+    Raises:
+        DimensionError: (or ``error``) ``value`` holds something other than numbers.
+    """
+    if type(value) is np.ndarray and value.dtype.kind in "fiu":
+        return value if value.dtype is _FLOAT64 else value.astype(float)
+    if isinstance(value, (str, bytes, dict, bool, np.bool_)) or value is None:
+        raise error(f"{name} = {_described(value)}; expected {expected}")
+    try:
+        array = np.asarray(value)
+        if array.dtype.kind not in "fiu":  # booleans, strings, objects (None, nested lists of odd lengths)
+            if array.dtype.kind != "O" or any(isinstance(x, (str, bool, np.bool_)) for x in array.flat):
+                raise TypeError
+            array = array.astype(float)
+        return np.asarray(array, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{name} = {_described(value)}; expected {expected}") from None
 
 
 def as_vector(
@@ -33,10 +83,7 @@ def as_vector(
         DimensionError: (or ``error``) Not numbers, wrong length, NaN or infinite entries, or
             a sign the caller excludes.
     """
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise error(f"{name} = {value!r}; expected a number or a list of {n} numbers") from None
+    array = np.array(float_array(value, name, f"a number or a list of {n} numbers", error=error))
     if array.ndim == 0 or array.shape == (1,):
         array = np.full(n, float(array.ravel()[0]))
     if array.shape != (n,):
@@ -60,9 +107,9 @@ def positive_gain(value, name: str, unit: str = "per-joint") -> np.ndarray:
 
     Raises:
         DimensionError: More than one dimension, or empty.
-        GainError: An entry that is not positive and finite.
+        GainError: Not numbers (strings, None, booleans), or an entry that is not positive and finite.
     """
-    array = np.array(value, dtype=float)
+    array = np.array(float_array(value, name, f"a positive number or a {unit} vector", error=GainError))
     if array.ndim > 1 or array.size == 0:
         raise DimensionError(f"{name} has shape {array.shape}; expected a scalar or a {unit} vector")
     if not np.all(np.isfinite(array)) or np.any(array <= 0.0):
@@ -71,7 +118,7 @@ def positive_gain(value, name: str, unit: str = "per-joint") -> np.ndarray:
     return array
 
 
-def check_state(array, n: int, name: str) -> np.ndarray:
+def check_state(array, n: int, name: str, *, finite: bool = True) -> np.ndarray:
     """Return ``array`` as a float vector of length ``n`` after checking shape and finiteness.
 
     Unlike :func:`as_vector`, a scalar is not broadcast, and a float64 array comes back
@@ -81,16 +128,23 @@ def check_state(array, n: int, name: str) -> np.ndarray:
         array: The value to check.
         n: Expected length.
         name: Name used in error messages.
+        finite: Refuse NaN and infinite entries.
 
     Raises:
-        DimensionError: Wrong shape, or a NaN or infinite entry.
+        DimensionError: Not numbers (strings, None, booleans), wrong shape, or (``finite``) a NaN or
+            infinite entry.
     """
-    array = np.asarray(array, dtype=float)
+    array = float_array(array, name, f"{n} numbers")
     if array.shape != (n,):
         raise DimensionError(f"{name} has shape {array.shape}; expected ({n},)")
-    if not np.all(np.isfinite(array)):
+    if finite and not _all_finite(array):
         raise DimensionError(f"{name} has NaN or infinite entries: {array}")
     return array
+
+
+def _all_finite(array: np.ndarray) -> bool:
+    """Every entry of a float vector is finite; a short one by Python floats, five times faster than NumPy's."""
+    return all(map(math.isfinite, array.tolist())) if array.size <= 64 else bool(np.all(np.isfinite(array)))
 
 
 def check_time(t) -> float:
@@ -119,6 +173,20 @@ def check_time(t) -> float:
     return t
 
 
+def check_time_order(t: float, previous: float | None) -> None:
+    """Refuse a call at time ``t`` [s] earlier than the ``previous`` one (None: the first since a reset).
+
+    Raises:
+        DimensionError: ``t < previous``.
+    """
+    if previous is not None and t < previous:
+        raise DimensionError(
+            f"t = {t} is earlier than the previous call's t = {previous}; expected times that do not go back "
+            "(call reset() to start again)",
+            t=t,
+        )
+
+
 def read_only(array: np.ndarray) -> np.ndarray:
     """Return a read-only view of ``array``."""
     view = array.view()
@@ -129,3 +197,42 @@ def read_only(array: np.ndarray) -> np.ndarray:
 def show(x) -> str:
     """A gain for ``__repr__``: a scalar plainly, a vector with four significant digits."""
     return np.array2string(np.asarray(x), precision=4, threshold=12) if np.ndim(x) else f"{float(x):.6g}"
+
+
+def memory_available() -> int:
+    """Memory the process may still allocate [bytes]: ``MemAvailable`` of ``/proc/meminfo``, else the physical."""
+    try:
+        with open("/proc/meminfo") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 2**63 - 1  # unknown: nothing is refused
+
+
+def _size(nbytes: float) -> str:
+    """``nbytes`` in the binary unit that suits it."""
+    for unit, scale in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if nbytes >= scale:
+            return f"{nbytes / scale:.3g} {unit}"
+    return f"{int(nbytes)} B"
+
+
+def check_fits(nbytes: float, what: str, hint: str) -> None:
+    """Refuse an allocation of ``nbytes`` that the memory available cannot hold.
+
+    Args:
+        nbytes: Size of what is about to be allocated [bytes].
+        what: What it is, for the message ("a run of 1e+12 steps").
+        hint: What to change so that it fits.
+
+    Raises:
+        SimulationError: ``nbytes`` exceeds :func:`memory_available`.
+    """
+    available = memory_available()
+    if nbytes > available:
+        raise SimulationError(f"{what} needs {_size(nbytes)}; {_size(available)} of memory is available: {hint}")

@@ -14,6 +14,7 @@ from ._options import (
     controller_name,
     number,
     numbers,
+    whole_number,
 )
 from ._view import add_view_arguments, check_view_args, view_from_args
 
@@ -214,6 +215,21 @@ def add_parser(commands) -> None:
         help="print the experiment file and run nothing: 'resolved' (the default) writes every key with the "
         "value the run takes, the defaults derived from the model included, and runs again bit for bit with "
         "--config; 'template' writes the keys left to the model as comments holding those values",
+    )
+    track.add_argument(
+        "--log-every",
+        dest="log_every",
+        type=whole_number(1),
+        default=None,
+        metavar="K",
+        help="keep every K-th sample in the log; the run is unchanged (run.log_every)",
+    )
+    track.add_argument(
+        "--log-file",
+        dest="log_file",
+        default=None,
+        metavar="FILE.npy",
+        help="stream the log to a .npy file instead of memory (run.log_file)",
     )
 
     add_view_arguments(track)
