@@ -15,6 +15,8 @@ OPTION_KEYS = {
     "robot.lock": "--lock",
     "run.duration": "--duration",
     "run.seed": "--seed",
+    "run.log_every": "--log-every",
+    "run.log_file": "--log-file",
     "plant.mismatch": "--mismatch",
     "plant.engine": "--plant",
     "controller.kind": "--controller",

@@ -30,9 +30,13 @@ def check_log_every(value, name: str = "log_every") -> int:
         ConfigError: Not a positive integer.
     """
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ConfigError(f"{name} = {value!r}; expected a positive integer (keep every k-th sample)", value=value)
+        raise ConfigError(
+            f"{name} = {value!r}; expected a positive integer (keep every k-th sample)", key=name, value=value
+        )
     if not (math.isfinite(value) and value >= 1 and float(value).is_integer()):
-        raise ConfigError(f"{name} = {value!r}; expected a positive integer (keep every k-th sample)", value=value)
+        raise ConfigError(
+            f"{name} = {value!r}; expected a positive integer (keep every k-th sample)", key=name, value=value
+        )
     return int(value)
 
 
@@ -45,12 +49,16 @@ def check_log_file(value, name: str = "log_file") -> Path | None:
     if value is None or value is False or value == "":
         return None
     if not isinstance(value, (str, os.PathLike)):
-        raise ConfigError(f"{name} = {value!r}; expected the path of a .npy file", value=value)
+        raise ConfigError(f"{name} = {value!r}; expected the path of a .npy file", key=name, value=value)
     path = Path(value)
     if path.suffix.lower() not in LOG_SUFFIXES:
-        raise ConfigError(f"{name} = {str(value)!r}; expected a path ending in {', '.join(LOG_SUFFIXES)}", value=value)
+        raise ConfigError(
+            f"{name} = {str(value)!r}; expected a path ending in {', '.join(LOG_SUFFIXES)}", key=name, value=value
+        )
     if not path.parent.is_dir():
-        raise ConfigError(f"{name} = {str(value)!r}: the folder {str(path.parent)!r} does not exist", value=value)
+        raise ConfigError(
+            f"{name} = {str(value)!r}; its folder {str(path.parent)!r} does not exist", key=name, value=value
+        )
     return path
 
 

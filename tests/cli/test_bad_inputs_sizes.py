@@ -22,8 +22,8 @@ CASES = [
     (("--duration", "1e9"), ("a run of 1e+12 steps", "needs", "of memory is available", "run.log_every"), 1),
     (("--duration", "1e9", "--log-every", "1000000"), ("a run of 1e+12 steps", "shorten run.duration"), 1),
     (("--duration", "1e9", "--log-file", "{tmp}/x.npy"), ("a run of 1e+12 steps", "shorten run.duration"), 1),
-    (("--duration", "0"), ("run.duration",), 1),
-    (("--duration", "-5"), ("run.duration",), 1),
+    (("--duration", "0"), ("--duration 0", ">= 0.001"), 1),
+    (("--duration", "-5"), ("--duration -5", ">= 0.001"), 1),
     (("--duration", "inf"), ("--duration", "finite"), 2),
     (("--duration", "nan"), ("--duration", "finite"), 2),
     (("--duration", "ten"), ("--duration", "not a number"), 2),
@@ -31,9 +31,9 @@ CASES = [
     (("--log-every", "-3"), ("--log-every", "at least 1"), 2),
     (("--log-every", "2.5"), ("--log-every", "not a whole number"), 2),
     (("--log-every", "ten"), ("--log-every", "not a whole number"), 2),
-    (("--log-file", "{tmp}/log.csv"), ("run.log_file", "expected a path ending in .npy"), 1),
-    (("--log-file", "{tmp}/log.parquet"), ("run.log_file", "expected a path ending in .npy"), 1),
-    (("--log-file", "{tmp}/missing/log.npy"), ("run.log_file", "does not exist"), 1),
+    (("--log-file", "{tmp}/log.csv"), ("--log-file", "log.csv: expected a path ending in .npy"), 1),
+    (("--log-file", "{tmp}/log.parquet"), ("--log-file", "log.parquet: expected a path ending in .npy"), 1),
+    (("--log-file", "{tmp}/missing/log.npy"), ("--log-file", "log.npy: its folder", "does not exist"), 1),
 ]
 
 
