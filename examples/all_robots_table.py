@@ -13,13 +13,17 @@ writes the table to FILE, its first line naming the command and the date (the do
 import argparse
 import datetime
 import sys
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from rise_arm import RiseArmError, Scenario, known_robots, load_config, summarise
+from rise_arm import RiseArmError, RiseArmNotice, Scenario, known_robots, load_config, summarise
+
+# The table is the output; `rise-arm inspect --robot NAME` shows a model's notices.
+warnings.simplefilter("ignore", RiseArmNotice)
 
 ROBOTS = ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "z1", "xarm7"]
 KINDS = ("rise", "rise-adaptive")
