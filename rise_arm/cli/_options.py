@@ -13,6 +13,7 @@ OPTION_KEYS = {
     "robot.urdf": "--urdf",
     "robot.package_dirs": "--package-dir",
     "robot.lock": "--lock",
+    "robot.balance_inertia": "--balance-inertia",
     "run.duration": "--duration",
     "run.seed": "--seed",
     "run.log_every": "--log-every",
@@ -144,6 +145,12 @@ def add_robot_arguments(parser, required: bool = True) -> None:
         metavar="A,B",
         help="joints to lock at home (default: tool joints; '' locks none)",
     )
+    parser.add_argument(
+        "--balance-inertia",
+        action="store_true",
+        default=None,
+        help="balance a URDF link's inertia that breaks the triangle inequality, as MuJoCo does (changes the model)",
+    )
 
 
 def add_plant_argument(parser) -> None:
@@ -199,6 +206,7 @@ def config_from_args(args) -> dict:
     put("robot", "urdf", args.urdf)
     put("robot", "package_dirs", args.package_dirs)
     put("robot", "lock", args.lock)
+    put("robot", "balance_inertia", getattr(args, "balance_inertia", None))
     for key in ("duration", "seed", "log_every", "log_file"):
         put("run", key, getattr(args, key, None))
     put("plant", "mismatch", getattr(args, "mismatch", None))

@@ -24,7 +24,15 @@ __all__ = ["DEFAULTS", "DESCRIPTIONS", "config_number", "config_vector", "load_c
 
 #: The configuration keys, by section, with their defaults (None: derived from the model).
 DEFAULTS = {
-    "robot": {"name": None, "urdf": None, "package_dirs": [], "lock": None, "armature": "auto", "home": None},
+    "robot": {
+        "name": None,
+        "urdf": None,
+        "package_dirs": [],
+        "lock": None,
+        "armature": "auto",
+        "home": None,
+        "balance_inertia": False,
+    },
     "trajectory": {
         "kind": "sinusoid",
         "amplitude": None,
@@ -78,6 +86,11 @@ DESCRIPTIONS = {
             'rotor inertia: "auto" gives geared joints that declare none a default, "model" keeps the URDF\'s',
         ),
         "home": ("rad (m on a prismatic joint)", "home configuration, one entry per configuration coordinate"),
+        "balance_inertia": (
+            "",
+            "balance a URDF link's inertia that breaks the triangle inequality (as MuJoCo's balanceinertia); "
+            "it changes the model, so only on request",
+        ),
     },
     "trajectory": {
         "kind": ("", '"sinusoid" (eq. (28) per joint around home) or "waypoints"'),

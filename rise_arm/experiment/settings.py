@@ -190,6 +190,9 @@ def robot_from_config(section: dict) -> Robot:
     source = urdf if urdf is not None else name
     if not isinstance(source, str):
         raise ConfigError(f"robot {'urdf' if urdf is not None else 'name'} = {source!r}; expected a string")
+    balance = section["balance_inertia"]
+    if not isinstance(balance, bool):
+        raise ConfigError(f"robot.balance_inertia = {balance!r}; expected true or false", key="robot.balance_inertia")
     home = section["home"]
     if home is not None:
         try:
@@ -204,4 +207,5 @@ def robot_from_config(section: dict) -> Robot:
         lock=lock,
         armature=section["armature"],
         home=home,
+        balance_inertia=balance,
     )

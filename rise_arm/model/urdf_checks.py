@@ -249,7 +249,11 @@ def check_urdf(urdf: Path, root: ET.Element, notices: list, strict: bool = True,
         raise RobotError(
             f"{urdf}: {impossible[0]}; expected principal moments ≥ 0, the two smaller summing to at least "
             "the largest: fix the file's inertia"
-            + (" (or load_robot(..., balance_inertia=True) to balance it)" if "triangle" in impossible[0] else "")
+            + (
+                " (or balance it: robot.balance_inertia = true, --balance-inertia)"
+                if "triangle" in impossible[0]
+                else ""
+            )
         )
     if impossible:
         more = f" (and {len(impossible) - 1} more links)" if len(impossible) > 1 else ""

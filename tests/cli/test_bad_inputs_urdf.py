@@ -65,7 +65,10 @@ BAD = {
     "inertia not a number": ({"ixx": "big"}, ["link 'fore'", "ixx", "not a number"]),
     "inertia infinite": ({"ixx": "nan"}, ["link 'fore'", "ixx", "finite"]),
     "negative principal moment": ({"ixx": "-0.01"}, ["link 'fore'", "not positive semi-definite", "-0.01"]),
-    "triangle inequality": ({"ixx": "0.001", "ixy": "0"}, ["link 'fore'", "triangle inequality", "balanceinertia"]),
+    "triangle inequality": (
+        {"ixx": "0.001", "ixy": "0"},
+        ["link 'fore'", "triangle inequality", "balanceinertia", "--balance-inertia"],
+    ),
     "zero axis": ({"axis": "0 0 0"}, ["joint 'elbow'", "axis", "is zero"]),
     "non-finite axis": ({"axis": "nan 1 0"}, ["joint 'elbow'", "axis", "finite"]),
     "two-number axis": ({"axis": "0 1"}, ["joint 'elbow'", "axis", "three finite numbers"]),
@@ -148,3 +151,15 @@ def test_meshless_arm_is_recorded_with_html(capfd, tmp_path):
     scene = gzip.decompress(base64.b64decode(payload.group(1)))
     for part in (b"skeleton_link_elbow", b"skeleton_joint_shoulder", b"skeleton_tool_z"):
         assert part in scene
+
+
+def test_balance_inertia_on_request_tracks_the_balanced_arm(capfd, tmp_path):
+    """--balance-inertia (robot.balance_inertia) tracks a triangle-breaking arm, saying what it changed."""
+    urdf = write(tmp_path, ixx="0.001")
+    code, out, err = run(capfd, "track", "--urdf", str(urdf), "--duration", "0.2", "--balance-inertia")
+    assert code == 0, err
+    assert "inertia of link 'fore' balanced" in err and out.rstrip().endswith("success: yes")
+    config = tmp_path / "balanced.toml"
+    config.write_text(f'[robot]\nurdf = "{urdf}"\nbalance_inertia = "yes"\n')
+    code, _, err = run(capfd, "track", "--config", str(config), "--duration", "0.2")
+    assert code == 1 and err.strip() == "rise-arm: error: robot.balance_inertia = 'yes'; expected true or false"
