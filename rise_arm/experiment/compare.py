@@ -281,7 +281,9 @@ def format_report(report: CompareReport) -> str:
         f"rise-arm compare: {report.robot} ({report.nv} joints), {report.duration:g} s at "
         f"{1 / report.dt:g} Hz, {n} run{'s' if n > 1 else ''} per controller ({seeds}), "
         f"mismatch {100 * report.mismatch:g} %, {report.plant} plant",
-        "mean ± std over runs; norms over joints of per-joint RMS values",
+        "mean ± std over runs; norms over joints of per-joint RMS values; "
+        f"final {FINAL_WINDOW:.0%}: RMS over the last {'quarter' if FINAL_WINDOW == 0.25 else 'part'} of each run "
+        f"({(1 - FINAL_WINDOW) * report.duration:g} s to {report.duration:g} s)",
         "",
         f"{'controller':16s}{'RMS ‖e‖ [rad]':>22s}{'final 25% ‖e‖ [rad]':>22s}{'RMS ‖τ‖ [N·m]':>20s}"
         f"{'peak |τ|/limit':>20s}{'over limit':>12s}{'diverged':>10s}",

@@ -91,3 +91,10 @@ def test_model_without_effort_limits_is_compared_against_its_defaults(capsys, tm
     assert code == 0, err
     assert "nan" not in out and "declares no effort limits" not in out
     assert "no effort limit in the model for joint1, joint2: default used" in err + out
+
+
+def test_compare_explains_its_final_window(capsys):
+    """The table's header says what 'final 25%' covers, in seconds of this run."""
+    code, out, _ = run(capsys, "compare", "--robot", "disc", "--runs", "2", "--duration", "1")
+    assert code == 0
+    assert "final 25%: RMS over the last quarter of each run (0.75 s to 1 s)" in out.splitlines()[1]
