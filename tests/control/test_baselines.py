@@ -356,10 +356,14 @@ def test_every_controller_name_has_a_builder():
 
 
 def test_default_gains_share_the_rise_loop_stiffness_and_damping(scenarios):
-    """PD: Kd = D(k_s+1), Kp = Kd(α1+α2); computed torque: that per unit inertia; Slotine–Li: K_D = Kd, Λ = α1+α2."""
-    scenario = scenarios("ur5")
-    g = scenario.gains.for_joints(6)
-    K = scenario.joint_scale * (g.k_s + 1.0)
+    """PD: Kd = D(k_s+1), Kp = Kd(α1+α2); computed torque: that per unit inertia; Slotine–Li: K_D = Kd, Λ = α1+α2.
+
+    D, k_s, α1, α2 are those of the per-joint rule the baselines derive theirs from (``Scenario.baseline_rule``).
+    """
+    scenario = scenarios("double_pendulum")  # a chain whose period cap lowers ω
+    gains, D = scenario.baseline_rule or (scenario.gains, scenario.joint_scale)  # the rule the baselines follow
+    g = gains.for_joints(2)
+    K = D * (g.k_s + 1.0)
     pd, ct, sl = (scenario.controller(kind).gains for kind in BASELINES)
     np.testing.assert_allclose(pd.Kd, K)
     np.testing.assert_allclose(pd.Kp, K * (g.alpha_1 + g.alpha_2))

@@ -101,11 +101,11 @@ def test_design_equals_the_former_config_path(name, duration, counts, choice, ov
 
 def test_design_reasons_name_the_choice_and_each_cap():
     """The reasons say which joint scale was taken and why, and name each capped joint and its cap."""
-    scenario = Scenario.from_config({"robot": {"name": "ur5"}, "run": {"duration": 2.0}})
+    scenario = Scenario.from_config({"robot": {"name": "double_pendulum"}, "run": {"duration": 2.0}})
     design = scenario.design
     assert design.reasons[0].startswith(f"joint scale {design.rule} ('auto'; per-joint rule: lowest joint at")
     capped = [n for n, why in zip(scenario.robot.joint_names, design.bandwidths.reason) if why]
-    assert capped, "ur5 at 1 kHz has joints the period cap lowers"
+    assert capped, "double_pendulum at 1 kHz has joints the period cap lowers"
     for name in capped:
         assert any(line.startswith(f"{name}: ω ") and " cap (" in line for line in design.reasons), name
     assert all("\n" not in line for line in design.reasons)

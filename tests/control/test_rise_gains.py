@@ -53,7 +53,7 @@ def test_single_joint_keeps_the_requested_bandwidth(robots):
     assert bandwidths.fastest_mode == pytest.approx(150.0, rel=1e-9)
 
 
-@pytest.mark.parametrize("name", ["double_pendulum", "ur5"])
+@pytest.mark.parametrize("name", ["double_pendulum", "simple_humanoid_classical"])
 def test_caps_bring_the_fastest_mode_within_the_period_limit(robots, name):
     """Coupled chains whose fastest mode exceeds 0.8/dt at ω = 150 are lowered until it does not."""
     robot = robots(name)
@@ -318,7 +318,7 @@ def test_auto_joint_scale_is_the_matrix_where_the_period_cap_lowers_a_joint_by_a
     """'auto' equals 'matrix' where the per-joint period cap takes a joint below 2/3 of ω over 10 s of postures.
 
     Over 10 s g1's wrist and shoulder joints go to 93 rad/s (over 2 s only to 139, but a 2 s run
-    decides as a 10 s one); ur5's four lowered joints stay at 144: 'per-joint'.
+    decides as a 10 s one); ur5, at its reference posture, has no joint lowered: 'per-joint'.
     """
     config = {"robot": {"name": name}, "run": {"duration": duration}}
     auto = Scenario.from_config(config)
@@ -357,12 +357,13 @@ def test_the_slowest_mode_of_the_disc_is_its_bandwidth():
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("name", "matrix"), [("so101", True), ("simple_humanoid_classical", True), ("ur10", True), ("ur5", False)]
+    ("name", "matrix"), [("so101", True), ("simple_humanoid_classical", True), ("ur10", False), ("ur5", False)]
 )
 def test_auto_joint_scale_is_the_matrix_where_the_per_joint_rule_leaves_a_ringing_mode(name, matrix):
-    """so101's, simple_humanoid_classical's and ur10's slowest modes of M⁻¹K sit below 2/3 of their joints' α1.
+    """so101's and simple_humanoid_classical's slowest modes of M⁻¹K sit below 2/3 of their joints' α1.
 
-    They rang at 6–7 Hz under the per-joint rule; ur5's slowest is above it, and keeps the per-joint rule.
+    They rang at 6–7 Hz under the per-joint rule. ur5's and ur10's are above it at their reference postures
+    (ur10's hanging home of before issue 26 was below), and keep the per-joint rule.
     """
     config = {"robot": {"name": name}, "run": {"duration": 10.0}}
     auto = Scenario.from_config(config)
@@ -376,10 +377,10 @@ def test_auto_joint_scale_is_the_matrix_where_the_per_joint_rule_leaves_a_ringin
 
 
 def test_inspect_says_why_auto_took_the_full_joint_scale(capsys):
-    code, out, _ = run_cli(capsys, "inspect", "--robot", "ur10")
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "so101")
     assert code == 0
-    assert "controller.joint_scale = 'auto': per-joint rule: lowest joint at 0.79 of ω" in out
-    code, out, _ = run_cli(capsys, "inspect", "--robot", "ur10", "--json")
+    assert "controller.joint_scale = 'auto': per-joint rule: lowest joint at 0.64 of ω" in out
+    code, out, _ = run_cli(capsys, "inspect", "--robot", "so101", "--json")
     reason = json.loads(out)["joint_scale_reason"]
     assert "slowest mode of M⁻¹K at 0.61 of its joints' α1 (the full scale below 0.67: a damping ratio" in reason
     code, out, _ = run_cli(capsys, "inspect", "--robot", "panda")
