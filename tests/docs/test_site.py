@@ -1,35 +1,19 @@
 """The documentation site builds without a warning, and a browser shows its equations rendered by MathJax."""
 
 import functools
-import os
 import re
-import shutil
-import signal
-import subprocess
-import tempfile
 import threading
 from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 
 import numpy as np
 import pytest
+from helpers import chromium, needs_chromium
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
-CHROMIUM_FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--virtual-time-budget=15000",
-]
-needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="needs Chromium (apt-get install chromium)")
 # The pages shot, and a window tall enough to hold RiseController's equations below RiseGains.
 PAGES = {"home": "index.html", "RiseController": "reference/api/rise_arm.control.rise.html"}
 WINDOW = (1200, 3200)
+# Virtual time Chromium gives the page before it dumps or shoots: MathJax typesets in it [ms].
+BUDGET_MS = 15000
 
 
 @pytest.mark.docs
@@ -67,27 +51,6 @@ class _QuietHandler(SimpleHTTPRequestHandler):
         pass
 
 
-def chromium(*arguments, timeout=120.0) -> str:
-    """Run headless Chromium with a fresh profile; what it printed on stdout."""
-    with tempfile.TemporaryDirectory() as profile:
-        browser = subprocess.Popen(
-            [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *arguments],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            text=True,
-            start_new_session=True,
-        )
-        try:
-            out, _ = browser.communicate(timeout=timeout)
-        finally:
-            try:
-                os.killpg(browser.pid, signal.SIGKILL)  # its helpers, and itself if it hung
-            except ProcessLookupError:
-                pass
-            browser.wait()
-    return out
-
-
 @pytest.fixture(scope="module")
 def rendered(site, server, tmp_path_factory):
     """Each page of PAGES as Chromium has it once MathJax ran: ``(DOM, screenshot RGB array, screenshot path)``."""
@@ -97,9 +60,11 @@ def rendered(site, server, tmp_path_factory):
     result = {}
     for name, page in PAGES.items():
         url = f"{server}/{page}"
-        dom = chromium("--dump-dom", url)
+        dom = chromium(f"--virtual-time-budget={BUDGET_MS}", "--dump-dom", url)
         shot = folder / f"{name}.png"
-        chromium(f"--window-size={WINDOW[0]},{WINDOW[1]}", f"--screenshot={shot}", url)
+        chromium(
+            f"--virtual-time-budget={BUDGET_MS}", f"--window-size={WINDOW[0]},{WINDOW[1]}", f"--screenshot={shot}", url
+        )
         result[name] = (dom, np.asarray(Image.open(shot).convert("RGB")).astype(int), shot)
     return result
 

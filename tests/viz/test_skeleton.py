@@ -1,23 +1,12 @@
 """A model without geometry is drawn as its kinematic skeleton: the parts, the recorded page, what Chromium shows."""
 
-import base64
-import gzip
-import os
-import re
-import shutil
-import signal
-import struct
-import subprocess
-import tempfile
-from pathlib import Path
-
 import numpy as np
 import pytest
+from helpers import needs_chromium, scene_messages, screenshot
 
 from rise_arm import SimulationResult, load_robot, viz
 from rise_arm.viz.visuals import skeleton_geometry
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 LINK = '<link name="{name}"><inertial><origin xyz="0 0 {com}"/><mass value="1"/>' + (
     '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.001"/></inertial></link>'
 )
@@ -53,21 +42,6 @@ def swinging_run(robot, duration=4.0, dt=1e-2):
         t=t, q=q, v=zeros, q_d=q, v_d=zeros, e_1=zeros, tau=zeros, mu=None, feedforward=None,
         theta_hat=None, success=True, message="completed", dt=dt, controller="synthetic",
     )  # fmt: skip
-
-
-def scene_messages(path):
-    """The meshcat commands stored in a recorded page, unpacked."""
-    import umsgpack
-
-    html = Path(path).read_text(encoding="utf-8")
-    payload = re.search(r'<script id="rise-arm-scene" type="application/octet-stream">(.*?)</script>', html, re.S)
-    data = gzip.decompress(base64.b64decode(payload.group(1)))
-    messages, i = [], 0
-    while i < len(data):
-        (n,) = struct.unpack_from("<I", data, i)
-        messages.append(umsgpack.unpackb(data[i + 4 : i + 4 + n]))
-        i += 4 + n
-    return messages
 
 
 def test_skeleton_has_a_capsule_per_link_a_sphere_per_joint_and_the_tool_axes(arm):
@@ -120,29 +94,6 @@ def test_recording_of_a_meshless_urdf_holds_the_skeleton(arm, tmp_path):
     assert "/meshcat/rise_arm/arm/visuals/skeleton_tool_x" in clips
 
 
-def _screenshot(url, out):
-    from PIL import Image
-
-    flags = ["--headless", "--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-gpu"]
-    with tempfile.TemporaryDirectory() as profile:
-        browser = subprocess.Popen(
-            [CHROMIUM, *flags, "--hide-scrollbars", "--window-size=800,600", f"--user-data-dir={profile}"]
-            + ["--virtual-time-budget=6000", f"--screenshot={out}", url],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,
-        )
-        try:
-            browser.wait(timeout=90)
-        finally:
-            try:
-                os.killpg(browser.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            browser.wait()
-    return np.asarray(Image.open(out).convert("RGB")).astype(int)
-
-
 def _empty_copy(path):
     """A copy of a page whose arm, ghost and traces are hidden once loaded."""
     hide = (
@@ -155,12 +106,12 @@ def _empty_copy(path):
 
 
 @pytest.mark.browser
-@pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH (apt-get install chromium)")
+@needs_chromium
 def test_browser_shows_the_skeleton_large(arm, tmp_path):
     """In Chromium the skeleton spans much of the view's height, and its tool axes show red, green and blue."""
     path = viz.record_html(arm, swinging_run(arm), tmp_path / "bare.html")
-    shot = _screenshot(f"{path.as_uri()}#t=1", tmp_path / "bare.png")
-    empty = _screenshot(f"{_empty_copy(path).as_uri()}#t=1", tmp_path / "empty.png")
+    shot = screenshot(f"{path.as_uri()}#t=1", tmp_path / "bare.png")
+    empty = screenshot(f"{_empty_copy(path).as_uri()}#t=1", tmp_path / "empty.png")
     assert np.abs(empty[5].mean(axis=0) - empty[-5].mean(axis=0)).max() > 20, "Chromium rendered a blank page"
     rows, _ = np.nonzero(np.abs(shot - empty).max(axis=2) > 40)
     assert rows.max() - rows.min() > 0.4 * 600

@@ -1,17 +1,11 @@
 """Meshcat views: recorded pages, the live server, the command-line hooks, and what a browser shows."""
 
 import argparse
-import base64
-import gzip
 import os
 import re
-import shutil
-import signal
 import socket
-import struct
 import subprocess
 import sys
-import tempfile
 import textwrap
 import threading
 import time
@@ -21,32 +15,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import ROOT
+from helpers import ROOT, needs_chromium, scene_messages, screenshot
 
 from rise_arm import ConfigError, DimensionError, OutputError, SimulationResult, ViewerError, viz
 from rise_arm import cli as view_cli
 from rise_arm.viz import recording, scene, visuals
 
 EXAMPLE = ROOT / "examples" / "ur5_meshcat_recording.py"
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
-# Headless Chromium draws WebGL only with a software GL (SwiftShader through ANGLE).
-CHROMIUM_FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--disable-breakpad",
-    "--disable-crash-reporter",
-    "--no-first-run",
-    "--mute-audio",
-    "--hide-scrollbars",
-    "--window-size=800,600",
-]
-needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="no chromium on PATH (apt-get install chromium)")
 needs_proc = pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net/tcp")
 
 
@@ -65,21 +40,6 @@ def synthetic_run(robot, duration=10.0, dt=1e-3, lag=0.3, amplitude=0.5):
         t=t, q=q, v=zeros, q_d=q_d, v_d=zeros, e_1=q_d - q, tau=zeros, mu=None, feedforward=None,
         theta_hat=None, success=True, message="completed", dt=dt, controller="synthetic",
     )  # fmt: skip
-
-
-def scene_messages(path):
-    """The meshcat commands stored in a recorded page, unpacked."""
-    import umsgpack
-
-    html = Path(path).read_text(encoding="utf-8")
-    payload = re.search(r'<script id="rise-arm-scene" type="application/octet-stream">(.*?)</script>', html, re.S)
-    data = gzip.decompress(base64.b64decode(payload.group(1)))
-    messages, i = [], 0
-    while i < len(data):
-        (n,) = struct.unpack_from("<I", data, i)
-        messages.append(umsgpack.unpackb(data[i + 4 : i + 4 + n]))
-        i += 4 + n
-    return messages
 
 
 def no_temporary_files(folder):
@@ -471,29 +431,6 @@ def test_ur5_example_records_a_page(tmp_path):
 
 # ----------------------------------------------------------------------------------------------
 # What a browser shows
-
-
-def screenshot(url, out, timeout=90.0):
-    """A headless Chromium screenshot of ``url`` at 800x600, as an RGB array."""
-    from PIL import Image
-
-    with tempfile.TemporaryDirectory() as profile:
-        command = [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", "--virtual-time-budget=6000"]
-        browser = subprocess.Popen(
-            [*command, f"--screenshot={out}", url],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,
-        )
-        try:
-            browser.wait(timeout=timeout)
-        finally:
-            try:
-                os.killpg(browser.pid, signal.SIGKILL)  # its helpers, and itself if it hung
-            except ProcessLookupError:
-                pass
-            browser.wait()
-    return np.asarray(Image.open(out).convert("RGB")).astype(int)
 
 
 def hidden_copy(path, node=(), suffix="_empty"):
