@@ -15,11 +15,11 @@ import numpy as np
 import pinocchio as pin
 
 from .._optional import require
-from ..errors import DimensionError, RobotError
+from ..errors import RobotError
 from ..model.friction import Friction
 from ..model.robot import Robot
 from .kernels import driven_torque
-from .plant import SmoothDisturbance, stable_substeps
+from .plant import SmoothDisturbance, stable_substeps, step_arguments
 
 __all__ = ["MujocoPlant", "JointMap", "mujoco_model"]
 
@@ -326,15 +326,15 @@ class MujocoPlant:
             ``(q, v)`` at ``t + dt``, in Pinocchio's coordinates; NaN if the torque applied is not finite.
 
         Raises:
-            DimensionError: ``tau`` is not one torque per joint.
+            DimensionError: ``t`` is not a finite time; ``q``, ``v`` are not ``nq``, ``nv`` finite numbers;
+                ``tau`` is not one number per joint (as :func:`~rise_arm.sim.plant.step_arguments`).
+            ConfigError: ``dt`` is not a positive period [s].
         """
+        t, q, v, tau, dt = step_arguments(self.robot, t, q, v, tau, dt)
         m, d, joints = self.mj_model, self.mj_data, self.joints
         if dt != self._period:
             m.opt.timestep, self._period = dt / self.substeps, dt
         joints.to_mujoco(q, v, d)
-        tau = np.asarray(tau, dtype=float)
-        if tau.shape != (self.robot.nv,):
-            raise DimensionError(f"tau has shape {tau.shape}; expected ({self.robot.nv},)")
         held = tau if self.disturbance is None else tau - self._disturbance_at_midpoints(t, dt)
         G, applied = self._friction_table, self._applied
         for i in range(self.substeps):

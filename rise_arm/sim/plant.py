@@ -17,7 +17,7 @@ from ..model.friction import Friction
 from ..model.robot import Robot
 from .kernels import driven_torque, rk4_combine, rk4_stage
 
-__all__ = ["Plant", "SmoothDisturbance", "friction_stiffness", "perturbed_model", "stable_substeps"]
+__all__ = ["Plant", "SmoothDisturbance", "friction_stiffness", "perturbed_model", "stable_substeps", "step_arguments"]
 
 # Control steps of disturbance computed at once.
 _DISTURBANCE_BLOCK = 250
@@ -132,6 +132,22 @@ def _semidefinite(inertia: np.ndarray) -> np.ndarray:
     return (vectors * np.maximum(values, 0.0)) @ vectors.T
 
 
+def step_arguments(robot: Robot, t, q, v, tau, dt):
+    """The arguments of a plant's ``step(t, q, v, tau, dt)``, checked: ``(t, q, v, tau, dt)`` as floats.
+
+    Raises:
+        DimensionError: ``t`` is not a finite time; ``q``, ``v`` are not ``nq``, ``nv`` finite numbers;
+            ``tau`` is not ``nv`` numbers (a NaN torque is let through: it gives a NaN state, which
+            ``simulate`` reports as a divergence).
+        ConfigError: ``dt`` is not a positive period [s].
+    """
+    t = check_time(t)
+    if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not (np.isfinite(dt) and dt > 0):
+        raise ConfigError(f"dt = {dt!r}; expected a positive period [s]", value=dt)
+    q, v = check_state(q, robot.nq, "q"), check_state(v, robot.nv, "v")
+    return t, q, v, check_state(tau, robot.nv, "tau", finite=False), float(dt)
+
+
 class Plant:
     """The true arm, integrated between control samples.
 
@@ -227,12 +243,7 @@ class Plant:
                 as a divergence).
             ConfigError: ``dt`` is not a positive period.
         """
-        t = check_time(t)
-        if isinstance(dt, bool) or not isinstance(dt, numbers.Real) or not (np.isfinite(dt) and dt > 0):
-            raise ConfigError(f"dt = {dt!r}; expected a positive period [s]", value=dt)
-        nv = self.robot.nv
-        q, v = check_state(q, self.robot.nq, "q"), check_state(v, nv, "v")
-        tau = check_state(tau, nv, "tau", finite=False)
+        t, q, v, tau, dt = step_arguments(self.robot, t, q, v, tau, dt)
         h = dt / self.substeps
         held = tau - self._disturbance_at_stages(t, dt)  # the torque less τ_d at each stage time
         integrate, model, data = self.robot.integrate, self.model, self.data

@@ -213,3 +213,28 @@ def test_mujoco_plant_refuses_a_torque_of_the_wrong_shape():
         plant.step(0.0, q, v, np.zeros(3), 1e-3)
     q_next, v_next = plant.step(0.0, q, v, np.array([np.nan, 0.0]), 1e-3)
     assert np.all(np.isnan(q_next)) and np.all(np.isnan(v_next))
+
+
+@pytest.mark.parametrize(
+    "arguments, error, match",
+    [
+        ((None, "q", "v", [0.0, 0.0], 1e-3), "DimensionError", r"t = None"),
+        ((0.0, ["a", "b"], "v", [0.0, 0.0], 1e-3), "DimensionError", r"q = \['a', 'b'\]"),
+        ((0.0, "q", [np.inf, 0.0], [0.0, 0.0], 1e-3), "DimensionError", r"v has NaN or infinite"),
+        ((0.0, "q", "v", ["a", "b"], 1e-3), "DimensionError", r"tau = \['a', 'b'\]"),
+        ((0.0, "q", "v", [0.0, 0.0], -1.0), "ConfigError", r"dt = -1.0; expected a positive period"),
+        ((0.0, "q", "v", [0.0, 0.0], True), "ConfigError", r"dt = True; expected a positive period"),
+    ],
+)
+def test_mujoco_plant_step_checks_its_arguments_as_the_pinocchio_plant(arguments, error, match):
+    """Both engines' step refuse the same misuse with the same one-line rise_arm error."""
+    import rise_arm
+
+    config = {"robot": {"name": "double_pendulum"}, "run": {"duration": 0.2}}
+    state = {"q": Scenario.from_config(config).robot.q_home, "v": np.zeros(2)}
+    arguments = [state.get(a, a) if isinstance(a, str) else a for a in arguments]
+    for engine in ("pinocchio", "mujoco"):
+        plant = Scenario.from_config(config | {"plant": {"engine": engine}}).plant()
+        with pytest.raises(getattr(rise_arm, error), match=match) as raised:
+            plant.step(*arguments)
+        assert "\n" not in str(raised.value), engine
