@@ -48,7 +48,11 @@ def add_parser(commands) -> None:
         "Options override --config.",
     )
     add_robot_arguments(compare, required=False)
-    compare.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
+    compare.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="experiment file: every key in docs/reference/config.md, or from track --print-config",
+    )
     compare.add_argument(
         "--controllers",
         type=names,

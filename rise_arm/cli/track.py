@@ -35,7 +35,7 @@ def _track_table(summary: dict, scenario) -> str:
     start = (1.0 - FINAL_WINDOW) * summary["duration"]
     rows = [
         head,
-        f"resolved: --print-config writes this run's trajectory ({scenario.config['trajectory']['kind']}), "
+        f"tip: --print-config writes this run's trajectory ({scenario.config['trajectory']['kind']}), "
         "gains per joint, Γ and simulated truth as an experiment file",
         f"{'joint':24s}{'RMS e':>15s}{'final 25 %':>15s}{'RMS τ':>13s}{'peak |τ|':>13s}{'limit':>13s}",
     ]
@@ -127,7 +127,7 @@ def _track(args) -> int:
     if not result.success:
         raise SimulationError(
             f"{scenario.robot.name} with {scenario.default_controller} {result.message}; lower the gains "
-            "(controller.bandwidth) or the trajectory's speed"
+            "(controller.bandwidth, or the gains you set) or the trajectory's speed"
         )
     summary = summarise(result) | {"loop": result.loop, "loop_reason": result.loop_reason}
     paths = []
@@ -170,7 +170,11 @@ def _resolved(scenario) -> dict:
 def add_scenario_arguments(parser) -> None:
     """The options that change a scenario: ``--config``, the robot, the controller, the run and the gains."""
     add_robot_arguments(parser, required=False)
-    parser.add_argument("--config", metavar="FILE.toml", help="experiment file; see the README for its keys")
+    parser.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="experiment file: every key in docs/reference/config.md, or from track --print-config",
+    )
     parser.add_argument(
         "--controller",
         type=controller_name,
