@@ -14,12 +14,26 @@ from ._view import add_view_arguments, check_view_args, view_from_args
 __all__ = ["add_view_arguments", "build_parser", "check_early", "check_view_args", "main", "view_from_args"]
 
 
+class _Version(argparse.Action):
+    """``--version``: print the installed version and exit, read only when asked (it costs a metadata read)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help="print the version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import rise_arm
+
+        print(f"{parser.prog} {rise_arm.__version__}")
+        parser.exit()
+
+
 def build_parser() -> Parser:
     """The command's parser, with one sub-command per job."""
     parser = Parser(
         prog="rise-arm",
         description="RISE feedback with adaptive feedforward (Patre et al., IEEE TCST 2008) for URDF arms.",
     )
+    parser.add_argument("--version", action=_Version)
     commands = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
 
     for command in (paper, track, inspect, bench, compare, sweep):

@@ -159,3 +159,12 @@ def test_track_runs_a_baseline(capsys):
     assert code == 0, err
     data = json.loads(out)
     assert data["controller"] == "slotine-li" and data["n_base_params"] == 4
+
+
+def test_version_prints_the_installed_version(capsys):
+    """rise-arm --version prints the package's version and exits 0."""
+    import rise_arm
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out == f"rise-arm {rise_arm.__version__}\n"
