@@ -19,6 +19,7 @@ __all__ = [
     "OutputError",
     "MissingExtraError",
     "RiseArmNotice",
+    "notify",
 ]
 
 
@@ -98,3 +99,16 @@ class RiseArmNotice(UserWarning):
     Issued through :mod:`warnings` so that a script sees what the command line prints as
     ``note: ...``; silence it with ``warnings.filterwarnings("ignore", category=RiseArmNotice)``.
     """
+
+
+def notify(message: str) -> None:
+    """Issue ``message`` as a :class:`RiseArmNotice`, attributed to the caller's first line outside rise_arm."""
+    import sys
+    import warnings
+    from pathlib import Path
+
+    package = str(Path(__file__).resolve().parent)
+    frame, level = sys._getframe(1), 2
+    while frame is not None and frame.f_code.co_filename.startswith(package):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, RiseArmNotice, stacklevel=level)

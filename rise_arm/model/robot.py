@@ -5,7 +5,6 @@ of example-robot-data's loaders (:func:`known_robots` lists both) or a URDF file
 model has a fixed base, its tool joints locked, and a home posture inside its limits.
 """
 
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -14,7 +13,7 @@ import pinocchio as pin
 
 from .._arrays import check_state
 from .._names import known_hint
-from ..errors import RiseArmNotice, RobotError
+from ..errors import RobotError, notify
 from .catalog import known_robots, robot_name, shipped_robots
 from .limits import ROTOR_INERTIA_PER_EFFORT, default_limits, is_prismatic, reconcile_limits, set_armature
 from .posture import TORQUE_SHARE, holdable_home, home_posture
@@ -279,7 +278,7 @@ def load_robot(
     )
     robot.urdf, robot.package_dirs = urdf, tuple(package_dirs)
     for notice in robot.notices:
-        warnings.warn(f"{robot.name}: {notice}", RiseArmNotice, stacklevel=2)
+        notify(f"{robot.name}: {notice}")
     return robot
 
 

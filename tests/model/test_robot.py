@@ -189,3 +189,16 @@ def test_missing_meshes_are_a_notice_not_an_error(tmp_path):
     robot = load_robot(str(write_urdf(tmp_path / "meshless.urdf", body)))
     assert robot.visual_model is None and robot.nv == 1
     assert any("--package-dir" in notice for notice in robot.notices)
+
+
+def test_notices_point_at_the_callers_own_line():
+    """A notice is attributed to the first frame outside rise_arm: here, this test's line."""
+    import warnings
+
+    from rise_arm import RiseArmNotice, load_robot
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RiseArmNotice)
+        load_robot("panda")
+    notices = [w for w in caught if issubclass(w.category, RiseArmNotice)]
+    assert notices and all(w.filename == __file__ for w in notices), [w.filename for w in notices]
