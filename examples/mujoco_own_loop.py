@@ -4,11 +4,17 @@ Provenance: issue 12 (a second engine): MuJoCo's own URDF import and mj_step, on
 """
 
 import argparse
+import sys
 
-import mujoco
 import numpy as np
 
-from rise_arm import Scenario
+from rise_arm import MissingExtraError, Scenario
+from rise_arm._optional import require
+
+try:
+    mujoco = require("mujoco", extra="mujoco")
+except MissingExtraError as error:
+    sys.exit(f"mujoco_own_loop.py: {error}")
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--duration", type=float, default=10.0, help="simulated time [s]")

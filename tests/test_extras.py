@@ -204,3 +204,19 @@ def test_pyproject_extras():
     assert extras["mujoco"] == ["mujoco>=4.0"] and extras["viz"] == ["meshcat>=0.3.2"]
     assert {e.split(">")[0].split("[")[0] for e in extras["sweep"]} == {"dask", "pandas", "pyarrow"}
     assert "rise_arm[mujoco,viz,sweep,docs]" in extras["test"] and extras["all"] == ["rise_arm[mujoco,viz,sweep]"]
+
+
+def test_mujoco_example_without_the_extra_is_one_line(without_extras, tmp_path):
+    """examples/mujoco_own_loop.py without MuJoCo exits non-zero with the one line naming the extra."""
+    example = ROOT / "examples" / "mujoco_own_loop.py"
+    done = subprocess.run(
+        [sys.executable, str(example), "--duration", "0.1"], env=without_extras, cwd=tmp_path, capture_output=True,
+        text=True,
+    )  # fmt: skip
+    assert done.returncode != 0 and "Traceback" not in done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    assert (
+        line.startswith("mujoco_own_loop.py: ")
+        and "'mujoco' extra" in line
+        and 'pip install "rise_arm[mujoco]"' in line
+    )
