@@ -153,6 +153,15 @@ def add_robot_arguments(parser, required: bool = True) -> None:
     )
 
 
+def add_config_argument(parser) -> None:
+    """``--config FILE.toml``, the experiment file the other options override."""
+    parser.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        help="experiment file: every key in docs/reference/config.md, or from track --print-config",
+    )
+
+
 def add_plant_argument(parser) -> None:
     """``--plant``, the physics engine of the simulated arm (``plant.engine``)."""
     from ._names import ENGINES

@@ -5,7 +5,15 @@ import sys
 import time
 
 from ..errors import ConfigError
-from ._options import add_robot_arguments, add_run_arguments, config_from_args, names, positive_int, progress
+from ._options import (
+    add_config_argument,
+    add_robot_arguments,
+    add_run_arguments,
+    config_from_args,
+    names,
+    positive_int,
+    progress,
+)
 
 
 def _compare(args) -> int:
@@ -48,11 +56,7 @@ def add_parser(commands) -> None:
         "Options override --config.",
     )
     add_robot_arguments(compare, required=False)
-    compare.add_argument(
-        "--config",
-        metavar="FILE.toml",
-        help="experiment file: every key in docs/reference/config.md, or from track --print-config",
-    )
+    add_config_argument(compare)
     compare.add_argument(
         "--controllers",
         type=names,

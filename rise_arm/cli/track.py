@@ -7,6 +7,7 @@ import sys
 from ..errors import ConfigError, SimulationError
 from ._names import CONTROLLERS
 from ._options import (
+    add_config_argument,
     add_joint_scale_argument,
     add_robot_arguments,
     add_run_arguments,
@@ -170,11 +171,7 @@ def _resolved(scenario) -> dict:
 def add_scenario_arguments(parser) -> None:
     """The options that change a scenario: ``--config``, the robot, the controller, the run and the gains."""
     add_robot_arguments(parser, required=False)
-    parser.add_argument(
-        "--config",
-        metavar="FILE.toml",
-        help="experiment file: every key in docs/reference/config.md, or from track --print-config",
-    )
+    add_config_argument(parser)
     parser.add_argument(
         "--controller",
         type=controller_name,
