@@ -15,6 +15,7 @@ import pinocchio as pin
 from .. import native
 from .._arrays import check_state
 from .._compiled import compiled_entry
+from . import _fused_mujoco
 from ._fused import LOGGED, Constant, LoopRow, Sensing, control, run_block, stage
 from .plant import Plant
 from .sensors import Encoder
@@ -51,7 +52,8 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     desired = controller.reference
     B = desired.block_steps
     W, P, S, entries = controller.law_state()
-    X = np.zeros((_X.HELD + 2 * substeps + 1, nv))
+    mujoco = plant.engine == "mujoco"  # MuJoCo steps the plant itself: its torques a substep, not a stage
+    X = np.zeros((_X.HELD + (substeps if mujoco else 2 * substeps) + 1, nv))
     X[_X.ORIGIN] = pin.neutral(plant.robot.model)
     if plant.friction is not None:
         X[_X.FRICTION : _X.FRICTION + 6] = plant.friction.table
@@ -64,13 +66,15 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         C[_C.RESOLUTION] = encoder.resolution or 0.0
     rows = (steps - 1) // every + 1 if sink is None else B // every + 1
     log, theta_hat = np.empty((rows, len(LOGGED), nv)), np.empty((rows, P.shape[1]))
-    model, data, aba = plant.model, plant.data, pin.aba
+    model, data, aba = plant.model, getattr(plant, "data", None), pin.aba  # MuJoCo's plant has its own
     q_s, v_s, driven = X[_X.QS], X[_X.VS], X[_X.DRIVEN]
     stages = range(4 * substeps - 1)
     a, last, status = np.zeros(nv), steps, 0  # a float array of nv, as aba returns
-    built = native.library()
-    if built is not None:
-        native_aba = built.bind("aba", model, data)
+    built = None if mujoco else native.library()
+    if mujoco:
+        kernel, bound = _fused_mujoco.run_block, _fused_mujoco.bind(plant, dt, C)
+    elif built is not None:
+        kernel, bound = run_block, (built.bind("aba", model, data), a)
     else:
         step_stage = compiled_entry(stage, X, a, 0, h)
 
@@ -80,7 +84,8 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
 
     # With Pinocchio called natively a block's steps run without the GIL, and the next block is computed
     # meanwhile on a second thread: in the order one thread computes them, the same numbers.
-    threaded = built is not None and steps > B and os.environ.get("RISE_ARM_BLOCKS_AHEAD", "1") != "0"
+    compiled = mujoco or built is not None
+    threaded = compiled and steps > B and os.environ.get("RISE_ARM_BLOCKS_AHEAD", "1") != "0"
     ahead = ThreadPoolExecutor(1, thread_name_prefix="rise-arm-blocks") if threaded else None
     try:
         upcoming = ahead.submit(block, 0) if ahead else None
@@ -92,10 +97,8 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
                     upcoming = ahead.submit(block, end)
             else:
                 (d, q_d, Y), tau_d = block(start)
-            if built is not None:
-                k, status = run_block(
-                    start, end, steps, native_aba, a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
-                )
+            if compiled:
+                k, status = kernel(start, end, steps, *bound, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
             else:
                 args = a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
                 step_control = compiled_entry(control, start, *args)

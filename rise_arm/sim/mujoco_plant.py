@@ -340,16 +340,25 @@ class MujocoPlant:
 
         τ_d is known ahead, so on the control grid it is computed for a block of steps at once.
         """
-        midpoints = self._midpoints
         step = round(t / dt)
         if abs(t - step * dt) > 1e-9 * max(1.0, abs(t)):
-            return self.disturbance.at(t + dt * midpoints)
+            return self.disturbance.at(t + dt * self._midpoints)
         start, block_dt, block = self._disturbance_block
         if block is None or block_dt != dt or not start <= step < start + _DISTURBANCE_BLOCK:
-            times = ((step + np.arange(_DISTURBANCE_BLOCK))[:, None] + midpoints).ravel() * dt
-            self._disturbance_block = start, block_dt, block = step, dt, self.disturbance.at(times)
+            block = self.disturbance_block(step, _DISTURBANCE_BLOCK, dt)
+            self._disturbance_block = start, block_dt, block = step, dt, block
         i = (step - start) * self.substeps
         return block[i : i + self.substeps]
+
+    def disturbance_block(self, start: int, count: int, dt: float) -> np.ndarray:
+        """τ_d [N·m] at the substeps' midpoints of ``count`` steps from step ``start``, ``(substeps count + 1, nv)``.
+
+        Step ``start + i`` takes rows ``substeps i`` to ``substeps (i + 1)``; zeros without a disturbance.
+        """
+        rows = count * self.substeps + 1  # step k's substep s at (k + (s + 1/2) / substeps) dt, in any block
+        if self.disturbance is None:
+            return np.zeros((rows, self.robot.nv))
+        return self.disturbance.at(((start + np.arange(count + 1))[:, None] + self._midpoints).ravel()[:rows] * dt)
 
     def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float):
         """State at ``t + dt`` from ``(q, v)`` at ``t``, holding ``tau`` [N·m] constant.

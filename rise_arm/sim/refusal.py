@@ -6,6 +6,8 @@ modelling what the fused loop does not (an actuator, a payload) and a controller
 more than its compiled law say so there.
 """
 
+from . import _fused_mujoco
+from .mujoco_plant import MujocoPlant
 from .plant import Plant
 from .sensors import Encoder
 
@@ -21,16 +23,20 @@ def own_refusal(part) -> str | None:
 def fused_refusal(plant, controller, trajectory, dt: float, encoder) -> str | None:
     """Why the fused loop (:func:`rise_arm.sim._fused_run.run`) cannot take this combination, in one line, or None.
 
-    It needs the Pinocchio plant on a Euclidean robot, the encoder of :mod:`rise_arm.sim.sensors`
-    or none, and a controller exposing its compiled law (``law_state``, as
-    :class:`~rise_arm.control.rise.RiseController`) on the plant's joints, with no difference of
+    It needs the Pinocchio plant or the MuJoCo plant on a Euclidean robot, the encoder of
+    :mod:`rise_arm.sim.sensors` or none, and a controller exposing its compiled law (``law_state``,
+    as :class:`~rise_arm.control.rise.RiseController`) on the plant's joints, with no difference of
     its own, whose reference gives blocks (``block_at``) and nonzero entries (``nonzero``) along
-    ``trajectory`` at period ``dt``; then the plant's and the controller's own ``fused_refusal()``
-    (:func:`own_refusal`) are asked. The first condition that fails is named.
+    ``trajectory`` at period ``dt``; then the plant's own ``fused_refusal()`` (:func:`own_refusal`),
+    for the MuJoCo plant what its compiled step needs (:func:`rise_arm.sim._fused_mujoco.refusal`)
+    and the controller's own ``fused_refusal()`` are asked. The first condition that fails is named.
     """
     reference = getattr(controller, "reference", None)
     conditions = (
-        (lambda: type(plant) is Plant, f"the plant is {type(plant).__name__}, not the Pinocchio Plant"),
+        (
+            lambda: type(plant) in (Plant, MujocoPlant),
+            f"the plant is {type(plant).__name__}, not the Pinocchio Plant or the MujocoPlant",
+        ),
         (lambda: plant.robot.euclidean, "the robot has joints with nq > nv (continuous or spherical)"),
         (
             lambda: encoder is None or type(encoder) is Encoder,
@@ -62,4 +68,5 @@ def fused_refusal(plant, controller, trajectory, dt: float, encoder) -> str | No
     for holds, reason in conditions:
         if not holds():
             return reason
-    return own_refusal(plant) or own_refusal(controller)
+    engine = _fused_mujoco.refusal(plant) if type(plant) is MujocoPlant else None
+    return own_refusal(plant) or engine or own_refusal(controller)

@@ -141,7 +141,7 @@ def test_delayed_run_is_the_run_of_a_controller_fed_late(engine, d):
     np.testing.assert_array_equal(late.q, fed.q)
     np.testing.assert_array_equal(late.v, fed.v)
     np.testing.assert_array_equal(fed.tau[d:], late.tau[:-d])  # the log shifted: applied d periods after computed
-    assert late.loop == "general" and ("delay" in late.loop_reason or engine == "mujoco")
+    assert late.loop == "general" and "delay" in late.loop_reason
     assert np.abs(late.tau).max() > 1.0  # a run that pushed
 
 
@@ -225,7 +225,7 @@ def test_ideal_actuator_gives_the_same_run_bit_for_bit(engine):
     given = Scenario.from_config(base | {"plant": {"engine": engine, "actuator": table}}).run()
     for name in ("q", "v", "tau", "theta_hat"):
         np.testing.assert_array_equal(getattr(given, name), getattr(plain, name))
-    assert given.loop == plain.loop == ("fused" if engine == "pinocchio" else "general")
+    assert given.loop == plain.loop == "fused"
 
 
 def test_plant_reset_by_simulate_gives_the_same_run_twice():

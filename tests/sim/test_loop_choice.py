@@ -46,7 +46,14 @@ def _cases():
     kinova = scenario("kinova")
     other = SoftStartSinusoid(np.array([0.1]), np.array([1.0]))
     return [
-        (StepOnly(plant), controller, s.trajectory, s.dt, encoder, "the plant is StepOnly, not the Pinocchio Plant"),
+        (
+            StepOnly(plant),
+            controller,
+            s.trajectory,
+            s.dt,
+            encoder,
+            "the plant is StepOnly, not the Pinocchio Plant or the MujocoPlant",
+        ),
         (
             Plant(kinova.robot),
             kinova.controller("rise-adaptive"),
