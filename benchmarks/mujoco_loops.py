@@ -1,12 +1,12 @@
 """panda on MuJoCo's plant through the general loop and through the compiled one, in one process.
 
 Runs the default panda experiment on MuJoCo (RISE + adaptation, the encoder, friction and τ_d) for
-``--duration`` seconds through ``loop="general"`` and ``loop="auto"`` (the compiled loop of
+``--duration`` seconds with ``run.loop = "general"`` and ``"auto"`` (the compiled loop of
 ``rise_arm/sim/_fused_mujoco.py``), and the same on the Pinocchio plant, in ``--rounds``
-interleaved rounds after a warm-up, the trajectory's reference blocks kept from a first run as
-``rise-arm bench``'s runs keep them. Prints each one's median wall and CPU time, × real time and
-the compiled loop's speed-up over the general one: on a shared machine the ratios move less than
-the figures do.
+interleaved rounds after a warm-up. Each run is ``Scenario.run`` as ``rise-arm bench`` times a
+first run: MuJoCo's model compiled inside, the reference blocks computed anew. Prints each one's
+median wall and CPU time, × real time and the compiled loop's speed-up over the general one: on a
+shared machine the ratios move less than the figures do.
 
     python benchmarks/mujoco_loops.py --duration 5 --rounds 5
 """
@@ -19,21 +19,14 @@ from dataclasses import replace
 import numpy as np
 
 from rise_arm.experiment.scenario import Scenario
-from rise_arm.sim.sensors import Encoder
-from rise_arm.sim.simulate import simulate
 
 
-def _run(scenario: Scenario, loop: str):
-    """A run of ``scenario``'s default controller through ``loop``; its MuJoCo model compiled outside the timing."""
-    plant = scenario.plant()
+def _run(scenario: Scenario):
+    """``(wall, cpu, loop)`` of a first run of ``scenario`` [s]: its reference blocks computed anew."""
     started = time.perf_counter(), time.process_time()
-    result = simulate(
-        plant, scenario.controller(), scenario.trajectory, duration=scenario.duration, dt=scenario.dt,
-        encoder=Encoder(scenario.robot, scenario.dt, scenario.counts_per_rev), initial_offset=scenario.initial_offset,
-        loop=loop,
-    )  # fmt: skip
+    result = replace(scenario, _references={}).run()
     if not result.success:
-        raise SystemExit(f"the {loop} run failed: {result.message}")
+        raise SystemExit(f"the run failed: {result.message}")
     return time.perf_counter() - started[0], time.process_time() - started[1], result.loop
 
 
@@ -45,18 +38,18 @@ def main() -> None:
     options = parser.parse_args()
     warnings.simplefilter("ignore")  # the robot's notices
     pinocchio = Scenario.from_config({"robot": {"name": "panda"}, "run": {"duration": options.duration}})
+    general = replace(pinocchio, config=pinocchio.config | {"run": pinocchio.config["run"] | {"loop": "general"}})
     cases = {
-        "MuJoCo, general loop": (replace(pinocchio, engine="mujoco"), "general"),
-        "MuJoCo, compiled loop": (replace(pinocchio, engine="mujoco"), "auto"),
-        "Pinocchio, compiled loop": (pinocchio, "auto"),
+        "MuJoCo, general loop": replace(general, engine="mujoco"),
+        "MuJoCo, compiled loop": replace(pinocchio, engine="mujoco"),
+        "Pinocchio, compiled loop": pinocchio,
     }
-    for scenario, loop in cases.values():  # compile or load the kernels, then the blocks kept
-        _run(replace(scenario, duration=0.05, _references={}), loop)
-        _run(scenario, loop)
+    for scenario in cases.values():  # compile or load the kernels, import MuJoCo
+        _run(replace(scenario, duration=0.05))
     times = {name: [] for name in cases}
     for _ in range(options.rounds):
-        for name, (scenario, loop) in cases.items():
-            times[name].append(_run(scenario, loop))
+        for name, scenario in cases.items():
+            times[name].append(_run(scenario))
     print(f"panda, {options.duration:g} s runs, medians of {options.rounds} rounds")
     wall = {}
     for name, runs in times.items():

@@ -83,10 +83,11 @@ def _open() -> MujocoCalls:
         raise RuntimeError("numba's compilation is disabled (NUMBA_DISABLE_JIT)")
     if not hasattr(os, "RTLD_NOLOAD"):
         raise RuntimeError("this platform cannot open the library the mujoco bindings loaded (no RTLD_NOLOAD)")
-    folder = Path(mujoco.__file__).parent
-    paths = sorted(path for name in _NAMES for path in folder.glob(name))
+    if not (hasattr(mujoco.MjModel, "_address") and hasattr(mujoco.MjData, "_address")):
+        raise RuntimeError(f"the mujoco {mujoco.__version__} bindings give no addresses of MjModel and MjData")
+    paths = _library_paths(mujoco)
     if not paths:
-        raise RuntimeError(f"no MuJoCo library beside the mujoco bindings in {folder}")
+        raise RuntimeError(f"no MuJoCo library beside the mujoco bindings in {Path(mujoco.__file__).parent}")
     handle = None
     for path in paths:  # only the instance already loaded: RTLD_NOLOAD opens no second copy
         try:
@@ -103,6 +104,11 @@ def _open() -> MujocoCalls:
     calls = MujocoCalls(step=ctypes.cast(handle.mj_step, ctypes.c_void_p).value, _library=handle)
     _check(calls, mujoco)
     return calls
+
+
+def _library_paths(mujoco) -> list[Path]:
+    """The files of MuJoCo's library in the bindings' folder."""
+    return sorted(path for name in _NAMES for path in Path(mujoco.__file__).parent.glob(name))
 
 
 def _check(calls: MujocoCalls, mujoco) -> None:

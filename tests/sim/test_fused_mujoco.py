@@ -191,3 +191,39 @@ def test_a_torque_that_is_not_finite_leaves_mujoco_unstepped(tmp_path, monkeypat
     assert np.isnan(X[LoopRow.Q]).all() and np.isnan(X[LoopRow.V]).all()
     assert plant.mj_data.time == pytest.approx((plant.substeps - 1) * s.dt / plant.substeps, rel=1e-12, abs=0.0)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+@pytest.mark.parametrize(
+    ("case", "reason"),
+    [
+        ("another instance", "the mujoco bindings have not loaded libmujoco.so"),
+        ("no library", "no MuJoCo library beside the mujoco bindings in "),
+        ("no RTLD_NOLOAD", "this platform cannot open the library the mujoco bindings loaded (no RTLD_NOLOAD)"),
+        ("no addresses", "bindings give no addresses of MjModel and MjData"),
+        ("no JIT", "numba's compilation is disabled (NUMBA_DISABLE_JIT)"),
+    ],
+)
+def test_an_unreachable_library_is_none_with_its_reason(case, reason, tmp_path, monkeypatch):
+    """A copy of the library the bindings did not load, none, no RTLD_NOLOAD, no addresses, no JIT: None and why."""
+    import os
+    import shutil
+
+    import numba
+
+    (path,) = [p for p in mujoco_calls._library_paths(mujoco) if p.name.startswith("libmujoco.so")]
+    copy = tmp_path / path.name
+    if case == "another instance":
+        shutil.copy(path, copy)
+    if case in ("another instance", "no library"):
+        monkeypatch.setattr(mujoco_calls, "_library_paths", lambda module: [copy] if copy.exists() else [])
+    if case == "no RTLD_NOLOAD":
+        monkeypatch.delattr(os, "RTLD_NOLOAD")
+    if case == "no addresses":
+        monkeypatch.delattr(mujoco.MjData, "_address")
+    if case == "no JIT":
+        monkeypatch.setattr(numba.config, "DISABLE_JIT", True)
+    monkeypatch.setattr(mujoco_calls, "_found", [])
+    assert mujoco_calls.library() is None and reason in mujoco_calls.status()
+    monkeypatch.undo()
+    monkeypatch.setattr(mujoco_calls, "_found", [])
+    assert mujoco_calls.library() is not None and mujoco_calls.status() == "reachable"
