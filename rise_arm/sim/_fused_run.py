@@ -82,8 +82,8 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         """The reference and the disturbance of the block from sample ``start``."""
         return desired.block_at(start, min(B, steps - start)), plant.disturbance_block(start, B, dt)
 
-    # With Pinocchio called natively a block's steps run without the GIL, and the next block is computed
-    # meanwhile on a second thread: in the order one thread computes them, the same numbers.
+    # With Pinocchio called natively, or MuJoCo, a block's steps run without the GIL, and the next block is
+    # computed meanwhile on a second thread: in the order one thread computes them, the same numbers.
     compiled = mujoco or built is not None
     threaded = compiled and steps > B and os.environ.get("RISE_ARM_BLOCKS_AHEAD", "1") != "0"
     ahead = ThreadPoolExecutor(1, thread_name_prefix="rise-arm-blocks") if threaded else None
