@@ -39,7 +39,7 @@ def _stamp(args, store, report) -> str:
 
 def _sweep(args) -> int:
     from ..experiment.config import load_config
-    from ..experiment.sweep import Grid, ResultStore, check_points, run_sweep, sweep_figures
+    from ..experiment.sweep import Grid, ResultStore, check_points, forks_workers, run_sweep, sweep_figures
     from ..experiment.sweep.summary import summary_markdown, summary_rows, summary_table
     from ..plots import save_figures
 
@@ -48,7 +48,7 @@ def _sweep(args) -> int:
     grid = Grid.from_config(load_config(args.config))
     store = ResultStore(args.out, grid)
     missing = store.missing()
-    check_points(missing)
+    check_points(missing, tables=not args.dry_run and forks_workers(args.scheduler))
     if args.dry_run:
         first = grid.points()[:_SHOWN_ROWS]
         if args.json:

@@ -8,7 +8,7 @@ existing Dask cluster, :class:`ResultStore` holds the rows, :func:`sweep_figures
 
 from .grid import Grid, Point
 from .plots import sweep_figures
-from .runner import SCHEDULER_VARIABLE, SweepReport, check_points, run_sweep
+from .runner import SCHEDULER_VARIABLE, START_METHOD, SweepReport, check_points, forks_workers, run_sweep
 from .store import ResultStore
 from .worker import METRIC_COLUMNS, run_point, worker_cache
 
@@ -18,8 +18,10 @@ __all__ = [
     "Point",
     "ResultStore",
     "SCHEDULER_VARIABLE",
+    "START_METHOD",
     "SweepReport",
     "check_points",
+    "forks_workers",
     "run_point",
     "run_sweep",
     "sweep_figures",

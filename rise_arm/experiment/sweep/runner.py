@@ -2,15 +2,20 @@
 
 The runs go to the workers as Dask tasks; rows come back as each finishes and are written in
 batches, so an interrupted or crashed sweep keeps what finished, and the next one runs only
-what is missing. A worker that dies takes its runs with it: the scheduler gives them to
+what is missing. The local cluster's workers are forked, where the platform can, from the
+calling process after it has checked the runs: they start with its imports, its loaded kernels
+and the robots, regressors and trajectories the check built, instead of building them again.
+A worker that dies takes its runs with it: the scheduler gives them to
 another worker (up to ``distributed.scheduler.allowed-failures`` times per run), and a task
 that raised is resubmitted up to ``retries`` times.
 """
 
 import json
 import logging
+import multiprocessing
 import os
 import signal
+import sys
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
@@ -25,13 +30,26 @@ from .grid import Grid, Point
 from .store import ResultStore
 from .worker import run_point, worker_cache
 
-__all__ = ["SweepReport", "check_points", "run_sweep", "SCHEDULER_VARIABLE"]
+__all__ = ["SweepReport", "check_points", "forks_workers", "run_sweep", "SCHEDULER_VARIABLE", "START_METHOD"]
 
 #: The environment variable naming an existing Dask scheduler, as Dask itself reads it.
 SCHEDULER_VARIABLE = "DASK_SCHEDULER_ADDRESS"
 
 # Rows are written at least this often while runs finish [s].
 _FLUSH_PERIOD = 2.0
+
+# Dask's diagnostics for its dashboard, which cost the local cluster's processes CPU while the runs run: a
+# statistical profiler sampling each worker's stack every 10 ms, an event-loop check every 20 ms, a system
+# monitor every 0.5 s. The memory monitor and heartbeats are kept.
+_QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
+
+#: How the local cluster starts its worker processes: forked from the checked process on Linux; "" elsewhere,
+#: Dask's own setting (``distributed.worker.multiprocessing-method``, spawn by default).
+START_METHOD = "fork" if sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods() else ""
 
 
 @dataclass(frozen=True)
@@ -47,6 +65,10 @@ class SweepReport:
         lost: Runs whose task failed on the cluster (workers kept dying); run again to retry them.
         interrupted: The call was stopped by Ctrl-C; what finished is stored.
         wall_s: Wall time of the runs, from submitting the first to storing the last [s].
+        check_s: Wall time of checking the runs in the calling process (:func:`check_points`) [s].
+        start_s: Wall time of starting (or reaching) the cluster and checking its workers [s].
+        worker_cpu_s: CPU time the workers spent while the runs ran, summed over them [s].
+        main_cpu_s: CPU time of the calling process meanwhile (with a local cluster, its scheduler's) [s].
         workers: Dask workers when the runs started.
         scheduler: Address of the Dask scheduler used.
         results: The merged table, ``DIR/results.parquet``.
@@ -68,6 +90,10 @@ class SweepReport:
     results: Path | None = None
     lost_messages: tuple = field(default=())
     builds: dict = field(default_factory=dict)
+    check_s: float = 0.0
+    start_s: float = 0.0
+    worker_cpu_s: float = 0.0
+    main_cpu_s: float = 0.0
 
     @property
     def runs_per_s(self) -> float | None:
@@ -86,6 +112,10 @@ class SweepReport:
             "lost": self.lost,
             "interrupted": self.interrupted,
             "wall_s": self.wall_s,
+            "check_s": self.check_s,
+            "start_s": self.start_s,
+            "worker_cpu_s": self.worker_cpu_s,
+            "main_cpu_s": self.main_cpu_s,
             "runs_per_s": self.runs_per_s,
             "workers": self.workers,
             "scheduler": self.scheduler,
@@ -93,15 +123,22 @@ class SweepReport:
         }
 
 
-def check_points(points: list[Point], cache: BuildCache | None = None) -> None:
+def check_points(points: list[Point], cache: BuildCache | None = None, tables: bool = False) -> None:
     """Build every run's scenario and controller here, so that a bad value stops the sweep before it runs.
 
     Runs that differ only in ``run.seed`` share one check, and every seed is checked once.
 
+    Args:
+        points: The runs.
+        cache: Where the pieces built are kept; by default this process's
+            :func:`~rise_arm.experiment.sweep.worker.worker_cache`, which a forked local worker inherits.
+        tables: Also build and keep each controller's desired table in ``cache``, for workers forked
+            from this process.
+
     Raises:
         RiseArmError: A run's configuration is bad; the message names the run's swept values.
     """
-    cache = cache or BuildCache()
+    cache = worker_cache() if cache is None else cache
     checked, seeds = set(), set()
     for point in points:
         values = json.dumps({k: v for k, v in point.values.items() if k != "run.seed"}, sort_keys=True)
@@ -112,7 +149,7 @@ def check_points(points: list[Point], cache: BuildCache | None = None) -> None:
         seeds.add(seed)
         try:
             scenario = Scenario.from_config(point.config, cache=cache)
-            replace(scenario, cache=None).controller()
+            (scenario if tables else replace(scenario, cache=None)).controller()
         except RiseArmError as error:
             shown = ", ".join(f"{k} = {v!r}" for k, v in point.values.items())
             raise named(error, f"run {shown}") from None
@@ -132,19 +169,23 @@ def _client(scheduler: str | None, workers: int | None):
                 raise ConfigError(f"cannot reach the Dask scheduler at {scheduler}: {error}") from None
         else:
             # Ctrl-C reaches every process of the terminal's group: the workers ignore it (an ignored
-            # signal stays ignored in a spawned process), and this process stops them in order.
+            # signal stays ignored in a spawned or forked process), and this process stops them in order.
             handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            dask = require("dask", extra="sweep")
+            local = {"distributed.worker.multiprocessing-method": START_METHOD} if START_METHOD else {}
+            local |= _QUIET
             try:
-                cluster = LocalCluster(
-                    n_workers=workers or os.cpu_count() or 1,
-                    threads_per_worker=1,
-                    processes=True,
-                    host="127.0.0.1",
-                    dashboard_address=":0",  # a free port: 8787 may be taken on a shared machine
-                    # A worker's failed heartbeat to a scheduler stopped by Ctrl-C is logged as an error
-                    # with a traceback; a failed run reaches this process through its future instead.
-                    silence_logs=logging.CRITICAL,
-                )
+                with dask.config.set(local):  # read as each worker process starts
+                    cluster = LocalCluster(
+                        n_workers=workers or os.cpu_count() or 1,
+                        threads_per_worker=1,
+                        processes=True,
+                        host="127.0.0.1",
+                        dashboard_address=":0",  # a free port: 8787 may be taken on a shared machine
+                        # A worker's failed heartbeat to a scheduler stopped by Ctrl-C is logged as an error
+                        # with a traceback; a failed run reaches this process through its future instead.
+                        silence_logs=logging.CRITICAL,
+                    )
             finally:
                 signal.signal(signal.SIGINT, handler)
             client = Client(cluster)
@@ -157,8 +198,30 @@ def _client(scheduler: str | None, workers: int | None):
             cluster.close()
 
 
+def forks_workers(scheduler: str | None = None) -> bool:
+    """Whether :func:`run_sweep` forks its workers from this process: a local cluster, on Linux."""
+    return not (scheduler or os.environ.get(SCHEDULER_VARIABLE)) and START_METHOD == "fork"
+
+
 def _worker_builds() -> dict:
     return dict(worker_cache().builds)
+
+
+def _own_builds(builds: dict, inherited: dict) -> dict:
+    """Each worker's builds less those it inherited from the calling process when it was forked."""
+    own = {}
+    for address, counts in builds.items():
+        own[address] = {k: n - inherited.get(k, 0) for k, n in counts.items() if n > inherited.get(k, 0)}
+    return own
+
+
+def _worker_cpu() -> float:
+    return time.process_time()
+
+
+def _cpu_spent(before: dict, after: dict) -> float:
+    """The CPU time the workers present at both instants spent between them [s]."""
+    return sum(after[a] - before[a] for a in after.keys() & before.keys() if isinstance(after[a], float))
 
 
 def _check_workers(client) -> int:
@@ -200,7 +263,8 @@ def run_sweep(
         save_series: Also store each run's time series.
         progress: Called with no argument after each finished run.
         retries: Resubmissions of a task that raised on a worker.
-        check: Check the missing runs with :func:`check_points` first; False when the caller has.
+        check: Check the missing runs with :func:`check_points` first; False when the caller has (with
+            ``tables=forks_workers(scheduler)``, so that forked workers inherit the desired tables).
 
     Raises:
         ConfigError: A run's configuration is bad (checked before any run), ``out`` holds
@@ -211,13 +275,20 @@ def run_sweep(
     report = SweepReport(out=store.out, runs=len(grid), skipped=len(grid) - len(todo), computed=0, failed=0)
     if not todo:
         return _finish(store, report)
-    if check:
-        check_points(todo)
+    begun = time.perf_counter()
     scheduler = scheduler or os.environ.get(SCHEDULER_VARIABLE) or None
+    forked = forks_workers(scheduler)
+    if check:
+        check_points(todo, tables=forked)
+    inherited = dict(worker_cache().builds) if forked else {}
     tally = _Tally()
+    check_s = tally.start - begun
     with _client(scheduler, workers) as client:
         try:
             tally.workers = _check_workers(client)
+            cpu = client.run(_worker_cpu, on_error="return")
+            tally.start_s, tally.start = time.perf_counter() - tally.start, time.perf_counter()
+            main_cpu = time.process_time()
             _gather(client, todo, store, save_series, progress, retries, tally)
         except KeyboardInterrupt:
             tally.interrupted = True
@@ -225,7 +296,10 @@ def run_sweep(
         finally:
             store.write(tally.batch)
             tally.wall_s = time.perf_counter() - tally.start
-        builds = {} if tally.interrupted else client.run(_worker_builds, on_error="ignore")
+        if not tally.interrupted:
+            tally.main_cpu_s = time.process_time() - main_cpu
+            tally.worker_cpu_s = _cpu_spent(cpu, client.run(_worker_cpu, on_error="return"))
+        builds = {} if tally.interrupted else _own_builds(client.run(_worker_builds, on_error="ignore"), inherited)
         address = client.scheduler.address
     report = replace(
         report,
@@ -237,6 +311,10 @@ def run_sweep(
         scheduler=address,
         lost_messages=tuple(tally.lost),
         builds=builds,
+        check_s=check_s,
+        start_s=tally.start_s,
+        worker_cpu_s=tally.worker_cpu_s,
+        main_cpu_s=tally.main_cpu_s,
     )
     return _finish(store, report)
 
@@ -253,6 +331,9 @@ class _Tally:
     interrupted: bool = False
     workers: int = 0
     wall_s: float = 0.0
+    start_s: float = 0.0
+    worker_cpu_s: float = 0.0
+    main_cpu_s: float = 0.0
 
 
 def _gather(client, todo: list[Point], store: ResultStore, save_series: bool, progress, retries: int, tally) -> None:

@@ -37,8 +37,8 @@ def worker_cache() -> BuildCache:
     return _CACHE
 
 
-def run_point(config: dict, save_series: bool = False) -> tuple[dict, dict | None]:
-    """Build (from this process's cache) and simulate the run of ``config``.
+def run_point(config: dict, save_series: bool = False, cache: BuildCache | None = None) -> tuple[dict, dict | None]:
+    """Build (from this process's cache, or ``cache``) and simulate the run of ``config``.
 
     A run that diverges or raises is a row with ``success`` False and the reason in ``message``:
     one bad grid point does not stop a sweep.
@@ -49,7 +49,7 @@ def run_point(config: dict, save_series: bool = False) -> tuple[dict, dict | Non
     """
     start = time.perf_counter()
     try:
-        result = Scenario.from_config(config, cache=_CACHE).run()
+        result = Scenario.from_config(config, cache=_CACHE if cache is None else cache).run()
     except Exception as error:  # noqa: BLE001 - a failed run is a row, whatever failed
         row = dict.fromkeys(METRIC_COLUMNS, np.nan)
         message = str(error).splitlines()[0] if str(error) else ""
