@@ -21,6 +21,7 @@ ARGUMENTS = {
     "panda_payload.py": ["--headless", "--plot", "{tmp}/out/payload.png", "--json", "{tmp}/out/payload.json"],
     "panda_tracking.py": ["--headless"],
     "panda_saturation.py": ["--duration", "2.5"],
+    "sweep_throughput.py": ["--duration", "0.25", "--workers", "2"],
     "ur5_meshcat_recording.py": ["--headless", "--duration", "1", "--out", "{tmp}/out"],
 }
 
@@ -172,6 +173,14 @@ def _check_icl_corpus(out, tmp_path):
     assert lines[-1] == "2 of 2 models completed within 0.001 and the effort limits"
 
 
+def _check_sweep_throughput(out, tmp_path):
+    """Both ways timed, the ratio printed, and the grid's rows equal the runs one after another."""
+    lines = out.strip().splitlines()
+    assert lines[0].startswith("64 runs, 16 simulated s, 2 workers")
+    assert lines[1].startswith("one after another: ") and lines[2].startswith("grid: ")
+    assert lines[3].startswith("ratio: ") and lines[3].endswith("rows identical: True")
+
+
 CHECKS = {
     "all_robots_table.py": _check_corpus_table,
     "disc_drive_scan.py": _check_drive_scan,
@@ -183,6 +192,7 @@ CHECKS = {
     "panda_payload.py": _check_payload,
     "panda_tracking.py": _check_panda,
     "panda_saturation.py": _check_saturation,
+    "sweep_throughput.py": _check_sweep_throughput,
     "ur5_meshcat_recording.py": _check_written_page("ur5_tracking.html"),
 }
 

@@ -10,6 +10,7 @@ from .grid import Grid, Point
 from .plots import sweep_figures
 from .runner import SCHEDULER_VARIABLE, START_METHOD, SweepReport, check_points, forks_workers, run_sweep
 from .store import ResultStore
+from .throughput import sweep_throughput
 from .worker import METRIC_COLUMNS, run_point, worker_cache
 
 __all__ = [
@@ -25,5 +26,6 @@ __all__ = [
     "run_point",
     "run_sweep",
     "sweep_figures",
+    "sweep_throughput",
     "worker_cache",
 ]
