@@ -6,7 +6,7 @@ import pytest
 from helpers import ROOT
 
 from rise_arm.experiment.config import load_config
-from rise_arm.experiment.sweep import Grid, sweep_throughput
+from rise_arm.experiment.sweep import Grid, sweep_throughput, worker_cache
 from rise_arm.experiment.sweep.throughput import EXAMPLE_SWEEP
 
 # 2 controllers x 2 bandwidths x 2 seeds on the double pendulum, 1 s runs.
@@ -29,7 +29,11 @@ def test_example_sweep_is_the_example_file():
 
 def test_sweep_throughput_times_both_ways_and_compares_rows():
     """sweep_throughput runs the grid one run after another and on the cluster, with the same rows."""
+    before = worker_cache()
+    before.get("robot", "held from before", lambda: None)
     out = sweep_throughput(SMALL, workers=2)
+    piece = ("robot", "regressor", "trajectory", "torque rate", "desired samples", "desired table")
+    assert worker_cache() is not before and worker_cache().builds == dict.fromkeys(piece, 1)  # the check built anew
     assert out["runs"] == 8 and out["simulated_s"] == 8.0 and out["workers"] == 2 and out["identical"]
     seq, grid = out["sequential"], out["grid"]
     assert seq["check_s"] + seq["runs_s"] == pytest.approx(seq["wall_s"])

@@ -3,8 +3,8 @@
 The runs go to the workers as Dask tasks; rows come back as each finishes and are written in
 batches, so an interrupted or crashed sweep keeps what finished, and the next one runs only
 what is missing. The local cluster's workers are forked, where the platform can, from the
-calling process after it has checked the runs: they start with its imports, its loaded kernels
-and the robots, regressors and trajectories the check built, instead of building them again.
+calling process after it has checked the runs: they start with its imports and the robots,
+regressors, trajectories and desired tables the check built, instead of building them again.
 A worker that dies takes its runs with it: the scheduler gives them to
 another worker (up to ``distributed.scheduler.allowed-failures`` times per run), and a task
 that raised is resubmitted up to ``retries`` times.

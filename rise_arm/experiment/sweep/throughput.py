@@ -21,7 +21,7 @@ from ..cache import BuildCache
 from ..config import load_config, merge_config
 from .grid import Grid
 from .runner import check_points, run_sweep
-from .worker import METRIC_COLUMNS, run_point
+from .worker import METRIC_COLUMNS, fresh_worker_cache, run_point
 
 __all__ = ["EXAMPLE_SWEEP", "sweep_throughput"]
 
@@ -45,7 +45,9 @@ def sweep_throughput(config=None, workers: int | None = None) -> dict:
     """Time the grid of ``config`` one run after another in this process, then on a local cluster.
 
     Before either is timed, the grid's first run is simulated for 0.1 s with a cache of its own,
-    so that the compiled kernels are loaded in this process (and in the workers it forks).
+    so that the compiled kernels are loaded in this process (and in the workers it forks). The
+    process cache (:func:`~rise_arm.experiment.sweep.worker.worker_cache`) is emptied before the
+    grid, so that its check builds every piece again, as one after another did.
 
     Args:
         config: An experiment file with a ``[sweep]`` table (a path), or its dictionary; by default
@@ -88,6 +90,7 @@ def sweep_throughput(config=None, workers: int | None = None) -> dict:
     sequential_runs_s = time.perf_counter() - checked
 
     with tempfile.TemporaryDirectory(prefix="rise-arm-sweep-") as folder:
+        fresh_worker_cache()  # the grid's check builds everything, as a sweep's first call does
         wall, cpu = time.perf_counter(), time.process_time()
         report = run_sweep(grid, Path(folder) / "out", workers=workers)
         grid_s, main_cpu = time.perf_counter() - wall, time.process_time() - cpu

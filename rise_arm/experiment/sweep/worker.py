@@ -13,7 +13,7 @@ from ..compare import run_metrics
 from ..metrics import summarise
 from ..scenario import Scenario
 
-__all__ = ["METRIC_COLUMNS", "run_point", "worker_cache"]
+__all__ = ["METRIC_COLUMNS", "fresh_worker_cache", "run_point", "worker_cache"]
 
 #: The columns of a row after the swept keys, in order.
 METRIC_COLUMNS = (
@@ -34,6 +34,13 @@ _CACHE = BuildCache()
 
 def worker_cache() -> BuildCache:
     """This process's cache of built robots, regressors, trajectories and desired regressors."""
+    return _CACHE
+
+
+def fresh_worker_cache() -> BuildCache:
+    """Replace this process's cache by an empty one (what it held is dropped), and return it."""
+    global _CACHE
+    _CACHE = BuildCache()
     return _CACHE
 
 
