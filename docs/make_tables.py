@@ -8,6 +8,7 @@ Measure again, then render (each command's output, date and wall time are kept i
 
     python docs/make_tables.py --measure paper compare-ur5 compare-panda bench
     python docs/make_tables.py --measure paper_testbed excite identify payload saturation icl
+    python docs/make_tables.py --measure sweep_throughput
 
 The commands are those of :data:`COMMANDS`; a JSON file may also hold a command's bare output
 (``rise-arm bench --json > docs/_generated/bench.json``), whose table then names the command without a date.
@@ -55,6 +56,7 @@ COMMANDS = {
     "saturation": "python examples/panda_saturation.py --json",
     # A script of the repository's, run from its root by the Python that runs this file.
     "icl": "python examples/icl_convergence.py --duration 30 --json",
+    "sweep_throughput": "python examples/sweep_throughput.py --json",
 }
 #: Measurements run from the repository's root, whose figures they write into docs/.
 AT_ROOT = {"payload"}
@@ -396,6 +398,29 @@ def saturation_table(out: dict) -> list[str]:
     return lines
 
 
+def sweep_throughput_table(out: dict) -> list[str]:
+    """The grid one run after another in one process, and on the local cluster, phase by phase."""
+    seq, grid, n = out["sequential"], out["grid"], out["workers"]
+    return [
+        f"{out['runs']} runs, {out['simulated_s']:g} simulated s, {n} worker processes on {n} cores; "
+        f"load average {out['load_average']:.1f} when the measurement began. Rows identical both ways: "
+        f"{'yes' if out['identical'] else 'no'}.",
+        "",
+        "| | check and build [s] | cluster start [s] | runs [s] | merge [s] | whole [s] | simulated s / s |",
+        "|---|---|---|---|---|---|---|",
+        f"| one after another | {seq['check_s']:.2f} | | {seq['runs_s']:.2f} | | {seq['wall_s']:.2f} "
+        f"| {seq['sim_per_s']:.1f} |",
+        f"| local cluster | {grid['check_s']:.2f} | {grid['start_s']:.2f} | {grid['runs_s']:.2f} "
+        f"| {grid['merge_s']:.2f} | {grid['wall_s']:.2f} | {grid['sim_per_s']:.1f} |",
+        "",
+        f"The cluster's throughput is **{100 * out['ratio']:.0f} %** of one process's times {n} over the whole "
+        f"call, {100 * out['ratio_runs']:.0f} % over the runs alone. In CPU time, the one process spent "
+        f"{seq['cpu_s']:.2f} s; the cluster {grid['worker_cpu_s']:.2f} s in its workers and {grid['main_cpu_s']:.2f} s "
+        f"in the calling process ({grid['main_runs_cpu_s']:.2f} s of it while the runs ran): "
+        f"{100 * out['ratio_cpu']:.0f} %.",
+    ]
+
+
 def _percent(x) -> str:
     return "—" if x is None else f"{100 * x:.3g} %"
 
@@ -445,6 +470,7 @@ RENDERERS = {
     "payload": payload_tables,
     "saturation": saturation_table,
     "icl": icl_tables,
+    "sweep_throughput": sweep_throughput_table,
 }
 
 
