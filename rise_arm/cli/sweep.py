@@ -48,7 +48,10 @@ def _sweep(args) -> int:
     grid = Grid.from_config(load_config(args.config))
     store = ResultStore(args.out, grid)
     missing = store.missing()
-    check_points(missing, tables=not args.dry_run and forks_workers(args.scheduler))
+    # A local cluster's forked workers check their own shares of the runs, all at once; elsewhere, here.
+    checked = args.dry_run or not forks_workers(args.scheduler)
+    if checked:
+        check_points(missing)
     if args.dry_run:
         first = grid.points()[:_SHOWN_ROWS]
         if args.json:
@@ -72,7 +75,7 @@ def _sweep(args) -> int:
             workers=args.workers,
             save_series=args.save_series,
             progress=bar.update,
-            check=False,
+            check=not checked,
         )
     table = store.table()
     paths = save_figures(sweep_figures(table, grid), args.out)

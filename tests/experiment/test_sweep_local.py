@@ -4,6 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from rise_arm.errors import ConfigError
 from rise_arm.experiment.cache import BuildCache
 from rise_arm.experiment.scenario import Scenario
 from rise_arm.experiment.sweep import (
@@ -15,6 +16,7 @@ from rise_arm.experiment.sweep import (
     run_point,
     run_sweep,
 )
+from rise_arm.experiment.sweep.checks import shares
 
 # 2 controllers x 2 bandwidths x 2 seeds on the double pendulum, 1 s runs.
 SMALL = {
@@ -52,12 +54,49 @@ def test_sweep_rows_equal_the_runs_alone(local_sweep):
         assert [row[c] for c in COMPARED] == [alone[c] for c in COMPARED], point.values
 
 
+EACH_ONCE = dict.fromkeys(PIECES, 1)
+
+
 @pytest.mark.skipif(START_METHOD != "fork", reason="the local workers are forked only where the platform can")
-def test_forked_workers_build_nothing_the_check_built(local_sweep):
-    """The check builds every piece and the desired tables in this process; the forked workers build none again."""
+def test_each_worker_builds_each_piece_of_its_share_once(local_sweep):
+    """Both workers check and run half of one robot's runs: each builds the pieces its half uses, once."""
     _, report, _ = local_sweep
     assert forks_workers() and report.workers == 2
-    assert report.builds and all(built == {} for built in report.builds.values()), report.builds
+    # The first half runs RISE alone, which reads no desired table; the second half, RISE + adaptive.
+    without_table = {k: n for k, n in EACH_ONCE.items() if k != "desired table"}
+    assert sorted(report.builds.values(), key=len) == [without_table, EACH_ONCE], report.builds
+
+
+@pytest.mark.skipif(START_METHOD != "fork", reason="the local workers are forked only where the platform can")
+def test_two_robots_are_built_one_on_each_worker(tmp_path):
+    """Two robots' runs on two workers: each worker builds one robot's pieces; the rows equal the runs alone."""
+    grid = Grid.from_config(SMALL | {"sweep": {"robot.name": ["double_pendulum", "disc"], "run.seed": [0, 1]}})
+    report = run_sweep(grid, tmp_path / "out", workers=2)
+    assert list(report.builds.values()) == [EACH_ONCE, EACH_ONCE], report.builds
+    table = pd.read_parquet(report.results)
+    for point, (_, row) in zip(grid.points(), table.iterrows(), strict=True):
+        alone, _ = run_point(point.config, cache=BuildCache())
+        assert [row[c] for c in COMPARED] == [alone[c] for c in COMPARED], point.values
+
+
+def test_shares_keep_a_robots_runs_together_and_balance_simulated_time():
+    """Runs are grouped by the pieces they build and cut into shares of equal simulated time, each run once."""
+    grid = Grid.from_config(SMALL | {"sweep": {"robot.name": ["double_pendulum", "disc"], "run.seed": [0, 1, 2]}})
+    placed = shares(grid.points(), ["a", "b"])
+    assert [{p.values["robot.name"] for p in placed[w]} for w in "ab"] == [{"double_pendulum"}, {"disc"}]
+    long = Grid.from_config(SMALL | {"sweep": {"run.duration": [1.0, 3.0], "run.seed": [0, 1]}}).points()
+    placed = shares(long, ["a", "b", "c"])
+    assert sorted(p.run_id for w in placed for p in placed[w]) == sorted(p.run_id for p in long)
+    assert [sum(p.values["run.duration"] for p in placed[w]) for w in "abc"] == [2.0, 3.0, 3.0]
+
+
+@pytest.mark.skipif(START_METHOD != "fork", reason="the local workers are forked only where the platform can")
+def test_a_bad_value_found_on_a_worker_stops_the_sweep_before_any_run(tmp_path):
+    """Workers check their shares before any run: a bad value raises one line naming the run; nothing is written."""
+    grid = Grid.from_config(SMALL | {"sweep": {"controller.bandwidth": [100.0, 1.0], "run.seed": [0, 1, 2]}})
+    with pytest.raises(ConfigError, match=r"^run controller\.bandwidth = 1\.0, run\.seed = 0: controller\.bandwidth"):
+        run_sweep(grid, tmp_path / "out", workers=2)
+    assert not (tmp_path / "out").exists()
 
 
 def test_report_times_its_phases(local_sweep):

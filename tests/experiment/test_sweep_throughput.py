@@ -32,8 +32,8 @@ def test_sweep_throughput_times_both_ways_and_compares_rows():
     before = worker_cache()
     before.get("robot", "held from before", lambda: None)
     out = sweep_throughput(SMALL, workers=2)
-    piece = ("robot", "regressor", "trajectory", "torque rate", "desired samples", "desired table")
-    assert worker_cache() is not before and worker_cache().builds == dict.fromkeys(piece, 1)  # the check built anew
+    # Emptied before the grid, whose workers built every piece themselves: nothing was built here since.
+    assert worker_cache() is not before and worker_cache().builds == {}
     assert out["runs"] == 8 and out["simulated_s"] == 8.0 and out["workers"] == 2 and out["identical"]
     seq, grid = out["sequential"], out["grid"]
     assert seq["check_s"] + seq["runs_s"] == pytest.approx(seq["wall_s"])

@@ -6,9 +6,10 @@ existing Dask cluster, :class:`ResultStore` holds the rows, :func:`sweep_figures
 :mod:`~rise_arm.experiment.sweep.summary` sums them up.
 """
 
+from .checks import check_points
 from .grid import Grid, Point
 from .plots import sweep_figures
-from .runner import SCHEDULER_VARIABLE, START_METHOD, SweepReport, check_points, forks_workers, run_sweep
+from .runner import SCHEDULER_VARIABLE, START_METHOD, SweepReport, forks_workers, run_sweep
 from .store import ResultStore
 from .throughput import sweep_throughput
 from .worker import METRIC_COLUMNS, run_point, worker_cache

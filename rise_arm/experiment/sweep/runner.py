@@ -3,14 +3,14 @@
 The runs go to the workers as Dask tasks; rows come back as each finishes and are written in
 batches, so an interrupted or crashed sweep keeps what finished, and the next one runs only
 what is missing. The local cluster's workers are forked, where the platform can, from the
-calling process after it has checked the runs: they start with its imports and the robots,
-regressors, trajectories and desired tables the check built, instead of building them again.
+calling process, so they start with its imports; each then checks the share of the runs it will
+run, all at once, building the robots, regressors, trajectories and desired tables its runs use
+(:mod:`~rise_arm.experiment.sweep.checks`).
 A worker that dies takes its runs with it: the scheduler gives them to
 another worker (up to ``distributed.scheduler.allowed-failures`` times per run), and a task
 that raised is resubmitted up to ``retries`` times.
 """
 
-import json
 import logging
 import multiprocessing
 import os
@@ -22,11 +22,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..._optional import require
-from ..._parallel import named
-from ...errors import ConfigError, RiseArmError
-from ..cache import BuildCache
-from ..scenario import Scenario
-from .grid import Grid, Point
+from ...errors import ConfigError
+from .checks import check_on_workers, check_points, shares
+from .grid import Grid
 from .store import ResultStore
 from .worker import run_point, worker_cache
 
@@ -123,38 +121,6 @@ class SweepReport:
         }
 
 
-def check_points(points: list[Point], cache: BuildCache | None = None, tables: bool = False) -> None:
-    """Build every run's scenario and controller here, so that a bad value stops the sweep before it runs.
-
-    Runs that differ only in ``run.seed`` share one check, and every seed is checked once.
-
-    Args:
-        points: The runs.
-        cache: Where the pieces built are kept; by default this process's
-            :func:`~rise_arm.experiment.sweep.worker.worker_cache`, which a forked local worker inherits.
-        tables: Also build and keep each controller's desired table in ``cache``, for workers forked
-            from this process.
-
-    Raises:
-        RiseArmError: A run's configuration is bad; the message names the run's swept values.
-    """
-    cache = worker_cache() if cache is None else cache
-    checked, seeds = set(), set()
-    for point in points:
-        values = json.dumps({k: v for k, v in point.values.items() if k != "run.seed"}, sort_keys=True)
-        seed = json.dumps(point.values.get("run.seed"))
-        if values in checked and seed in seeds:
-            continue
-        checked.add(values)
-        seeds.add(seed)
-        try:
-            scenario = Scenario.from_config(point.config, cache=cache)
-            (scenario if tables else replace(scenario, cache=None)).controller()
-        except RiseArmError as error:
-            shown = ", ".join(f"{k} = {v!r}" for k, v in point.values.items())
-            raise named(error, f"run {shown}") from None
-
-
 @contextmanager
 def _client(scheduler: str | None, workers: int | None):
     """A Dask client of the cluster at ``scheduler``, or of a new local one of ``workers`` processes."""
@@ -173,7 +139,8 @@ def _client(scheduler: str | None, workers: int | None):
             handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
             dask = require("dask", extra="sweep")
             local = {"distributed.worker.multiprocessing-method": START_METHOD} if START_METHOD else {}
-            local |= _QUIET
+            # A run is sent to the worker that built its pieces; a stolen one would build them again.
+            local |= _QUIET | {"distributed.scheduler.work-stealing": False}
             try:
                 with dask.config.set(local):  # read as each worker process starts
                     cluster = LocalCluster(
@@ -263,8 +230,9 @@ def run_sweep(
         save_series: Also store each run's time series.
         progress: Called with no argument after each finished run.
         retries: Resubmissions of a task that raised on a worker.
-        check: Check the missing runs with :func:`check_points` first; False when the caller has (with
-            ``tables=forks_workers(scheduler)``, so that forked workers inherit the desired tables).
+        check: Check the missing runs first; False when the caller has (:func:`check_points`). On a
+            forked local cluster each worker checks the share of the runs it will run
+            (:mod:`~rise_arm.experiment.sweep.checks`), all at once; elsewhere this process checks them.
 
     Raises:
         ConfigError: A run's configuration is bad (checked before any run), ``out`` holds
@@ -278,18 +246,22 @@ def run_sweep(
     begun = time.perf_counter()
     scheduler = scheduler or os.environ.get(SCHEDULER_VARIABLE) or None
     forked = forks_workers(scheduler)
-    if check:
-        check_points(todo, tables=forked)
+    if check and not forked:
+        check_points(todo)
     inherited = dict(worker_cache().builds) if forked else {}
     tally = _Tally()
     check_s = tally.start - begun
     with _client(scheduler, workers) as client:
         try:
             tally.workers = _check_workers(client)
+            tally.start_s, placed = time.perf_counter() - tally.start, {}
+            if check and forked:  # each worker checks the share it will run, all at once
+                placed = shares(todo, sorted(client.scheduler_info()["workers"]))
+                check_on_workers(client, placed)
+                check_s += time.perf_counter() - tally.start - tally.start_s
             cpu = client.run(_worker_cpu, on_error="return")
-            tally.start_s, tally.start = time.perf_counter() - tally.start, time.perf_counter()
-            main_cpu = time.process_time()
-            _gather(client, todo, store, save_series, progress, retries, tally)
+            tally.start, main_cpu = time.perf_counter(), time.process_time()
+            _gather(client, todo, store, save_series, progress, retries, tally, placed)
         except KeyboardInterrupt:
             tally.interrupted = True
             client.cancel(list(tally.pending))
@@ -336,13 +308,17 @@ class _Tally:
     main_cpu_s: float = 0.0
 
 
-def _gather(client, todo: list[Point], store: ResultStore, save_series: bool, progress, retries: int, tally) -> None:
-    """Submit the runs and store each row as its run finishes, a batch at a time."""
+def _gather(client, todo, store: ResultStore, save_series: bool, progress, retries: int, tally, placed) -> None:
+    """Submit the runs (each to the worker of its share in ``placed``, if any) and store rows as runs finish."""
     as_completed = require("distributed", extra="sweep").as_completed
 
+    where = {p.run_id: address for address, share in placed.items() for p in share}
     for point in todo:
-        key = f"rise-arm-run-{point.run_id}"
-        tally.pending[client.submit(run_point, point.config, save_series, key=key, retries=retries)] = point
+        key, address = f"rise-arm-run-{point.run_id}", where.get(point.run_id)
+        # Another worker takes the run only if its own has died.
+        at = {"workers": [address], "allow_other_workers": True} if address else {}
+        future = client.submit(run_point, point.config, save_series, key=key, retries=retries, **at)
+        tally.pending[future] = point
     flushed = time.perf_counter()
     for future in as_completed(list(tally.pending)):
         point = tally.pending.pop(future)

@@ -1,7 +1,7 @@
 """A sweep's throughput against the same runs one after another in one process.
 
 :func:`sweep_throughput` runs a grid twice in the calling process. The sequential baseline
-checks the runs as a sweep does (:func:`~rise_arm.experiment.sweep.runner.check_points`, which
+checks the runs as a sweep does (:func:`~rise_arm.experiment.sweep.checks.check_points`, which
 builds every robot, regressor, trajectory and desired table once), then runs them in grid order,
 all with one fresh :class:`~rise_arm.experiment.cache.BuildCache`. The grid is
 :func:`~rise_arm.experiment.sweep.runner.run_sweep` on a local cluster of one worker per core.
@@ -19,8 +19,9 @@ import numpy as np
 from ...errors import ConfigError
 from ..cache import BuildCache
 from ..config import load_config, merge_config
+from .checks import check_points
 from .grid import Grid
-from .runner import check_points, run_sweep
+from .runner import run_sweep
 from .worker import METRIC_COLUMNS, fresh_worker_cache, run_point
 
 __all__ = ["EXAMPLE_SWEEP", "sweep_throughput"]
