@@ -415,7 +415,8 @@ def sweep_throughput_table(out: dict) -> list[str]:
         "",
         f"The cluster's throughput is **{100 * out['ratio']:.0f} %** of one process's times {n} over the whole "
         f"call, {100 * out['ratio_runs']:.0f} % over the runs alone. In CPU time, the one process spent "
-        f"{seq['cpu_s']:.2f} s; the cluster {grid['worker_cpu_s']:.2f} s in its workers and {grid['main_cpu_s']:.2f} s "
+        f"{seq['cpu_s']:.2f} s; the cluster {grid['worker_cpu_s']:.2f} s in its workers (checks and runs) and "
+        f"{grid['main_cpu_s']:.2f} s "
         f"in the calling process ({grid['main_runs_cpu_s']:.2f} s of it while the runs ran): "
         f"{100 * out['ratio_cpu']:.0f} %.",
     ]

@@ -65,7 +65,8 @@ class SweepReport:
         wall_s: Wall time of the runs, from submitting the first to storing the last [s].
         check_s: Wall time of checking the runs in the calling process (:func:`check_points`) [s].
         start_s: Wall time of starting (or reaching) the cluster and checking its workers [s].
-        worker_cpu_s: CPU time the workers spent while the runs ran, summed over them [s].
+        worker_cpu_s: CPU time the workers spent checking their shares (on a forked local cluster) and
+            running the runs, summed over them [s].
         main_cpu_s: CPU time of the calling process meanwhile (with a local cluster, its scheduler's) [s].
         workers: Dask workers when the runs started.
         scheduler: Address of the Dask scheduler used.
@@ -255,11 +256,11 @@ def run_sweep(
         try:
             tally.workers = _check_workers(client)
             tally.start_s, placed = time.perf_counter() - tally.start, {}
+            cpu = client.run(_worker_cpu, on_error="return")
             if check and forked:  # each worker checks the share it will run, all at once
                 placed = shares(todo, sorted(client.scheduler_info()["workers"]))
                 check_on_workers(client, placed)
                 check_s += time.perf_counter() - tally.start - tally.start_s
-            cpu = client.run(_worker_cpu, on_error="return")
             tally.start, main_cpu = time.perf_counter(), time.process_time()
             _gather(client, todo, store, save_series, progress, retries, tally, placed)
         except KeyboardInterrupt:

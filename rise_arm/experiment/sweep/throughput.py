@@ -61,8 +61,8 @@ def sweep_throughput(config=None, workers: int | None = None) -> dict:
         ``runs_sim_per_s``; the grid's also with the other phases of
         :class:`~rise_arm.experiment.sweep.runner.SweepReport`), ``ratio`` (of the whole: check, cluster
         start, runs, merge), ``ratio_runs`` (of the runs alone, after each side's check),
-        ``ratio_cpu`` (the baseline's CPU time over the grid's: the workers' while the runs ran, and
-        the calling process's over the whole call) and
+        ``ratio_cpu`` (the baseline's CPU time over the grid's: the workers' over their checks and
+        the runs, and the calling process's over the whole call) and
         ``identical`` (every row of the grid equals the baseline's run, bit for bit).
 
     Raises:
