@@ -6,10 +6,12 @@ existing Dask cluster, :class:`ResultStore` holds the rows, :func:`sweep_figures
 :mod:`~rise_arm.experiment.sweep.summary` sums them up.
 """
 
+from .checks import check_points
 from .grid import Grid, Point
 from .plots import sweep_figures
-from .runner import SCHEDULER_VARIABLE, SweepReport, check_points, run_sweep
+from .runner import SCHEDULER_VARIABLE, START_METHOD, SweepReport, forks_workers, run_sweep
 from .store import ResultStore
+from .throughput import sweep_throughput
 from .worker import METRIC_COLUMNS, run_point, worker_cache
 
 __all__ = [
@@ -18,10 +20,13 @@ __all__ = [
     "Point",
     "ResultStore",
     "SCHEDULER_VARIABLE",
+    "START_METHOD",
     "SweepReport",
     "check_points",
+    "forks_workers",
     "run_point",
     "run_sweep",
     "sweep_figures",
+    "sweep_throughput",
     "worker_cache",
 ]

@@ -13,7 +13,7 @@ from ..compare import run_metrics
 from ..metrics import summarise
 from ..scenario import Scenario
 
-__all__ = ["METRIC_COLUMNS", "run_point", "worker_cache"]
+__all__ = ["METRIC_COLUMNS", "fresh_worker_cache", "run_point", "worker_cache"]
 
 #: The columns of a row after the swept keys, in order.
 METRIC_COLUMNS = (
@@ -37,8 +37,15 @@ def worker_cache() -> BuildCache:
     return _CACHE
 
 
-def run_point(config: dict, save_series: bool = False) -> tuple[dict, dict | None]:
-    """Build (from this process's cache) and simulate the run of ``config``.
+def fresh_worker_cache() -> BuildCache:
+    """Replace this process's cache by an empty one (what it held is dropped), and return it."""
+    global _CACHE
+    _CACHE = BuildCache()
+    return _CACHE
+
+
+def run_point(config: dict, save_series: bool = False, cache: BuildCache | None = None) -> tuple[dict, dict | None]:
+    """Build (from this process's cache, or ``cache``) and simulate the run of ``config``.
 
     A run that diverges or raises is a row with ``success`` False and the reason in ``message``:
     one bad grid point does not stop a sweep.
@@ -49,7 +56,7 @@ def run_point(config: dict, save_series: bool = False) -> tuple[dict, dict | Non
     """
     start = time.perf_counter()
     try:
-        result = Scenario.from_config(config, cache=_CACHE).run()
+        result = Scenario.from_config(config, cache=_CACHE if cache is None else cache).run()
     except Exception as error:  # noqa: BLE001 - a failed run is a row, whatever failed
         row = dict.fromkeys(METRIC_COLUMNS, np.nan)
         message = str(error).splitlines()[0] if str(error) else ""
