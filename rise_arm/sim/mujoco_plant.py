@@ -3,23 +3,21 @@
 MuJoCo parses the robot's URDF itself, so the kinematics, the mass matrix and the integration are
 its own. What the URDF does not say comes from rise_arm's true model: each body's perturbed mass,
 centre of mass and inertia (as MuJoCo's principal inertia and its frame), the rotor inertias as
-``dof_armature``, and each locked joint fixed at its home angle. Friction of eq. (2), which holds
+``dof_armature``, and each locked joint fixed at its home angle (the model's build:
+:mod:`rise_arm.sim.mujoco_model`). Friction of eq. (2), which holds
 the URDF's damping and friction, and the disturbance enter as applied joint forces, so MuJoCo's own
 damping and friction loss are zeroed; the torque is held over the control period (zero-order hold).
 """
-
-import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from .._optional import require
-from ..errors import RobotError
 from ..model.friction import Friction
 from ..model.robot import Robot
 from .actuator import Actuator
 from .kernels import driven_torque
+from .mujoco_model import build_mujoco_model, mujoco_model
 from .payload import MujocoPayloads, PayloadSchedule
 from .plant import SmoothDisturbance, checked_actuator, clip_torque, stable_substeps, step_arguments
 
@@ -27,182 +25,10 @@ __all__ = ["MujocoPlant", "JointMap", "mujoco_model"]
 
 # Control steps of disturbance computed at once.
 _DISTURBANCE_BLOCK = 250
-# Mesh files MuJoCo reads; URDF collision meshes of other kinds need converting for contacts.
-_MESH_SUFFIXES = (".stl", ".obj", ".msh")
 
 
 def _mujoco():
     return require("mujoco", extra="mujoco")
-
-
-def _mesh_path(filename: str, robot: Robot) -> str:
-    """Absolute path of a URDF mesh reference (``package://`` or relative to the URDF)."""
-    if filename.startswith("package://"):
-        relative = filename[len("package://") :]
-        for folder in robot.package_dirs:
-            candidate = Path(folder) / relative
-            if candidate.is_file():
-                return str(candidate.resolve())
-        raise RobotError(
-            f"mesh {filename} of {robot.name} not found in the package folders "
-            f"({', '.join(map(str, robot.package_dirs)) or 'none'}); pass --package-dir or turn plant.contacts off"
-        )
-    path = Path(filename.removeprefix("file://"))
-    path = path if path.is_absolute() else Path(robot.urdf).parent / path
-    if not path.is_file():
-        raise RobotError(f"mesh {filename} of {robot.name} does not exist; turn plant.contacts off or fix the URDF")
-    return str(path.resolve())
-
-
-def _urdf_text(robot: Robot, contacts: bool) -> str:
-    """The robot's URDF as MuJoCo is to read it: no visuals, collision meshes resolved or dropped."""
-    if robot.urdf is None:
-        raise RobotError(f"{robot.name} was not loaded from a URDF file; the MuJoCo plant builds its model from one")
-    root = ET.parse(robot.urdf).getroot()
-    for element in root.findall("mujoco"):
-        root.remove(element)
-    for link in root.iter("link"):
-        for tag in ("visual",) if contacts else ("visual", "collision"):
-            for element in link.findall(tag):
-                link.remove(element)
-    if contacts:
-        for mesh in root.iter("mesh"):
-            path = _mesh_path(mesh.get("filename", ""), robot)
-            if Path(path).suffix.lower() not in _MESH_SUFFIXES:
-                raise RobotError(
-                    f"MuJoCo cannot read the collision mesh {path}; contacts need {', '.join(_MESH_SUFFIXES)} meshes"
-                )
-            mesh.set("filename", path)
-    for joint in root.iter("joint"):
-        limit = joint.find("limit")
-        # rise_arm reads lower >= upper as no range; MuJoCo would warn into a log file.
-        if limit is not None and not float(limit.get("upper", 0.0)) > float(limit.get("lower", 0.0)):
-            limit.attrib.pop("lower", None)
-            limit.attrib.pop("upper", None)
-    # fusestatic off: one MuJoCo body per URDF link, so each joint's body takes its inertia.
-    options = ET.SubElement(root, "mujoco")
-    ET.SubElement(options, "compiler", discardvisual="true", strippath="false", fusestatic="false")
-    return ET.tostring(root, encoding="unicode")
-
-
-def _lock(spec, robot: Robot) -> None:
-    """Remove each locked joint, turning its child body by the joint's home angle."""
-    mujoco = _mujoco()
-    joints = {joint.name: joint for joint in spec.joints}
-    for name, value in robot.locked_q.items():
-        value = np.asarray(value, dtype=float)
-        joint = joints.get(name)
-        if joint is None:
-            if value.size == 7:  # a floating root, which MuJoCo's URDF import fixes at the origin
-                body = spec.worldbody.first_body()
-                body.pos, body.quat = value[:3], np.roll(value[3:], 1)
-                continue
-            raise RobotError(f"locked joint {name!r} of {robot.name} is not a joint MuJoCo found in {robot.urdf}")
-        # MuJoCo's URDF import puts each joint at its child body's origin, its axis in that body's frame.
-        body = joint.parent
-        axis = np.asarray(joint.axis, dtype=float) / np.linalg.norm(joint.axis)
-        if joint.type == mujoco.mjtJoint.mjJNT_HINGE:
-            angle = float(np.arctan2(value[1], value[0])) if value.size == 2 else float(value[0])
-            turn, quat = np.empty(4), np.empty(4)
-            mujoco.mju_axisAngle2Quat(turn, axis, angle)
-            mujoco.mju_mulQuat(quat, np.asarray(body.quat, dtype=float), turn)
-            body.quat = quat
-        else:
-            rotation = np.empty(9)
-            mujoco.mju_quat2Mat(rotation, np.asarray(body.quat, dtype=float))
-            body.pos = np.asarray(body.pos) + rotation.reshape(3, 3) @ axis * float(value[0])
-        for equality in list(spec.equalities):
-            if name in (equality.name1, equality.name2):
-                spec.delete(equality)
-        spec.delete(joint)
-
-
-def _set_inertias(spec, model: pin.Model) -> None:
-    """Each joint's body gets the inertia of ``model`` (its welded links' included); those links none."""
-    mujoco = _mujoco()
-    bodies = {joint.name: joint.parent for joint in spec.joints}
-    for body in spec.bodies[1:]:
-        body.explicitinertial = True
-        body.fullinertia = np.full(6, np.nan)  # the URDF's, which would override the principal axes
-        body.mass, body.ipos, body.inertia = 0.0, np.zeros(3), np.zeros(3)
-    for joint_id in range(1, model.njoints):
-        inertia = model.inertias[joint_id]
-        principal, axes = np.linalg.eigh(inertia.inertia)
-        if np.linalg.det(axes) < 0:
-            axes[:, 0] *= -1.0
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, axes.ravel())
-        body = bodies[model.names[joint_id]]
-        body.mass, body.ipos, body.iquat, body.inertia = inertia.mass, inertia.lever, quat, principal
-
-
-def _exclude_adjacent(spec) -> None:
-    """No contacts between links that a joint connects: their geometry meets at the joint."""
-    moving = {}  # body name -> the body that carries its joint (itself, or a welded ancestor)
-    for body in spec.bodies[1:]:
-        moving[body.name] = body.name if len(body.joints) else moving.get(body.parent.name, "world")
-    groups = {}
-    for name, owner in moving.items():
-        groups.setdefault(owner, []).append(name)
-    groups["world"] = ["world"] + groups.get("world", [])
-    for owner in groups:
-        if owner == "world":
-            continue
-        parent = moving.get(spec.body(owner).parent.name, "world")
-        for a in groups[owner]:
-            for b in groups[parent]:
-                spec.add_exclude(bodyname1=a, bodyname2=b)
-
-
-def mujoco_model(robot: Robot, model: pin.Model | None = None, contacts: bool = False):
-    """MuJoCo's model of the robot's URDF, holding ``model``'s inertias and rotor inertias.
-
-    Args:
-        robot: The robot, loaded from a URDF file.
-        model: The Pinocchio model whose inertias and armature to write; ``robot.model`` when None.
-        contacts: Keep the collision geometry and turn self-collision on, but for links that a
-            joint connects.
-
-    Returns:
-        A ``mujoco.MjModel`` with equality constraints off, contacts off unless asked, joint
-        limits on, no damping or friction loss, and Pinocchio's gravity.
-
-    Raises:
-        RobotError: No URDF file, a mesh MuJoCo cannot read, or a model MuJoCo refuses.
-    """
-    mujoco = _mujoco()
-    model = robot.model if model is None else model
-    text = _urdf_text(robot, contacts)
-    try:
-        spec = mujoco.MjSpec.from_string(text)
-    except ValueError as error:
-        raise RobotError(f"MuJoCo could not read {robot.urdf}: {str(error).splitlines()[0]}") from None
-    _lock(spec, robot)
-    names = {joint.name: joint for joint in spec.joints}
-    missing = [n for n in list(model.names)[1:] if n not in names]
-    extra = [n for n in names if not model.existJointName(n)]
-    if missing or extra:
-        raise RobotError(
-            f"MuJoCo's joints of {robot.urdf} differ from rise_arm's: "
-            f"missing {', '.join(missing) or 'none'}, extra {', '.join(extra) or 'none'}"
-        )
-    _set_inertias(spec, model)
-    for joint in spec.joints:
-        joint.damping = np.zeros_like(joint.damping)  # friction of eq. (2) carries the URDF's damping
-        joint.frictionloss = 0.0
-        joint.armature = float(model.armature[model.joints[model.getJointId(joint.name)].idx_v])
-    if contacts:
-        _exclude_adjacent(spec)
-    disabled = mujoco.mjtDisableBit
-    spec.option.disableflags |= disabled.mjDSBL_EQUALITY | disabled.mjDSBL_AUTORESET
-    if not contacts:
-        spec.option.disableflags |= disabled.mjDSBL_CONTACT
-    spec.option.gravity = np.array(model.gravity.linear)
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    try:
-        return spec.compile()
-    except ValueError as error:
-        raise RobotError(f"MuJoCo could not compile {robot.urdf}: {str(error).splitlines()[0]}") from None
 
 
 def _index(positions) -> np.ndarray | slice:
@@ -265,6 +91,9 @@ class MujocoPlant:
         mj_model: MuJoCo's model (``mujoco.MjModel``).
         mj_data: Its ``mujoco.MjData``, which holds the state between steps.
         joints: The :class:`JointMap` between Pinocchio's coordinates and MuJoCo's.
+        build: The :class:`~rise_arm.sim.mujoco_model.MujocoBuild` of ``mj_model``: MuJoCo's truth and
+            what its build changed (inertias balanced for MuJoCo's compiler, joints merged or dropped).
+        notices: The build's notices, one line each (a balanced inertia); also issued when built.
 
     Args:
         robot: The nominal robot, loaded from a URDF file.
@@ -305,7 +134,8 @@ class MujocoPlant:
         self.disturbance = disturbance
         self.contacts = bool(contacts)
         self.substeps = stable_substeps(robot, self.model, friction, dt, substeps)
-        self.mj_model = mujoco_model(robot, self.model, self.contacts)
+        self.build = build_mujoco_model(robot, self.model, self.contacts)
+        self.mj_model, self.notices = self.build.mj_model, self.build.notices
         self.mj_data = mujoco.MjData(self.mj_model)
         self.joints = JointMap(self.model, self.mj_model)
         self.payload = MujocoPayloads(PayloadSchedule(self.model, payload), self.mj_model, mujoco) if payload else None

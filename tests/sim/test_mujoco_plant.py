@@ -1,6 +1,7 @@
 """The MuJoCo plant: MuJoCo's dynamics of the same URDF against Pinocchio's, the same closed loop, bad input."""
 
 import json
+import warnings
 from dataclasses import replace
 
 import mujoco
@@ -8,10 +9,20 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from rise_arm import ConfigError, MujocoPlant, RobotError, Scenario, SmoothDisturbance, perturbed_model, simulate
+from rise_arm import (
+    ConfigError,
+    MujocoPlant,
+    RiseArmNotice,
+    RobotError,
+    Scenario,
+    SmoothDisturbance,
+    perturbed_model,
+    simulate,
+)
 from rise_arm.cli import main
 from rise_arm.model.robot import prepare_robot
 from rise_arm.sim.engine import make_plant
+from rise_arm.sim.mujoco_model import build_mujoco_model
 from rise_arm.sim.mujoco_plant import JointMap, mujoco_model
 from rise_arm.sim.sensors import PAPER_COUNTS_PER_REV
 
@@ -20,30 +31,39 @@ COUNT = 2.0 * np.pi / PAPER_COUNTS_PER_REV
 
 
 def mujoco_acceleration(robot, model, m, q, v, tau):
-    """MuJoCo's joint acceleration in Pinocchio's order, under applied joint torques ``tau``."""
+    """MuJoCo's joint acceleration in Pinocchio's order under joint torques ``tau``, and whether a limit acts."""
     joints, data = JointMap(model, m), mujoco.MjData(m)
     joints.to_mujoco(q, v, data)
     data.qfrc_applied[joints.dof] = tau
     mujoco.mj_forward(m, data)
-    return joints.velocity(data.qacc)
+    return joints.velocity(data.qacc), data.nefc > 0
 
 
-@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("name", [*ROBOTS, "talos_legs", "human", "icub", "icub_reduced"])
 def test_mujoco_forward_dynamics_is_aba(robots, name):
-    """MuJoCo's qacc of the URDF with the perturbed inertias equals pin.aba of the true model, ≤ 1e-9 relative."""
+    """MuJoCo's qacc of the perturbed truth equals pin.aba of the truth it holds, ≤ 1e-12 relative.
+
+    The last four are the models whose MuJoCo spec is edited (a loader's cut, a moved base, merged
+    massless links, balanced point masses). States past a joint limit, where MuJoCo's constraint
+    acts, are drawn again.
+    """
     robot = robots(name)
     true = perturbed_model(robot.model, 0.3, np.random.default_rng(5))
-    m = mujoco_model(robot, true)
-    data, rng = true.createData(), np.random.default_rng(0)
-    worst = 0.0
-    for _ in range(20):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RiseArmNotice)
+        build = build_mujoco_model(robot, true)
+    truth, m = build.truth, build.mj_model
+    data, rng = truth.createData(), np.random.default_rng(0)
+    gaps = []
+    while len(gaps) < 20:
         q = robot.integrate(robot.q_home, rng.uniform(-0.2, 0.2, robot.nv))
         v, tau = rng.normal(size=robot.nv), rng.normal(size=robot.nv)
-        expected = pin.aba(true, data, q, v, tau)
-        got = mujoco_acceleration(robot, true, m, q, v, tau)
-        worst = max(worst, np.linalg.norm(got - expected) / np.linalg.norm(expected))
-    # Measured: 1.5e-14 (kinova) and below.
-    assert worst <= 1e-9
+        got, active = mujoco_acceleration(robot, truth, m, q, v, tau)
+        if not active:
+            expected = pin.aba(truth, data, q, v, tau)
+            gaps.append(np.linalg.norm(got - expected) / np.linalg.norm(expected))
+    # Measured: 9e-14 (human) and below.
+    assert max(gaps) <= 1e-12
 
 
 def test_locked_joint_is_fixed_at_its_home_angle(robots):
@@ -57,7 +77,7 @@ def test_locked_joint_is_fixed_at_its_home_angle(robots):
     rng = np.random.default_rng(1)
     q, v, tau = robot.integrate(robot.q_home, rng.uniform(-0.2, 0.2, 6)), rng.normal(size=6), rng.normal(size=6)
     expected = pin.aba(robot.model, robot.model.createData(), q, v, tau)
-    np.testing.assert_allclose(mujoco_acceleration(robot, robot.model, m, q, v, tau), expected, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(mujoco_acceleration(robot, robot.model, m, q, v, tau)[0], expected, rtol=1e-9, atol=1e-9)
 
 
 def test_joint_map_round_trips_continuous_joints(robots):
