@@ -126,7 +126,9 @@ def set_inertias(spec, robot: Robot, model: pin.Model) -> tuple[pin.Model, tuple
                 mujoco.mju_quat2Mat(rotation, quat)
                 axes = rotation.reshape(3, 3)
                 truth.inertias[joint_id] = pin.Inertia(mass, lever, (axes * moments) @ axes.T)
-                balanced.append(BalancedBody(body.name, tuple(principal), tuple(moments), relative))
+                balanced.append(
+                    BalancedBody(body.name, tuple(map(float, principal)), tuple(map(float, moments)), relative)
+                )
                 principal = moments
         body.mass, body.ipos, body.iquat, body.inertia = mass, lever, quat, principal
     return truth, tuple(balanced)
