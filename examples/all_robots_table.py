@@ -3,7 +3,8 @@
 Runs ``rise-arm track --robot R --controller C --duration 20 --plant P`` for each robot, controller and
 engine (defaults otherwise: 20 % mismatch, friction, disturbance, encoder) and prints the markdown table
 of the README. ``--all`` runs every name example-robot-data knows (and the shipped disc) on the Pinocchio
-plant and prints the corpus table, listing the models that cannot be simulated with the reason.
+plant (``--plant mujoco``: on MuJoCo's) and prints the corpus table, listing the models that cannot be
+simulated with the reason.
 ``--duration`` shortens the runs for a quick look; ``--config`` applies an experiment file's settings
 (its ``[controller]``, ``[plant]`` ... sections) to every robot, checked on the first before any run;
 the robot, the duration, the engine and the controller are the script's own. ``--markdown FILE`` also
@@ -85,16 +86,17 @@ def corpus_row(robot: str, by_kind: dict, joint_scale: str) -> str:
     )
 
 
-def corpus_table(results: dict, duration: float) -> list[str]:
-    """The corpus table's lines, the models not simulated, and the counts the docs quote."""
+def corpus_table(results: dict, duration: float, engine: str = "pinocchio") -> list[str]:
+    """The corpus table's lines on ``engine``, the models not simulated, and the counts the docs quote."""
+    where = "" if engine == "pinocchio" else " on MuJoCo's plant"
     lines = [
-        f"Final-window (last 25 % of {duration:g} s) RMS error of the worst joint [rad, or m on a prismatic "
+        f"Final-window (last 25 % of {duration:g} s) RMS error{where} of the worst joint [rad, or m on a prismatic "
         "joint], RISE alone and RISE + adaptive; peak |τ| / effort limit over both runs",
         "",
         "| robot | nv | base params | joint scale D | RISE | RISE + adaptive | adaptive / RISE | peak τ / limit |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    tracked = {r: v["pinocchio"] for r, v in results.items() if not isinstance(v, str)}
+    tracked = {r: v[engine] for r, v in results.items() if not isinstance(v, str)}
     lines += [corpus_row(robot, by_kind, results[robot]["joint_scale"]) for robot, by_kind in tracked.items()]
     lines += ["", "Not simulated:", ""]
     lines += [f"- {robot}: {reason}" for robot, reason in results.items() if isinstance(reason, str)]
@@ -154,6 +156,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time per run [s]")
     parser.add_argument("--all", action="store_true", help="every robot rise_arm knows: the corpus table")
     parser.add_argument("--jobs", type=int, default=2, help="processes to run at once (default 2)")
+    parser.add_argument("--plant", choices=("pinocchio", "mujoco"), default="pinocchio", help="--all's engine")
     parser.add_argument("--config", help="experiment file (TOML) whose settings every robot's runs take")
     parser.add_argument("--markdown", metavar="FILE", help="also write the table to FILE, naming the command")
     args = parser.parse_args()
@@ -164,11 +167,11 @@ def main() -> None:
             check_settings(settings, robots[0])
     except RiseArmError as error:
         parser.error(str(error))
-    engines = [("pinocchio",) if args.all else ("pinocchio", "mujoco")] * len(robots)
+    engines = [(args.plant,) if args.all else ("pinocchio", "mujoco")] * len(robots)
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         runs = pool.map(measure, robots, [args.duration] * len(robots), engines, [settings] * len(robots))
         results = dict(zip(robots, runs))
-    lines = corpus_table(results, args.duration) if args.all else robots_table(results, args.duration)
+    lines = corpus_table(results, args.duration, args.plant) if args.all else robots_table(results, args.duration)
     print("\n".join(lines))
     if args.markdown:
         write_markdown(args.markdown, lines)
