@@ -79,7 +79,7 @@ def _inspect(args) -> int:
     payload = _payload(scenario)
     for j, row in zip(joints, payload["joints"] if payload else ()):
         j |= row
-    loop, loop_reason = _loop(scenario)
+    loop, loop_reason, plant_notices = _loop(scenario)
     info = {
         "robot": robot.name,
         "source": robot.source,
@@ -87,6 +87,7 @@ def _inspect(args) -> int:
         "nv": robot.nv,
         "locked_joints": list(robot.locked_joints),
         "notices": list(robot.notices),
+        "plant_notices": list(plant_notices),
         "q_home": robot.q_home.tolist(),
         "n_full_params": regressor.n_full,
         "n_base_params": regressor.n_base,
@@ -113,7 +114,7 @@ def _inspect(args) -> int:
     lines = [
         f"robot {robot.name} (from {robot.source}): nq {robot.nq}, nv {robot.nv}",
         f"locked joints: {', '.join(robot.locked_joints) or 'none'}",
-        *[f"note: {n}" for n in robot.notices],
+        *[f"note: {n}" for n in (*robot.notices, *plant_notices)],
         f"parameters: {regressor.n_full} full (10 per body, armature, 3 friction per joint), {regressor.n_base} base",
         f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
         f"simulation loop of {scenario.default_controller}: {loop}"
@@ -245,10 +246,11 @@ def _payload_lines(payload: dict, joints: list) -> list[str]:
     return lines
 
 
-def _loop(scenario) -> tuple[str, str]:
-    """The loop a run of ``scenario`` takes (:func:`~rise_arm.sim.simulate.loop_choice`) and why; never raises.
+def _loop(scenario) -> tuple[str, str, tuple[str, ...]]:
+    """The loop a run of ``scenario`` takes (:func:`~rise_arm.sim.simulate.loop_choice`), why, and the plant's notices.
 
-    Where ``run.loop = 'fused'`` cannot run, the general loop and the reason the run would refuse.
+    Where ``run.loop = 'fused'`` cannot run, the general loop and the reason the run would refuse. The
+    plant's notices say what it changed of the truth (MuJoCo's balanced inertias).
     """
     from ..sim.sensors import Encoder
     from ..sim.simulate import loop_choice
@@ -259,7 +261,7 @@ def _loop(scenario) -> tuple[str, str]:
     taken, why = loop_choice(*args, dt=scenario.dt, encoder=encoder, loop="general" if setting == "general" else "auto")
     if setting == "fused" and taken != "fused":
         why = f"run.loop = 'fused' refuses: {why}"
-    return taken, why
+    return taken, why, tuple(getattr(args[0], "notices", ()))
 
 
 def _waypoints_line(trajectory) -> str:

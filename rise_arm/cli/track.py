@@ -129,7 +129,7 @@ def _track(args) -> int:
         leave=False,
     ) as bar:
         result = scenario.run(progress=bar.update)
-    for notice in scenario.robot.notices:
+    for notice in (*scenario.robot.notices, *result.plant_notices):
         print(f"note: {notice}", file=sys.stderr)
     if not result.success:
         raise SimulationError(
@@ -137,6 +137,7 @@ def _track(args) -> int:
             "(controller.bandwidth, or the gains you set) or the trajectory's speed"
         )
     summary = summarise(result) | {"loop": result.loop, "loop_reason": result.loop_reason}
+    summary["plant_notices"] = list(result.plant_notices)
     summary |= parameter_error(result, scenario.regressor.column_kinds())
     paths = []
     if output["out"]:

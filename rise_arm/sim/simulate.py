@@ -66,6 +66,8 @@ class SimulationResult:
         log_every: The decimation of the log: one logged row every ``log_every`` samples.
         log_file: The ``.npy`` file the log was streamed to, or None.
         tau_commanded: The controller's torque, shape ``(N, nv)`` [N·m]; ``tau`` where no limit was reached.
+        plant_notices: What the plant changed of the truth it was given, one line each (the plant's
+            ``notices``: MuJoCo's balanced inertias); empty where nothing was.
     """
 
     t: np.ndarray
@@ -95,6 +97,7 @@ class SimulationResult:
     log_every: int = 1
     log_file: str | None = None
     tau_commanded: np.ndarray | None = None
+    plant_notices: tuple[str, ...] = ()
 
 
 def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | None = None):
@@ -271,6 +274,7 @@ def simulate(
         log_every=every,
         log_file=None if path is None else str(path),
         tau_commanded=arrays.get("tau_commanded"),
+        plant_notices=tuple(getattr(plant, "notices", ())),
     )
 
 

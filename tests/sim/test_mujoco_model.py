@@ -1,5 +1,6 @@
 """MuJoCo's model of the robot rise_arm simulates: cut subtrees, a moved base, merged massless links, balances."""
 
+import json
 import warnings
 from dataclasses import replace
 
@@ -169,3 +170,19 @@ def test_edited_models_track_on_mujoco(name):
         summary = summarise(scenario.run(kind))
         assert summary["success"] and summary["plant"] == "mujoco", summary["message"]
         assert max(summary["rms_error_final"]) <= TOLERANCE, kind
+
+
+@pytest.mark.slow
+def test_track_and_inspect_show_the_balance(capsys):
+    """track prints the plant's balance as a note and in --json; inspect lists it with the robot's notices."""
+    from rise_arm.cli import main
+
+    assert main(["track", "--robot", "icub_reduced", "--plant", "mujoco", "--duration", "0.02", "--json"]) == 0
+    out, err = capsys.readouterr()
+    notices = json.loads(out)["plant_notices"]
+    assert len(notices) == 1 and notices[0].startswith("MuJoCo's truth of icub_reduced: the inertias of 7 bodies")
+    assert f"note: {notices[0]}\n" in err
+    assert main(["inspect", "--robot", "icub_reduced", "--plant", "mujoco", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plant_notices"] == notices
+    assert main(["track", "--robot", "panda", "--plant", "mujoco", "--duration", "0.02", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plant_notices"] == []
