@@ -32,7 +32,7 @@ from ..model.robot import Robot
 from .mujoco_inertia import BalancedBody, balance_notice, set_inertias
 from .mujoco_spec import align_base, drop_unmodelled, exclude_adjacent, lock_joints, merge_massless, urdf_text
 
-__all__ = ["DYNAMICS_TOLERANCE", "MujocoBuild", "build_mujoco_model", "mujoco_model"]
+__all__ = ["DYNAMICS_TOLERANCE", "MujocoBuild", "build_mujoco_model", "check_payload_links", "mujoco_model"]
 
 #: Relative gap between MuJoCo's ``qacc`` and ``pin.aba`` of the truth past which the build is refused.
 DYNAMICS_TOLERANCE = 1e-8
@@ -153,3 +153,26 @@ def build_mujoco_model(robot: Robot, model: pin.Model | None = None, contacts: b
 def mujoco_model(robot: Robot, model: pin.Model | None = None, contacts: bool = False):
     """The ``mujoco.MjModel`` of :func:`build_mujoco_model` (same arguments, same errors)."""
     return build_mujoco_model(robot, model, contacts).mj_model
+
+
+def check_payload_links(build: MujocoBuild, model: pin.Model, payloads) -> None:
+    """Refuse a payload on a link whose joint the build moved into its child body.
+
+    Such a joint's body holds no inertia in MuJoCo's model: its payload would be written into the
+    child's body, over the child's own inertia.
+
+    Args:
+        build: The build of the MuJoCo model.
+        model: The Pinocchio model it was built from.
+        payloads: The :class:`~rise_arm.sim.payload.Payload` entries, their links checked already.
+
+    Raises:
+        RobotError: A payload's link is moved by a merged joint.
+    """
+    for payload in payloads:
+        joint = model.names[model.frames[model.getFrameId(payload.link, pin.FrameType.BODY)].parentJoint]
+        if joint in build.merged:
+            raise RobotError(
+                f"a payload on {payload.link}: its joint {joint} moves a link without mass, which MuJoCo's model "
+                "merges into its child; weld the payload to another link or use plant.engine = 'pinocchio'"
+            )

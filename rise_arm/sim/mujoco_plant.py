@@ -17,7 +17,7 @@ from ..model.friction import Friction
 from ..model.robot import Robot
 from .actuator import Actuator
 from .kernels import driven_torque
-from .mujoco_model import build_mujoco_model, mujoco_model
+from .mujoco_model import build_mujoco_model, check_payload_links, mujoco_model
 from .payload import MujocoPayloads, PayloadSchedule
 from .plant import SmoothDisturbance, checked_actuator, clip_torque, stable_substeps, step_arguments
 
@@ -139,6 +139,8 @@ class MujocoPlant:
         self.mj_data = mujoco.MjData(self.mj_model)
         self.joints = JointMap(self.model, self.mj_model)
         self.payload = MujocoPayloads(PayloadSchedule(self.model, payload), self.mj_model, mujoco) if payload else None
+        if self.payload is not None:
+            check_payload_links(self.build, self.model, self.payload.schedule.payloads)
         self._step = mujoco.mj_step
         self._friction_table = np.zeros((6, robot.nv)) if friction is None else friction.table
         self._applied = np.empty(robot.nv)  # the applied joint torque of a substep

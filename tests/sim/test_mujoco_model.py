@@ -186,3 +186,17 @@ def test_track_and_inspect_show_the_balance(capsys):
     assert json.loads(capsys.readouterr().out)["plant_notices"] == notices
     assert main(["track", "--robot", "panda", "--plant", "mujoco", "--duration", "0.02", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["plant_notices"] == []
+
+
+def test_payload_on_a_merged_link_is_refused(robots):
+    """A payload on a massless link whose joint moved into its child: refused in one line; on the child it runs."""
+    from rise_arm.sim.payload import Payload
+
+    robot = robots("human")
+    on = [Payload(1.0, np.zeros(3), np.zeros((3, 3)), "left_upperleg_virtual", 0.0)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RiseArmNotice)
+        with pytest.raises(RobotError, match=r"a payload on left_upperleg_virtual: its joint left_hip_Z") as error:
+            MujocoPlant(robot, payload=on)
+        assert "\n" not in str(error.value)
+        MujocoPlant(robot, payload=[replace(on[0], link="left_upperleg")])
