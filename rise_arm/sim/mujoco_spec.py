@@ -82,6 +82,9 @@ def urdf_text(robot: Robot, contacts: bool) -> str:
         if limit is not None and not float(limit.get("upper", 0.0)) > float(limit.get("lower", 0.0)):
             limit.attrib.pop("lower", None)
             limit.attrib.pop("upper", None)
+        # Equality constraints are off, so <mimic> goes: one MuJoCo cannot make would warn into a log file.
+        for mimic in joint.findall("mimic"):
+            joint.remove(mimic)
     # fusestatic off: one MuJoCo body per URDF link, so each joint's body takes its inertia.
     options = ET.SubElement(root, "mujoco")
     ET.SubElement(options, "compiler", discardvisual="true", strippath="false", fusestatic="false")
@@ -114,7 +117,6 @@ def lock_joints(spec, robot: Robot) -> None:
             rotation = np.empty(9)
             mujoco.mju_quat2Mat(rotation, np.asarray(body.quat, dtype=float))
             body.pos = np.asarray(body.pos) + rotation.reshape(3, 3) @ axis * float(value[0])
-        _delete_equalities(spec, {name})
         spec.delete(joint)
 
 
@@ -155,13 +157,6 @@ def align_base(spec, model: pin.Model) -> None:
     base.pos, base.quat = turn @ np.asarray(base.pos, dtype=float) + shift, quat
 
 
-def _delete_equalities(spec, joints: set) -> None:
-    """Delete the equality constraints (``<mimic>``) that name one of ``joints``."""
-    for equality in list(spec.equalities):
-        if equality.name1 in joints or equality.name2 in joints:
-            spec.delete(equality)
-
-
 def drop_unmodelled(spec, robot: Robot, model: pin.Model) -> tuple[str, ...]:
     """Delete the bodies of the URDF's joints that ``model`` lacks, with their subtrees; their joints' names.
 
@@ -179,7 +174,6 @@ def drop_unmodelled(spec, robot: Robot, model: pin.Model) -> tuple[str, ...]:
         if any(model.existJointName(n) for n in below):
             kept.append(joint.name)
             continue
-        _delete_equalities(spec, set(below))
         spec.delete(joint.parent)
         dropped += below
     if missing or kept:
