@@ -164,22 +164,23 @@ def drop_unmodelled(spec, robot: Robot, model: pin.Model) -> tuple[str, ...]:
         RobotError: Such a joint has a joint of ``model`` below it, or ``model`` has a joint MuJoCo lacks.
     """
     mujoco = _mujoco()
-    names = {joint.name for joint in spec.joints}
+    names = [joint.name for joint in spec.joints]  # names, not elements: a deleted body takes its joints
     missing = [n for n in list(model.names)[1:] if n not in names]
     dropped, kept = [], []
-    for joint in list(spec.joints):
-        if joint.name in dropped or model.existJointName(joint.name):
+    for name in names:
+        if name in dropped or model.existJointName(name):
             continue
-        below = [j.name for j in joint.parent.find_all(mujoco.mjtObj.mjOBJ_JOINT)]
+        body = spec.joint(name).parent
+        below = [j.name for j in body.find_all(mujoco.mjtObj.mjOBJ_JOINT)]
         if any(model.existJointName(n) for n in below):
-            kept.append(joint.name)
+            kept.append(name)
             continue
-        spec.delete(joint.parent)
+        spec.delete(body)
         dropped += below
     if missing or kept:
         raise RobotError(
             f"MuJoCo's joints of {robot.urdf} differ from rise_arm's: missing {', '.join(missing) or 'none'}, "
-            f"extra {', '.join(kept) or 'none'} (with joints of rise_arm's below them)"
+            f"extra {', '.join(kept) or 'none'}" + (" (joints of rise_arm's move below them)" if kept else "")
         )
     return tuple(dropped)
 

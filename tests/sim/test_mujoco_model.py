@@ -200,3 +200,12 @@ def test_payload_on_a_merged_link_is_refused(robots):
             MujocoPlant(robot, payload=on)
         assert "\n" not in str(error.value)
         MujocoPlant(robot, payload=[replace(on[0], link="left_upperleg")])
+
+
+def test_unmodelled_joint_with_joints_below_is_refused():
+    """A joint the model lacks but does not say it locked, with the model's joints below it: refused in one line."""
+    robot = load_robot("panda", lock=["panda_joint4", "panda_finger_joint1", "panda_finger_joint2"])
+    hidden = replace(robot, locked_q={k: v for k, v in robot.locked_q.items() if k != "panda_joint4"})
+    with pytest.raises(RobotError, match=r"extra panda_joint4 \(joints of rise_arm's move below them\)") as error:
+        build_mujoco_model(hidden)
+    assert "\n" not in str(error.value) and "missing none" in str(error.value)
