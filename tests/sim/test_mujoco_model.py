@@ -161,7 +161,6 @@ def test_model_that_is_not_its_urdf_is_refused(robots):
     assert "\n" not in str(error.value)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("name", EDITED)
 def test_edited_models_track_on_mujoco(name):
     """Each of the four tracks 2 s on MuJoCo's plant within 1e-3 under RISE and RISE + adaptive, as the corpus test."""
@@ -172,7 +171,6 @@ def test_edited_models_track_on_mujoco(name):
         assert max(summary["rms_error_final"]) <= TOLERANCE, kind
 
 
-@pytest.mark.slow
 def test_track_and_inspect_show_the_balance(capsys):
     """track prints the plant's balance as a note and in --json; inspect lists it with the robot's notices."""
     from rise_arm.cli import main
