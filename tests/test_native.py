@@ -14,7 +14,7 @@ pytestmark = pytest.mark.skipif(native.library() is None, reason=f"no native cal
 
 @pytest.mark.parametrize("name", ["disc", "double_pendulum", "ur5", "panda", "kinova", "talos_arm", "xarm7", "tiago"])
 def test_native_aba_and_regressor_are_pinocchios_bit_for_bit(robots, name):
-    """At random states, the native aba and joint-torque regressor equal the Python bindings' exactly.
+    """At random states, the native aba, joint-torque regressor and crba equal the Python bindings' exactly.
 
     kinova has continuous joints (nq > nv), talos_arm armature, tiago a prismatic joint.
     """
@@ -33,6 +33,9 @@ def test_native_aba_and_regressor_are_pinocchios_bit_for_bit(robots, name):
         native.pinocchio_call(regressor, q, v, tau, Y)
         expected = pin.computeJointTorqueRegressor(model, reference, q, v, tau)
         np.testing.assert_array_equal(Y, expected.reshape(Y.shape))
+        M = np.full((robot.nv, robot.nv), np.nan)
+        native.pinocchio_call(native.library().bind("crba", model, data), q, v, tau, M)
+        np.testing.assert_array_equal(M, pin.crba(model, reference, q))
 
 
 def test_an_address_is_refused_for_objects_that_hold_no_model():

@@ -47,11 +47,12 @@ _DEFINES = (
 
 @dataclass(frozen=True)
 class Native:
-    """The built library: C entry points ``aba`` and ``regressor``, and the addresses of a model's objects."""
+    """The built library: C entry points ``aba``, ``regressor`` and ``crba``, and the addresses of a model's objects."""
 
     aba: int
     regressor: int
     _library: ctypes.PyDLL
+    crba: int = 0
 
     def address(self, model: pin.Model, data: pin.Data) -> tuple[int, int]:
         """The C++ addresses of ``model`` and ``data``, to pass with the entry points.
@@ -69,7 +70,7 @@ class Native:
         What :func:`pinocchio_call` takes; read-only, uintp.
 
         Args:
-            function: ``"aba"`` or ``"regressor"``.
+            function: ``"aba"``, ``"regressor"`` or ``"crba"``.
             model: The model, kept alive by the caller.
             data: Its data, kept alive by the caller.
         """
@@ -136,19 +137,20 @@ def _load() -> Native:
     handle = ctypes.PyDLL(str(target))
     for name in ("rise_model_address", "rise_data_address"):
         getattr(handle, name).argtypes, getattr(handle, name).restype = [ctypes.py_object], ctypes.c_void_p
-    for name in ("rise_aba", "rise_regressor"):
+    for name in ("rise_aba", "rise_regressor", "rise_crba"):
         getattr(handle, name).argtypes, getattr(handle, name).restype = [ctypes.c_void_p] * 6, None
     native = Native(
         aba=ctypes.cast(handle.rise_aba, ctypes.c_void_p).value,
         regressor=ctypes.cast(handle.rise_regressor, ctypes.c_void_p).value,
         _library=handle,
+        crba=ctypes.cast(handle.rise_crba, ctypes.c_void_p).value,
     )
     _check(native, handle)
     return native
 
 
 def _check(native: Native, handle: ctypes.PyDLL) -> None:
-    """Raise unless both entry points give the Python bindings' numbers, bit for bit, on a sample arm."""
+    """Raise unless the entry points give the Python bindings' numbers, bit for bit, on a sample arm."""
     model = pin.buildSampleModelManipulator()
     data = model.createData()
     rng = np.random.default_rng(0)
@@ -161,6 +163,10 @@ def _check(native: Native, handle: ctypes.PyDLL) -> None:
         raise RuntimeError("the native aba differs from pin.aba")
     if not np.array_equal(Y, pin.computeJointTorqueRegressor(model, model.createData(), q, v, x)):
         raise RuntimeError("the native regressor differs from pin.computeJointTorqueRegressor")
+    M = np.empty((model.nv, model.nv))
+    handle.rise_crba(*native.address(model, data), *pointers, M.ctypes.data)
+    if not np.array_equal(M, pin.crba(model, model.createData(), q)):
+        raise RuntimeError("the native crba differs from pin.crba")
 
 
 def _pinocchio_prefix() -> Path:
@@ -203,7 +209,8 @@ def pinocchio_call(binding, x, y, z, out):
     """``function(model, data, x, y, z, out)`` of a :meth:`Native.bind` binding on arrays, in a numba kernel.
 
     ``aba``: ``out = M⁻¹(τ - C v - g)`` at ``(q, v, τ) = (x, y, z)``; ``regressor``: ``out`` the joint-torque
-    regressor ``(nv, 10 bodies)`` at ``(q, v, a)``. The arrays are contiguous float64 of the model's sizes;
+    regressor ``(nv, 10 bodies)`` at ``(q, v, a)``; ``crba``: ``out`` the joint-space inertia ``M(q)``,
+    ``(nv, nv)``, at ``q = x`` (``y``, ``z`` unread). The arrays are contiguous float64 of the model's sizes;
     nothing is checked.
     """
     b = binding

@@ -6,6 +6,7 @@
 // a Python call around each.
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <boost/python/extract.hpp>
 #include <limits>
 
@@ -70,6 +71,23 @@ void rise_regressor(const void* model, void* data, const double* q, const double
     Y_out = pinocchio::computeJointTorqueRegressor(m, d, q_, v_, a_);
   } catch (...) {
     Y_out.setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
+}
+
+// M = crba(model, data, q) (the local convention, the bindings' default), written row-major, (nv, nv),
+// its lower triangle mirrored from the upper as the bindings return it; the two unused arguments keep
+// the entry points' shape. NaN where Pinocchio throws.
+void rise_crba(const void* model, void* data, const double* q, const double*, const double*, double* out) noexcept {
+  const Model& m = *static_cast<const Model*>(model);
+  Data& d = *static_cast<Data*>(data);
+  Eigen::Map<RowMajor> M_out(out, m.nv, m.nv);
+  try {
+    Eigen::Map<const Eigen::VectorXd> q_(q, m.nq);
+    pinocchio::crba(m, d, Vector(q_), pinocchio::Convention::LOCAL);
+    d.M.triangularView<Eigen::StrictlyLower>() = d.M.transpose().triangularView<Eigen::StrictlyLower>();
+    M_out = d.M;
+  } catch (...) {
+    M_out.setConstant(std::numeric_limits<double>::quiet_NaN());
   }
 }
 }
