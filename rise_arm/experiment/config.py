@@ -75,6 +75,7 @@ DEFAULTS = {
         "disturbance_peak": None,
         "disturbance_scale": 1.0,
         "substeps": None,
+        "integrator": "auto",
         "engine": "pinocchio",
         "contacts": False,
         "payload": [],
@@ -154,6 +155,11 @@ DESCRIPTIONS = {
         "disturbance_peak": ("N·m, per joint", "peak of the smooth disturbance τ_d; unset: 3 % of the peak torque"),
         "disturbance_scale": ("", "factor on plant.disturbance_peak, given or default: 0 turns τ_d off, 2 doubles it"),
         "substeps": ("", "integration steps per control period; unset: enough for the friction's stiffness"),
+        "integrator": (
+            "",
+            'Pinocchio\'s integrator: "rk4", "rosenbrock" (linearly implicit in the friction), or "auto": RK4 '
+            "where plant.substeps is set or RK4 needs one substep, else one Rosenbrock step a period",
+        ),
         "engine": ("", 'the simulated arm\'s physics: "pinocchio" or "mujoco"'),
         "contacts": ("", 'contacts of the collision meshes in the simulated arm; true needs plant.engine = "mujoco"'),
         "payload": (

@@ -279,6 +279,7 @@ class Scenario:
             self.dt,
             self.contacts,
             self.payload,
+            self.config.get("plant", {}).get("integrator", "auto"),  # plant.integrator
         )
         if self.actuator is not None:
             plant.actuator = Actuator.from_table(self.actuator, self.robot.nv)

@@ -16,6 +16,7 @@ from ..errors import ConfigError
 from ..model.robot import Robot, load_robot
 from ..sim.actuator import ACTUATOR_DEFAULTS
 from ..sim.engine import ENGINES
+from ..sim.integrator import choose_integrator
 from .config import config_number, config_vector
 from .registry import check_controller_name
 
@@ -70,6 +71,7 @@ class PlantSettings:
         actuator: The ``[plant.actuator]`` table, its keys checked (its values need the robot:
             :meth:`~rise_arm.sim.actuator.Actuator.from_table`); None for the ideal drive.
         saturate: Whether the plant clips the torque to the effort limits.
+        integrator: One of :data:`~rise_arm.sim.integrator.INTEGRATORS`, for Pinocchio's plant.
     """
 
     mismatch: float
@@ -78,6 +80,7 @@ class PlantSettings:
     contacts: bool
     actuator: dict | None = None
     saturate: bool = True
+    integrator: str = "auto"
 
 
 def parse_run(sensing: dict, run: dict) -> RunSettings:
@@ -112,8 +115,8 @@ def parse_plant(plant: dict) -> PlantSettings:
 
     Raises:
         ConfigError: A mismatch outside [0, 0.9], substeps outside [1, 1000], an unknown engine,
-            contacts that are not a boolean or not on the MuJoCo engine, or an actuator that is not a
-            table of known keys.
+            contacts that are not a boolean or not on the MuJoCo engine, an actuator that is not a
+            table of known keys, or an unknown integrator or one that the engine does not have.
     """
     mismatch = config_number(plant["mismatch"], "plant.mismatch", 0.0, 0.9)
     substeps = plant["substeps"]
@@ -135,7 +138,14 @@ def parse_plant(plant: dict) -> PlantSettings:
             raise ConfigError(f"unknown config key plant.actuator.{key}; {hint}", key=f"plant.actuator.{key}")
     if not isinstance(plant.get("saturate", True), bool):
         raise ConfigError(f"plant.saturate = {plant['saturate']!r}; expected true or false", key="plant.saturate")
-    return PlantSettings(mismatch, substeps, engine, contacts, actuator, plant.get("saturate", True))
+    integrator = plant.get("integrator", "auto")
+    choose_integrator(integrator, 1, False)  # raises for an unknown one
+    if engine != "pinocchio" and integrator == "rosenbrock":
+        raise ConfigError(
+            f"plant.integrator = 'rosenbrock' needs plant.engine = 'pinocchio'; {engine}'s plant keeps its own",
+            key="plant.integrator",
+        )
+    return PlantSettings(mismatch, substeps, engine, contacts, actuator, plant.get("saturate", True), integrator)
 
 
 #: The values of ``controller.anti_windup``.

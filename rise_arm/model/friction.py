@@ -18,6 +18,7 @@ __all__ = [
     "FrictionGuess",
     "FRICTION_PARAMETER_NAMES",
     "friction_value",
+    "friction_slope",
     "friction_torque",
     "friction_column",
     "friction_columns",
@@ -32,6 +33,13 @@ FRICTION_PARAMETER_NAMES = ("gamma_1", "gamma_4", "gamma_6")
 def friction_value(x: float, g1: float, g2: float, g3: float, g4: float, g5: float, g6: float) -> float:
     """Eq. (2) at one joint velocity ``x`` [rad/s], with coefficients γ1 ... γ6: the friction torque [N·m]."""
     return g1 * (math.tanh(g2 * x) - math.tanh(g3 * x)) + g4 * math.tanh(g5 * x) + g6 * x
+
+
+@njit(cache=True)
+def friction_slope(x: float, g1: float, g2: float, g3: float, g4: float, g5: float, g6: float) -> float:
+    """``f'(x)``, the derivative of eq. (2) at joint velocity ``x`` [rad/s]: [N·m·s/rad]."""
+    fast, slow, coulomb = math.tanh(g2 * x), math.tanh(g3 * x), math.tanh(g5 * x)
+    return g1 * (g2 * (1.0 - fast * fast) - g3 * (1.0 - slow * slow)) + g4 * g5 * (1.0 - coulomb * coulomb) + g6
 
 
 @njit(cache=True)

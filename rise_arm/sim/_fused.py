@@ -8,6 +8,8 @@ arrays), clips its τ to the plant's effort limits, logs the sample and prepares
 :class:`LoopRow`. With Pinocchio called natively (:mod:`rise_arm.native`), :func:`run_block` runs
 them and the ``aba`` calls for a whole block of steps, and nothing is allocated per step; without,
 the loop calls ``pin.aba`` from Python, with one compiled call between consecutive ``aba`` calls.
+With the Rosenbrock integrator (:mod:`rise_arm.sim.integrator`) :func:`implicit_stage` takes the place of
+:func:`stage`, and ``crba`` is called before each step's first ``aba``, into the workspace ``R``.
 ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` come in blocks computed outside the steps
 (:meth:`DesiredRegressor.block_at`), the disturbance too; while :func:`run_block` runs a block
 without the GIL, a second thread computes the next (``RISE_ARM_BLOCKS_AHEAD=0``: the simulating
@@ -21,6 +23,7 @@ from numba import njit
 
 from .. import native
 from ..control.law import JointRow, ParameterRow, rise_law
+from .integrator import Integrator, rosenbrock_combine, rosenbrock_stage
 from .kernels import driven_torque, quantised, rk4_combine, rk4_stage, state_within
 
 
@@ -68,6 +71,7 @@ class Constant(IntEnum):
     BLOCK_STEPS = 5  #: Steps of a reference block.
     LOG_EVERY = 6  #: The log keeps samples ``0, K, 2K, ...``: ``K``.
     LOG_ROW = 7  #: The run's log row of the log buffer's first row.
+    INTEGRATOR = 8  #: An :class:`~rise_arm.sim.integrator.Integrator` value.
 
 
 class Sensing(IntEnum):
@@ -102,6 +106,15 @@ def _combine(X, a_4, h):
     """The state after a Runge-Kutta step, by the plant's own weights, then ``q ⊕ dq`` (Euclidean)."""
     v = X[_X.V]  # read before written
     rk4_combine(v, X[_X.V2], X[_X.V3], X[_X.V4], X[_X.A1], X[_X.A2], X[_X.A3], a_4, h, X[_X.DQ], v)
+    for i in range(X.shape[1]):
+        X[_X.Q, i] = X[_X.Q, i] + X[_X.DQ, i]
+
+
+@njit(cache=True)
+def _implicit_combine(X, R, a_2, h):
+    """The state after a Rosenbrock step, by the plant's own kernel, then ``q ⊕ dq`` (Euclidean)."""
+    v = X[_X.V]  # read before written
+    rosenbrock_combine(v, X[_X.V2], a_2, h, R, X[_X.DQ], v)
     for i in range(X.shape[1]):
         X[_X.Q, i] = X[_X.Q, i] + X[_X.DQ, i]
 
@@ -142,7 +155,27 @@ def stage(X, a, index, h):
 
 
 @njit(cache=True)
-def control(k, a_4, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
+def implicit_stage(X, R, a, index, h):
+    """The Rosenbrock step's next stage into rows ``QS``, ``VS``, ``DRIVEN``, after ``aba`` of stage ``index``.
+
+    ``index`` counts the stages of a control step, two per step of length ``h`` [s]; ``R`` holds ``M`` at
+    the step's start (``crba``, called before its first ``aba``). After a step's second stage the step is
+    combined and the next begun; the control step's last stage is combined by the next :func:`control` call.
+    """
+    substep = index // 2
+    if index % 2 == 1:
+        _implicit_combine(X, R, a, h)
+        _begin_substep(X, substep + 1)
+        return
+    held = _X.HELD + 2 * substep + 2
+    rosenbrock_stage(X[_X.V], a, h, X[held], X[_X.FRICTION : _X.FRICTION + 6], R, X[_X.DQ], X[_X.V2], X[_X.DRIVEN])
+    for i in range(X.shape[1]):
+        X[_X.QS, i] = X[_X.Q, i] + X[_X.DQ, i]
+        X[_X.VS, i] = X[_X.V2, i]
+
+
+@njit(cache=True)
+def control(k, a_4, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     """Sample ``k``: combine the step that reached it, check it, sense, control, log, begin the next step.
 
     Args:
@@ -150,6 +183,8 @@ def control(k, a_4, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
             ``B = C[BLOCK_STEPS]`` (the last block of a run may be shorter).
         a_4: Acceleration of the last stage of the previous step (unused at ``k = 0``).
         X: The loop's workspace, rows :class:`LoopRow`, ``(HELD + 2 substeps + 1, nv)``.
+        R: The Rosenbrock workspace (:func:`~rise_arm.sim.integrator.rosenbrock_workspace`), read with
+            that integrator only.
         W: The law's per-joint array (:class:`~rise_arm.control.law.JointRow`), the controller's own.
         P: The law's per-parameter array (:class:`~rise_arm.control.law.ParameterRow`).
         S: The law's ``D^{1/2}``, ``(nv, nv)`` or ``(1, nv)``.
@@ -172,8 +207,11 @@ def control(k, a_4, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     nv = X.shape[1]
     i = k % int(C[_C.BLOCK_STEPS])
     dt = C[_C.DT]
-    if k > 0:
+    if k > 0 and int(C[_C.INTEGRATOR]) == Integrator.ROSENBROCK:
+        _implicit_combine(X, R, a_4, C[_C.H])
+    elif k > 0:
         _combine(X, a_4, C[_C.H])
+    if k > 0:
         if not state_within(X[_X.Q], X[_X.V], C[_C.LIMIT]):
             return 1
     resolution = C[_C.RESOLUTION]
@@ -218,7 +256,7 @@ def control(k, a_4, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
 
 
 @njit(cache=True, nogil=True)
-def run_block(start, end, steps, aba, a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
+def run_block(start, end, steps, aba, crba, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     """Samples ``start`` to ``end - 1`` of the loop, ``aba`` called natively: the loop of ``_fused_run.run``, compiled.
 
     Args:
@@ -226,8 +264,10 @@ def run_block(start, end, steps, aba, a, X, W, P, S, entries, C, d, q_d, Y, tau_
         end: One past the last sample of the block.
         steps: Samples of the run.
         aba: ``aba`` bound to the plant's model and data (:meth:`rise_arm.native.Native.bind`).
+        crba: ``crba`` bound to them, called with the Rosenbrock integrator only.
         a: Buffer of ``nv`` for the accelerations.
         X: As :func:`control`'s.
+        R: As :func:`control`'s.
         W: As :func:`control`'s.
         P: As :func:`control`'s.
         S: As :func:`control`'s.
@@ -243,13 +283,20 @@ def run_block(start, end, steps, aba, a, X, W, P, S, entries, C, d, q_d, Y, tau_
     Returns:
         ``(k, status)``: the last sample stepped, and :func:`control`'s status there.
     """
-    stages = 4 * ((X.shape[0] - _X.HELD - 1) // 2) - 1
+    implicit = int(C[_C.INTEGRATOR]) == Integrator.ROSENBROCK
+    stages = (2 if implicit else 4) * ((X.shape[0] - _X.HELD - 1) // 2) - 1
+    M = R[: X.shape[1]]
     for k in range(start, end):
-        status = control(k, a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
+        status = control(k, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
         if status != 0 or k + 1 == steps:
             return k, status
         for s in range(stages):
+            if implicit and s % 2 == 0:
+                native.pinocchio_call(crba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], M)  # M = crba(model, data, q_s)
             native.pinocchio_call(aba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], a)  # a = aba(model, data, q_s, v_s, driven)
-            stage(X, a, s, C[_C.H])
+            if implicit:
+                implicit_stage(X, R, a, s, C[_C.H])
+            else:
+                stage(X, a, s, C[_C.H])
         native.pinocchio_call(aba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], a)
     return end - 1, 0

@@ -15,7 +15,8 @@ import pinocchio as pin
 from .. import native
 from .._arrays import check_state
 from .._compiled import compiled_entry
-from ._fused import LOGGED, Constant, LoopRow, Sensing, control, run_block, stage
+from ._fused import LOGGED, Constant, LoopRow, Sensing, control, implicit_stage, run_block, stage
+from .integrator import Integrator, rosenbrock_workspace
 from .plant import Plant
 from .sensors import Encoder
 
@@ -59,6 +60,9 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     X[_X.EFFORT] = plant.effort_limit if plant.saturate else np.inf  # as Plant.applied_torque
     C = np.zeros(len(Constant))
     C[_C.DT], C[_C.H], C[_C.LIMIT], C[_C.BLOCK_STEPS], C[_C.LOG_EVERY] = dt, h, limit, B, every
+    implicit = plant.integrator == "rosenbrock"
+    C[_C.INTEGRATOR] = Integrator.ROSENBROCK if implicit else Integrator.RK4
+    R = rosenbrock_workspace(nv)
     if encoder is not None:
         C[_C.SENSING] = Sensing.TRUE_VELOCITY if encoder.exact_velocity else Sensing.BACKWARD
         C[_C.RESOLUTION] = encoder.resolution or 0.0
@@ -66,11 +70,13 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     log, theta_hat = np.empty((rows, len(LOGGED), nv)), np.empty((rows, P.shape[1]))
     model, data, aba = plant.model, plant.data, pin.aba
     q_s, v_s, driven = X[_X.QS], X[_X.VS], X[_X.DRIVEN]
-    stages = range(4 * substeps - 1)
+    stages = range((2 if implicit else 4) * substeps - 1)
     a, last, status = np.zeros(nv), steps, 0  # a float array of nv, as aba returns
     built = native.library()
     if built is not None:
-        native_aba = built.bind("aba", model, data)
+        native_aba, native_crba = built.bind("aba", model, data), built.bind("crba", model, data)
+    elif implicit:
+        step_implicit = compiled_entry(implicit_stage, X, R, a, 0, h)
     else:
         step_stage = compiled_entry(stage, X, a, 0, h)
 
@@ -94,17 +100,23 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
                 (d, q_d, Y), tau_d = block(start)
             if built is not None:
                 k, status = run_block(
-                    start, end, steps, native_aba, a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
-                )
+                    start, end, steps, native_aba, native_crba, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log,
+                    theta_hat,
+                )  # fmt: skip
             else:
-                args = a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
+                args = a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
                 step_control = compiled_entry(control, start, *args)
                 for k in range(start, end):
-                    status = step_control(k, a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+                    status = step_control(k, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
                     if status or k + 1 == steps:
                         break
                     for s in stages:
-                        step_stage(X, aba(model, data, q_s, v_s, driven), s, h)
+                        if implicit:
+                            if s % 2 == 0:
+                                R[:nv] = pin.crba(model, data, q_s)
+                            step_implicit(X, R, aba(model, data, q_s, v_s, driven), s, h)
+                        else:
+                            step_stage(X, aba(model, data, q_s, v_s, driven), s, h)
                     a = aba(model, data, q_s, v_s, driven)
             if status:
                 last = k

@@ -24,6 +24,7 @@ def make_plant(
     dt: float = 1e-3,
     contacts: bool = False,
     payload=(),
+    integrator: str = "auto",
 ):
     """The true arm on ``engine``: :class:`Plant`, or :class:`MujocoPlant`.
 
@@ -37,6 +38,8 @@ def make_plant(
         dt: Control period [s].
         contacts: Self-collision, which only the MuJoCo plant has.
         payload: :class:`~rise_arm.sim.payload.Payload` entries the arm picks up and puts down.
+        integrator: Pinocchio's plant's integrator (:func:`~rise_arm.sim.integrator.choose_integrator`);
+            MuJoCo keeps its own Runge-Kutta steps.
 
     Raises:
         ConfigError: An unknown engine, or contacts asked of Pinocchio's plant.
@@ -47,4 +50,4 @@ def make_plant(
         raise ConfigError(f"plant engine {engine!r} is unknown; known: {', '.join(ENGINES)}")
     if contacts:
         raise ConfigError("contacts need the MuJoCo plant (plant.engine = 'mujoco'); Pinocchio's plant has none")
-    return Plant(robot, model, friction, disturbance, substeps, dt, payload=payload)
+    return Plant(robot, model, friction, disturbance, substeps, dt, payload=payload, integrator=integrator)

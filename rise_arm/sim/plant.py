@@ -1,7 +1,8 @@
 """The simulated "true" arm: perturbed inertias, friction of eq. (2), a smooth disturbance.
 
 The plant integrates eq. (1), ``M(q)q̈ + V_m(q, q̇)q̇ + G(q) + f(q̇) + τ_d(t) = τ`` with the
-armature inside ``M``, by classical Runge-Kutta substeps between control samples while the
+armature inside ``M``, by classical Runge-Kutta substeps, or by linearly implicit Rosenbrock steps
+where friction is stiff (:mod:`rise_arm.sim.integrator`), between control samples while the
 torque is held (zero-order hold). The plant's actuator (:mod:`rise_arm.sim.actuator`) stands
 between the command and ``τ``: it delays and rounds the command, lags it at each stage time and
 adds a ripple at each stage's configuration; the ideal one, the default, passes it through.
@@ -18,6 +19,7 @@ from ..errors import ConfigError, DimensionError
 from ..model.friction import Friction
 from ..model.robot import Robot
 from .actuator import Actuator
+from .integrator import choose_integrator, rosenbrock_steps, rosenbrock_workspace
 from .kernels import driven_torque, rk4_combine, rk4_stage
 from .payload import PayloadSchedule
 
@@ -201,6 +203,12 @@ class Plant:
             the ideal one when None. The attribute ``actuator`` may be replaced between runs.
         saturate: Apply τ clipped to each joint's effort limit (``robot.effort_limit``), as a drive
             does (:meth:`applied_torque`); False applies any τ. Also the attribute ``saturate``.
+        integrator: ``"rk4"``, ``"rosenbrock"`` or ``"auto"`` (:func:`~rise_arm.sim.integrator.choose_integrator`):
+            RK4 where ``substeps`` is given or the rule gives one, else one Rosenbrock step a period. The
+            attributes ``integrator`` and ``substeps`` hold the choice.
+
+    Raises:
+        ConfigError: An unknown ``integrator``, or ``substeps`` not a whole number of at least one.
     """
 
     engine = "pinocchio"
@@ -216,6 +224,7 @@ class Plant:
         payload=(),
         actuator: Actuator | None = None,
         saturate: bool = True,
+        integrator: str = "auto",
     ):
         self.robot = robot
         self.saturate, self.effort_limit = bool(saturate), robot.effort_limit
@@ -224,7 +233,9 @@ class Plant:
         self.payload = PayloadSchedule(self.model, payload) if payload else None
         self.friction = friction
         self.disturbance = disturbance
-        self.substeps = stable_substeps(robot, self.model, friction, dt, substeps)
+        rule = stable_substeps(robot, self.model, friction, dt, substeps)
+        self.integrator, self.substeps = choose_integrator(integrator, rule, substeps is not None)
+        self._rosenbrock = rosenbrock_workspace(robot.nv)
         self._zero = np.zeros(robot.nv)
         self._no_friction = np.zeros((6, robot.nv))
         self._buffers = np.zeros((4, robot.nv))  # accelerating torque and stage velocities, reused
@@ -335,6 +346,10 @@ class Plant:
         G = self._no_friction if self.friction is None else self.friction.table
         driven, v2, v3, v4 = self._buffers
         ripple = self._rippled if self.actuator.has_ripple else None  # at each stage's own configuration
+        if self.integrator == "rosenbrock":
+            return rosenbrock_steps(
+                model, data, integrate, q, v, held, tau, G, h, self.substeps, self._rosenbrock, ripple
+            )
         for i in range(self.substeps):
             dq, v_next = np.empty(self.robot.nv), np.empty(self.robot.nv)
             driven_torque(held[2 * i], v, G, driven)

@@ -66,6 +66,9 @@ class SimulationResult:
         log_every: The decimation of the log: one logged row every ``log_every`` samples.
         log_file: The ``.npy`` file the log was streamed to, or None.
         tau_commanded: The controller's torque, shape ``(N, nv)`` [N·m]; ``tau`` where no limit was reached.
+        integrator: The plant's integrator (``"rk4"``, ``"rosenbrock"``: :mod:`~rise_arm.sim.integrator`);
+            ``""`` for a plant that names none.
+        substeps: Its steps per control period, or None for a plant that names none.
     """
 
     t: np.ndarray
@@ -95,6 +98,8 @@ class SimulationResult:
     log_every: int = 1
     log_file: str | None = None
     tau_commanded: np.ndarray | None = None
+    integrator: str = ""
+    substeps: int | None = None
 
 
 def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | None = None):
@@ -271,6 +276,8 @@ def simulate(
         log_every=every,
         log_file=None if path is None else str(path),
         tau_commanded=arrays.get("tau_commanded"),
+        integrator=getattr(plant, "integrator", ""),
+        substeps=getattr(plant, "substeps", None),
     )
 
 
