@@ -80,6 +80,8 @@ def _inspect(args) -> int:
     for j, row in zip(joints, payload["joints"] if payload else ()):
         j |= row
     loop, loop_reason = _loop(scenario)
+    plant = scenario.plant(scenario.seed)
+    integrator, substeps = getattr(plant, "integrator", ""), getattr(plant, "substeps", None)  # plant.integrator
     info = {
         "robot": robot.name,
         "source": robot.source,
@@ -101,6 +103,8 @@ def _inspect(args) -> int:
         "duration": scenario.duration,
         "loop": loop,
         "loop_reason": loop_reason,
+        "integrator": integrator,
+        "substeps": substeps,
         "payload": payload and payload["payloads"],
         "joints": joints,
     }
@@ -118,6 +122,8 @@ def _inspect(args) -> int:
         f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
         f"simulation loop of {scenario.default_controller}: {loop}"
         + (f" ({loop_reason})" if loop_reason else " (one compiled call a block of steps)"),
+        f"integration: {integrator or plant.engine + ' Runge-Kutta'} x{substeps} a period (plant.integrator = "
+        f"{scenario.config['plant']['integrator']!r})",
         f"home posture q_home = [{', '.join(f'{x:.4g}' for x in robot.q_home)}]: gravity takes at most "
         f"{np.max(load):.0%} of an effort limit there ({robot.joint_names[int(np.argmax(load))]})",
         "",

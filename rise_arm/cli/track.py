@@ -30,7 +30,9 @@ def _track_table(summary: dict, scenario) -> str:
     head = (
         f"rise-arm track: {summary['robot']} ({summary['nv']} joints), {summary['controller']}, "
         f"{summary['duration']:g} s at {1 / scenario.dt:g} Hz, seed {summary['seed']}, "
-        f"mismatch {100 * scenario.mismatch:g} %, {summary['plant']} plant, {summary['loop']} loop"
+        f"mismatch {100 * scenario.mismatch:g} %, "
+        + (f"{summary['integrator']} x{summary['substeps']} a period, " if summary.get("integrator") else "")
+        + f"{summary['plant']} plant, {summary['loop']} loop"
         + (f" ({summary['loop_reason']})" if summary["loop_reason"] else "")
     )
     start = (1.0 - FINAL_WINDOW) * summary["duration"]
@@ -137,6 +139,7 @@ def _track(args) -> int:
             "(controller.bandwidth, or the gains you set) or the trajectory's speed"
         )
     summary = summarise(result) | {"loop": result.loop, "loop_reason": result.loop_reason}
+    summary |= {"integrator": result.integrator, "substeps": result.substeps}
     summary |= parameter_error(result, scenario.regressor.column_kinds())
     paths = []
     if output["out"]:

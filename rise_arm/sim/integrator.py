@@ -39,6 +39,7 @@ from .kernels import driven_torque
 
 __all__ = [
     "INTEGRATORS",
+    "AUTO_RK4_SUBSTEPS",
     "GAMMA",
     "Integrator",
     "choose_integrator",
@@ -50,6 +51,8 @@ __all__ = [
 
 #: The values of ``plant.integrator``: ``"auto"``, RK4, and the linearly implicit Rosenbrock step.
 INTEGRATORS = ("auto", "rk4", "rosenbrock")
+#: ``"auto"`` keeps RK4 where its rule gives at most this many substeps a period.
+AUTO_RK4_SUBSTEPS = 1
 #: ROS2's γ: L-stable and second order.
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
 
@@ -71,7 +74,7 @@ def choose_integrator(integrator: str, rule: int, given: bool) -> tuple[str, int
 
     Returns:
         ``("rk4", rule)`` for ``"rk4"``, and for ``"auto"`` where the substeps were given or the rule
-        gives one; else ``("rosenbrock", rule if given else 1)``.
+        gives at most :data:`AUTO_RK4_SUBSTEPS`; else ``("rosenbrock", rule if given else 1)``.
 
     Raises:
         ConfigError: ``integrator`` is not one of :data:`INTEGRATORS`.
@@ -82,7 +85,7 @@ def choose_integrator(integrator: str, rule: int, given: bool) -> tuple[str, int
             key="plant.integrator",
             value=integrator,
         )
-    if integrator == "rk4" or (integrator == "auto" and (given or rule == 1)):
+    if integrator == "rk4" or (integrator == "auto" and (given or rule <= AUTO_RK4_SUBSTEPS)):
         return "rk4", rule
     return "rosenbrock", rule if given else 1
 

@@ -195,8 +195,8 @@ class Plant:
         model: The true model; ``robot.model`` when None.
         friction: True friction of eq. (2); none when None.
         disturbance: ``τ_d`` with ``at(times)`` giving it at many times [N·m]; none when None.
-        substeps: Runge-Kutta steps per control period; None chooses them from the stiffness
-            (see :meth:`stiffness`): enough that ``λ h <= 0.3``, at least one.
+        substeps: Integration steps per control period; None chooses them from the stiffness
+            (see :meth:`stiffness`): for RK4 enough that ``λ h <= 0.3``, at least one.
         payload: :class:`~rise_arm.sim.payload.Payload` entries the arm picks up and puts down; while
             one is attached, ``model`` and ``data`` are the carrying model's (:mod:`rise_arm.sim.payload`).
         actuator: The drive between the command and the joints (:class:`~rise_arm.sim.actuator.Actuator`);

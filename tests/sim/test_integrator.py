@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from helpers import MATRIX_ROBOTS
 from sim.test_fused import FIELDS, StepOnly
 from sim.test_simulate import plant_for, quiet
 
@@ -144,7 +145,7 @@ _SCENARIOS = {}
 
 def rosenbrock_scenario(name: str, **plant) -> Scenario:
     """The default 1 s scenario of ``name`` on the Rosenbrock integrator, built once."""
-    key = (name, tuple(sorted(plant.items())))
+    key = (name, repr(sorted(plant.items())))
     if key not in _SCENARIOS:
         config = {"robot": {"name": name}, "run": {"duration": 1.0}, "plant": {"integrator": "rosenbrock"} | plant}
         _SCENARIOS[key] = Scenario.from_config(config)
@@ -180,3 +181,38 @@ def test_the_fused_loop_gives_the_same_run_with_or_without_native_crba(monkeypat
     assert runs[0].success and (runs[0].integrator, runs[0].substeps) == ("rosenbrock", 2)
     for field in FIELDS:
         np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field), err_msg=field)
+
+
+#: The stated tolerance of the Rosenbrock plant's drift from RK4's over 1 s of the same torques [rad]: ten counts.
+REPLAY_TOLERANCE = 1e-4
+
+
+@pytest.mark.parametrize("name", [*MATRIX_ROBOTS, "centauro"])
+def test_the_rosenbrock_plant_follows_rk4_over_a_second_of_its_torques(name):
+    """RK4's run (its substeps), its torques replayed open loop through one Rosenbrock step a period: within 1e-4 rad.
+
+    The closed loop on the Rosenbrock plant also completes and tracks within the corpus's 1e-3.
+    """
+    config = {"robot": {"name": name}, "run": {"duration": 1.0}}
+    reference = Scenario.from_config(config | {"plant": {"integrator": "rk4"}}).run()
+    s = Scenario.from_config(config | {"plant": {"integrator": "rosenbrock"}})
+    truth = s.plant()
+    assert (truth.integrator, truth.substeps) == ("rosenbrock", 1)
+    q, v, worst = reference.q[0], reference.v[0], 0.0
+    for k in range(len(reference.t) - 1):
+        q, v = truth.step(k * s.dt, q, v, reference.tau[k], s.dt)
+        worst = max(worst, float(np.max(np.abs(q - reference.q[k + 1]))))
+    assert worst < REPLAY_TOLERANCE, worst
+    result = s.run()
+    n = len(result.t) // 4
+    assert result.success and np.max(np.sqrt(np.mean(result.e_1[-n:] ** 2, axis=0))) < 1e-3
+
+
+def test_a_lagging_rippling_drive_runs_on_the_rosenbrock_plant():
+    """A drive with a lag and a ripple (general loop, ripple at each stage's configuration) tracks within 1e-3."""
+    drive = {"bandwidth": 200.0, "ripple": 0.01, "ripple_periods": 2}
+    s = rosenbrock_scenario("so101", actuator=drive)
+    result = s.run()
+    n = len(result.t) // 4
+    assert (result.loop, result.integrator, result.substeps) == ("general", "rosenbrock", 1)
+    assert result.success and np.max(np.sqrt(np.mean(result.e_1[-n:] ** 2, axis=0))) < 1e-3
