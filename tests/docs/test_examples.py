@@ -17,6 +17,7 @@ ARGUMENTS = {
     "disc_paper_experiment.py": ["--headless"],
     "icl_corpus.py": ["--robots", "disc,double_pendulum", "--duration", "2.5"],
     "icl_convergence.py": ["--robots", "disc", "--duration", "5", "--matrix-duration", "3", "--json"],
+    "integrator_accuracy.py": ["--robots", "disc,so101", "--duration", "1", "--json"],
     "mujoco_own_loop.py": ["--duration", "0.3"],
     "panda_payload.py": ["--headless", "--plot", "{tmp}/out/payload.png", "--json", "{tmp}/out/payload.json"],
     "panda_tracking.py": ["--headless"],
@@ -172,6 +173,22 @@ def _check_icl_corpus(out, tmp_path):
     assert lines[-1] == "2 of 2 models completed within 0.001 and the effort limits"
 
 
+def _check_integrator_accuracy(out, tmp_path):
+    """Two rows: auto keeps RK4 on the disc and takes Rosenbrock on so101; both runs track; the replay within 1e-4."""
+    import json
+
+    rows = json.loads(out)["rows"]
+    assert [(r["robot"], r["auto"]) for r in rows] == [("disc", "rk4 x1"), ("so101", "rosenbrock x1")]
+    for r in rows:
+        assert (
+            r["success"]
+            and 0.0 < r["final_error_rk4"] < ERROR_BOUND
+            and 0.0 < r["final_error_rosenbrock"] < ERROR_BOUND
+        )
+        assert r["ratio"] == pytest.approx(r["final_error_rosenbrock"] / r["final_error_rk4"])
+        assert 0.0 < r["replay_dq"] < 1e-4 and r["rt_cpu_rk4"] > 0.0 and r["rt_cpu_rosenbrock"] > 0.0
+
+
 CHECKS = {
     "all_robots_table.py": _check_corpus_table,
     "disc_drive_scan.py": _check_drive_scan,
@@ -179,6 +196,7 @@ CHECKS = {
     "disc_paper_experiment.py": _check_paper_tables,
     "icl_corpus.py": _check_icl_corpus,
     "icl_convergence.py": _check_icl_convergence,
+    "integrator_accuracy.py": _check_integrator_accuracy,
     "mujoco_own_loop.py": _check_mujoco_loop,
     "panda_payload.py": _check_payload,
     "panda_tracking.py": _check_panda,
