@@ -55,6 +55,7 @@ COMMANDS = {
     "saturation": "python examples/panda_saturation.py --json",
     # A script of the repository's, run from its root by the Python that runs this file.
     "icl": "python examples/icl_convergence.py --duration 30 --json",
+    "integrator": "python examples/integrator_accuracy.py --duration 10 --jobs 2 --json",
 }
 #: Measurements run from the repository's root, whose figures they write into docs/.
 AT_ROOT = {"payload"}
@@ -434,6 +435,41 @@ def icl_tables(out: dict) -> list[str]:
     return lines
 
 
+def integrator_table(out: dict) -> list[str]:
+    """The Rosenbrock integrator against RK4 per model: final errors and their ratio, state errors, speed."""
+    rows = [r for r in out["rows"] if "refused" not in r]
+    within = [r for r in rows if abs(r["ratio"] - 1.0) <= 0.02]
+    chosen = [r for r in rows if r["auto"].startswith("rosenbrock")]
+    lines = [
+        f"Runs of {out['duration']:g} s, RISE + adaptive with the defaults. Final error: the final-window (last 25 %) "
+        "RMS error of the worst joint [rad, or m]; ratio: Rosenbrock's over RK4's. max Δq: the largest "
+        f"difference of the configurations over the first {out['window']:g} s, in closed loop and in an open-loop "
+        "replay of RK4's torques. × real time: simulated over CPU time, both runs in the same process.",
+        "",
+        f"{len(within)} of {len(rows)} models within 2 % of RK4's final error, "
+        f"{sum(abs(r['ratio'] - 1.0) <= 0.05 for r in rows)} within 5 %, median ratio "
+        f"{sorted(r['ratio'] for r in rows)[len(rows) // 2]:.4f}; `auto` takes Rosenbrock on "
+        f"{len(chosen)}, of which {sum(abs(r['ratio'] - 1.0) <= 0.02 for r in chosen)} within 2 %; the largest "
+        f"replay Δq is {max(r['replay_dq'] for r in rows):.1e}, the slowest run with `auto` "
+        f"{min(r['rt_cpu_rosenbrock'] if r in chosen else r['rt_cpu_rk4'] for r in rows):.1f}× real time.",
+        "",
+        "| model | nv | RK4 substeps | auto | final error, RK4 | Rosenbrock | ratio | closed-loop max Δq "
+        "| replay max Δq | × real time, RK4 | Rosenbrock |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['robot']}{'' if r['success'] else ' (failed)'} | {r['nv']} | {r['rk4_substeps']} | {r['auto']} "
+            f"| {r['final_error_rk4']:.3e} | {r['final_error_rosenbrock']:.3e} | {r['ratio']:.4f} "
+            f"| {r['closed_loop_dq']:.1e} | {r['replay_dq']:.1e} | {r['rt_cpu_rk4']:.1f} "
+            f"| {r['rt_cpu_rosenbrock']:.1f} |"
+        )
+    refused = [r for r in out["rows"] if "refused" in r]
+    if refused:
+        lines += ["", "Not simulated: " + "; ".join(f"{r['robot']} ({r['refused']})" for r in refused) + "."]
+    return lines
+
+
 RENDERERS = {
     "paper": paper_tables,
     "paper_testbed": paper_testbed_tables,
@@ -445,6 +481,7 @@ RENDERERS = {
     "payload": payload_tables,
     "saturation": saturation_table,
     "icl": icl_tables,
+    "integrator": integrator_table,
 }
 
 
