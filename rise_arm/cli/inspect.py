@@ -79,7 +79,9 @@ def _inspect(args) -> int:
     payload = _payload(scenario)
     for j, row in zip(joints, payload["joints"] if payload else ()):
         j |= row
-    loop, loop_reason, plant_notices = _loop(scenario)
+    loop, loop_reason, plant = _loop(scenario)
+    plant_notices = tuple(getattr(plant, "notices", ()))  # MuJoCo's balanced inertias
+    integrator, substeps = getattr(plant, "integrator", ""), getattr(plant, "substeps", None)  # plant.integrator
     info = {
         "robot": robot.name,
         "source": robot.source,
@@ -102,6 +104,8 @@ def _inspect(args) -> int:
         "duration": scenario.duration,
         "loop": loop,
         "loop_reason": loop_reason,
+        "integrator": integrator,
+        "substeps": substeps,
         "payload": payload and payload["payloads"],
         "joints": joints,
     }
@@ -119,6 +123,8 @@ def _inspect(args) -> int:
         f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
         f"simulation loop of {scenario.default_controller}: {loop}"
         + (f" ({loop_reason})" if loop_reason else " (one compiled call a block of steps)"),
+        f"integration: {integrator or plant.engine + ' Runge-Kutta'} x{substeps} a period (plant.integrator = "
+        f"{scenario.config['plant']['integrator']!r})",
         f"home posture q_home = [{', '.join(f'{x:.4g}' for x in robot.q_home)}]: gravity takes at most "
         f"{np.max(load):.0%} of an effort limit there ({robot.joint_names[int(np.argmax(load))]})",
         "",
@@ -246,11 +252,10 @@ def _payload_lines(payload: dict, joints: list) -> list[str]:
     return lines
 
 
-def _loop(scenario) -> tuple[str, str, tuple[str, ...]]:
-    """The loop a run of ``scenario`` takes (:func:`~rise_arm.sim.simulate.loop_choice`), why, and the plant's notices.
+def _loop(scenario) -> tuple[str, str, object]:
+    """The loop a run of ``scenario`` takes (:func:`~rise_arm.sim.simulate.loop_choice`), why, and its plant.
 
-    Where ``run.loop = 'fused'`` cannot run, the general loop and the reason the run would refuse. The
-    plant's notices say what it changed of the truth (MuJoCo's balanced inertias).
+    Where ``run.loop = 'fused'`` cannot run, the general loop and the reason the run would refuse.
     """
     from ..sim.sensors import Encoder
     from ..sim.simulate import loop_choice
@@ -261,7 +266,7 @@ def _loop(scenario) -> tuple[str, str, tuple[str, ...]]:
     taken, why = loop_choice(*args, dt=scenario.dt, encoder=encoder, loop="general" if setting == "general" else "auto")
     if setting == "fused" and taken != "fused":
         why = f"run.loop = 'fused' refuses: {why}"
-    return taken, why, tuple(getattr(args[0], "notices", ()))
+    return taken, why, args[0]
 
 
 def _waypoints_line(trajectory) -> str:

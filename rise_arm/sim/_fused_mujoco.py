@@ -94,11 +94,11 @@ def _step(binding, state, X) -> None:
 
 
 @njit(cache=True, nogil=True)
-def run_block(start, end, steps, binding, state, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
+def run_block(start, end, steps, binding, state, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     """Samples ``start`` to ``end - 1`` of the loop on MuJoCo, in the order of :func:`~rise_arm.sim._fused.run_block`.
 
     The arguments are :func:`~rise_arm.sim._fused.run_block`'s, with ``binding`` and ``state``
-    (:func:`bind`) in place of ``aba`` and ``a``; ``X`` has ``substeps + 1`` rows from ``HELD``,
+    (:func:`bind`) in place of ``aba``, ``crba`` and ``a``; ``X`` has ``substeps + 1`` rows from ``HELD``,
     ``C[H]`` is 0 and ``tau_d`` holds τ_d at the substeps' midpoints
     (:meth:`MujocoPlant.disturbance_block`, ``(substeps B + 1, nv)``).
 
@@ -107,7 +107,7 @@ def run_block(start, end, steps, binding, state, X, W, P, S, entries, C, d, q_d,
     """
     zero = X[_X.A1]  # a stage row MuJoCo's loop never writes: the combination's last acceleration, 0
     for k in range(start, end):
-        status = control(k, zero, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
+        status = control(k, zero, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
         if status != 0 or k + 1 == steps:
             return k, status
         _step(binding, state, X)

@@ -16,7 +16,8 @@ from .. import native
 from .._arrays import check_state
 from .._compiled import compiled_entry
 from . import _fused_mujoco
-from ._fused import LOGGED, Constant, LoopRow, Sensing, control, run_block, stage
+from ._fused import LOGGED, Constant, LoopRow, Sensing, control, implicit_stage, run_block, stage
+from .integrator import Integrator, rosenbrock_workspace
 from .plant import Plant
 from .sensors import Encoder
 
@@ -61,6 +62,9 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     X[_X.EFFORT] = plant.effort_limit if plant.saturate else np.inf  # as Plant.applied_torque
     C = np.zeros(len(Constant))
     C[_C.DT], C[_C.H], C[_C.LIMIT], C[_C.BLOCK_STEPS], C[_C.LOG_EVERY] = dt, h, limit, B, every
+    implicit = getattr(plant, "integrator", "rk4") == "rosenbrock"  # MuJoCo keeps its own
+    C[_C.INTEGRATOR] = Integrator.ROSENBROCK if implicit else Integrator.RK4
+    R = rosenbrock_workspace(nv)
     if encoder is not None:
         C[_C.SENSING] = Sensing.TRUE_VELOCITY if encoder.exact_velocity else Sensing.BACKWARD
         C[_C.RESOLUTION] = encoder.resolution or 0.0
@@ -68,13 +72,15 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     log, theta_hat = np.empty((rows, len(LOGGED), nv)), np.empty((rows, P.shape[1]))
     model, data, aba = plant.model, getattr(plant, "data", None), pin.aba  # MuJoCo's plant has its own
     q_s, v_s, driven = X[_X.QS], X[_X.VS], X[_X.DRIVEN]
-    stages = range(4 * substeps - 1)
+    stages = range((2 if implicit else 4) * substeps - 1)
     a, last, status = np.zeros(nv), steps, 0  # a float array of nv, as aba returns
     built = None if mujoco else native.library()
     if mujoco:
         kernel, bound = _fused_mujoco.run_block, _fused_mujoco.bind(plant, dt, C)
     elif built is not None:
-        kernel, bound = run_block, (built.bind("aba", model, data), a)
+        kernel, bound = run_block, (built.bind("aba", model, data), built.bind("crba", model, data), a)
+    elif implicit:
+        step_implicit = compiled_entry(implicit_stage, X, R, a, 0, h)
     else:
         step_stage = compiled_entry(stage, X, a, 0, h)
 
@@ -98,16 +104,23 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
             else:
                 (d, q_d, Y), tau_d = block(start)
             if compiled:
-                k, status = kernel(start, end, steps, *bound, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+                k, status = kernel(
+                    start, end, steps, *bound, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
+                )
             else:
-                args = a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
+                args = a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
                 step_control = compiled_entry(control, start, *args)
                 for k in range(start, end):
-                    status = step_control(k, a, X, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+                    status = step_control(k, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
                     if status or k + 1 == steps:
                         break
                     for s in stages:
-                        step_stage(X, aba(model, data, q_s, v_s, driven), s, h)
+                        if implicit:
+                            if s % 2 == 0:
+                                R[:nv] = pin.crba(model, data, q_s)
+                            step_implicit(X, R, aba(model, data, q_s, v_s, driven), s, h)
+                        else:
+                            step_stage(X, aba(model, data, q_s, v_s, driven), s, h)
                     a = aba(model, data, q_s, v_s, driven)
             if status:
                 last = k

@@ -68,6 +68,9 @@ class SimulationResult:
         tau_commanded: The controller's torque, shape ``(N, nv)`` [N·m]; ``tau`` where no limit was reached.
         plant_notices: What the plant changed of the truth it was given, one line each (the plant's
             ``notices``: MuJoCo's balanced inertias); empty where nothing was.
+        integrator: The plant's integrator (``"rk4"``, ``"rosenbrock"``: :mod:`~rise_arm.sim.integrator`);
+            ``""`` for a plant that names none.
+        substeps: Its steps per control period, or None for a plant that names none.
     """
 
     t: np.ndarray
@@ -98,6 +101,8 @@ class SimulationResult:
     log_file: str | None = None
     tau_commanded: np.ndarray | None = None
     plant_notices: tuple[str, ...] = ()
+    integrator: str = ""
+    substeps: int | None = None
 
 
 def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | None = None):
@@ -275,6 +280,8 @@ def simulate(
         log_file=None if path is None else str(path),
         tau_commanded=arrays.get("tau_commanded"),
         plant_notices=tuple(getattr(plant, "notices", ())),
+        integrator=getattr(plant, "integrator", ""),
+        substeps=getattr(plant, "substeps", None),
     )
 
 
