@@ -52,19 +52,6 @@ def test_the_fused_loop_gives_the_same_run_with_or_without_native_calls(name, mo
         np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field), err_msg=field)
 
 
-def test_without_a_compiler_the_library_is_none_and_says_why(monkeypatch):
-    monkeypatch.setattr(native, "_built", [])
-    monkeypatch.setenv("RISE_ARM_NATIVE", "0")
-    assert native.library() is None
-    assert native.status() == "RISE_ARM_NATIVE=0 is set"
-    monkeypatch.setattr(native, "_built", [])
-    monkeypatch.setenv("RISE_ARM_NATIVE", "1")
-    monkeypatch.setenv("CXX", "/nonexistent/c++")
-    monkeypatch.setenv("RISE_ARM_CACHE", "/tmp/rise-arm-test-empty-cache")
-    assert native.library() is None
-    assert "/nonexistent/c++" in native.status()
-
-
 def _controller(regressors, name):
     """A RISE + adaptive controller on ``name``'s default trajectory, with the scenario's gains."""
     s = scenario(name)

@@ -9,6 +9,7 @@ from .track import add_scenario_arguments
 def _inspect(args) -> int:
     import numpy as np
 
+    from .. import native
     from ..control.gains import BETA_RATIO, MATRIX_BELOW, NOISE_SHARE, PERIOD_RATE, SLOW_MODE_BELOW
     from ..experiment.scenario import Scenario
     from ..experiment.truth import (
@@ -101,6 +102,7 @@ def _inspect(args) -> int:
         "duration": scenario.duration,
         "loop": loop,
         "loop_reason": loop_reason,
+        "native": native.status(),
         "payload": payload and payload["payloads"],
         "joints": joints,
     }
@@ -118,6 +120,9 @@ def _inspect(args) -> int:
         f"identity |Y_b θ_b - (rnea + f)| / |rnea + f|: {residual:.2e} (20 random states)",
         f"simulation loop of {scenario.default_controller}: {loop}"
         + (f" ({loop_reason})" if loop_reason else " (one compiled call a block of steps)"),
+        "Pinocchio called natively (the installed extension)"
+        if native.status() == "built"
+        else f"Pinocchio called from Python: {native.status()}",
         f"home posture q_home = [{', '.join(f'{x:.4g}' for x in robot.q_home)}]: gravity takes at most "
         f"{np.max(load):.0%} of an effort limit there ({robot.joint_names[int(np.argmax(load))]})",
         "",

@@ -5,23 +5,22 @@ session's own ``pin.Model`` and ``pin.Data``. :meth:`Native.bind` binds one to a
 numba kernels call the binding through :func:`pinocchio_call`. The C functions call the instances in
 ``libpinocchio_default`` that the Python bindings call, so the numbers are Pinocchio's bit for bit.
 
-The file is compiled against the installed Pinocchio on first use (with the C++ compiler
-``$CXX`` or ``g++``) and kept in the user's cache (``$RISE_ARM_CACHE``, else
-``$XDG_CACHE_HOME/rise_arm`` or ``~/.cache/rise_arm``), one library per source, Pinocchio and
-Python version; on loading, one call of each is checked against the Python bindings' on a sample
-arm. Where it cannot be built (no compiler, no headers), fails that check, ``RISE_ARM_NATIVE=0`` is
-set or numba's compilation is disabled, :func:`library` is None, :func:`status` says why, and the
-loops call Pinocchio from Python.
+The file is compiled when the package is installed, into the extension module ``rise_arm.native._calls``
+(``setup.py``), against the ``pin`` wheel's headers. The extension holds no path to Pinocchio's
+libraries: loading it after ``import pinocchio`` binds it to the libraries that the imported ``pin``
+has loaded. It is refused unless the Pinocchio version it was compiled against is the running one;
+then, on loading, one call of each function is checked against the Python bindings' on a sample arm.
+Nothing is compiled at run time. Where the extension is absent (no compiler at install), refused or
+fails that check, :func:`library` is None, :func:`status` says why, one line on stderr says so and how
+to get the native calls, and the loops call Pinocchio from Python. ``RISE_ARM_NATIVE=0`` or numba's
+compilation disabled turn them off without that line.
 """
 
 import ctypes
 import hashlib
+import importlib
 import os
-import shlex
-import subprocess
 import sys
-import sysconfig
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,15 +33,20 @@ from numba.extending import intrinsic
 
 __all__ = ["Native", "library", "status", "pinocchio_call"]
 
-_SOURCE = Path(__file__).with_name("pinocchio_calls.cpp")
-# Pinocchio's own interface definitions (its CMake target's), which its headers assume.
-_DEFINES = (
-    "BOOST_MPL_LIMIT_LIST_SIZE=30",
-    "BOOST_MPL_LIMIT_VECTOR_SIZE=30",
-    "BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
-    "BOOST_FUSION_INVOKE_MAX_ARITY=12",
-    "PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
-)
+# The extension module (setup.py), and its sources in setup.py's order.
+_EXTENSION = f"{__name__}._calls"
+_SOURCES = tuple(Path(__file__).with_name(name) for name in ("pinocchio_calls.cpp", "extension.cpp"))
+# Says where a run's native calls come from and how to get them, once per process tree.
+_NOTICE = "RISE_ARM_NATIVE_NOTICE"
+_REINSTALL = "reinstall rise_arm to build them (pip install --no-build-isolation --force-reinstall --no-deps SOURCE)"
+
+
+class Unavailable(RuntimeError):
+    """The native calls are off: why (the message), and how to get them (None where they were turned off)."""
+
+    def __init__(self, why: str, how: str | None):
+        super().__init__(why)
+        self.how = how
 
 
 @dataclass(frozen=True)
@@ -82,12 +86,22 @@ _built: list = []  # [Native | None, why], once resolved
 
 
 def library() -> Native | None:
-    """The native entry points, built on first use; None where they cannot be (see :func:`status`)."""
+    """The native entry points, loaded on first use; None where they cannot be (see :func:`status`).
+
+    The first time it is None for a reason other than ``RISE_ARM_NATIVE=0`` or numba's compilation
+    disabled, one line on stderr says why and how to get the native calls (once for a process and the
+    processes it starts).
+    """
     if not _built:
         try:
             _built[:] = [_load(), "built"]
-        except (OSError, subprocess.SubprocessError, RuntimeError, ValueError) as error:
-            _built[:] = [None, str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__]
+        except (OSError, ImportError, AttributeError, RuntimeError, ValueError) as error:
+            why = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+            _built[:] = [None, why]
+            how = error.how if isinstance(error, Unavailable) else _REINSTALL
+            if how is not None and not os.environ.get(_NOTICE):
+                os.environ[_NOTICE] = "shown"
+                print(f"rise_arm: Pinocchio is called from Python, more slowly: {why}; {how}", file=sys.stderr)
     return _built[0]
 
 
@@ -99,40 +113,10 @@ def status() -> str:
 
 def _load() -> Native:
     if os.environ.get("RISE_ARM_NATIVE", "1") == "0":
-        raise RuntimeError("RISE_ARM_NATIVE=0 is set")
+        raise Unavailable("RISE_ARM_NATIVE=0 is set", None)
     if numba.config.DISABLE_JIT:
-        raise RuntimeError("numba's compilation is disabled (NUMBA_DISABLE_JIT)")
-    prefix = _pinocchio_prefix()
-    python = f"{sys.version_info.major}{sys.version_info.minor}"
-    command = [
-        *shlex.split(os.environ.get("CXX") or "g++"),
-        "-O2",
-        "-shared",
-        "-fPIC",
-        "-std=c++17",
-        *(f"-D{name}" for name in _DEFINES),
-        f"-I{prefix / 'include'}",
-        f"-I{prefix / 'include' / 'eigen3'}",
-        f"-I{sysconfig.get_paths()['include']}",
-        str(_SOURCE),
-        f"-L{prefix / 'lib'}",
-        "-lpinocchio_default",
-        f"-lboost_python{python}",
-        f"-Wl,-rpath,{prefix / 'lib'}",
-    ]
-    key = hashlib.sha256("\n".join([_SOURCE.read_text(), pin.__version__, sys.version, *command]).encode())
-    target = _cache() / f"pinocchio_calls-{key.hexdigest()[:16]}.so"
-    if not target.exists():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=target.parent) as scratch:
-            built = Path(scratch) / target.name
-            done = subprocess.run([*command, "-o", str(built)], capture_output=True, text=True)
-            if done.returncode:
-                lines = [line.strip() for line in done.stderr.splitlines() if line.strip()]
-                errors = [line for line in lines if "error" in line or "cannot find" in line] or lines
-                cause = errors[0] if errors else f"{command[0]} exited with status {done.returncode}"
-                raise RuntimeError(f"compiling {_SOURCE.name} failed: {cause}")
-            os.replace(built, target)  # whole or not at all, whatever other process builds it too
+        raise Unavailable("numba's compilation is disabled (NUMBA_DISABLE_JIT)", None)
+    target = _extension()
     handle = ctypes.PyDLL(str(target))
     for name in ("rise_model_address", "rise_data_address"):
         getattr(handle, name).argtypes, getattr(handle, name).restype = [ctypes.py_object], ctypes.c_void_p
@@ -163,20 +147,22 @@ def _check(native: Native, handle: ctypes.PyDLL) -> None:
         raise RuntimeError("the native regressor differs from pin.computeJointTorqueRegressor")
 
 
-def _pinocchio_prefix() -> Path:
-    """The installation prefix holding Pinocchio's headers and ``libpinocchio_default``."""
-    for folder in Path(pin.__file__).resolve().parents:
-        if (folder / "include" / "pinocchio" / "multibody.hpp").exists():
-            if not (folder / "include" / "eigen3" / "Eigen" / "Core").exists():
-                raise RuntimeError(f"no Eigen headers in {folder / 'include'} (the package cmeel-eigen has them)")
-            return folder
-    raise RuntimeError(f"no Pinocchio headers above {pin.__file__}")
-
-
-def _cache() -> Path:
-    if os.environ.get("RISE_ARM_CACHE"):
-        return Path(os.environ["RISE_ARM_CACHE"])
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rise_arm"
+def _extension() -> str:
+    """The file of the installed extension, loaded against the running Pinocchio, whose version it must have."""
+    try:
+        module = importlib.import_module(_EXTENSION)
+    except ModuleNotFoundError:
+        how = "install a C++ compiler and Python's headers, then reinstall rise_arm"
+        why = "rise_arm's native extension is not installed (pip builds it where it finds a C++ compiler)"
+        raise Unavailable(why, how) from None
+    except ImportError as error:  # a library it was linked with is not the running one's
+        raise Unavailable(f"its native extension does not load: {error}", _REINSTALL) from None
+    if module.pinocchio_version != pin.__version__:
+        why = f"its native extension was built against Pinocchio {module.pinocchio_version}, not {pin.__version__}"
+        raise Unavailable(why, _REINSTALL)
+    if module.source_digest != hashlib.sha256(b"".join(path.read_bytes() for path in _SOURCES)).hexdigest()[:16]:
+        raise Unavailable(f"its native extension was built from other sources than {_SOURCES[0].name}", _REINSTALL)
+    return module.__file__
 
 
 @intrinsic
