@@ -55,6 +55,8 @@ COMMANDS = {
     "saturation": "python examples/panda_saturation.py --json",
     # A script of the repository's, run from its root by the Python that runs this file.
     "icl": "python examples/icl_convergence.py --duration 30 --json",
+    # pip install of this checkout into a fresh virtual environment, then the first and second paper.
+    "cold_start": "python benchmarks/cold_start.py --json",
 }
 #: Measurements run from the repository's root, whose figures they write into docs/.
 AT_ROOT = {"payload"}
@@ -434,6 +436,21 @@ def icl_tables(out: dict) -> list[str]:
     return lines
 
 
+def cold_start_table(out: dict) -> list[str]:
+    """The first and second run after ``pip install``, in wall and CPU time, and their ratio."""
+    return [
+        "| run | wall time [s] | CPU time [s] | files written into numba's cache |",
+        "|---|---|---|---|",
+        f"| first `{out['command']}` after `pip install` | {out['first_s']:.1f} | {out['first_cpu_s']:.1f} | "
+        f"{out['numba_files_written'][0]} |",
+        f"| second (warm) | {out['second_s']:.1f} | {out['second_cpu_s']:.1f} | {out['numba_files_written'][1]} |",
+        f"| first / second | {out['ratio']:.2f} | {out['cpu_ratio']:.2f} | |",
+        "",
+        f"`pip install` took {out['install_s']:.0f} s (not counted). Native calls: {out['native']}; numba "
+        f"{out['numba']}; the machine's load average {out['load']:.1f} before the runs.",
+    ]
+
+
 RENDERERS = {
     "paper": paper_tables,
     "paper_testbed": paper_testbed_tables,
@@ -445,6 +462,7 @@ RENDERERS = {
     "payload": payload_tables,
     "saturation": saturation_table,
     "icl": icl_tables,
+    "cold_start": cold_start_table,
 }
 
 
