@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from .._arrays import as_vector
+from .._arrays import as_vector, read_only
 
 __all__ = [
     "Friction",
@@ -135,8 +135,8 @@ class Friction:
     def torque(self, v: np.ndarray) -> np.ndarray:
         """Friction torque of eq. (2) [N·m] at joint velocity ``v`` [rad/s], shape ``(..., nv)``."""
         v = np.asarray(v, dtype=float)
-        flat = np.ascontiguousarray(v.reshape(-1, self.nv))
-        out = np.empty_like(flat)
+        flat = read_only(np.ascontiguousarray(v.reshape(-1, self.nv)))  # one compiled type, whatever v's flags
+        out = np.empty(flat.shape)
         friction_torque(flat, self.table, out)
         return out.reshape(v.shape)
 
@@ -179,9 +179,11 @@ class FrictionGuess:
         """
         v = np.asarray(v, dtype=float)
         shape = v.shape
-        flat = [
-            np.ascontiguousarray(np.zeros_like(v) if x is None else np.broadcast_to(x, shape), dtype=float).reshape(
-                -1, shape[-1]
+        flat = [  # read-only whatever the inputs' flags: one compiled type
+            read_only(
+                np.ascontiguousarray(np.zeros_like(v) if x is None else np.broadcast_to(x, shape), dtype=float).reshape(
+                    -1, shape[-1]
+                )
             )
             for x in (v, a, j)
         ]
