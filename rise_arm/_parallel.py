@@ -38,6 +38,9 @@ def fan_out(
             results[i] = _call(function, task, label)
             progress and progress()
         return results
+    from . import native
+
+    native.library()  # resolved before the workers start, which inherit it: its notice, if any, shows once
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         index = {pool.submit(function, *task): i for i, task in enumerate(tasks)}
         pending = set(index)
