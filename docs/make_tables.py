@@ -445,6 +445,15 @@ def cold_start_table(out: dict) -> list[str]:
         f"{out['numba_files_written'][0]} |",
         f"| second (warm) | {out['second_s']:.1f} | {out['second_cpu_s']:.1f} | {out['numba_files_written'][1]} |",
         f"| first / second | {out['ratio']:.2f} | {out['cpu_ratio']:.2f} | |",
+        f"| a first run compiling numba's kernels itself (without the ones `pip install` compiled) | "
+        f"{out['uncached_s']:.1f} | {out['uncached_cpu_s']:.1f} | |",
+        "",
+        f"Compiling the kernels of a `paper` run in one process (`python -m rise_arm.precompile --json`): "
+        f"{out['compile_s']:.1f} s, the slowest:",
+        "",
+        "| kernel | compilations | time [s] |",
+        "|---|---|---|",
+        *(f"| `{name}` | {count} | {seconds:.2f} |" for name, (count, seconds) in list(out["kernels"].items())[:8]),
         "",
         f"`pip install` took {out['install_s']:.0f} s (not counted). Native calls: {out['native']}; numba "
         f"{out['numba']}; the machine's load average {out['load']:.1f} before the runs.",
