@@ -92,7 +92,8 @@ def test_a_run_writes_nothing_into_the_users_cache(tmp_path):
     )
     environment = os.environ | {"HOME": str(home), "XDG_CACHE_HOME": str(cache), "MPLCONFIGDIR": str(tmp_path / "mpl")}
     environment.pop("RISE_ARM_NATIVE", None)
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=environment, timeout=600)
+    command = [sys.executable, "-c", script]  # run outside the checkout: the installed package is imported
+    done = subprocess.run(command, capture_output=True, text=True, env=environment, cwd=tmp_path, timeout=600)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == ("built" if INSTALLED else native.status())
     assert [p for p in home.rglob("*")] == [] and [p for p in cache.rglob("*")] == []

@@ -31,10 +31,10 @@ def test_after_precompiling_a_paper_run_compiles_no_kernel(tmp_path):
     numba writes a kernel into its cache as it compiles it, in the paper's two worker processes too, so
     an unchanged cache means that every kernel was loaded from it.
     """
-    cache = tmp_path / "numba"
+    cache = tmp_path / "numba"  # both processes run outside the checkout, on the package pytest imports
     environment = os.environ | {"NUMBA_CACHE_DIR": str(cache), "MPLCONFIGDIR": str(tmp_path / "mpl")}
     command = [sys.executable, "-m", "rise_arm.precompile"]
-    first = subprocess.run(command, env=environment, capture_output=True, text=True)
+    first = subprocess.run(command, env=environment, capture_output=True, text=True, cwd=tmp_path)
     assert first.returncode == 0, first.stderr
     assert first.stdout.startswith("rise_arm: ") and " kernels compiled into numba's cache" in first.stdout
     before = {path: path.stat().st_mtime_ns for path in cache.rglob("*")}
