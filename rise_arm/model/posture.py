@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.optimize import least_squares
 
 from ..errors import RobotError
 
@@ -196,6 +195,8 @@ def least_load_posture(
             J = pin.getFrameJacobian(model, data, int(frames[i]), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
             below[i] = -J[2] @ dq / HOME_PENALTY_SCALE
         return np.vstack([rows, below])
+
+    from scipy.optimize import least_squares  # imported here: most runs fit no posture, and it takes a while
 
     # Continuous joints: one turn either way covers every posture.
     low = np.where(np.isfinite(lower), lower, -np.pi)
