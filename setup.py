@@ -89,7 +89,11 @@ class build_kernels(Command):
         self.set_undefined_options("build_py", ("build_lib", "build_lib"))
 
     def run(self):
-        if self.editable_mode or os.environ.get("RISE_ARM_PRECOMPILE") == "0":
+        if self.editable_mode:
+            return
+        for stale in Path(self.build_lib).rglob("*.nb[ic]"):  # a former build's, in a reused build folder
+            stale.unlink()
+        if os.environ.get("RISE_ARM_PRECOMPILE") == "0":
             return
         environment = os.environ.copy()
         environment.pop("NUMBA_CACHE_DIR", None)  # the package's own __pycache__ folders
