@@ -58,6 +58,8 @@ COMMANDS = {
     "icl": "python examples/icl_convergence.py --duration 30 --json",
     "sweep_throughput": "python examples/sweep_throughput.py --json",
     "integrator": "python examples/integrator_accuracy.py --duration 10 --jobs 2 --json",
+    # pip install of this checkout into a fresh virtual environment, then the first and second paper.
+    "cold_start": "python benchmarks/cold_start.py --json",
 }
 #: Measurements run from the repository's root, whose figures they write into docs/.
 AT_ROOT = {"payload"}
@@ -496,6 +498,30 @@ def integrator_table(out: dict) -> list[str]:
     return lines
 
 
+def cold_start_table(out: dict) -> list[str]:
+    """The first and second run after ``pip install``, in wall and CPU time, and their ratio."""
+    return [
+        "| run | wall time [s] | CPU time [s] | files written into numba's cache |",
+        "|---|---|---|---|",
+        f"| first `{out['command']}` after `pip install` | {out['first_s']:.1f} | {out['first_cpu_s']:.1f} | "
+        f"{out['numba_files_written'][0]} |",
+        f"| second (warm) | {out['second_s']:.1f} | {out['second_cpu_s']:.1f} | {out['numba_files_written'][1]} |",
+        f"| first / second | {out['ratio']:.2f} | {out['cpu_ratio']:.2f} | |",
+        f"| a first run compiling numba's kernels itself (without the ones `pip install` compiled) | "
+        f"{out['uncached_s']:.1f} | {out['uncached_cpu_s']:.1f} | |",
+        "",
+        f"Compiling the kernels of a `paper` run in one process (`python -m rise_arm.precompile --json`): "
+        f"{out['compile_s']:.1f} s, the slowest:",
+        "",
+        "| kernel | compilations | time [s] |",
+        "|---|---|---|",
+        *(f"| `{name}` | {count} | {seconds:.2f} |" for name, (count, seconds) in list(out["kernels"].items())[:8]),
+        "",
+        f"`pip install` took {out['install_s']:.0f} s (not counted). Native calls: {out['native']}; numba "
+        f"{out['numba']}; the machine's load average {out['load']:.1f} before the runs.",
+    ]
+
+
 RENDERERS = {
     "paper": paper_tables,
     "paper_testbed": paper_testbed_tables,
@@ -509,6 +535,7 @@ RENDERERS = {
     "icl": icl_tables,
     "sweep_throughput": sweep_throughput_table,
     "integrator": integrator_table,
+    "cold_start": cold_start_table,
 }
 
 
