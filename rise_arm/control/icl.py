@@ -7,28 +7,34 @@ r"""RISE with the desired-regressor adaptation of eq. (14) and an integral-concu
     \hat\theta = \hat\theta_{(14)} + G\int_0^t k_{CL}\,(b - A\hat\theta)\,d\sigma,
 
 with :math:`A = \sum_i\mathcal Y_i^T\mathcal Y_i`, :math:`b = \sum_i\mathcal Y_i^T\mathcal U_i` over the
-windows of a :class:`~rise_arm.control.icl_stack.HistoryStack`. A window's rows integrate what a
-real loop has (the measured q, the backward-difference v and the torque the controller applied) so
-that :math:`\mathcal Y_i\theta = \mathcal U_i`: no acceleration is needed. The law's own integral
-(:func:`~rise_arm.control.law.rise_law`) adds the term's integral, kept in
-``ParameterRow.ICL_INTEGRAL``, into θ̂.
+windows the term fits (one of :data:`MEMORIES`): every window offered since the last purge
+(``"all"``, the default, :class:`~rise_arm.control.icl_fit.RunningFit`: the batch least-squares problem
+of the run), or the N windows of a :class:`~rise_arm.control.icl_stack.HistoryStack` (``"stack"``,
+Parikh et al.'s). The stack is kept either way: its windows are what the purge tests a new window
+against. A window's rows integrate what a real loop has (the measured q, the backward-difference v and
+the torque the controller applied) so that :math:`\mathcal Y_i\theta = \mathcal U_i`: no acceleration is
+needed. The law's own integral (:func:`~rise_arm.control.law.rise_law`) adds the term's integral, kept
+in ``ParameterRow.ICL_INTEGRAL``, into θ̂.
 
-The gain ``G`` is diagonal, one of :data:`METRICS`: Γ of eq. (14) (``"gamma"``, Parikh et al.'s
-form), or :math:`\mathrm{diag}(A)^{-1}` (``"normalised"``, the default), recomputed as the stack
-changes, whose :math:`GA` has the eigenvalues of ``A`` scaled to a unit diagonal: the term's rates
-then depend neither on the parameters' units nor on how Γ spreads, and the stack's rule compares
-:math:`\lambda_{min}` in the same metric.
+The gain ``G`` is one of :data:`METRICS`: :math:`(A + \delta\,\mathrm{diag}(A))^{-1}` (``"marquardt"``,
+the default, :func:`~rise_arm.control.icl_fit.marquardt_gain`), under which every mode whose eigenvalue
+λ in the unit-diagonal metric is well above δ converges at the one rate :math:`k_{CL}`; or a diagonal:
+Γ of eq. (14) (``"gamma"``, Parikh et al.'s form), or :math:`\mathrm{diag}(A)^{-1}` (``"normalised"``),
+whose :math:`GA` has the eigenvalues of ``A`` scaled to a unit diagonal. Each is recomputed as the sums
+change; none depends on the parameters' units but Γ. The stack's rule compares :math:`\lambda_{min}` in
+the unit-diagonal metric (Γ's for ``"gamma"``).
 
 The integral is the law's trapezoid rule, explicit: the integrand of call k is
 :math:`k_{CL}G(b - A\hat\theta_{k-1})`, at the θ̂ of the previous call (θ̂ of call k is what
-the integral gives), computed at the end of call k-1 with the stack as it then is. With ``A``
+the integral gives), computed at the end of call k-1 with the sums as they then are. With ``A``
 constant and ``a`` the greatest eigenvalue of :math:`\Delta t\,k_{CL}GA`, the error
 :math:`x = \hat\theta - \theta` of that mode follows :math:`x_k = x_{k-1} - \tfrac a2(x_{k-1} + x_{k-2})`,
 which decays for :math:`0 < a < 2`, by :math:`\sqrt{a/2}` a step and oscillating for
 :math:`a > 6 - 4\sqrt2 \approx 0.34`.
 The default :math:`k_{CL}` is zero until the stack is full (a few windows of a slow start determine
-little, and a gain sized on them would be huge), then keeps :math:`a` at :data:`STEP_FRACTION`,
-recomputed whenever the stack changes: the slowest mode then converges at the rate
+little), then :func:`default_marquardt_rate` for ``"marquardt"`` (:math:`a = \Delta t\,k_{CL} < 1`),
+and for the diagonal gains keeps :math:`a` at :data:`STEP_FRACTION`, recomputed whenever the sums
+change: their slowest mode then converges at the rate
 :math:`k_{CL}\lambda_{min}(GA) = a/(\Delta t\,\kappa)`, :math:`\kappa` the condition number of
 :math:`GA`.
 
@@ -48,8 +54,9 @@ from numba import njit
 
 from .._arrays import check_time, check_time_order, float_array, read_only
 from ..errors import GainError
+from .icl_fit import RunningFit, marquardt_gain
 from .icl_purge import DEFAULT_PURGE, ResidualTest
-from .icl_stack import HistoryStack
+from .icl_stack import HistoryStack, _excited
 from .icl_windows import SampleAverage
 from .law import ParameterRow
 from .rise import RiseController
@@ -61,19 +68,28 @@ __all__ = [
     "DEFAULT_STACK",
     "default_stack_size",
     "default_icl_gain",
+    "default_marquardt_rate",
+    "MARQUARDT_WINDOWS",
     "friction_speed",
     "icl_rate",
     "METRICS",
+    "MEMORIES",
 ]
 
 #: ``Δt k_CL λ_max(GA)`` the default gain keeps; the explicit trapezoid rule is stable below 2.
 STEP_FRACTION = 1.0
+#: The windows of the ``"marquardt"`` gain's time constant (:func:`default_marquardt_rate`).
+MARQUARDT_WINDOWS = 10
 #: The default window Δt [s], Parikh et al.'s.
 DEFAULT_WINDOW = 0.1
 #: The least default number of windows N, Parikh et al.'s.
 DEFAULT_STACK = 20
-#: The gains of the term: ``"gamma"`` (Γ of eq. (14), Parikh et al.'s) or ``"normalised"`` (``diag(A)⁻¹``).
-METRICS = ("gamma", "normalised")
+#: The gains of the term: ``"gamma"`` (Γ of eq. (14), Parikh et al.'s), ``"normalised"`` (``diag(A)⁻¹``) or
+#: ``"marquardt"`` (``(A + δ diag(A))⁻¹``, :func:`~rise_arm.control.icl_fit.marquardt_gain`).
+METRICS = ("gamma", "normalised", "marquardt")
+#: What the term fits: ``"stack"`` (the N windows of the history stack, Parikh et al.'s) or ``"all"`` (every
+#: window since the last purge, :class:`~rise_arm.control.icl_fit.RunningFit`).
+MEMORIES = ("stack", "all")
 #: Samples averaged before they enter a window (:class:`~rise_arm.control.icl_windows.SampleAverage`).
 DEFAULT_SPAN = 10
 
@@ -96,6 +112,17 @@ def friction_speed(guess) -> np.ndarray:
     return np.divide(3.0, slopes, out=np.zeros_like(slopes), where=slopes > 0.0)
 
 
+def default_marquardt_rate(window: float) -> float:
+    """``k_CL = 1 / (MARQUARDT_WINDOWS Δ)`` [1/s] of the ``"marquardt"`` gain, ``Δ`` the window [s].
+
+    θ̂ then approaches the fit with a time constant of :data:`MARQUARDT_WINDOWS` windows: each new window
+    changes the fit a little, and θ̂ follows the change of several, not each. With the eigenvalues of
+    ``(A + δ diag(A))⁻¹A`` below 1, the explicit rule's step ``dt k_CL`` is below 2 for any window longer
+    than a twentieth of the control period.
+    """
+    return 1.0 / (MARQUARDT_WINDOWS * window)
+
+
 def default_icl_gain(dt: float, lambda_max: float) -> float:
     """``k_CL = STEP_FRACTION / (dt λ_max(GA))`` of a full stack; 0 where ``lambda_max`` is 0.
 
@@ -104,6 +131,11 @@ def default_icl_gain(dt: float, lambda_max: float) -> float:
         lambda_max: The greatest eigenvalue of GA, ``G`` the term's gain.
     """
     return STEP_FRACTION / (dt * lambda_max) if lambda_max > 0.0 else 0.0
+
+
+def _inverse(d: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """``1 / d`` where ``where``, else 0."""
+    return np.divide(1.0, d, out=np.zeros_like(d), where=where)
 
 
 @njit(cache=True)
@@ -132,8 +164,10 @@ class RiseIclController(RiseController):
             their trapezoid rule over those torques is the exact integral of the held torque over the
             window shifted half a period back, the instants the backward-difference velocity stands for.
         icl_stack: The number of windows N of the history stack.
-        icl_gain: :math:`k_{CL}`; None: :func:`default_icl_gain`, recomputed as the stack changes.
+        icl_gain: :math:`k_{CL}`; None: :func:`default_marquardt_rate` (``"marquardt"``) or
+            :func:`default_icl_gain` (the diagonal gains), recomputed as the sums change.
         metric: The term's gain ``G``, one of :data:`METRICS`.
+        memory: The windows the term fits, one of :data:`MEMORIES`.
         dt: The control period [s] the default :math:`k_{CL}` is sized for; needed without ``icl_gain``.
         effort_limit: As :class:`~rise_arm.control.rise.RiseController`'s (its integrals' limits), and
             also the stack's: a window in which a command exceeded a limit is not taken, since
@@ -150,16 +184,18 @@ class RiseIclController(RiseController):
         purge: ρ of the stack's purge (:class:`~rise_arm.control.icl_purge.ResidualTest`): after
             consecutive windows misfit at θ̂ by more than ρ times the stack's RMS row (and far more
             than the stack's own windows), the windows older than them are dropped, and the default
-            k_CL is 0 until the stack is full again. 0: never purge.
+            k_CL is 0 until the stack is full again; the term's sums (memory ``"all"``) keep the
+            windows from the first window out of fit on. 0: never purge.
 
-    The stack's rule compares :math:`\lambda_{min}` in the metric of ``GA``.
+    The stack's rule compares :math:`\lambda_{min}` in the unit-diagonal metric (Γ's for ``"gamma"``).
 
     Raises:
         GainError: Not adaptive; ``windows`` without ``add`` and ``reset``; ``icl_gain`` not a
             non-negative finite number; neither ``icl_gain`` nor a positive ``dt``; ``icl_stack``
             not a positive integer; ``row_weight`` not one or ``nv`` positive finite numbers;
-            ``metric`` not one of :data:`METRICS`; ``friction_speed`` not one or ``nv``
-            non-negative finite numbers; ``purge`` not a non-negative finite number.
+            ``metric`` not one of :data:`METRICS`; ``memory`` not one of :data:`MEMORIES`;
+            ``friction_speed`` not one or ``nv`` non-negative finite numbers; ``purge`` not a
+            non-negative finite number.
         DimensionError: ``effort_limit`` not one or ``nv`` positive numbers.
     """
 
@@ -169,7 +205,8 @@ class RiseIclController(RiseController):
     dt: float | None = None
     span: int = DEFAULT_SPAN
     row_weight: np.ndarray | float = 1.0
-    metric: str = "normalised"
+    metric: str = "marquardt"
+    memory: str = "all"
     friction_speed: np.ndarray | float = 0.0
     purge: float = DEFAULT_PURGE
 
@@ -198,9 +235,12 @@ class RiseIclController(RiseController):
         self._friction_speed = np.broadcast_to(speed, (self.nv,)).copy()
         if self.metric not in METRICS:
             raise GainError(f"metric = {self.metric!r}; expected one of {', '.join(METRICS)}")
+        if self.memory not in MEMORIES:
+            raise GainError(f"memory = {self.memory!r}; expected one of {', '.join(MEMORIES)}")
         scale = np.sqrt(self.Gamma) if self.metric == "gamma" else "normalised"
         self._stack = HistoryStack(self.icl_stack, self.n_params, scale=scale)
         self._purge = ResidualTest(self.purge)
+        self._fit = RunningFit(self.n_params, self._purge.windows)
         self._average = SampleAverage(self.span)
         self._next = np.zeros(self.n_params)  # the integrand of the next call
         self.reset()
@@ -211,10 +251,12 @@ class RiseIclController(RiseController):
         if self._stack is None:
             return
         self._stack.reset()
+        self._fit.reset()
         self._purge.reset()
         self.windows.reset()
         self._next[:] = 0.0
         self._gain = np.array(self.Gamma) if self.metric == "gamma" else self._stack.normaliser
+        self._A, self._b = self._stack.A, self._stack.b  # the term's A and b: zero
         self._average.reset()
         self._tau = None  # the command of the last call, applied until this one
         self._exceeded = False  # a command of the window under way exceeded a limit
@@ -234,7 +276,7 @@ class RiseIclController(RiseController):
         P = self._P
         saved = P[_ICL_RATE:].copy()
         if self._t is None:  # t = 0: the integrand at θ̂(0); the integral starts at zero
-            icl_rate(P, self._stack.A, self._stack.b, self._k_CL, self._gain, _THETA_0, self._next)
+            icl_rate(P, self._A, self._b, self._k_CL, self._gain, _THETA_0, self._next)
         else:
             check_time_order(t, self._t)
             P[_ICL_INTEGRAL] += 0.5 * (t - self._t) * (self._next + P[_ICL_RATE])  # trapezoid rule
@@ -259,7 +301,7 @@ class RiseIclController(RiseController):
                 self.offer(weight[:, None] * Y, weight * U, time=t)
             # The samples averaged into the boundary sample belong to the next window too.
             self._exceeded = self._since_exceeded <= self.span
-        icl_rate(P, self._stack.A, self._stack.b, self._k_CL, self._gain, _THETA, self._next)
+        icl_rate(P, self._A, self._b, self._k_CL, self._gain, _THETA, self._next)
         self._tau = tau
         self._since_exceeded = 0 if self._exceeds(tau) else self._since_exceeded + 1
         self._exceeded = self._exceeded or self._since_exceeded == 0
@@ -270,7 +312,9 @@ class RiseIclController(RiseController):
         return self.effort_limit is not None and bool(np.any(np.abs(tau) > self.effort_limit))
 
     def offer(self, Y, U, time: float = np.nan) -> int:
-        """Offer a window ``(𝒴, 𝒰)`` to the stack (:meth:`HistoryStack.offer`); the default k_CL follows it.
+        """Offer a window ``(𝒴, 𝒰)`` to the stack (:meth:`HistoryStack.offer`) and the fit; the default k_CL follows.
+
+        The fit (:attr:`fit`) sums every window offered, whether the stack keeps it or not.
 
         Before it is offered, the window is tested against the stack's fit at the current θ̂
         (:class:`~rise_arm.control.icl_purge.ResidualTest`); where the test purges, the windows older
@@ -281,21 +325,50 @@ class RiseIclController(RiseController):
         """
         since = self._purge.check(self._stack, Y, U, self._P[_THETA], time)
         if since is not None and self._stack.purge(since):
-            self._gain = self._stack.normaliser if self.metric == "normalised" else self._gain
+            self._fit.purge(since)
+            self._term()
             self._k_CL = 0.0 if self.icl_gain is None else self._k_CL
             # A refilling stack drives the term again once its rows are as many as the parameters.
             self._refilled = min(self._stack.size, math.ceil(self.n_params / max(np.shape(Y)[0], 1)))
         slot = self._stack.offer(Y, U, time)
-        if slot >= 0 and self.metric == "normalised":
-            self._gain = self._stack.normaliser
-        if slot >= 0 and self.icl_gain is None and self._stack.count >= self._refilled:
-            self._k_CL = default_icl_gain(self.dt, self._stack.lambda_max)
+        self._fit.add(Y, U, time)
+        changed = slot >= 0 or self.memory == "all"
+        if changed:
+            self._term()
+        if changed and self.icl_gain is None and self._stack.count >= self._refilled:
+            self._k_CL = self._default_gain()
         return slot
+
+    def _term(self) -> None:
+        """The term's ``A``, ``b`` and diagonal gain from the fit it drives to (:attr:`memory`) and :attr:`metric`."""
+        A, b = (self._fit.A, self._fit.b) if self.memory == "all" else (self._stack.A, self._stack.b)
+        if self.metric == "marquardt":
+            gain = marquardt_gain(A)
+            self._A, self._b, self._gain = gain @ A, gain @ b, np.ones(self.n_params)
+            return
+        self._A, self._b = A, b
+        if self.metric == "normalised":
+            d = np.diag(A)
+            self._gain = self._stack.normaliser if self.memory == "stack" else _inverse(d, _excited(d))
+
+    def _default_gain(self) -> float:
+        """The default k_CL on the term as it now is."""
+        if self.metric == "marquardt":
+            return default_marquardt_rate(getattr(self.windows, "window", DEFAULT_WINDOW))
+        if self.memory == "stack":
+            return default_icl_gain(self.dt, self._stack.lambda_max)
+        s = np.sqrt(self._gain)
+        return default_icl_gain(self.dt, float(np.linalg.eigvalsh(s[:, None] * self._A * s)[-1]))
 
     @property
     def stack(self) -> HistoryStack:
         """The history stack (offer windows through :meth:`offer`, so that k_CL follows)."""
         return self._stack
+
+    @property
+    def fit(self) -> RunningFit:
+        """The sums of every window offered since the last reset or purge."""
+        return self._fit
 
     @property
     def k_CL(self) -> float:

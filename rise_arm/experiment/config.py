@@ -133,7 +133,7 @@ DESCRIPTIONS = {
         "adaptation": ("", "share of the RISE feedback the default Γ gives the adaptive feedback"),
         "theta_hat_0": ("", 'initial estimate θ̂(0): "nominal" (the model\'s), "zero", or one number per parameter'),
         "gamma_bar": ("", "the regressor's friction guesses γ̄2, γ̄3, γ̄5 of eq. (2), three numbers"),
-        "icl_gain": ("", "rise-icl's concurrent-learning gain k_CL; unset: dt k_CL λ_max = 1 on a full stack"),
+        "icl_gain": ("1/s", "rise-icl's concurrent-learning rate k_CL; unset: 1/(10 icl_window) on a full stack"),
         "icl_window": ("s", "rise-icl's window Δt, over which each row of its history stack integrates"),
         "icl_stack": ("", "rise-icl's number of windows N; unset: 20, or enough for twice the base parameters' rows"),
         "icl_purge": (

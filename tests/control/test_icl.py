@@ -7,6 +7,7 @@ from helpers import MATRIX_ROBOTS
 
 from rise_arm import GainError, Reference, RiseGains
 from rise_arm.control.icl import STEP_FRACTION, RiseIclController, default_stack_size
+from rise_arm.control.icl_fit import MARQUARDT, RunningFit, marquardt_gain
 from rise_arm.control.icl_stack import HistoryStack
 from rise_arm.control.law import ParameterRow
 from rise_arm.errors import DimensionError
@@ -156,7 +157,7 @@ def gain_matrix(controller):
     return np.diag(1.0 / np.diag(controller.stack.A))
 
 
-def full_controller(rng, Gamma, theta, k_CL=None, dt=1e-3, windows=12, metric="normalised"):
+def full_controller(rng, Gamma, theta, k_CL=None, dt=1e-3, windows=12, metric="normalised", memory="stack"):
     """A controller whose stack is filled with windows of a known θ (𝒰 = 𝒴θ)."""
     controller = RiseIclController(
         GAINS,
@@ -170,6 +171,7 @@ def full_controller(rng, Gamma, theta, k_CL=None, dt=1e-3, windows=12, metric="n
         icl_gain=k_CL,
         dt=dt,
         metric=metric,
+        memory=memory,
     )
     for k in range(windows):
         Y = rng.normal(size=(2, theta.size))
@@ -201,6 +203,76 @@ def test_estimate_decays_as_the_closed_form(metric):
     assert np.linalg.norm(controller.theta_hat - theta) < 0.05 * np.linalg.norm(theta)
 
 
+def test_marquardt_gain_spreads_the_rates_as_lambda_over_lambda_plus_delta():
+    """The eigenvalues of (A + δ diag(A))⁻¹A are λ/(λ + δ), λ those of A scaled to a unit diagonal.
+
+    A column not excited (a structural zero blurred by rounding) gets a zero row and column.
+    """
+    rng = np.random.default_rng(11)
+    Y = rng.normal(size=(40, 4)) * np.array([1e-3, 1.0, 30.0, 1.0])
+    Y[:, 3] = Y[:, 1] + 1e-3 * rng.normal(size=40)  # a poorly excited direction
+    A = Y.T @ Y
+    d = np.sqrt(np.diag(A))
+    unit = np.linalg.eigvalsh(A / np.outer(d, d))
+    for delta in (1e-3, 1e-1):
+        rates = np.sort(np.linalg.eigvals(marquardt_gain(A, delta) @ A).real)
+        np.testing.assert_allclose(rates, unit / (unit + delta), rtol=1e-7)
+    blurred = np.zeros((5, 5))
+    blurred[:4, :4], blurred[4, 4] = A, 1e-30 * A.max()
+    gain = marquardt_gain(blurred)
+    assert not gain[4].any() and not gain[:, 4].any()
+    np.testing.assert_allclose(gain[:4, :4], np.linalg.inv(A + MARQUARDT * np.diag(np.diag(A))), rtol=1e-9)
+
+
+def test_running_fit_sums_every_window_and_a_purge_keeps_the_later_ones():
+    """A, b are the sums of every window added; a purge at t keeps those of the last few ended at t or later."""
+    rng = np.random.default_rng(12)
+    fit = RunningFit(3, recent=3)
+    windows = [(rng.normal(size=(2, 3)), rng.normal(size=2), 0.1 * k) for k in range(1, 9)]
+    for window in windows:
+        fit.add(*window)
+    assert fit.count == 8
+    np.testing.assert_allclose(fit.A, sum(Y.T @ Y for Y, _, _ in windows), rtol=1e-14)
+    np.testing.assert_allclose(fit.b, sum(Y.T @ U for Y, U, _ in windows), rtol=1e-14)
+    fit.purge(0.7 - 1e-9)
+    assert fit.count == 2
+    np.testing.assert_allclose(fit.A, sum(Y.T @ Y for Y, _, _ in windows[6:]), rtol=1e-14)
+
+
+def test_marquardt_term_decays_as_the_closed_form_over_every_window():
+    """Memory "all" and the Marquardt gain: θ̂ - θ = exp(-k_CL M⁻¹A t)(θ̂(0) - θ), A over every window offered.
+
+    The stack keeps 4 of the 12 windows; the term's A sums all 12 (computed here). The default k_CL is 1/(10 Δ).
+    """
+    rng = np.random.default_rng(13)
+    theta, dt = np.array([1.0, -2.0, 0.5]), 1e-3
+    controller = RiseIclController(
+        GAINS,
+        StillReference(2, 3),
+        nv=2,
+        Gamma=np.ones(3),
+        n_params=3,
+        theta_hat_0=np.zeros(3),
+        windows=NoWindows(),
+        icl_stack=4,
+        dt=dt,
+    )
+    windows = [rng.normal(size=(2, 3)) * rng.uniform(0.1, 3.0) for _ in range(12)]
+    for k, Y in enumerate(windows):
+        controller.offer(Y, Y @ theta, time=0.1 * k)
+    assert controller.stack.count == 4 and controller.fit.count == 12
+    assert controller.k_CL == pytest.approx(1.0 / (10 * 0.1))
+    A = sum(Y.T @ Y for Y in windows)
+    rate = controller.k_CL * np.linalg.solve(A + MARQUARDT * np.diag(np.diag(A)), A)
+    still = np.zeros(2)
+    for k in range(6001):
+        controller(k * dt, still, still)
+        if k in (1000, 3000, 6000):
+            expected = theta - scipy.linalg.expm(-rate * k * dt) @ theta
+            np.testing.assert_allclose(controller.theta_hat, expected, atol=2 * dt * controller.k_CL)
+    assert np.linalg.norm(controller.theta_hat - theta) < 0.01 * np.linalg.norm(theta)
+
+
 @pytest.mark.parametrize(("step", "decays"), [(1.9, True), (2.1, False)])
 def test_explicit_rule_is_stable_below_two(step, decays):
     """The error of the stiffest mode decays for dt k_CL λ_max(GA) below 2 and grows above it."""
@@ -230,6 +302,7 @@ def test_default_gain_keeps_the_step_fraction(metric):
         icl_stack=4,
         dt=dt,
         metric=metric,
+        memory="stack",
     )
     for k in range(10):
         Y = rng.normal(size=(2, 3)) * (k + 1)
@@ -245,7 +318,7 @@ def test_term_is_the_trapezoid_of_the_sum_at_the_last_estimate():
     """ICL_INTEGRAL is the trapezoid rule of k_CL Γ Σ𝒴ᵢᵀ(𝒰ᵢ − 𝒴ᵢθ̂) at the previous call's θ̂, summed here."""
     rng = np.random.default_rng(7)
     theta, Gamma = np.array([0.7, -1.2, 2.0]), np.array([0.4, 1.1, 0.9])
-    controller = full_controller(rng, Gamma, theta, k_CL=0.5, windows=5, metric="gamma")
+    controller = full_controller(rng, Gamma, theta, k_CL=0.5, windows=5, metric="gamma", memory="stack")
     Ys, Us = controller.stack.windows
     times = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 200))
     estimates, integrals = [], []
@@ -337,6 +410,7 @@ def test_a_failed_call_leaves_the_state():
         (dict(row_weight=[1.0, 0.0]), "row_weight"),
         (dict(span=3), "span"),
         (dict(metric="euclid"), "metric"),
+        (dict(memory="some"), "memory"),
     ],
 )
 def test_controller_refuses_bad_arguments(kwargs, message):
@@ -386,7 +460,7 @@ def test_term_against_its_sum_recomputed_from_the_log(name):
 
     Here: the mean of ten samples (v, and the τ held over each period), the middle q, the weight
     sin²(π s/Δ) and the trapezoid rule as arrays, each joint's row weighted (0 where its speed fell
-    below 3/γ̄), then k_CL diag(A)⁻¹ Σ 𝒴ᵢᵀ(𝒰ᵢ − 𝒴ᵢθ̂) at the last θ̂.
+    below 3/γ̄), then k_CL (A + δ diag(A))⁻¹ Σ 𝒴ᵢᵀ(𝒰ᵢ − 𝒴ᵢθ̂) over every window, at the last θ̂, by a solve.
     """
     from rise_arm.model.integral_regressor import IntegralRegressor
 
@@ -425,15 +499,14 @@ def test_term_against_its_sum_recomputed_from_the_log(name):
         Y_here, U_here = recomputed[round(time, 9)]
         np.testing.assert_allclose(Y, Y_here, rtol=1e-9, atol=1e-12 * np.abs(Y_here).max())
         np.testing.assert_allclose(U, U_here, rtol=1e-9, atol=1e-12 * np.abs(U_here).max())
+    # The term fits every window offered (memory "all"), under the Marquardt gain (A + δ diag(A))⁻¹.
+    windows = list(recomputed.values())
+    assert controller.fit.count == len(windows)
+    A = sum(Y.T @ Y for Y, _ in windows)
+    b = sum(Y.T @ U for Y, U in windows)
     theta = controller.theta_hat
-    total = sum(Y.T @ (U - Y @ theta) for Y, U in zip(Ys, Us))
-    gain = 1.0 / sum(np.sum(Y * Y, axis=0) for Y in Ys)  # the normalised metric's 1/A_jj
-    np.testing.assert_allclose(
-        controller._next,
-        controller.k_CL * gain * total,
-        rtol=1e-8,
-        atol=1e-12 * np.abs(controller._next).max(),
-    )
+    expected = controller.k_CL * np.linalg.solve(A + MARQUARDT * np.diag(np.diag(A)), b - A @ theta)
+    np.testing.assert_allclose(controller._next, expected, rtol=1e-7, atol=1e-10 * np.abs(expected).max())
 
 
 def test_scenario_runs_rise_icl_on_the_general_loop():

@@ -45,21 +45,25 @@ def run(control, duration, theta_at, noise, seed=0):
 
 
 def test_a_change_of_theta_purges_and_the_estimate_reaches_the_new_theta():
-    """θ jumps at 3 s: the purge drops the windows before it, and θ̂ converges to the new θ; without it, not."""
+    """θ jumps at 12 s: the purge drops the windows before it, and θ̂ converges to the new θ; without it, not.
+
+    The default k_CL, 1/s on a full stack: e⁻¹⁰ of the error is left 10 s after it fills.
+    """
 
     def theta_at(t):
-        return THETA_OLD if t < 3.0 else THETA_NEW
+        return THETA_OLD if t < 12.0 else THETA_NEW
 
     purged = controller()
-    history = run(purged, 8.0, theta_at, noise=0.0)
-    np.testing.assert_allclose(history[2999], THETA_OLD, rtol=1e-6)  # converged before the change
+    history = run(purged, 26.0, theta_at, noise=0.0)
+    np.testing.assert_allclose(history[11999], THETA_OLD, rtol=1e-4)  # converged before the change
     assert purged.signals()["icl_purges"][0] == 1.0
-    assert np.all(purged.stack.times[: purged.stack.count] >= 3.0)  # no window from before the change
-    # With exact windows of the new θ, the stack's least-squares solution is the new θ exactly.
-    np.testing.assert_allclose(history[-1], THETA_NEW, rtol=1e-6)
-    # Without the purge, the old windows stay (none is replaced unless λ_min rises) and θ̂ stays between.
+    assert np.all(purged.stack.times[: purged.stack.count] >= 12.0)  # no window from before the change
+    assert purged.fit.count == 141  # the fit, too, holds the windows from the change on: 12.0 s ... 26.0 s
+    # With exact windows of the new θ, their least-squares solution is the new θ exactly.
+    np.testing.assert_allclose(history[-1], THETA_NEW, rtol=1e-5)
+    # Without the purge, the old windows stay in the fit and θ̂ stays between.
     kept = controller(purge=0.0)
-    stale = run(kept, 8.0, theta_at, noise=0.0)
+    stale = run(kept, 26.0, theta_at, noise=0.0)
     assert kept.signals()["icl_purges"][0] == 0.0
     assert np.linalg.norm(stale[-1] - THETA_NEW) > 0.1 * np.linalg.norm(THETA_NEW - THETA_OLD)
 
