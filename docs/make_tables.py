@@ -278,8 +278,8 @@ def identify_table(out: dict) -> list[str]:
     if stack:
         lines += [
             "",
-            f"{estimator}'s own stack at the end of the run: {stack['windows']:g} windows, λ_min of GA "
-            f"{_sig(stack['lambda_min'])}, condition number of GA {_sig(stack['condition_number'])}.",
+            f"{estimator}'s own stack at the end of the run: {stack['windows']:g} windows; its sum scaled to a unit "
+            f"diagonal has λ_min {_sig(stack['lambda_min'])} and condition number {_sig(stack['condition_number'])}.",
         ]
     return lines
 
@@ -364,6 +364,14 @@ def payload_tables(out: dict) -> list[str]:
                 + (" (never, within the carried interval)" if never else "")
                 + ".",
             ]
+        if "batch_mass_change_3s" in run:
+            lines += [
+                "",
+                "Batch least squares on the same windows (those ending before the attach, and those in the 3 s after "
+                f"it, fitted apart): a change of {run['batch_mass_change_3s']:.3f} kg; the fit before the attach is "
+                f"{run['batch_mass_error_before']:+.3f} kg from the bare arm's true value, the fit after it "
+                f"{run['batch_mass_error_after_3s']:+.3f} kg from the carrying arm's.",
+            ]
     return lines
 
 
@@ -431,6 +439,8 @@ def icl_tables(out: dict) -> list[str]:
             f"| {ratio:.2f} | {_percent(icl['parameter_error'])} ({_percent(adaptive['parameter_error'])}) "
             f"| {'yes' if icl['success'] and adaptive['success'] else 'no'} |"
         )
+    runs = [row for row in out["convergence"] + rows if "purges" in row]
+    lines += ["", f"Purges of rise-icl's stack over these {len(runs)} runs: {sum(row['purges'] for row in runs)}."]
     return lines
 
 

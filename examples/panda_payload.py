@@ -22,6 +22,8 @@ import numpy as np
 
 from rise_arm import Scenario
 from rise_arm.experiment.registry import controller_names
+from rise_arm.experiment.run_rows import controller_rows, measured_samples
+from rise_arm.model.identification import batch_least_squares
 from rise_arm.sim.payload import carrying_model
 
 MASS = 2.0  # the payload [kg], a point mass at the last link's origin (the keys' defaults)
@@ -141,10 +143,34 @@ def measure(kind: str, duration: float, attach: float, release: float) -> dict:
             figures["mass_parameter"] = scenario.regressor.base_names[k]
             figures["mass_estimate_at_3s"] = float(estimate[min(np.searchsorted(t, attach + 3.0), len(t) - 1)])
             figures["mass_within_5pct_from"] = float(t[stays[-1] + 1] - attach) if stays.size else 0.0
+            if kind == "rise-icl":
+                figures |= batch_mass(scenario, result, k, attach, true_bare[k], true_carrying[k])
         figures["_series"] = (t, e_norm, result.theta_hat[:, indices], true_bare[indices], true_carrying[indices])
     else:
         figures["_series"] = (t, e_norm, None, None, None)
     return figures
+
+
+def batch_mass(scenario, result, k: int, attach: float, bare: float, carrying: float) -> dict:
+    """The best any estimator can do with the windows: batch least squares before the attach and in the 3 s after.
+
+    The windows are those the controller forms (``controller_rows``), every one of the run; those ending
+    before the attach, and those starting after it and ending within :data:`WATCH` of it, are fitted apart.
+    The change of parameter ``k`` between the two fits is what the estimate's change is compared with.
+    """
+    ends = []
+    Y, U, window = controller_rows(scenario, *measured_samples(scenario, result), ends=ends)
+    ends = np.array(ends)
+    before, after = ends < attach, (ends >= attach + window) & (ends <= attach + WATCH)
+    if not (before.any() and after.any()):  # a run too short for windows on both sides
+        return {}
+    before = batch_least_squares(Y[before], U[before]).theta[k]
+    after = batch_least_squares(Y[after], U[after]).theta[k]
+    return {
+        "batch_mass_change_3s": float(after - before),
+        "batch_mass_error_before": float(before - bare),
+        "batch_mass_error_after_3s": float(after - carrying),
+    }
 
 
 def plot(runs: list[dict], attach: float, release: float, path: str) -> None:
@@ -198,6 +224,13 @@ def main(argv=None) -> int:
         if "mass_estimate_at_3s" in run:
             mass = run["mass_estimate_at_3s"]
             print(f"{run['controller']:14s} payload mass estimate 3 s after the attach: {mass:.3f} kg", file=lines)
+        if "batch_mass_change_3s" in run:
+            print(
+                f"{run['controller']:14s} batch least squares on its windows: {run['batch_mass_change_3s']:.3f} kg "
+                f"(before the attach {run['batch_mass_error_before']:+.3f} kg from the truth, "
+                f"3 s after it {run['batch_mass_error_after_3s']:+.3f} kg)",
+                file=lines,
+            )
     if args.plot:
         plot(runs, attach, release, args.plot)
         print(f"wrote {args.plot}", file=lines)

@@ -40,8 +40,8 @@ def _table(identification, head: str) -> str:
     stack = identification.stack
     if stack:
         rows.append(
-            f"{identification.estimator}'s own stack at the end: {stack.get('windows', 0):g} windows, λ_min of GA "
-            f"{stack.get('lambda_min', np.nan):.4g}, condition number of GA {stack.get('condition_number', np.nan):.4g}"
+            f"{identification.estimator}'s own stack at the end: {stack.get('windows', 0):g} windows, λ_min "
+            f"{stack.get('lambda_min', np.nan):.4g}, condition number {stack.get('condition_number', np.nan):.4g}"
         )
     if not log:
         norm = np.linalg.norm(true)

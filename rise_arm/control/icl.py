@@ -380,7 +380,7 @@ class RiseIclController(RiseController):
         return "the concurrent-learning stack integrates the regressor between steps, outside the compiled law"
 
     def signals(self) -> dict[str, np.ndarray]:
-        """RISE + adaptive's signals; the stack's λ_min and condition (of GA), windows, k_CL and purges so far."""
+        """RISE + adaptive's signals; the stack's λ_min and condition (its rule's metric), windows, k_CL, purges."""
         stack = self._stack
         return super().signals() | {
             "icl_lambda_min": np.array([stack.lambda_min]),

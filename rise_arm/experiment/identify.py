@@ -70,7 +70,7 @@ class Identification:
         duration: Length of the data estimated on [s].
         validation: What the validation compares, in one line.
         stack: The identifying controller's own history stack at the end of the run, as it logs it
-            (``lambda_min``, ``condition_number`` of GA, ``windows``); empty where it logs none.
+            (``lambda_min``, ``condition_number`` in its rule's metric, ``windows``); empty where it logs none.
     """
 
     names: tuple[str, ...]

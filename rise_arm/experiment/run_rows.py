@@ -36,7 +36,7 @@ def measured_samples(scenario, result):
     return np.array(result.t), q, v, np.array(result.tau)
 
 
-def controller_rows(scenario, t, q, v, tau, window: float | None = None):
+def controller_rows(scenario, t, q, v, tau, window: float | None = None, ends: list | None = None):
     """Every window of a run, formed as the scenario's controller forms its history stack's.
 
     A controller with a window accumulator (``windows``, with ``span``, ``row_weight`` and ``friction_speed``:
@@ -54,6 +54,8 @@ def controller_rows(scenario, t, q, v, tau, window: float | None = None):
         v: Its backward-difference velocities, shape ``(N, nv)`` [rad/s].
         tau: Its commands, shape ``(N, nv)`` [N·m], each held until the next sample.
         window: The windows' length Δt [s]; None: the controller's own (``controller.icl_window``).
+        ends: A list to which each window's end time [s] is appended (a window of the controller's kind
+            only), or None.
 
     Returns:
         ``(Ycal, Ucal, window)``: shapes ``(m, nv, n_base)`` and ``(m, nv)``, and the window used [s].
@@ -86,6 +88,8 @@ def controller_rows(scenario, t, q, v, tau, window: float | None = None):
             if np.any(weight > 0.0):
                 Ycal.append(weight[:, None] * rows[0])
                 Ucal.append(weight * rows[1])
+                if ends is not None:
+                    ends.append(float(t[k]))
     if not Ycal:
         return np.zeros((0, scenario.robot.nv, scenario.regressor.n_base)), np.zeros((0, scenario.robot.nv)), window
     return np.stack(Ycal), np.stack(Ucal), window
@@ -94,8 +98,8 @@ def controller_rows(scenario, t, q, v, tau, window: float | None = None):
 def stack_signals(path) -> dict:
     """The controller's own history stack at the end of a run streamed to ``path``: λ_min, condition, windows.
 
-    Read from the log's ``icl_lambda_min``, ``icl_condition`` and ``icl_windows`` fields (of GA, as the
-    controller's stack rule measures them); an empty dict when the controller logs none.
+    Read from the log's ``icl_lambda_min``, ``icl_condition`` and ``icl_windows`` fields (in the metric the
+    controller's stack rule measures them in); an empty dict when the controller logs none.
     """
     records = np.load(path, mmap_mode="r")
     if records.size == 0:
