@@ -104,7 +104,8 @@ def back_to_bare(t, e_norm, bare_norm, change: float, end: float) -> float:
 
 
 def measure(kind: str, duration: float, attach: float, release: float) -> dict:
-    scenario = Scenario.from_config(config(duration, attach, release))
+    # The kind in the file too: the batch fit forms its windows as the scenario's controller does.
+    scenario = Scenario.from_config(config(duration, attach, release) | {"controller": {"kind": kind}})
     result = scenario.run(kind)
     bare = Scenario.from_config(config(duration, attach, release) | {"plant": {}}).run(kind)
     t, e_norm = result.t, np.linalg.norm(result.e_1, axis=1)
