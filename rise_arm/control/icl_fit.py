@@ -84,10 +84,11 @@ class RunningFit:
 
     def add(self, Y: np.ndarray, U: np.ndarray, time: float) -> None:
         """Add a window ``(𝒴, 𝒰)``, ``(m, p)`` and ``(m,)``, that ended at ``time`` [s]."""
+        Y, U = np.array(Y, dtype=float, ndmin=2), np.array(U, dtype=float, ndmin=1)
         self.A += Y.T @ Y
         self.b += Y.T @ U
         self.count += 1
-        self._recent.append((np.array(Y), np.array(U), float(time)))
+        self._recent.append((Y, U, float(time)))
 
     def purge(self, before: float) -> None:
         """Drop every window that ended before ``before`` [s]: the sums hold the recent windows after it alone."""
