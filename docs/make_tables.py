@@ -209,19 +209,25 @@ def bench_table(out: dict) -> list[str]:
         "",
         "| robot | nv | control step [µs] | floor | ratio | on a table [µs] | simulated step [µs] "
         "| floor (aba calls) | ratio | the same calls natively | of it, blocks | sharing the table | general loop "
-        "| × real time, wall / CPU | MuJoCo step [µs] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| × real time, wall / CPU | MuJoCo step [µs] | MuJoCo, general loop |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in out["robots"].items():
         native = "—" if r.get("native_sim_floor_us") is None else f"{r['native_sim_floor_us']:.1f}"
         mujoco = "—" if r.get("mujoco_sim_step_us") is None else f"{r['mujoco_sim_step_us']:.1f}"
+        general = r.get("mujoco_sim_step_general_us")
+        mujoco_general = "—" if general is None else f"{general:.1f}"
+        runs = f" ({r['sim_duration_s']:g} s runs)" if r.get("sim_duration_s", 5.0) != 5.0 else ""
         lines.append(
-            f"| {name} | {r['nv']} | {r['controller_step_us']:.1f} | {r['controller_floor_us']:.1f} "
+            f"| {name}{runs} | {r['nv']} | {r['controller_step_us']:.1f} | {r['controller_floor_us']:.1f} "
             f"| {r['controller_ratio']:.1f} | {r['controller_table_step_us']:.1f} | {r['sim_step_us']:.1f} "
             f"| {r['sim_floor_us']:.1f} ({r['aba_per_step']}) | {r['sim_ratio']:.2f} | {native} | {r['blocks_us']:.1f} "
             f"| {r['sim_step_shared_us']:.1f} | {r['sim_step_general_us']:.1f} "
-            f"| {r['realtime_factor']:.3g} / {r['realtime_factor_cpu']:.3g} | {mujoco} |"
+            f"| {r['realtime_factor']:.3g} / {r['realtime_factor_cpu']:.3g} | {mujoco} | {mujoco_general} |"
         )
+    refused = [(name, r["mujoco_refusal"]) for name, r in out["robots"].items() if r.get("mujoco_refusal")]
+    if refused:
+        lines += ["", "Not run on MuJoCo:", ""] + [f"- {name}: {reason}" for name, reason in refused]
     if "memory_panda" in out:
         lines.append("")
         for duration, m in out["memory_panda"].items():
@@ -233,6 +239,12 @@ def bench_table(out: dict) -> list[str]:
         if "memory_panda" not in out:
             lines.append("")
         lines.append(f"- The default `rise-arm paper`: {out['paper_wall_s']:.1f} s of wall time.")
+    if "cold_start" in out:
+        c = out["cold_start"]
+        lines.append(
+            f"- The same in a fresh process with numba's cache empty (nothing compiled): {c['cold_s']:.1f} s, "
+            f"{c['ratio']:.2f}× the warm run after it ({c['warm_s']:.1f} s). The installation is not counted."
+        )
     profiles = [(name, r["profile"]) for name, r in out["robots"].items() if r.get("profile")]
     if profiles:
         lines += ["", "Own time of a simulated step's top functions (cProfile):", ""]

@@ -12,9 +12,7 @@ process, is the peer engine's figure.
 """
 
 import os
-import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -25,26 +23,16 @@ import pinocchio as pin
 from numba import njit
 
 from . import native
+from .bench_robots import DEFAULT_ROBOTS, DURATION, ROBOT_SETTINGS, run_duration
+from .errors import MissingExtraError, RiseArmError
 
-__all__ = ["DEFAULT_ROBOTS", "bench_robot", "bench_memory", "bench_paper", "format_table"]
-
-#: Robots of the benchmark: the disc, arms from 2 to 7 joints, and trees of 19 to 31 joints (the choice:
-#: docs/notes/core.md).
-DEFAULT_ROBOTS = ("disc", "double_pendulum", "ur5", "panda", "talos_arm", "baxter", "talos", "romeo")
-#: Robots benchmarked with every joint, tool joints included, and a home posture they can hold (where the
-#: neutral posture needs more than the effort limits against gravity).
-_ROBOT_SETTINGS = {
-    "baxter": {
-        "lock": [],
-        "home": [0.0, 0.0, 1.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.01, -0.01, 0.0, 1.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.01, -0.01],
-    }
-}
+__all__ = ["DEFAULT_ROBOTS", "bench_robot", "format_table"]
 
 
 def _scenario(name: str, duration: float, cache=None):
     from .experiment.scenario import Scenario
 
-    robot = {"name": name} | _ROBOT_SETTINGS.get(name, {})
+    robot = {"name": name} | ROBOT_SETTINGS.get(name, {})
     return Scenario.from_config({"robot": robot, "run": {"duration": duration}}, cache=cache)
 
 
@@ -73,19 +61,27 @@ def _native_us(function: str, model, data, q, v, a, out, count: int) -> float:
     return (time.perf_counter_ns() - start) / 1e3 / count
 
 
-def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict:
+def bench_robot(name: str, sim_duration: float | None = None, steps: int = 3000) -> dict:
     """Control-step and simulation figures of one robot, with their Pinocchio floors.
 
     Args:
         name: Robot name.
-        sim_duration: Simulated time of the realtime-factor run [s].
+        sim_duration: Simulated time of each timed run [s]; by default
+            :func:`~rise_arm.bench_robots.run_duration` of the robot's joints.
         steps: Control steps timed one by one, on the streaming reference and on the shared desired
             table (at most the run's).
+
+    Raises:
+        MissingExtraError: MuJoCo is not installed. A model that MuJoCo refuses is not an error: its
+            MuJoCo figures are None and ``mujoco_refusal`` says why.
     """
     from .experiment.cache import TABLE_BUDGET, BuildCache
     from .model.desired_table import DesiredTable
 
-    scenario = _scenario(name, sim_duration)
+    scenario = _scenario(name, sim_duration or DURATION)
+    if sim_duration is None:
+        sim_duration = run_duration(scenario.robot.nv)
+        scenario = replace(scenario, duration=sim_duration, _references={})
     robot = scenario.robot
     model, data = robot.model, robot.model.createData()
     rng = np.random.default_rng(0)
@@ -138,8 +134,7 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
     regressor_us, aba_us, controller_us, table_us, wall, cpu = (float(x) for x in np.median(np.array(figures), axis=0))
     plant = scenario.plant()
     (_, shared_cpu), _ = _median_of(shared.run)
-    # MuJoCo's model compiled inside, as a user runs it
-    (mujoco_wall, mujoco_cpu), on_mujoco = _timed(lambda: replace(scenario, engine="mujoco").run())
+    mujoco = _bench_mujoco(scenario)
     sim_steps = len(result.t)
     (_, blocks_cpu), _ = _timed(lambda: _blocks(scenario, sim_steps))
     sim_step_us = 1e6 * cpu / sim_steps
@@ -166,13 +161,43 @@ def bench_robot(name: str, sim_duration: float = 5.0, steps: int = 3000) -> dict
         "sim_step_us": sim_step_us,
         "sim_floor_us": sim_floor_us,
         "sim_ratio": sim_step_us / sim_floor_us,
-        "mujoco_realtime_factor": float(on_mujoco.t[-1] / mujoco_wall),
-        "mujoco_sim_step_us": 1e6 * mujoco_cpu / len(on_mujoco.t),
+        **mujoco,
+        "sim_duration_s": sim_duration,
         "sim_step_shared_us": 1e6 * shared_cpu / sim_steps,
         "sim_step_general_us": 1e6 * general_cpu / sim_steps,
         "blocks_us": 1e6 * blocks_cpu / sim_steps,
         "profile": profile(scenario),
-        "success": bool(result.success and on_mujoco.success),
+        "success": bool(result.success and mujoco.pop("_success")),
+    }
+
+
+def _bench_mujoco(scenario) -> dict:
+    """The run on the MuJoCo plant, in the loop it takes and in the general one; MuJoCo's model compiled inside.
+
+    Returns:
+        ``mujoco_realtime_factor`` (wall), ``mujoco_sim_step_us`` (CPU), ``mujoco_loop``,
+        ``mujoco_sim_step_general_us`` and ``mujoco_refusal`` (None, or why MuJoCo refused the model:
+        then the figures are None); ``_success``, the run's.
+    """
+    on = replace(scenario, engine="mujoco")
+    try:
+        (wall, cpu), result = _timed(on.run)
+    except MissingExtraError:
+        raise
+    except RiseArmError as error:
+        figures = ("mujoco_realtime_factor", "mujoco_sim_step_us", "mujoco_loop", "mujoco_sim_step_general_us")
+        return dict.fromkeys(figures) | {"mujoco_refusal": str(error), "_success": True}
+    general_cpu = cpu
+    if result.loop != "general":
+        run = scenario.config.get("run", {}) | {"loop": "general"}
+        (_, general_cpu), _ = _timed(replace(on, config=scenario.config | {"run": run}).run)
+    return {
+        "mujoco_realtime_factor": float(result.t[-1] / wall),
+        "mujoco_sim_step_us": 1e6 * cpu / len(result.t),
+        "mujoco_loop": result.loop,
+        "mujoco_sim_step_general_us": 1e6 * general_cpu / len(result.t),
+        "mujoco_refusal": None,
+        "_success": bool(result.success),
     }
 
 
@@ -265,63 +290,21 @@ def _label(file: str, line: int, name: str) -> str:
     return f"{Path(file).name}:{line} {name}"
 
 
-_MEMORY_SCRIPT = """
-import sys
-from rise_arm.bench import _scenario
-
-def peak_kb():
-    # VmHWM belongs to this process's own address space; ru_maxrss can carry the parent's over exec.
-    with open("/proc/self/status") as status:
-        return next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
-
-scenario = _scenario(sys.argv[1], float(sys.argv[2]))
-before = peak_kb()
-result = scenario.run()
-log = sum(a.nbytes for a in (result.t, result.q, result.v, result.q_d, result.v_d, result.e_1, result.tau,
-                             result.mu, result.feedforward, result.theta_hat) if a is not None)
-print(before, peak_kb(), log)
-"""
-
-
-def bench_memory(name: str = "panda", durations=(20.0, 60.0)) -> dict:
-    """Peak resident memory of runs of each duration, each in a fresh process [MB].
-
-    Returns:
-        Per duration: the peak, what the run added to the peak after setup, and the log's own size.
-    """
-    out = {}
-    for duration in durations:
-        done = subprocess.run(
-            [sys.executable, "-c", _MEMORY_SCRIPT, name, str(duration)], capture_output=True, text=True, check=True
-        )
-        before, peak, log = (int(x) for x in done.stdout.split())
-        out[f"{duration:g}"] = {"peak_mb": peak / 1024, "run_mb": (peak - before) / 1024, "log_mb": log / 2**20}
-    return out
-
-
-def bench_paper() -> float:
-    """Wall time of the default ``rise-arm paper`` [s], in a fresh process."""
-    with tempfile.TemporaryDirectory() as folder:
-        start = time.perf_counter()
-        subprocess.run(
-            [sys.executable, "-m", "rise_arm.cli", "paper", "--out", folder, "--json"], check=True, capture_output=True
-        )
-        return time.perf_counter() - start
-
-
 def format_table(results: dict) -> str:
     """The per-robot table ``rise-arm bench`` prints."""
     lines = [
         f"{'robot':16s}{'nv':>4s}{'ctrl µs':>9s}{'floor':>8s}{'ratio':>7s}{'sim µs':>9s}{'floor':>8s}{'ratio':>7s}"
         f"{'aba/step':>9s}{'× real time':>13s}{'(CPU)':>7s}{'MuJoCo µs':>11s}{'MuJoCo × real':>15s}"
-        f"{'ctrl on table µs':>18s}",
+        f"{'ctrl on table µs':>18s}{'run s':>7s}",
     ]
     for name, r in results.items():
+        mujoco = r["mujoco_sim_step_us"] is not None
         lines.append(
             f"{name:16s}{r['nv']:4d}{r['controller_step_us']:9.1f}{r['controller_floor_us']:8.1f}"
             f"{r['controller_ratio']:7.1f}{r['sim_step_us']:9.1f}{r['sim_floor_us']:8.1f}{r['sim_ratio']:7.1f}"
             f"{r['aba_per_step']:9d}{r['realtime_factor']:13.1f}{r['realtime_factor_cpu']:7.0f}"
-            f"{r['mujoco_sim_step_us']:11.1f}{r['mujoco_realtime_factor']:15.1f}{r['controller_table_step_us']:18.1f}"
+            + (f"{r['mujoco_sim_step_us']:11.1f}{r['mujoco_realtime_factor']:15.1f}" if mujoco else f"{'—':>26s}")
+            + f"{r['controller_table_step_us']:18.1f}{r['sim_duration_s']:7g}"
         )
     return "\n".join(lines)
 

@@ -3,14 +3,16 @@
 import json
 import time
 from dataclasses import replace
+from pathlib import Path
 from unittest import mock
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from rise_arm import Scenario
+from rise_arm import Scenario, bench_processes
 from rise_arm.bench import bench_robot
+from rise_arm.bench_robots import DEFAULT_ROBOTS, DURATION, LARGE_DURATION, LARGE_NV, run_duration
 from rise_arm.cli import main
 
 KEYS = (
@@ -28,6 +30,8 @@ KEYS = (
     "sim_ratio",
     "mujoco_realtime_factor",
     "mujoco_sim_step_us",
+    "mujoco_sim_step_general_us",
+    "sim_duration_s",
 )
 
 
@@ -99,7 +103,45 @@ def test_bench_json_is_keyed_by_robot(capsys, tmp_path):
     code = main(["bench", "--robots", "disc", "--no-memory", "--no-paper", "--json", "--out", str(tmp_path)])
     data = json.loads(capsys.readouterr().out)
     assert code == 0 and set(KEYS) <= set(data["robots"]["disc"])
+    assert data["robots"]["disc"]["mujoco_loop"] in ("fused", "general")
+    assert data["robots"]["disc"]["mujoco_refusal"] is None
+    assert "cold_start" not in data and "paper_wall_s" not in data
     assert (tmp_path / "bench_scaling.png").exists()
+
+
+def test_bench_times_the_runs_it_names(disc_bench):
+    """The disc's figures come from runs of the duration asked for; by default large models run shorter."""
+    assert disc_bench["sim_duration_s"] == 0.5
+    assert run_duration(LARGE_NV) == DURATION and run_duration(LARGE_NV + 1) == LARGE_DURATION < DURATION
+    assert {"icub", "centauro"} <= set(DEFAULT_ROBOTS)
+
+
+def test_bench_records_a_model_mujoco_refuses(monkeypatch):
+    """A model MuJoCo cannot compile keeps its Pinocchio figures; its MuJoCo figures are None with the reason."""
+    from rise_arm.errors import RobotError
+    from rise_arm.sim import mujoco_plant
+
+    def refuse(*args, **kwargs):
+        raise RobotError("MuJoCo could not compile the model: inertia must satisfy A + B >= C")
+
+    monkeypatch.setattr(mujoco_plant.MujocoPlant, "__init__", refuse)
+    r = bench_robot("disc", sim_duration=0.05, steps=20)
+    assert r["mujoco_refusal"].endswith("A + B >= C") and r["success"] and r["sim_step_us"] > 0
+    assert r["mujoco_sim_step_us"] is None and r["mujoco_loop"] is None
+
+
+def test_bench_cold_start_compiles_into_an_empty_cache(monkeypatch):
+    """The cold paper runs on caches in an empty folder, the warm one on the same; the figure is their ratio."""
+    calls = []
+
+    def paper(env):
+        calls.append((dict(env), list(Path(env["NUMBA_CACHE_DIR"]).parent.iterdir())))
+        return 4.0 if len(calls) == 1 else 2.0
+
+    monkeypatch.setattr(bench_processes, "bench_paper", paper)
+    assert bench_processes.bench_cold_start() == {"cold_s": 4.0, "warm_s": 2.0, "ratio": 2.0}
+    (first, before_first), (second, _) = calls
+    assert first == second and before_first == [] and not Path(first["NUMBA_CACHE_DIR"]).parent.exists()
 
 
 def test_bench_unknown_robot(capsys):

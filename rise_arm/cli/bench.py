@@ -3,33 +3,37 @@
 import json
 
 from .._names import known_hint
+from ..bench_robots import DEFAULT_ROBOTS, DURATION, LARGE_DURATION, LARGE_NV
 from ..errors import ConfigError
 from ._options import names
 
 
 def _bench(args) -> int:
-    from .. import bench
     from ..model.robot import known_robots
 
-    robots = args.robots or list(bench.DEFAULT_ROBOTS)
+    robots = args.robots or list(DEFAULT_ROBOTS)
     unknown = [r for r in robots if r not in known_robots()]
     if unknown:
         hint = known_hint(unknown[0], known_robots())
         raise ConfigError(f"unknown robots {', '.join(unknown)}; {hint}")
-    return _report(robots, args.out, args.json, memory=not args.no_memory, paper=not args.no_paper)
+    parts = {"memory": not args.no_memory, "paper": not args.no_paper, "cold_start": not args.no_cold_start}
+    return _report(robots, args.out, args.json, **parts)
 
 
-def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool) -> int:
-    """Measure ``robots`` (and a long run's memory, the paper's wall time), then print the figures or their JSON."""
-    from .. import bench
+def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool, cold_start: bool) -> int:
+    """Measure ``robots`` and the whole-process figures asked for, then print the figures or their JSON."""
+    from .. import bench, bench_processes
     from ..plots import save_figures
 
     results = {name: bench.bench_robot(name) for name in robots}
     report = {"machine": bench.machine(), "robots": results}
     if memory:
-        report["memory_panda"] = bench.bench_memory()
-    if paper:
-        report["paper_wall_s"] = bench.bench_paper()
+        report["memory_panda"] = bench_processes.bench_memory()
+    if paper and cold_start:  # the second, warm paper of the cold-start pair is the paper's figure
+        report["cold_start"] = bench_processes.bench_cold_start()
+        report["paper_wall_s"] = report["cold_start"]["warm_s"]
+    elif paper:
+        report["paper_wall_s"] = bench_processes.bench_paper()
     if out:
         report["figures"] = [str(p) for p in save_figures({"bench_scaling": bench.plot_scaling(results)}, out)]
     if as_json:
@@ -44,6 +48,8 @@ def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool) -
                 f"log {m['log_mb']:.1f} MB"
             )
     for name, r in results.items():
+        if r["mujoco_refusal"] is not None:
+            print(f"{name}: not run on MuJoCo: {r['mujoco_refusal']}")
         called = (
             f"Pinocchio called natively: regressor {r['native_regressor_us']:.2f} µs, aba {r['native_aba_us']:.2f} µs "
             f"(from Python {r['controller_floor_us']:.2f}, {r['aba_us']:.2f}), a simulated step's calls "
@@ -59,6 +65,12 @@ def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool) -
         )
     if paper:
         print(f"default rise-arm paper: {report['paper_wall_s']:.1f} s wall")
+    if "cold_start" in report:
+        c = report["cold_start"]
+        print(
+            f"cold start (a fresh process, numba's and the native library's caches empty): {c['cold_s']:.1f} s wall, "
+            f"{c['ratio']:.2f}× the warm {c['warm_s']:.1f} s"
+        )
     if out:
         print(f"plot: {report['figures'][0]}")
     return 0
@@ -73,17 +85,21 @@ def add_parser(commands) -> None:
         "its Pinocchio floor (regressor and aba calls) measured in the same run, beside the general loop's "
         "and a run sharing the desired table (as compare and sweep runs do); the profile's top items; "
         "realtime factor of track (wall and CPU), on Pinocchio's plant and on MuJoCo's; peak memory of "
-        "panda runs; wall time of the default rise-arm paper.",
+        "panda runs; wall time of the default rise-arm paper, warm and with nothing compiled. Robots of more than "
+        f"{LARGE_NV} joints are timed on {LARGE_DURATION:g} s runs, the others on {DURATION:g} s runs.",
     )
     bench.add_argument(
         "--robots",
         type=names,
         default=None,
         metavar="A,B",
-        help="robots to measure (default disc,double_pendulum,ur5,panda,talos_arm,baxter,talos)",
+        help=f"robots to measure (default {','.join(DEFAULT_ROBOTS)})",
     )
     bench.add_argument("--out", default=None, help="folder for the cost-against-joints plot")
     bench.add_argument("--json", action="store_true", help="print one JSON object")
     bench.add_argument("--no-memory", action="store_true", help="skip the memory runs")
-    bench.add_argument("--no-paper", action="store_true", help="skip timing rise-arm paper")
+    bench.add_argument("--no-paper", action="store_true", help="skip timing rise-arm paper (and its cold start)")
+    bench.add_argument(
+        "--no-cold-start", action="store_true", help="skip the paper with nothing compiled (time it warm only)"
+    )
     bench.set_defaults(run=_bench)
