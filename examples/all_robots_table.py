@@ -12,15 +12,22 @@ writes the table to FILE, its first line naming the command and the date (the do
 
 import argparse
 import datetime
+import os
 import sys
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
+# One BLAS thread a process, set before NumPy loads its BLAS: the --jobs processes fill the cores, and
+# BLAS's own threads beside them would compete for the same cores, slowing the base parameters' QR many
+# times over (docs/speed.md). A value in the environment is kept.
+for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(variable, "1")
 
-from rise_arm import RiseArmError, RiseArmNotice, Scenario, known_robots, load_config, summarise
+import numpy as np  # noqa: E402
+
+from rise_arm import RiseArmError, RiseArmNotice, Scenario, known_robots, load_config, summarise  # noqa: E402
 
 # The table is the output; `rise-arm inspect --robot NAME` shows a model's notices.
 warnings.simplefilter("ignore", RiseArmNotice)
