@@ -12,8 +12,10 @@ writes the table to FILE, its first line naming the command and the date (the do
 
 import argparse
 import datetime
+import json
 import os
 import sys
+import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
@@ -24,6 +26,8 @@ from pathlib import Path
 # times over (docs/speed.md). A value in the environment is kept.
 for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(variable, "1")
+
+START = time.time()  # before NumPy, Pinocchio and rise_arm are imported
 
 import numpy as np  # noqa: E402
 
@@ -66,15 +70,36 @@ def measure(robot: str, duration: float, engines=("pinocchio", "mujoco"), settin
 
     ``settings``: sections of an experiment file, applied with the robot's name and the duration.
     """
+    return timed_measure(robot, duration, engines, settings)[0]
+
+
+def timed_measure(robot: str, duration: float, engines=("pinocchio", "mujoco"), settings=None) -> tuple:
+    """:func:`measure`'s result, and where its time went.
+
+    Returns:
+        The result, and a dict: ``build_s`` and ``build_cpu_s`` (the scenario's build, wall and CPU time [s];
+        absent where the build failed), ``runs_s`` and ``runs_cpu_s`` (the runs and their summaries), the
+        worker's ``pid``, and ``start`` and ``end`` (seconds since the epoch, comparable across processes).
+    """
+    start, cpu = time.time(), time.process_time()
+    timing = {"pid": os.getpid(), "start": start}
     try:
         scenario = Scenario.from_config(_config(robot, duration, settings or {}))
+        timing |= {"build_s": time.time() - start, "build_cpu_s": time.process_time() - cpu}
         runs = {
             engine: {kind: summarise(replace(scenario, engine=engine).run(kind)) for kind in KINDS}
             for engine in engines
         }
-        return runs | {"joint_scale": "matrix" if np.ndim(scenario.joint_scale) == 2 else "per joint"}
+        result = runs | {"joint_scale": "matrix" if np.ndim(scenario.joint_scale) == 2 else "per joint"}
     except RiseArmError as error:
-        return str(error)
+        result = str(error)
+    end = time.time()
+    if "build_s" in timing:
+        timing |= {
+            "runs_s": end - start - timing["build_s"],
+            "runs_cpu_s": time.process_time() - cpu - timing["build_cpu_s"],
+        }
+    return result, timing | {"end": end}
 
 
 def corpus_row(robot: str, by_kind: dict, joint_scale: str) -> str:
@@ -163,6 +188,7 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2, help="processes to run at once (default 2)")
     parser.add_argument("--config", help="experiment file (TOML) whose settings every robot's runs take")
     parser.add_argument("--markdown", metavar="FILE", help="also write the table to FILE, naming the command")
+    parser.add_argument("--json", action="store_true", help="print where the time went as JSON, not the table")
     args = parser.parse_args()
     robots = known_robots() if args.all else ROBOTS
     try:
@@ -172,13 +198,49 @@ def main() -> None:
     except RiseArmError as error:
         parser.error(str(error))
     engines = [("pinocchio",) if args.all else ("pinocchio", "mujoco")] * len(robots)
+    pool_start = time.time()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        runs = pool.map(measure, robots, [args.duration] * len(robots), engines, [settings] * len(robots))
-        results = dict(zip(robots, runs))
+        runs = pool.map(timed_measure, robots, [args.duration] * len(robots), engines, [settings] * len(robots))
+        results, timings = (dict(zip(robots, column)) for column in zip(*runs))
     lines = corpus_table(results, args.duration) if args.all else robots_table(results, args.duration)
-    print("\n".join(lines))
+    if args.json:
+        print(json.dumps(time_spent(results, timings, args, pool_start), indent=1))
+    else:
+        print("\n".join(lines))
     if args.markdown:
         write_markdown(args.markdown, lines)
+
+
+def time_spent(results: dict, timings: dict, args, pool_start: float) -> dict:
+    """Where the command's time went: before the pool, each model's build and runs, each worker's busy time.
+
+    Times in seconds; ``models`` in the order the pool took them, each with its worker, its nv and its
+    runs' count (none where it was not simulated).
+    """
+    end = time.time()
+    models = {}
+    for robot, timing in timings.items():
+        result = results[robot]
+        runs = (
+            0
+            if isinstance(result, str)
+            else sum(len(by_kind) for key, by_kind in result.items() if key != "joint_scale")
+        )
+        nv = None if isinstance(result, str) else next(iter(result[next(iter(result))].values()))["nv"]
+        models[robot] = timing | {"runs": runs, "nv": nv}
+    workers = {}
+    for timing in timings.values():
+        busy = workers.setdefault(str(timing["pid"]), {"busy_s": 0.0, "last_end": 0.0})
+        busy["busy_s"] += timing["end"] - timing["start"]
+        busy["last_end"] = max(busy["last_end"], timing["end"])
+    return {
+        "duration": args.duration,
+        "jobs": args.jobs,
+        "before_pool_s": pool_start - START,
+        "pool_s": end - pool_start,
+        "workers": {pid: {"busy_s": w["busy_s"], "idle_at_end_s": end - w["last_end"]} for pid, w in workers.items()},
+        "models": models,
+    }
 
 
 if __name__ == "__main__":
