@@ -1,7 +1,7 @@
-"""Figures of whole processes for ``rise-arm bench``: peak memory, the paper's wall time, a cold start.
+"""Figures of whole processes for ``rise-arm bench``: peak memory, the paper's wall time, a cold start, a sweep.
 
 Each is measured in fresh processes started here, so that what a process pays once (its imports, the
-compiled kernels it loads or compiles) is in the figure, as a user pays it.
+compiled kernels it loads or compiles, a local cluster's start) is in the figure, as a user pays it.
 """
 
 import os
@@ -10,7 +10,7 @@ import sys
 import tempfile
 import time
 
-__all__ = ["bench_memory", "bench_paper", "bench_cold_start"]
+__all__ = ["bench_memory", "bench_paper", "bench_cold_start", "bench_sweep"]
 
 _MEMORY_SCRIPT = """
 import sys
@@ -67,16 +67,30 @@ def bench_cold_start() -> dict:
     """The default ``rise-arm paper`` in a fresh process with nothing compiled, then again in another, warm.
 
     numba's cache (``NUMBA_CACHE_DIR``) is a new, empty temporary folder for both processes: the first
-    compiles every kernel it needs, the second loads them. So is the native library's run-time cache
-    (``RISE_ARM_CACHE``), for an installation that compiles that library at first use. Not counted:
-    the installation, and Python's bytecode, which ``pip install`` writes; the figure from a fresh
-    virtual environment, ``pip install .`` included, is ``examples/cold_start.py``'s.
+    compiles every kernel it runs, the second loads them. That is the first run where numba's cache
+    holds none of the kernels, not a fresh install: the installation is not counted, nor what it
+    builds (Python's bytecode, a native extension). ``benchmarks/cold_start.py`` measures a fresh
+    virtual environment, ``pip install .`` included.
 
     Returns:
         ``cold_s`` and ``warm_s``, the two wall times [s], and ``ratio``, the first over the second.
     """
     with tempfile.TemporaryDirectory(prefix="rise-arm-cold-") as folder:
-        env = {"NUMBA_CACHE_DIR": os.path.join(folder, "numba"), "RISE_ARM_CACHE": os.path.join(folder, "native")}
+        env = {"NUMBA_CACHE_DIR": os.path.join(folder, "numba")}
         cold = bench_paper(env)
         warm = bench_paper(env)
     return {"cold_s": cold, "warm_s": warm, "ratio": cold / warm}
+
+
+def bench_sweep() -> dict:
+    """The 64-run example grid on a local cluster against the same runs one after another in this process.
+
+    Returns:
+        :func:`rise_arm.experiment.sweep.throughput.sweep_throughput`'s figures.
+
+    Raises:
+        MissingExtraError: The ``sweep`` extra (Dask) is not installed.
+    """
+    from .experiment.sweep.throughput import sweep_throughput
+
+    return sweep_throughput()

@@ -100,12 +100,13 @@ def test_bench_native_calls_cost_less_than_the_python_floor(disc_bench):
 
 def test_bench_json_is_keyed_by_robot(capsys, tmp_path):
     """bench --json prints an object keyed by robot with the promised keys, and --out writes the plot."""
-    code = main(["bench", "--robots", "disc", "--no-memory", "--no-paper", "--json", "--out", str(tmp_path)])
+    argv = ["bench", "--robots", "disc", "--no-memory", "--no-paper", "--no-sweep", "--json", "--out", str(tmp_path)]
+    code = main(argv)
     data = json.loads(capsys.readouterr().out)
     assert code == 0 and set(KEYS) <= set(data["robots"]["disc"])
     assert data["robots"]["disc"]["mujoco_loop"] in ("fused", "general")
     assert data["robots"]["disc"]["mujoco_refusal"] is None
-    assert "cold_start" not in data and "paper_wall_s" not in data
+    assert "cold_start" not in data and "paper_wall_s" not in data and "sweep" not in data
     assert (tmp_path / "bench_scaling.png").exists()
 
 
@@ -146,5 +147,26 @@ def test_bench_cold_start_compiles_into_an_empty_cache(monkeypatch):
 
 def test_bench_unknown_robot(capsys):
     """An unknown robot is one line and exit 1."""
-    assert main(["bench", "--robots", "nope", "--no-memory", "--no-paper"]) == 1
+    assert main(["bench", "--robots", "nope", "--no-memory", "--no-paper", "--no-sweep"]) == 1
     assert "unknown robots nope" in capsys.readouterr().err
+
+
+#: A grid of two short runs, for the sweep's figure in a test.
+TINY_SWEEP = {"robot": {"name": "disc"}, "run": {"duration": 0.2}, "sweep": {"run.seed": [0, 1]}}
+
+
+def test_bench_json_carries_the_process_figures(capsys, monkeypatch):
+    """--json holds the cold start (its warm paper is the paper's figure) and the sweep's throughput, printed too."""
+    from rise_arm.experiment.sweep.throughput import sweep_throughput
+
+    papers = iter([6.0, 2.0])
+    monkeypatch.setattr(bench_processes, "bench_paper", lambda env=None: next(papers))
+    monkeypatch.setattr(bench_processes, "bench_sweep", lambda: sweep_throughput(TINY_SWEEP, workers=1))
+    code = main(["bench", "--robots", "disc", "--no-memory", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["cold_start"] == {"cold_s": 6.0, "warm_s": 2.0, "ratio": 3.0}
+    assert data["paper_wall_s"] == 2.0
+    sweep = data["sweep"]
+    assert sweep["runs"] == 2 and sweep["simulated_s"] == pytest.approx(0.4) and sweep["workers"] == 1
+    assert sweep["grid"]["sim_per_s"] > 0 and sweep["sequential"]["sim_per_s"] > 0 and sweep["identical"]
+    assert sweep["ratio"] == pytest.approx(sweep["grid"]["sim_per_s"] / sweep["sequential"]["sim_per_s"])

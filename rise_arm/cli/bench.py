@@ -17,10 +17,10 @@ def _bench(args) -> int:
         hint = known_hint(unknown[0], known_robots())
         raise ConfigError(f"unknown robots {', '.join(unknown)}; {hint}")
     parts = {"memory": not args.no_memory, "paper": not args.no_paper, "cold_start": not args.no_cold_start}
-    return _report(robots, args.out, args.json, **parts)
+    return _report(robots, args.out, args.json, **parts, sweep=not args.no_sweep)
 
 
-def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool, cold_start: bool) -> int:
+def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool, cold_start: bool, sweep: bool) -> int:
     """Measure ``robots`` and the whole-process figures asked for, then print the figures or their JSON."""
     from .. import bench, bench_processes
     from ..plots import save_figures
@@ -34,6 +34,8 @@ def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool, c
         report["paper_wall_s"] = report["cold_start"]["warm_s"]
     elif paper:
         report["paper_wall_s"] = bench_processes.bench_paper()
+    if sweep:
+        report["sweep"] = bench_processes.bench_sweep()
     if out:
         report["figures"] = [str(p) for p in save_figures({"bench_scaling": bench.plot_scaling(results)}, out)]
     if as_json:
@@ -68,12 +70,23 @@ def _report(robots, out: str | None, as_json: bool, memory: bool, paper: bool, c
     if "cold_start" in report:
         c = report["cold_start"]
         print(
-            f"cold start (a fresh process, numba's and the native library's caches empty): {c['cold_s']:.1f} s wall, "
+            f"nothing compiled (a fresh process, numba's cache empty): {c['cold_s']:.1f} s wall, "
             f"{c['ratio']:.2f}× the warm {c['warm_s']:.1f} s"
         )
+    if sweep:
+        print(_sweep_line(report["sweep"]))
     if out:
         print(f"plot: {report['figures'][0]}")
     return 0
+
+
+def _sweep_line(s: dict) -> str:
+    one, grid = s["sequential"], s["grid"]
+    return (
+        f"sweep of {s['runs']} runs ({s['simulated_s']:g} simulated s): {grid['sim_per_s']:.1f} simulated s/s on "
+        f"{s['workers']} workers, one after another in one process {one['sim_per_s']:.1f}; "
+        f"{100 * s['ratio']:.0f} % of {s['workers']}× one process ({100 * s['ratio_runs']:.0f} % over the runs alone)"
+    )
 
 
 def add_parser(commands) -> None:
@@ -85,7 +98,8 @@ def add_parser(commands) -> None:
         "its Pinocchio floor (regressor and aba calls) measured in the same run, beside the general loop's "
         "and a run sharing the desired table (as compare and sweep runs do); the profile's top items; "
         "realtime factor of track (wall and CPU), on Pinocchio's plant and on MuJoCo's; peak memory of "
-        "panda runs; wall time of the default rise-arm paper, warm and with nothing compiled. Robots of more than "
+        "panda runs; wall time of the default rise-arm paper, warm and with nothing compiled; a sweep's throughput "
+        "against the same runs one after another. Robots of more than "
         f"{LARGE_NV} joints are timed on {LARGE_DURATION:g} s runs, the others on {DURATION:g} s runs.",
     )
     bench.add_argument(
@@ -102,4 +116,5 @@ def add_parser(commands) -> None:
     bench.add_argument(
         "--no-cold-start", action="store_true", help="skip the paper with nothing compiled (time it warm only)"
     )
+    bench.add_argument("--no-sweep", action="store_true", help="skip the sweep's throughput")
     bench.set_defaults(run=_bench)
