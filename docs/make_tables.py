@@ -39,6 +39,8 @@ COMMANDS = {
     "compare-ur5": "rise-arm compare --robot ur5 --json",
     "compare-panda": "rise-arm compare --robot panda --json",
     "bench": "rise-arm bench --json",
+    # The corpus table's own run, for where its time goes (the table itself: --markdown docs/_generated/corpus.md).
+    "corpus_time": "python examples/all_robots_table.py --all --duration 10 --json",
     "paper_testbed": "rise-arm paper --config examples/disc_testbed_actuator.toml --json",
     "identify": "rise-arm identify --robot panda --json",
     # A list: run in turn in one folder, so that each track runs the file its excite wrote.
@@ -245,12 +247,56 @@ def bench_table(out: dict) -> list[str]:
             f"- The same in a fresh process with numba's cache empty (nothing compiled): {c['cold_s']:.1f} s, "
             f"{c['ratio']:.2f}× the warm run after it ({c['warm_s']:.1f} s). The installation is not counted."
         )
+    if "sweep" in out:
+        w, one, grid = out["sweep"], out["sweep"]["sequential"], out["sweep"]["grid"]
+        lines.append(
+            f"- A sweep of {w['runs']} runs ({w['simulated_s']:g} simulated s) on a local cluster of {w['workers']} "
+            f"workers: {grid['sim_per_s']:.1f} simulated s per second of wall time, against {one['sim_per_s']:.1f} "
+            f"for the same runs one after another in one process: {100 * w['ratio']:.0f} % of {w['workers']}× that "
+            f"({100 * w['ratio_runs']:.0f} % over the runs alone); rows identical: {'yes' if w['identical'] else 'no'}."
+        )
     profiles = [(name, r["profile"]) for name, r in out["robots"].items() if r.get("profile")]
     if profiles:
         lines += ["", "Own time of a simulated step's top functions (cProfile):", ""]
         for name, profile in profiles:
             items = ", ".join(f"`{p['function']}` {100 * p['share']:.0f} %" for p in profile)
             lines.append(f"- {name}: {items}")
+    return lines
+
+
+def corpus_time_table(out: dict, top: int = 8) -> list[str]:
+    """Where the corpus table's time went: before the pool, builds and runs, each worker, the costliest models."""
+    models = out["models"].values()
+    built = [m for m in models if "build_s" in m]
+    builds, runs = sum(m["build_cpu_s"] for m in built), sum(m["runs_cpu_s"] for m in built)
+    simulated = out["duration"] * sum(m["runs"] for m in built)
+    busy = ", ".join(
+        f"{w['busy_s']:.1f} s busy, idle {w['idle_at_end_s']:.1f} s at the end" for w in out["workers"].values()
+    )
+    lines = [
+        f"{len(out['models'])} models, {sum(m['runs'] for m in built)} runs of {out['duration']:g} s over "
+        f"{out['jobs']} processes. Before the pool (the imports, the list of models): {out['before_pool_s']:.1f} s "
+        f"of wall time; the pool: {out['pool_s']:.1f} s. The workers: {busy}.",
+        "",
+        "| part | CPU time [s] | share |",
+        "|---|---|---|",
+        f"| scenario builds (the robot's model and meshes, base parameters, gains) | {builds:.1f} "
+        f"| {100 * builds / (builds + runs):.0f} % |",
+        f"| runs ({simulated:g} simulated s, {simulated / runs:.3g}× real time per CPU second) and their summaries "
+        f"| {runs:.1f} | {100 * runs / (builds + runs):.0f} % |",
+        "",
+        f"The {top} costliest models:",
+        "",
+        "| robot | nv | build, CPU [s] | runs, CPU [s] | runs × real time (CPU) |",
+        "|---|---|---|---|---|",
+    ]
+    costly = sorted(
+        out["models"].items(), key=lambda item: -item[1].get("build_cpu_s", 0) - item[1].get("runs_cpu_s", 0)
+    )
+    for robot, m in costly[:top]:
+        if "runs_cpu_s" in m:
+            factor = out["duration"] * m["runs"] / m["runs_cpu_s"] if m["runs"] else float("nan")
+            lines.append(f"| {robot} | {m['nv']} | {m['build_cpu_s']:.2f} | {m['runs_cpu_s']:.2f} | {factor:.3g} |")
     return lines
 
 
@@ -452,6 +498,7 @@ RENDERERS = {
     "compare-ur5": compare_table,
     "compare-panda": compare_table,
     "bench": bench_table,
+    "corpus_time": corpus_time_table,
     "identify": identify_table,
     "excite": excite_table,
     "payload": payload_tables,
