@@ -204,6 +204,12 @@ def compare_table(out: dict) -> list[str]:
     return lines
 
 
+def _calls(r: dict) -> str:
+    """A simulated step's Pinocchio calls: ``4`` (aba), or ``2 + 1 crba``."""
+    crba = r.get("crba_per_step", 0)
+    return f"{r['aba_per_step']}" + (f" + {crba} crba" if crba else "")
+
+
 def bench_table(out: dict) -> list[str]:
     """Cost of a step against its Pinocchio floor, one row a robot; MuJoCo's step; memory; the paper's time."""
     lines = [
@@ -223,7 +229,7 @@ def bench_table(out: dict) -> list[str]:
         lines.append(
             f"| {name}{runs} | {r['nv']} | {r['controller_step_us']:.1f} | {r['controller_floor_us']:.1f} "
             f"| {r['controller_ratio']:.1f} | {r['controller_table_step_us']:.1f} | {r['sim_step_us']:.1f} "
-            f"| {r['sim_floor_us']:.1f} ({r['aba_per_step']}) | {r['sim_ratio']:.2f} | {native} | {r['blocks_us']:.1f} "
+            f"| {r['sim_floor_us']:.1f} ({_calls(r)}) | {r['sim_ratio']:.2f} | {native} | {r['blocks_us']:.1f} "
             f"| {r['sim_step_shared_us']:.1f} | {r['sim_step_general_us']:.1f} "
             f"| {r['realtime_factor']:.3g} / {r['realtime_factor_cpu']:.3g} | {mujoco} | {mujoco_general} |"
         )

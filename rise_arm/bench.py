@@ -1,14 +1,14 @@
 """Speed and memory of a control step and of a simulated second, against Pinocchio's own cost.
 
 The floor of a control step is one joint-torque regressor evaluation (the desired regressor
-needs one per step); the floor of a simulated step adds the forward-dynamics calls the
-integrator makes; both are Pinocchio's Python calls. Everything above is the project's own work.
-Where the project calls Pinocchio natively (:mod:`rise_arm.native`), the same calls made from a
-compiled loop are timed too: the part of the floor that is Pinocchio's arithmetic. A control step is also timed on
-a desired table computed ahead (as runs sharing a cache use it), which calls no regressor. Both
-floors are measured in the same process and run as the figures they are compared with, since
-these machines are shared and noisy. The same run on the MuJoCo plant, timed in the same
-process, is the peer engine's figure.
+needs one per step); the floor of a simulated step adds the dynamics calls the integrator makes
+(``aba``, and ``crba`` for the Rosenbrock step); both are Pinocchio's Python calls. Everything
+above is the project's own work. Where the project calls Pinocchio natively (:mod:`rise_arm.native`),
+the same calls made from a compiled loop are timed too: the part of the floor that is Pinocchio's
+arithmetic. A control step is also timed on a desired table computed ahead (as runs sharing a
+cache use it), which calls no regressor. Both floors are measured in the same process and run as
+the figures they are compared with, since these machines are shared and noisy. The same run on
+the MuJoCo plant, timed in the same process, is the peer engine's figure.
 """
 
 import os
@@ -53,12 +53,31 @@ def _repeat(count, binding, x, y, z, out):
 
 
 def _native_us(function: str, model, data, q, v, a, out, count: int) -> float:
-    """µs per native call of ``function`` on ``(q, v, a)``, over ``count`` calls from a compiled loop."""
+    """µs per native call of ``function`` on ``(q, v, a)``: the median over batches of ``count`` calls in all.
+
+    Each batch is one compiled loop of about ``count / 20`` calls; a batch that a busy core slowed is
+    left out by the median, as the Python floors' slow calls are.
+    """
     binding = native.library().bind(function, model, data)
     _repeat(1, binding, q, v, a, out)
-    start = time.perf_counter_ns()
-    _repeat(count, binding, q, v, a, out)
-    return (time.perf_counter_ns() - start) / 1e3 / count
+    batch = max(1, count // 20)
+    times = np.empty(max(1, count // batch))
+    for i in range(times.size):
+        start = time.perf_counter_ns()
+        _repeat(batch, binding, q, v, a, out)
+        times[i] = time.perf_counter_ns() - start
+    return float(np.median(times) / 1e3 / batch)
+
+
+def floor_calls(plant) -> dict:
+    """Pinocchio's calls in one control period of ``plant``'s integrator: ``{"aba": n, "crba": m}``.
+
+    Runge-Kutta calls ``aba`` four times a substep; the Rosenbrock step calls ``crba`` once and
+    ``aba`` twice (:mod:`rise_arm.sim.integrator`).
+    """
+    if getattr(plant, "integrator", "rk4") == "rosenbrock":
+        return {"aba": 2 * plant.substeps, "crba": plant.substeps}
+    return {"aba": 4 * plant.substeps, "crba": 0}
 
 
 def bench_robot(name: str, sim_duration: float | None = None, steps: int = 3000) -> dict:
@@ -110,16 +129,18 @@ def bench_robot(name: str, sim_duration: float | None = None, steps: int = 3000)
     # first run (its reference blocks computed anew, as a single track run computes them): a slow
     # spell of this shared machine then spoils one round of every figure, which the medians leave out.
     rounds, per_step, per_table_step, figures = min(5, steps), np.empty(steps), np.empty(steps), []
-    native_us = []  # (regressor, aba) per round, called natively
+    native_us = []  # (regressor, aba, crba) per round, called natively
     for calls in np.array_split(np.arange(steps), rounds):
         regressor_us = _median_us(lambda: pin.computeJointTorqueRegressor(model, data, q, v, a), len(calls))
         aba_us = _median_us(lambda: pin.aba(model, data, q, v, a), len(calls))
+        crba_us = _median_us(lambda: pin.crba(model, data, q), len(calls))
         if native.library() is not None:
-            Y = np.empty((robot.nv, 10 * (model.njoints - 1)))
+            Y, M = np.empty((robot.nv, 10 * (model.njoints - 1))), np.empty((robot.nv, robot.nv))
             native_us.append(
                 (
                     _native_us("regressor", model, data, q, v, a, Y, len(calls)),
                     _native_us("aba", model, data, q, v, a, np.empty(robot.nv), len(calls)),
+                    _native_us("crba", model, data, q, v, a, M, len(calls)),
                 )
             )
         for step_of, timed in ((controller, per_step), (on_table, per_table_step)):
@@ -128,19 +149,26 @@ def bench_robot(name: str, sim_duration: float | None = None, steps: int = 3000)
                 step_of(times[k], states[k], offsets[k, 1])
                 timed[k] = time.perf_counter_ns() - start
         (wall, cpu), result = _timed(lambda: replace(scenario, _references={}).run())
-        figures.append(
-            (regressor_us, aba_us, np.median(per_step[calls]) / 1e3, np.median(per_table_step[calls]) / 1e3, wall, cpu)
-        )
-    regressor_us, aba_us, controller_us, table_us, wall, cpu = (float(x) for x in np.median(np.array(figures), axis=0))
+        step_us, table_step_us = np.median(per_step[calls]) / 1e3, np.median(per_table_step[calls]) / 1e3
+        figures.append((regressor_us, aba_us, crba_us, step_us, table_step_us, wall, cpu))
+    regressor_us, aba_us, crba_us, controller_us, table_us, wall, cpu = (
+        float(x) for x in np.median(np.array(figures), axis=0)
+    )
     plant = scenario.plant()
     (_, shared_cpu), _ = _median_of(shared.run)
     mujoco = _bench_mujoco(scenario)
     sim_steps = len(result.t)
     (_, blocks_cpu), _ = _timed(lambda: _blocks(scenario, sim_steps))
     sim_step_us = 1e6 * cpu / sim_steps
-    aba_per_step = 4 * plant.substeps
-    sim_floor_us = regressor_us + aba_per_step * aba_us
-    native_regressor_us, native_aba_us = (float(x) for x in np.median(native_us, axis=0)) if native_us else (None, None)
+    per_period = floor_calls(plant)
+    sim_floor_us = regressor_us + per_period["aba"] * aba_us + per_period["crba"] * crba_us
+    natively = [float(x) for x in np.median(native_us, axis=0)] if native_us else [None] * 3
+    native_regressor_us, native_aba_us, native_crba_us = natively
+    native_floor_us = (
+        native_regressor_us + per_period["aba"] * native_aba_us + per_period["crba"] * native_crba_us
+        if native_us
+        else None
+    )
     return {
         "nv": robot.nv,
         "n_base_params": scenario.regressor.n_base,
@@ -154,8 +182,12 @@ def bench_robot(name: str, sim_duration: float | None = None, steps: int = 3000)
         "native": native.status(),
         "native_regressor_us": native_regressor_us,
         "native_aba_us": native_aba_us,
-        "native_sim_floor_us": native_regressor_us + aba_per_step * native_aba_us if native_us else None,
-        "aba_per_step": aba_per_step,
+        "crba_us": crba_us,
+        "native_crba_us": native_crba_us,
+        "native_sim_floor_us": native_floor_us,
+        "integrator": getattr(plant, "integrator", "rk4"),
+        "aba_per_step": per_period["aba"],
+        "crba_per_step": per_period["crba"],
         "realtime_factor": float(result.t[-1] / wall),
         "realtime_factor_cpu": float(result.t[-1] / cpu),
         "sim_step_us": sim_step_us,
@@ -322,8 +354,8 @@ def plot_scaling(results: dict):
         ("controller_floor_us", "regressor (floor)", "C0", ":"),
         ("controller_table_step_us", "control step on a desired table (no regressor call)", "C2", "--"),
         ("sim_step_us", "simulated step", "C1", "-"),
-        ("sim_floor_us", "regressor + aba calls (floor)", "C1", ":"),
-        ("native_sim_floor_us", "regressor + aba calls from a compiled loop", "C3", ":"),
+        ("sim_floor_us", "regressor + the integrator's calls (floor)", "C1", ":"),
+        ("native_sim_floor_us", "the same calls from a compiled loop", "C3", ":"),
     ]
     for key, label, color, style in series:
         if all(results[n].get(key) is not None for n in names):

@@ -11,7 +11,7 @@ import pinocchio as pin
 import pytest
 
 from rise_arm import Scenario, bench_processes
-from rise_arm.bench import bench_robot
+from rise_arm.bench import bench_robot, floor_calls
 from rise_arm.bench_robots import DEFAULT_ROBOTS, DURATION, LARGE_DURATION, LARGE_NV, run_duration
 from rise_arm.cli import main
 
@@ -61,6 +61,18 @@ def test_bench_floor_counts_the_aba_calls_of_a_plant_step(disc_bench, disc_scena
     with mock.patch.object(pin, "aba", wraps=pin.aba) as aba:
         plant.step(0.0, robot.q_home, np.zeros(robot.nv), np.zeros(robot.nv), disc_scenario.dt)
     assert (disc_bench["aba_per_step"], disc_bench["substeps"]) == (aba.call_count, plant.substeps)
+
+
+@pytest.mark.parametrize(("integrator", "substeps"), [("rk4", 3), ("rosenbrock", 2)])
+def test_floor_calls_are_those_of_a_plant_step(integrator, substeps):
+    """floor_calls gives the aba and crba calls one step of the plant makes, counted here, for both integrators."""
+    config = {"robot": {"name": "double_pendulum"}, "plant": {"integrator": integrator, "substeps": substeps}}
+    scenario = Scenario.from_config(config)
+    robot, plant = scenario.robot, scenario.plant()
+    with mock.patch.object(pin, "aba", wraps=pin.aba) as aba, mock.patch.object(pin, "crba", wraps=pin.crba) as crba:
+        plant.step(0.0, robot.q_home, np.full(robot.nv, 0.1), np.zeros(robot.nv), scenario.dt)
+    assert floor_calls(plant) == {"aba": aba.call_count, "crba": crba.call_count}
+    assert plant.integrator == integrator and crba.call_count == (substeps if integrator == "rosenbrock" else 0)
 
 
 def test_bench_figures_are_what_they_name(disc_bench, disc_scenario):
