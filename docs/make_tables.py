@@ -40,6 +40,8 @@ COMMANDS = {
     "compare-ur5": "rise-arm compare --robot ur5 --json",
     "compare-panda": "rise-arm compare --robot panda --json",
     "bench": "rise-arm bench --json",
+    # The corpus table's own run, for where its time goes (the table itself: --markdown docs/_generated/corpus.md).
+    "corpus_time": "python examples/all_robots_table.py --all --duration 10 --json",
     "paper_testbed": "rise-arm paper --config examples/disc_testbed_actuator.toml --json",
     "identify": "rise-arm identify --robot panda --json",
     # A list: run in turn in one folder, so that each track runs the file its excite wrote.
@@ -207,6 +209,12 @@ def compare_table(out: dict) -> list[str]:
     return lines
 
 
+def _calls(r: dict) -> str:
+    """A simulated step's Pinocchio calls: ``4`` (aba), or ``2 + 1 crba``."""
+    crba = r.get("crba_per_step", 0)
+    return f"{r['aba_per_step']}" + (f" + {crba} crba" if crba else "")
+
+
 def bench_table(out: dict) -> list[str]:
     """Cost of a step against its Pinocchio floor, one row a robot; MuJoCo's step; memory; the paper's time."""
     lines = [
@@ -214,19 +222,25 @@ def bench_table(out: dict) -> list[str]:
         "",
         "| robot | nv | control step [µs] | floor | ratio | on a table [µs] | simulated step [µs] "
         "| floor (aba calls) | ratio | the same calls natively | of it, blocks | sharing the table | general loop "
-        "| × real time, wall / CPU | MuJoCo step [µs] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| × real time, wall / CPU | MuJoCo step [µs] | MuJoCo, general loop |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in out["robots"].items():
         native = "—" if r.get("native_sim_floor_us") is None else f"{r['native_sim_floor_us']:.1f}"
         mujoco = "—" if r.get("mujoco_sim_step_us") is None else f"{r['mujoco_sim_step_us']:.1f}"
+        general = r.get("mujoco_sim_step_general_us")
+        mujoco_general = "—" if general is None else f"{general:.1f}"
+        runs = f" ({r['sim_duration_s']:g} s runs)" if r.get("sim_duration_s", 5.0) != 5.0 else ""
         lines.append(
-            f"| {name} | {r['nv']} | {r['controller_step_us']:.1f} | {r['controller_floor_us']:.1f} "
+            f"| {name}{runs} | {r['nv']} | {r['controller_step_us']:.1f} | {r['controller_floor_us']:.1f} "
             f"| {r['controller_ratio']:.1f} | {r['controller_table_step_us']:.1f} | {r['sim_step_us']:.1f} "
-            f"| {r['sim_floor_us']:.1f} ({r['aba_per_step']}) | {r['sim_ratio']:.2f} | {native} | {r['blocks_us']:.1f} "
+            f"| {r['sim_floor_us']:.1f} ({_calls(r)}) | {r['sim_ratio']:.2f} | {native} | {r['blocks_us']:.1f} "
             f"| {r['sim_step_shared_us']:.1f} | {r['sim_step_general_us']:.1f} "
-            f"| {r['realtime_factor']:.3g} / {r['realtime_factor_cpu']:.3g} | {mujoco} |"
+            f"| {r['realtime_factor']:.3g} / {r['realtime_factor_cpu']:.3g} | {mujoco} | {mujoco_general} |"
         )
+    refused = [(name, r["mujoco_refusal"]) for name, r in out["robots"].items() if r.get("mujoco_refusal")]
+    if refused:
+        lines += ["", "Not run on MuJoCo:", ""] + [f"- {name}: {reason}" for name, reason in refused]
     if "memory_panda" in out:
         lines.append("")
         for duration, m in out["memory_panda"].items():
@@ -238,12 +252,62 @@ def bench_table(out: dict) -> list[str]:
         if "memory_panda" not in out:
             lines.append("")
         lines.append(f"- The default `rise-arm paper`: {out['paper_wall_s']:.1f} s of wall time.")
+    if "cold_start" in out:
+        c = out["cold_start"]
+        lines.append(
+            f"- The same in a fresh process with numba's cache empty (nothing compiled): {c['cold_s']:.1f} s, "
+            f"{c['ratio']:.2f}× the warm run after it ({c['warm_s']:.1f} s). The installation is not counted."
+        )
+    if "sweep" in out:
+        w, one, grid = out["sweep"], out["sweep"]["sequential"], out["sweep"]["grid"]
+        lines.append(
+            f"- A sweep of {w['runs']} runs ({w['simulated_s']:g} simulated s) on a local cluster of {w['workers']} "
+            f"workers: {grid['sim_per_s']:.1f} simulated s per second of wall time, against {one['sim_per_s']:.1f} "
+            f"for the same runs one after another in one process: {100 * w['ratio']:.0f} % of {w['workers']}× that "
+            f"({100 * w['ratio_runs']:.0f} % over the runs alone); rows identical: {'yes' if w['identical'] else 'no'}."
+        )
     profiles = [(name, r["profile"]) for name, r in out["robots"].items() if r.get("profile")]
     if profiles:
         lines += ["", "Own time of a simulated step's top functions (cProfile):", ""]
         for name, profile in profiles:
             items = ", ".join(f"`{p['function']}` {100 * p['share']:.0f} %" for p in profile)
             lines.append(f"- {name}: {items}")
+    return lines
+
+
+def corpus_time_table(out: dict, top: int = 8) -> list[str]:
+    """Where the corpus table's time went: before the pool, builds and runs, each worker, the costliest models."""
+    models = out["models"].values()
+    built = [m for m in models if "build_s" in m]
+    builds, runs = sum(m["build_cpu_s"] for m in built), sum(m["runs_cpu_s"] for m in built)
+    simulated = out["duration"] * sum(m["runs"] for m in built)
+    busy = ", ".join(
+        f"{w['busy_s']:.1f} s busy, idle {w['idle_at_end_s']:.1f} s at the end" for w in out["workers"].values()
+    )
+    lines = [
+        f"{len(out['models'])} models, {sum(m['runs'] for m in built)} runs of {out['duration']:g} s over "
+        f"{out['jobs']} processes. Before the pool (the imports, the list of models): {out['before_pool_s']:.1f} s "
+        f"of wall time; the pool: {out['pool_s']:.1f} s. The workers: {busy}.",
+        "",
+        "| part | CPU time [s] | share |",
+        "|---|---|---|",
+        f"| scenario builds (the robot's model and meshes, base parameters, gains) | {builds:.1f} "
+        f"| {100 * builds / (builds + runs):.0f} % |",
+        f"| runs ({simulated:g} simulated s, {simulated / runs:.3g}× real time per CPU second) and their summaries "
+        f"| {runs:.1f} | {100 * runs / (builds + runs):.0f} % |",
+        "",
+        f"The {top} costliest models:",
+        "",
+        "| robot | nv | build, CPU [s] | runs, CPU [s] | runs × real time (CPU) |",
+        "|---|---|---|---|---|",
+    ]
+    costly = sorted(
+        out["models"].items(), key=lambda item: -item[1].get("build_cpu_s", 0) - item[1].get("runs_cpu_s", 0)
+    )
+    for robot, m in costly[:top]:
+        if "runs_cpu_s" in m:
+            factor = out["duration"] * m["runs"] / m["runs_cpu_s"] if m["runs"] else float("nan")
+            lines.append(f"| {robot} | {m['nv']} | {m['build_cpu_s']:.2f} | {m['runs_cpu_s']:.2f} | {factor:.3g} |")
     return lines
 
 
@@ -538,6 +602,7 @@ RENDERERS = {
     "compare-ur5": compare_table,
     "compare-panda": compare_table,
     "bench": bench_table,
+    "corpus_time": corpus_time_table,
     "identify": identify_table,
     "excite": excite_table,
     "payload": payload_tables,

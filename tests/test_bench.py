@@ -3,14 +3,16 @@
 import json
 import time
 from dataclasses import replace
+from pathlib import Path
 from unittest import mock
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from rise_arm import Scenario
-from rise_arm.bench import bench_robot
+from rise_arm import Scenario, bench_processes
+from rise_arm.bench import bench_robot, floor_calls
+from rise_arm.bench_robots import DEFAULT_ROBOTS, DURATION, LARGE_DURATION, LARGE_NV, run_duration
 from rise_arm.cli import main
 
 KEYS = (
@@ -28,6 +30,8 @@ KEYS = (
     "sim_ratio",
     "mujoco_realtime_factor",
     "mujoco_sim_step_us",
+    "mujoco_sim_step_general_us",
+    "sim_duration_s",
 )
 
 
@@ -57,6 +61,18 @@ def test_bench_floor_counts_the_aba_calls_of_a_plant_step(disc_bench, disc_scena
     with mock.patch.object(pin, "aba", wraps=pin.aba) as aba:
         plant.step(0.0, robot.q_home, np.zeros(robot.nv), np.zeros(robot.nv), disc_scenario.dt)
     assert (disc_bench["aba_per_step"], disc_bench["substeps"]) == (aba.call_count, plant.substeps)
+
+
+@pytest.mark.parametrize(("integrator", "substeps"), [("rk4", 3), ("rosenbrock", 2)])
+def test_floor_calls_are_those_of_a_plant_step(integrator, substeps):
+    """floor_calls gives the aba and crba calls one step of the plant makes, counted here, for both integrators."""
+    config = {"robot": {"name": "double_pendulum"}, "plant": {"integrator": integrator, "substeps": substeps}}
+    scenario = Scenario.from_config(config)
+    robot, plant = scenario.robot, scenario.plant()
+    with mock.patch.object(pin, "aba", wraps=pin.aba) as aba, mock.patch.object(pin, "crba", wraps=pin.crba) as crba:
+        plant.step(0.0, robot.q_home, np.full(robot.nv, 0.1), np.zeros(robot.nv), scenario.dt)
+    assert floor_calls(plant) == {"aba": aba.call_count, "crba": crba.call_count}
+    assert plant.integrator == integrator and crba.call_count == (substeps if integrator == "rosenbrock" else 0)
 
 
 def test_bench_figures_are_what_they_name(disc_bench, disc_scenario):
@@ -96,13 +112,73 @@ def test_bench_native_calls_cost_less_than_the_python_floor(disc_bench):
 
 def test_bench_json_is_keyed_by_robot(capsys, tmp_path):
     """bench --json prints an object keyed by robot with the promised keys, and --out writes the plot."""
-    code = main(["bench", "--robots", "disc", "--no-memory", "--no-paper", "--json", "--out", str(tmp_path)])
+    argv = ["bench", "--robots", "disc", "--no-memory", "--no-paper", "--no-sweep", "--json", "--out", str(tmp_path)]
+    code = main(argv)
     data = json.loads(capsys.readouterr().out)
     assert code == 0 and set(KEYS) <= set(data["robots"]["disc"])
+    assert data["robots"]["disc"]["mujoco_loop"] in ("fused", "general")
+    assert data["robots"]["disc"]["mujoco_refusal"] is None
+    assert "cold_start" not in data and "paper_wall_s" not in data and "sweep" not in data
     assert (tmp_path / "bench_scaling.png").exists()
+
+
+def test_bench_times_the_runs_it_names(disc_bench):
+    """The disc's figures come from runs of the duration asked for; by default large models run shorter."""
+    assert disc_bench["sim_duration_s"] == 0.5
+    assert run_duration(LARGE_NV) == DURATION and run_duration(LARGE_NV + 1) == LARGE_DURATION < DURATION
+    assert {"icub", "centauro"} <= set(DEFAULT_ROBOTS)
+
+
+def test_bench_records_a_model_mujoco_refuses(monkeypatch):
+    """A model MuJoCo cannot compile keeps its Pinocchio figures; its MuJoCo figures are None with the reason."""
+    from rise_arm.errors import RobotError
+    from rise_arm.sim import mujoco_plant
+
+    def refuse(*args, **kwargs):
+        raise RobotError("MuJoCo could not compile the model: inertia must satisfy A + B >= C")
+
+    monkeypatch.setattr(mujoco_plant.MujocoPlant, "__init__", refuse)
+    r = bench_robot("disc", sim_duration=0.05, steps=20)
+    assert r["mujoco_refusal"].endswith("A + B >= C") and r["success"] and r["sim_step_us"] > 0
+    assert r["mujoco_sim_step_us"] is None and r["mujoco_loop"] is None
+
+
+def test_bench_cold_start_compiles_into_an_empty_cache(monkeypatch):
+    """The cold paper runs on caches in an empty folder, the warm one on the same; the figure is their ratio."""
+    calls = []
+
+    def paper(env):
+        calls.append((dict(env), list(Path(env["NUMBA_CACHE_DIR"]).parent.iterdir())))
+        return 4.0 if len(calls) == 1 else 2.0
+
+    monkeypatch.setattr(bench_processes, "bench_paper", paper)
+    assert bench_processes.bench_cold_start() == {"cold_s": 4.0, "warm_s": 2.0, "ratio": 2.0}
+    (first, before_first), (second, _) = calls
+    assert first == second and before_first == [] and not Path(first["NUMBA_CACHE_DIR"]).parent.exists()
 
 
 def test_bench_unknown_robot(capsys):
     """An unknown robot is one line and exit 1."""
-    assert main(["bench", "--robots", "nope", "--no-memory", "--no-paper"]) == 1
+    assert main(["bench", "--robots", "nope", "--no-memory", "--no-paper", "--no-sweep"]) == 1
     assert "unknown robots nope" in capsys.readouterr().err
+
+
+#: A grid of two short runs, for the sweep's figure in a test.
+TINY_SWEEP = {"robot": {"name": "disc"}, "run": {"duration": 0.2}, "sweep": {"run.seed": [0, 1]}}
+
+
+def test_bench_json_carries_the_process_figures(capsys, monkeypatch):
+    """--json holds the cold start (its warm paper is the paper's figure) and the sweep's throughput, printed too."""
+    from rise_arm.experiment.sweep.throughput import sweep_throughput
+
+    papers = iter([6.0, 2.0])
+    monkeypatch.setattr(bench_processes, "bench_paper", lambda env=None: next(papers))
+    monkeypatch.setattr(bench_processes, "bench_sweep", lambda: sweep_throughput(TINY_SWEEP, workers=1))
+    code = main(["bench", "--robots", "disc", "--no-memory", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["cold_start"] == {"cold_s": 6.0, "warm_s": 2.0, "ratio": 3.0}
+    assert data["paper_wall_s"] == 2.0
+    sweep = data["sweep"]
+    assert sweep["runs"] == 2 and sweep["simulated_s"] == pytest.approx(0.4) and sweep["workers"] == 1
+    assert sweep["grid"]["sim_per_s"] > 0 and sweep["sequential"]["sim_per_s"] > 0 and sweep["identical"]
+    assert sweep["ratio"] == pytest.approx(sweep["grid"]["sim_per_s"] / sweep["sequential"]["sim_per_s"])
