@@ -206,14 +206,17 @@ def bench_robot(name: str, sim_duration: float | None = None, steps: int = 3000)
 def _bench_mujoco(scenario) -> dict:
     """The run on the MuJoCo plant, in the loop it takes and in the general one; MuJoCo's model compiled inside.
 
+    The loop's figure is the median of three runs, after a short one that loads MuJoCo and its kernels.
+
     Returns:
         ``mujoco_realtime_factor`` (wall), ``mujoco_sim_step_us`` (CPU), ``mujoco_loop``,
         ``mujoco_sim_step_general_us`` and ``mujoco_refusal`` (None, or why MuJoCo refused the model:
         then the figures are None); ``_success``, the run's.
     """
-    on = replace(scenario, engine="mujoco")
+    on = replace(scenario, engine="mujoco", _references={})
     try:
-        (wall, cpu), result = _timed(on.run)
+        replace(on, duration=10 * scenario.dt).run()  # load MuJoCo and the loop's kernels before timing
+        (wall, cpu), result = _median_of(lambda: replace(on, _references={}).run(), repeat=3)
     except MissingExtraError:
         raise
     except RiseArmError as error:
