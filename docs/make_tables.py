@@ -308,6 +308,10 @@ def corpus_time_table(out: dict, top: int = 8) -> list[str]:
         if "runs_cpu_s" in m:
             factor = out["duration"] * m["runs"] / m["runs_cpu_s"] if m["runs"] else float("nan")
             lines.append(f"| {robot} | {m['nv']} | {m['build_cpu_s']:.2f} | {m['runs_cpu_s']:.2f} | {factor:.3g} |")
+    ran = [(out["duration"] * m["runs"] / m["runs_s"], robot) for robot, m in out["models"].items() if m.get("runs")]
+    if ran:
+        factor, robot = min(ran)
+        lines += ["", f"The slowest model's runs, in wall time: {robot}, {factor:.3g}× real time."]
     return lines
 
 
