@@ -153,7 +153,9 @@ def _install(package, target):
 
 def _cli(path, *argv):
     env = os.environ | {"PYTHONPATH": os.pathsep.join([str(path), os.environ.get("PYTHONPATH", "")])}
-    return subprocess.run([sys.executable, "-m", "rise_arm.cli", *argv], capture_output=True, text=True, env=env)
+    command = [sys.executable, "-m", "rise_arm.cli", *argv]
+    # From ``path``, not the checkout: ``-m`` would put the checkout's sources, without the built extension, first.
+    return subprocess.run(command, capture_output=True, text=True, env=env, cwd=path)
 
 
 def test_installed_plugin_runs_in_compare_beside_the_five(tmp_path):

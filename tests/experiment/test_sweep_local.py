@@ -17,6 +17,7 @@ from rise_arm.experiment.sweep import (
     run_sweep,
 )
 from rise_arm.experiment.sweep.checks import shares
+from rise_arm.experiment.sweep.worker import fresh_worker_cache
 
 # 2 controllers x 2 bandwidths x 2 seeds on the double pendulum, 1 s runs.
 SMALL = {
@@ -40,6 +41,7 @@ PIECES = ("robot", "regressor", "trajectory", "torque rate", "desired samples", 
 def local_sweep(tmp_path_factory):
     """The small grid on a local cluster of two workers, and its report."""
     grid = Grid.from_config(SMALL)
+    fresh_worker_cache()  # forked workers inherit this process's cache: what earlier tests built is not theirs
     report = run_sweep(grid, tmp_path_factory.mktemp("sweep") / "out", workers=2)
     return grid, report, pd.read_parquet(report.results)
 
@@ -71,6 +73,7 @@ def test_each_worker_builds_each_piece_of_its_share_once(local_sweep):
 def test_two_robots_are_built_one_on_each_worker(tmp_path):
     """Two robots' runs on two workers: each worker builds one robot's pieces; the rows equal the runs alone."""
     grid = Grid.from_config(SMALL | {"sweep": {"robot.name": ["double_pendulum", "disc"], "run.seed": [0, 1]}})
+    fresh_worker_cache()  # as in local_sweep
     report = run_sweep(grid, tmp_path / "out", workers=2)
     assert list(report.builds.values()) == [EACH_ONCE, EACH_ONCE], report.builds
     table = pd.read_parquet(report.results)
