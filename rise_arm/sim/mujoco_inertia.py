@@ -11,9 +11,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .._optional import require
 from ..errors import RobotError
 from ..model.robot import Robot
+from .mujoco_spec import mujoco_module
 from .payload import principal_inertia
 
 __all__ = ["BALANCE_BOUND", "BalancedBody", "balance_notice", "balanced_moments", "set_inertias"]
@@ -21,10 +21,6 @@ __all__ = ["BALANCE_BOUND", "BalancedBody", "balance_notice", "balanced_moments"
 #: Largest change of a principal moment that balancing may make, as a fraction of the largest principal
 #: moment of the inertia the body's joint moves (its subtree's) about the joint's origin, at home.
 BALANCE_BOUND = 1e-6
-
-
-def _mujoco():
-    return require("mujoco", extra="mujoco")
 
 
 @dataclass(frozen=True)
@@ -95,7 +91,7 @@ def set_inertias(spec, robot: Robot, model: pin.Model) -> tuple[pin.Model, tuple
     Raises:
         RobotError: Balancing a body would change a moment by more than :data:`BALANCE_BOUND`.
     """
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     bodies = {joint.name: joint.parent for joint in spec.joints}
     for body in spec.bodies[1:]:
         body.explicitinertial = True

@@ -26,20 +26,23 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .._optional import require
 from ..errors import RobotError, notify
 from ..model.robot import Robot
 from .mujoco_inertia import BalancedBody, balance_notice, set_inertias
-from .mujoco_spec import align_base, drop_unmodelled, exclude_adjacent, lock_joints, merge_massless, urdf_text
+from .mujoco_spec import (
+    align_base,
+    drop_unmodelled,
+    exclude_adjacent,
+    lock_joints,
+    merge_massless,
+    mujoco_module,
+    urdf_text,
+)
 
 __all__ = ["DYNAMICS_TOLERANCE", "MujocoBuild", "build_mujoco_model", "check_payload_links", "mujoco_model"]
 
 #: Relative gap between MuJoCo's ``qacc`` and ``pin.aba`` of the truth past which the build is refused.
 DYNAMICS_TOLERANCE = 1e-8
-
-
-def _mujoco():
-    return require("mujoco", extra="mujoco")
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,7 @@ def _check_dynamics(mj_model, truth: pin.Model, robot: Robot) -> None:
     Raises:
         RobotError: The relative gap passes :data:`DYNAMICS_TOLERANCE`.
     """
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     data, q = mujoco.MjData(mj_model), robot.q_home
     v = tau = np.where(np.arange(truth.nv) % 2, -1.0, 1.0)
     dofs = np.empty(truth.nv, dtype=int)
@@ -115,7 +118,7 @@ def build_mujoco_model(robot: Robot, model: pin.Model | None = None, contacts: b
             that cannot be balanced within the bound, a model MuJoCo refuses, or dynamics that
             differ from ``pin.aba``.
     """
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     model = robot.model if model is None else model
     text = urdf_text(robot, contacts)
     try:

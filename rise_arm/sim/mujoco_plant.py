@@ -12,12 +12,12 @@ damping and friction loss are zeroed; the torque is held over the control period
 import numpy as np
 import pinocchio as pin
 
-from .._optional import require
 from ..model.friction import Friction
 from ..model.robot import Robot
 from .actuator import Actuator
 from .kernels import driven_torque
 from .mujoco_model import build_mujoco_model, check_payload_links, mujoco_model
+from .mujoco_spec import mujoco_module
 from .payload import MujocoPayloads, PayloadSchedule
 from .plant import SmoothDisturbance, checked_actuator, clip_torque, stable_substeps, step_arguments
 
@@ -25,10 +25,6 @@ __all__ = ["MujocoPlant", "JointMap", "mujoco_model"]
 
 # Control steps of disturbance computed at once.
 _DISTURBANCE_BLOCK = 250
-
-
-def _mujoco():
-    return require("mujoco", extra="mujoco")
 
 
 def _index(positions) -> np.ndarray | slice:
@@ -45,7 +41,7 @@ class JointMap:
     """
 
     def __init__(self, model: pin.Model, mj_model):
-        mujoco = _mujoco()
+        mujoco = mujoco_module()
         self.nq, self.nv = model.nq, model.nv
         dof, angle_q, angle_adr, circle_q, circle_adr = np.empty(model.nv, dtype=int), [], [], [], []
         for joint_id in range(1, model.njoints):
@@ -126,7 +122,7 @@ class MujocoPlant:
         actuator: Actuator | None = None,
         saturate: bool = True,
     ):
-        mujoco = _mujoco()
+        mujoco = mujoco_module()
         self.robot = robot
         self.saturate, self.effort_limit = bool(saturate), robot.effort_limit
         self.model = robot.model if model is None else model

@@ -15,6 +15,7 @@ from ..errors import RobotError
 from ..model.robot import Robot
 
 __all__ = [
+    "mujoco_module",
     "align_base",
     "body_rotation",
     "drop_unmodelled",
@@ -34,7 +35,12 @@ _JOINT_FIELDS = (
 )  # fmt: skip
 
 
-def _mujoco():
+def mujoco_module():
+    """The ``mujoco`` module, imported on first use.
+
+    Raises:
+        MissingExtraError: MuJoCo is not installed (the ``mujoco`` extra).
+    """
     return require("mujoco", extra="mujoco")
 
 
@@ -93,7 +99,7 @@ def urdf_text(robot: Robot, contacts: bool) -> str:
 
 def lock_joints(spec, robot: Robot) -> None:
     """Remove each locked joint, turning its child body by the joint's home angle."""
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     joints = {joint.name: joint for joint in spec.joints}
     for name, value in robot.locked_q.items():
         value = np.asarray(value, dtype=float)
@@ -150,7 +156,7 @@ def align_base(spec, model: pin.Model) -> None:
     same = all(np.allclose(r, turn, rtol=0, atol=1e-9) and np.allclose(p, shift, rtol=0, atol=1e-9) for r, p in motions)
     if not same or (np.allclose(turn, np.eye(3), rtol=0, atol=1e-12) and np.allclose(shift, 0.0, rtol=0, atol=1e-12)):
         return  # the same base, or not a base's motion (then the dynamics check refuses the model)
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     base = spec.worldbody.first_body()
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, (turn @ body_rotation(base)).ravel())
@@ -163,7 +169,7 @@ def drop_unmodelled(spec, robot: Robot, model: pin.Model) -> tuple[str, ...]:
     Raises:
         RobotError: Such a joint has a joint of ``model`` below it, or ``model`` has a joint MuJoCo lacks.
     """
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     names = [joint.name for joint in spec.joints]  # names, not elements: a deleted body takes its joints
     missing = [n for n in list(model.names)[1:] if n not in names]
     dropped, kept = [], []
@@ -187,7 +193,7 @@ def drop_unmodelled(spec, robot: Robot, model: pin.Model) -> tuple[str, ...]:
 
 def body_rotation(body) -> np.ndarray:
     """``body``'s rotation in its parent's frame, shape ``(3, 3)``."""
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     rotation = np.empty(9)
     mujoco.mju_quat2Mat(rotation, np.asarray(body.quat, dtype=float) / np.linalg.norm(body.quat))
     return rotation.reshape(3, 3)
