@@ -117,3 +117,15 @@ def scene_messages(path) -> list:
         messages.append(umsgpack.unpackb(data[i + 4 : i + 4 + n]))
         i += 4 + n
     return messages
+
+
+#: A small sweep: 2 controllers x 2 bandwidths x 2 seeds on the double pendulum, 1 s runs.
+SMALL_SWEEP = {
+    "robot": {"name": "double_pendulum"},
+    "run": {"duration": 1.0},
+    "sweep": {
+        "controller.kind": ["rise", "rise-adaptive"],
+        "controller.bandwidth": [100.0, 150.0],
+        "run.seed": [0, 1],
+    },
+}

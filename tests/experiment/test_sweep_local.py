@@ -3,6 +3,7 @@
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import SMALL_SWEEP as SMALL
 
 from rise_arm.errors import ConfigError
 from rise_arm.experiment.cache import BuildCache
@@ -18,17 +19,6 @@ from rise_arm.experiment.sweep import (
 )
 from rise_arm.experiment.sweep.checks import shares
 from rise_arm.experiment.sweep.worker import fresh_worker_cache
-
-# 2 controllers x 2 bandwidths x 2 seeds on the double pendulum, 1 s runs.
-SMALL = {
-    "robot": {"name": "double_pendulum"},
-    "run": {"duration": 1.0},
-    "sweep": {
-        "controller.kind": ["rise", "rise-adaptive"],
-        "controller.bandwidth": [100.0, 150.0],
-        "run.seed": [0, 1],
-    },
-}
 
 COMPARED = [c for c in METRIC_COLUMNS if c != "wall_s"]
 

@@ -4,21 +4,11 @@ import math
 
 import pytest
 from helpers import ROOT
+from helpers import SMALL_SWEEP as SMALL
 
 from rise_arm.experiment.config import load_config
 from rise_arm.experiment.sweep import Grid, sweep_throughput, worker_cache
 from rise_arm.experiment.sweep.throughput import EXAMPLE_SWEEP
-
-# 2 controllers x 2 bandwidths x 2 seeds on the double pendulum, 1 s runs.
-SMALL = {
-    "robot": {"name": "double_pendulum"},
-    "run": {"duration": 1.0},
-    "sweep": {
-        "controller.kind": ["rise", "rise-adaptive"],
-        "controller.bandwidth": [100.0, 150.0],
-        "run.seed": [0, 1],
-    },
-}
 
 
 def test_example_sweep_is_the_example_file():
