@@ -5,7 +5,7 @@ of example-robot-data's loaders (:func:`known_robots` lists both) or a URDF file
 model has a fixed base, its tool joints locked, and a home posture inside its limits.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -14,9 +14,10 @@ import pinocchio as pin
 from .._arrays import check_state
 from .._names import known_hint
 from ..errors import RobotError, notify
-from .catalog import known_robots, robot_name, shipped_robots
+from .catalog import known_robots, shipped_robots
 from .limits import ROTOR_INERTIA_PER_EFFORT, default_limits, is_prismatic, reconcile_limits, set_armature
 from .posture import TORQUE_SHARE, holdable_home, home_posture
+from .sources import GeometrySource, read_source
 from .tools import (
     TOOL_PATTERNS,
     check_mass_matrix,
@@ -27,8 +28,6 @@ from .tools import (
     tool_joints,
     unique_frame_names,
 )
-from .urdf import read_urdf
-from .urdf_checks import captured_fd2, check_urdf, parser_errors, read_urdf_xml
 
 __all__ = [
     "Robot",
@@ -50,8 +49,9 @@ class Robot:
     Attributes:
         name: Short name, used in titles and file names.
         model: Pinocchio model with a fixed base and locked joints removed.
-        visual_model: Visual geometry, for Meshcat (may be None).
-        collision_model: Collision geometry (may be None).
+        visual_model: Visual geometry, for Meshcat (may be None). A robot from :func:`load_robot`
+            reads it from its source on first use (see :mod:`rise_arm.model.sources`).
+        collision_model: Collision geometry (may be None); read with ``visual_model``.
         q_home: Home configuration, shape ``(nq,)``; trajectories move around it.
         locked_joints: Names of the joints fixed at their home value.
         notices: What was changed on the way from the source model, for the user to read.
@@ -84,6 +84,40 @@ class Robot:
         self.euclidean = all(joint.nq == joint.nv for joint in self.model.joints[1:])
         self.q_home = check_state(self.q_home, self.model.nq, "q_home").copy()
         self.q_home.setflags(write=False)
+
+    def __getattr__(self, name: str):
+        # Reached only for a missing attribute: the geometry of a loaded robot, read on first use.
+        source = self.__dict__.get("_geometry_source")
+        if name in ("visual_model", "collision_model") and source is not None:
+            visual, collision, notices = source.load()
+            self.__dict__.update(visual_model=visual, collision_model=collision)
+            self.notices = tuple(dict.fromkeys((*self.notices, *notices)))
+            for notice in notices:
+                notify(f"{self.name}: {notice}")
+            return self.__dict__[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def defer_geometry(self, source: GeometrySource) -> None:
+        """Drop the geometry: read it from ``source`` when ``visual_model`` or ``collision_model`` is next read.
+
+        Its notices (meshes not found, or not reducible) are then added to ``notices`` and issued.
+        """
+        self.__dict__.pop("visual_model", None)
+        self.__dict__.pop("collision_model", None)
+        self._geometry_source = source
+
+    @property
+    def geometry_loaded(self) -> bool:
+        """False while the geometry waits to be read from its source (see :meth:`defer_geometry`)."""
+        return "visual_model" in self.__dict__
+
+    def __getstate__(self) -> dict:
+        """The robot for pickling; geometry that its source gives again is left out (it is read on use)."""
+        state = dict(self.__dict__)
+        if "_geometry_source" in state:
+            state.pop("visual_model", None)
+            state.pop("collision_model", None)
+        return state
 
     @property
     def nq(self) -> int:
@@ -229,54 +263,23 @@ def load_robot(
             errors included), unknown joint to lock, mimic joints, or no movable joint left.
     """
     notices = []
-    text = str(source)
-    shipped = shipped_robots()
-    is_path = isinstance(source, Path) or text.endswith(".urdf") or bool(Path(text).suffix) or "/" in text
-    if is_path or text.lower() in shipped:
-        text = text if is_path else text.lower()
-        urdf = Path(text) if is_path else shipped[text]
-        label = name or (urdf.stem if is_path else text)
-        model, visual, collision, mimics = read_urdf(urdf, package_dirs or [], notices, balance_inertia=balance_inertia)
-        q0 = pin.neutral(model)
-        package_dirs = [str(urdf.parent), *map(str, package_dirs or [])]
-    else:
-        import example_robot_data
-
-        text = robot_name(text)
-        printed = []
-        try:
-            with captured_fd2(printed):
-                wrapper = example_robot_data.load(text)
-        except Exception as error:  # the loaders raise many kinds on broken installs
-            raise RobotError(f"example-robot-data could not load {text!r}: {error}") from None
-        errors = parser_errors("".join(printed))
-        if errors:
-            raise RobotError(f"example-robot-data's {text!r} could not be parsed: {'; '.join(errors)}")
-        model, visual, collision = wrapper.model, wrapper.visual_model, wrapper.collision_model
-        q0 = np.array(wrapper.q0, dtype=float)
-        label = name or text
-        mimics = {}
-        loader = example_robot_data.robots_loader
-        urdf = Path(wrapper.urdf) if loader.ROBOTS[text].urdf_filename else None
-        if urdf is not None:
-            # A distributed model that Pinocchio simulates: an impossible inertia is a notice, not a refusal.
-            check_urdf(urdf, read_urdf_xml(urdf), notices, strict=False)
-        # The loaders' package folder: the one above the package example-robot-data.
-        package_dirs = [str(Path(loader.getModelPath(loader.ROBOTS[text].path)).parent.parent)]
+    read = read_source(source, package_dirs, notices, balance_inertia=balance_inertia)
     robot = prepare_robot(
-        model,
-        visual,
-        collision,
-        q0,
+        read.model,
+        None,
+        None,
+        read.q0,
         lock=lock,
-        name=label,
-        source=text,
+        name=name or read.label,
+        source=read.text,
         notices=notices,
         armature=armature,
         home=home,
-        mimics=mimics,
+        mimics=read.mimics,
     )
-    robot.urdf, robot.package_dirs = urdf, tuple(package_dirs)
+    robot.urdf, robot.package_dirs = read.urdf, read.package_dirs
+    # The meshes are read when something first draws the robot.
+    robot.defer_geometry(replace(read.geometry, locked=robot.locked_joints))
     for notice in robot.notices:
         notify(f"{robot.name}: {notice}")
     return robot

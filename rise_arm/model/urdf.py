@@ -9,10 +9,17 @@ from ..errors import RobotError
 from .tools import mimic_joints
 from .urdf_checks import captured_fd2, check_urdf, parser_errors, read_urdf_xml
 
-__all__ = ["mesh_hint", "read_urdf"]
+__all__ = ["mesh_hint", "read_urdf", "read_urdf_geometry"]
 
 
-def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool = True, balance_inertia: bool = False):
+def read_urdf(
+    urdf: Path,
+    package_dirs: list[str],
+    notices: list,
+    strict: bool = True,
+    balance_inertia: bool = False,
+    geometry: bool = True,
+):
     """Pinocchio's model, visual and collision geometry of a URDF file, and its mimic joints.
 
     The file is checked first (:func:`rise_arm.model.urdf_checks.check_urdf`); what urdfdom prints
@@ -26,10 +33,37 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
             with a notice.
         balance_inertia: Balance inertias that break the triangle inequality, as MuJoCo's
             ``balanceinertia`` does, with a notice each; the model is then read from the changed XML.
+        geometry: False reads no mesh: both geometries are then None (see :func:`read_urdf_geometry`).
 
     Raises:
         RobotError: A missing, malformed or physically impossible file, or one urdfdom reports errors in.
     """
+    model, xml, root, mimics = _read_model(urdf, notices, strict, balance_inertia)
+    if not geometry:
+        return model, None, None, mimics
+    visual, collision = _read_geometry(model, urdf, root, xml, package_dirs, notices)
+    return model, visual, collision, mimics
+
+
+def read_urdf_geometry(urdf: Path, package_dirs: list[str], balance_inertia: bool = False):
+    """A URDF file's model and geometry, read as :func:`read_urdf` reads them, and the geometry's notices.
+
+    Returns:
+        ``(model, visual, collision, notices)``: the geometries None, with a notice, when the
+        meshes cannot be loaded; ``notices`` holds only that one (the file's own checks were
+        noticed when its model was first read).
+
+    Raises:
+        RobotError: As :func:`read_urdf`.
+    """
+    model, xml, root, _ = _read_model(urdf, [], True, balance_inertia)
+    notices = []
+    visual, collision = _read_geometry(model, urdf, root, xml, package_dirs, notices)
+    return model, visual, collision, notices
+
+
+def _read_model(urdf: Path, notices: list, strict: bool, balance_inertia: bool):
+    """``(model, xml, root, mimics)`` of a URDF file: ``xml`` is the changed text, or None when unchanged."""
     if urdf.is_dir():
         raise RobotError(f"URDF path {urdf} is a directory; expected a .urdf file")
     if not urdf.is_file():
@@ -37,7 +71,6 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
     root = read_urdf_xml(urdf)
     changed = check_urdf(urdf, root, notices, strict=strict, balance=balance_inertia)
     mimics = mimic_joints(urdf)
-    dirs = [str(urdf.parent)] + [str(d) for d in package_dirs]
     xml = _changed_xml(urdf, root) if changed else None
     printed = []
     try:
@@ -50,6 +83,13 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
     if errors:
         # urdfdom leaves out what it cannot parse: the model would not be the file's.
         raise RobotError(f"{urdf} could not be parsed by Pinocchio: {'; '.join(errors)}")
+    return model, xml, root, mimics
+
+
+def _read_geometry(model, urdf: Path, root: ET.Element, xml: str | None, package_dirs: list[str], notices: list):
+    """The visual and collision geometry of ``model``'s file; both None, with a notice, when a mesh fails."""
+    dirs = [str(urdf.parent)] + [str(d) for d in package_dirs]
+    printed = []
     try:
         with captured_fd2(printed):
             visual, collision = (
@@ -62,7 +102,7 @@ def read_urdf(urdf: Path, package_dirs: list[str], notices: list, strict: bool =
         # Dynamics need no meshes; only a viewer does, and it says so with this notice.
         notices.append(f"meshes not loaded ({str(error).splitlines()[0]}); {mesh_hint(urdf, root, dirs)}")
         visual = collision = None
-    return model, visual, collision, mimics
+    return visual, collision
 
 
 def _changed_xml(urdf: Path, root: ET.Element) -> str:

@@ -44,7 +44,7 @@ def test_mimic_joint_locked_with_its_master_on_request():
 
 
 def test_meshes_by_relative_and_package_paths():
-    """Without the package folder the meshes are skipped with a notice; with it they load."""
+    """Without the package folder the meshes are skipped with a notice when read; with it they load."""
     bare = load_robot(GRIPPER_ARM)
     assert bare.visual_model is None and any("--package-dir" in n for n in bare.notices)
     found = load_robot(GRIPPER_ARM, package_dirs=[str(DATA / "packages")])

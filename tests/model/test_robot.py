@@ -179,7 +179,7 @@ def test_bad_armature():
 
 
 def test_missing_meshes_are_a_notice_not_an_error(tmp_path):
-    """A URDF whose package:// meshes cannot be found loads for dynamics, with a notice naming --package-dir."""
+    """A URDF whose package:// meshes cannot be found loads for dynamics; reading them notices --package-dir."""
     body = (
         '<link name="base"/><link name="l1"><inertial><mass value="1"/>'
         '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>'

@@ -111,8 +111,9 @@ def test_the_cli_prints_each_notice_once():
     ],
 )
 def test_mesh_hint_names_the_kind_of_path_the_urdf_uses(tmp_path, filename, words):
-    """A missing mesh's notice speaks of the URDF's own kind of path and names the missing file."""
+    """A missing mesh's notice, given when the geometry is first read, speaks of the URDF's kind of path."""
     robot = load_robot(write_urdf(tmp_path / "arm.urdf", visual=mesh(filename)))
+    assert robot.visual_model is None
     notice = next(n for n in robot.notices if n.startswith("meshes not loaded"))
     for word in words:
         assert word in notice
