@@ -103,6 +103,12 @@ def view_from_args(
     written = []
     html = html_path if html_path is not None else getattr(args, "html", None)
     frame, speed = getattr(args, "frame", None), getattr(args, "speed", 1.0)
+    if html or _wants_live(args):
+        # The geometry is read now, at its first use: say what reading it noticed, as the other notes.
+        before = len(robot.notices)
+        robot.visual_model  # noqa: B018 (the read loads it)
+        for notice in robot.notices[before:]:
+            print(f"note: {notice}", file=sys.stderr, flush=True)
     if html:
         written.append(record_html(robot, result, html, frame=frame, speed=speed))
     if _wants_live(args):

@@ -153,6 +153,30 @@ def test_meshless_arm_is_recorded_with_html(capfd, tmp_path):
         assert part in scene
 
 
+#: A shell on the fore link whose mesh is in a package no folder given holds.
+MISSING_MESH = {
+    "extra_links": '\n  <link name="shell"><visual><geometry><mesh filename="package://arm_description/shell.stl"/>'
+    "</geometry></visual></link>",
+    "extra_joints": '\n  <joint name="shell_mount" type="fixed"><parent link="fore"/><child link="shell"/></joint>',
+}
+
+
+def test_missing_meshes_are_noted_only_when_drawn(capfd, tmp_path):
+    """A run without a view reads no mesh and notes nothing; --html notes the missing mesh and draws the skeleton."""
+    urdf = write(tmp_path, **MISSING_MESH)
+    code, out, err = run(capfd, "track", "--urdf", str(urdf), "--duration", "0.2")
+    assert code == 0 and out.rstrip().endswith("success: yes"), err
+    assert "mesh" not in err
+    page = tmp_path / "arm.html"
+    code, _, err = run(capfd, "track", "--urdf", str(urdf), "--duration", "0.2", "--html", str(page))
+    assert code == 0, err
+    (line,) = [line for line in err.splitlines() if "meshes not loaded" in line]
+    assert line.startswith("note: meshes not loaded") and "package arm_description" in line
+    assert b"skeleton_link_elbow" in gzip.decompress(
+        base64.b64decode(re.search(r'octet-stream">(.*?)</script>', page.read_text(), re.S).group(1))
+    )
+
+
 def test_balance_inertia_on_request_tracks_the_balanced_arm(capfd, tmp_path):
     """--balance-inertia (robot.balance_inertia) tracks a triangle-breaking arm, saying what it changed."""
     urdf = write(tmp_path, ixx="0.001")
