@@ -13,7 +13,7 @@ from rise_arm import RiseArmNotice, load_robot
 from rise_arm.errors import RobotError
 from rise_arm.model.catalog import shipped_robots
 from rise_arm.model.robot import prepare_robot
-from rise_arm.model.sources import load_example_robot
+from rise_arm.model.sources import load_example_robot, meshless_loaders
 from rise_arm.model.urdf import read_urdf
 from rise_arm.model.urdf_checks import check_urdf, read_urdf_xml
 
@@ -177,3 +177,33 @@ def test_geometry_given_to_a_robot_is_kept():
     assert robot.geometry_loaded and robot.visual_model is None
     with pytest.raises(AttributeError, match="no attribute 'meshes'"):
         robot.meshes  # noqa: B018
+
+
+def test_the_loaders_wrapper_is_swapped_only_inside_the_block():
+    """Outside meshless_loaders example-robot-data's own wrapper is back (after an error too), and reads meshes."""
+    import example_robot_data
+    from example_robot_data import utils
+    from pinocchio.robot_wrapper import RobotWrapper
+
+    with meshless_loaders():
+        assert utils.RobotWrapper is not RobotWrapper
+        assert example_robot_data.load("ur5").visual_model.ngeoms == 0
+    assert utils.RobotWrapper is RobotWrapper
+    with pytest.raises(KeyError), meshless_loaders():
+        raise KeyError("inside")
+    assert utils.RobotWrapper is RobotWrapper
+    assert example_robot_data.load("ur5").visual_model.ngeoms > 0
+
+
+def test_a_load_with_meshes_waits_for_the_block_to_end():
+    """Another thread's load with meshes waits on the block's lock, then reads its meshes."""
+    import threading
+
+    loaded = {}
+    thread = threading.Thread(target=lambda: loaded.update(ur5=load_example_robot("ur5", meshes=True)))
+    with meshless_loaders():
+        thread.start()
+        thread.join(timeout=0.5)
+        assert thread.is_alive() and not loaded
+    thread.join(timeout=60)
+    assert loaded["ur5"].visual_model.ngeoms > 0
