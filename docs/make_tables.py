@@ -284,6 +284,9 @@ def corpus_time_table(out: dict, top: int = 8) -> list[str]:
     busy = ", ".join(
         f"{w['busy_s']:.1f} s busy, idle {w['idle_at_end_s']:.1f} s at the end" for w in out["workers"].values()
     )
+    loads = sum(m.get("load_cpu_s", 0.0) for m in built)
+    share = f"{loads:.1f} s, {100 * loads / builds:.0f} % of the builds' CPU time" if builds else ""
+    load_line = [f"The robots' loads (`load_robot`, part of the builds): {share}.", ""] if share and loads else []
     lines = [
         f"{len(out['models'])} models, {sum(m['runs'] for m in built)} runs of {out['duration']:g} s over "
         f"{out['jobs']} processes. Before the pool (the imports, the list of models): {out['before_pool_s']:.1f} s "
@@ -291,11 +294,12 @@ def corpus_time_table(out: dict, top: int = 8) -> list[str]:
         "",
         "| part | CPU time [s] | share |",
         "|---|---|---|",
-        f"| scenario builds (the robot's model and meshes, base parameters, gains) | {builds:.1f} "
+        f"| scenario builds (the robot's model, base parameters, gains) | {builds:.1f} "
         f"| {100 * builds / (builds + runs):.0f} % |",
         f"| runs ({simulated:g} simulated s, {simulated / runs:.3g}× real time per CPU second) and their summaries "
         f"| {runs:.1f} | {100 * runs / (builds + runs):.0f} % |",
         "",
+        *load_line,
         f"The {top} costliest models:",
         "",
         "| robot | nv | build, CPU [s] | runs, CPU [s] | runs × real time (CPU) |",

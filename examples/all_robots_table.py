@@ -33,6 +33,8 @@ START = time.time()  # before NumPy, Pinocchio and rise_arm are imported
 import numpy as np  # noqa: E402
 
 from rise_arm import RiseArmError, RiseArmNotice, Scenario, known_robots, load_config, summarise  # noqa: E402
+from rise_arm.experiment.config import merge_config  # noqa: E402
+from rise_arm.experiment.settings import robot_from_config  # noqa: E402
 
 # The table is the output; `rise-arm inspect --robot NAME` shows a model's notices.
 warnings.simplefilter("ignore", RiseArmNotice)
@@ -79,13 +81,17 @@ def timed_measure(robot: str, duration: float, engines=("pinocchio", "mujoco"), 
 
     Returns:
         The result, and a dict: ``build_s`` and ``build_cpu_s`` (the scenario's build, wall and CPU time [s];
-        absent where the build failed), ``runs_s`` and ``runs_cpu_s`` (the runs and their summaries), the
-        worker's ``pid``, and ``start`` and ``end`` (seconds since the epoch, comparable across processes).
+        absent where the build failed), of which ``load_s`` and ``load_cpu_s`` are the robot's load,
+        ``runs_s`` and ``runs_cpu_s`` (the runs and their summaries), the worker's ``pid``, and ``start`` and
+        ``end`` (seconds since the epoch, comparable across processes).
     """
     start, cpu = time.time(), time.process_time()
     timing = {"pid": os.getpid(), "start": start}
     try:
-        scenario = Scenario.from_config(_config(robot, duration, settings or {}))
+        config = _config(robot, duration, settings or {})
+        loaded = robot_from_config(merge_config(config)["robot"])
+        timing |= {"load_s": time.time() - start, "load_cpu_s": time.process_time() - cpu}
+        scenario = Scenario.from_config(config, robot=loaded)
         timing |= {"build_s": time.time() - start, "build_cpu_s": time.process_time() - cpu}
         runs = {
             engine: {kind: summarise(replace(scenario, engine=engine).run(kind)) for kind in KINDS}
