@@ -18,7 +18,7 @@ __all__ = ["EXTRAS", "FEATURES", "check_extra", "require"]
 EXTRAS: dict[str, tuple[str, ...]] = {
     "mujoco": ("mujoco",),
     "viz": ("meshcat",),
-    "sweep": ("dask", "distributed", "pandas", "pyarrow"),
+    "sweep": ("dask", "distributed", "pandas", "pyarrow", "threadpoolctl"),
 }
 #: What each extra brings, as the subject of its missing-extra message.
 FEATURES: dict[str, str] = {

@@ -199,10 +199,10 @@ def test_pyproject_extras():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
     core = " ".join(project["dependencies"])
     extras = project["optional-dependencies"]
-    for package in ("mujoco", "meshcat", "dask", "pandas", "pyarrow"):
+    for package in ("mujoco", "meshcat", "dask", "pandas", "pyarrow", "threadpoolctl"):
         assert package not in core
     assert extras["mujoco"] == ["mujoco>=4.0"] and extras["viz"] == ["meshcat>=0.3.2"]
-    assert {e.split(">")[0].split("[")[0] for e in extras["sweep"]} == {"dask", "pandas", "pyarrow"}
+    assert {e.split(">")[0].split("[")[0] for e in extras["sweep"]} == {"dask", "pandas", "pyarrow", "threadpoolctl"}
     assert "rise_arm[mujoco,viz,sweep,docs]" in extras["test"] and extras["all"] == ["rise_arm[mujoco,viz,sweep]"]
 
 

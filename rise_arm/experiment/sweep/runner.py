@@ -25,6 +25,7 @@ from ..._optional import require
 from ...errors import ConfigError
 from .checks import check_on_workers, check_points, shares
 from .grid import Grid
+from .local import one_core_each
 from .store import ResultStore
 from .worker import run_point, worker_cache
 
@@ -135,6 +136,7 @@ def _client(scheduler: str | None, workers: int | None):
             except (OSError, TimeoutError, ValueError) as error:
                 raise ConfigError(f"cannot reach the Dask scheduler at {scheduler}: {error}") from None
         else:
+            plugin = one_core_each()  # before the cluster starts: a missing package stops nothing half-started
             # Ctrl-C reaches every process of the terminal's group: the workers ignore it (an ignored
             # signal stays ignored in a spawned or forked process), and this process stops them in order.
             handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -158,6 +160,8 @@ def _client(scheduler: str | None, workers: int | None):
                 signal.signal(signal.SIGINT, handler)
             client = Client(cluster)
         try:
+            if cluster is not None:
+                client.register_plugin(plugin)
             yield client
         finally:
             client.close()
