@@ -136,7 +136,8 @@ def _client(scheduler: str | None, workers: int | None):
             except (OSError, TimeoutError, ValueError) as error:
                 raise ConfigError(f"cannot reach the Dask scheduler at {scheduler}: {error}") from None
         else:
-            plugin = one_core_each()  # before the cluster starts: a missing package stops nothing half-started
+            workers = workers or os.cpu_count() or 1
+            plugin = one_core_each(workers)  # before the cluster starts: a missing package stops nothing half-started
             # Ctrl-C reaches every process of the terminal's group: the workers ignore it (an ignored
             # signal stays ignored in a spawned or forked process), and this process stops them in order.
             handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -147,7 +148,7 @@ def _client(scheduler: str | None, workers: int | None):
             try:
                 with dask.config.set(local):  # read as each worker process starts
                     cluster = LocalCluster(
-                        n_workers=workers or os.cpu_count() or 1,
+                        n_workers=workers,
                         threads_per_worker=1,
                         processes=True,
                         host="127.0.0.1",
