@@ -17,7 +17,7 @@ from rise_arm.experiment.sweep import (
     run_point,
     run_sweep,
 )
-from rise_arm.experiment.sweep.checks import shares
+from rise_arm.experiment.sweep.checks import _pieces, run_cost, shares
 from rise_arm.experiment.sweep.worker import fresh_worker_cache
 
 COMPARED = [c for c in METRIC_COLUMNS if c != "wall_s"]
@@ -81,6 +81,24 @@ def test_shares_keep_a_robots_runs_together_and_balance_simulated_time():
     placed = shares(long, ["a", "b", "c"])
     assert sorted(p.run_id for w in placed for p in placed[w]) == sorted(p.run_id for p in long)
     assert [sum(p.values["run.duration"] for p in placed[w]) for w in "abc"] == [2.0, 3.0, 3.0]
+
+
+def test_shares_of_equal_estimated_cost_move_a_costlier_robots_first_runs_across():
+    """Given each robot's joints, shares balance steps x joints; the lighter robot's worker takes heavier runs."""
+    grid = Grid.from_config(SMALL | {"sweep": {"robot.name": ["double_pendulum", "disc"], "run.seed": [0, 1, 2, 3]}})
+    points = grid.points()
+    keys = {_pieces(p) for p in points}
+    assert len(keys) == 2
+    by_robot = {p.values["robot.name"]: _pieces(p) for p in points}
+    steps = 1.0 / 0.001  # run.duration / sensing.dt
+    assert run_cost(points[0], 6) == pytest.approx(6 * steps)
+    # A light robot of 1 joint against one of 5: 4 x 1 + 4 x 5 = 24 units, 12 a share.
+    placed = shares(points, ["a", "b"], {by_robot["double_pendulum"]: 1, by_robot["disc"]: 5})
+    assert [p.values["robot.name"] for p in placed["a"]] == ["double_pendulum"] * 4 + ["disc"] * 2
+    assert [p.values["robot.name"] for p in placed["b"]] == ["disc"] * 2
+    # Equal joints: the cut falls between the robots, on a run's end, and no group is split.
+    even = shares(points, ["a", "b"], dict.fromkeys(keys, 2))
+    assert [{p.values["robot.name"] for p in even[w]} for w in "ab"] == [{"double_pendulum"}, {"disc"}]
 
 
 @pytest.mark.skipif(START_METHOD != "fork", reason="the local workers are forked only where the platform can")

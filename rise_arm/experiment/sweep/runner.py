@@ -263,8 +263,9 @@ def run_sweep(
             tally.start_s, placed = time.perf_counter() - tally.start, {}
             cpu = client.run(_worker_cpu, on_error="return")
             if check and forked:  # each worker checks the share it will run, all at once
-                placed = shares(todo, sorted(client.scheduler_info()["workers"]))
-                check_on_workers(client, placed)
+                addresses = sorted(client.scheduler_info()["workers"])
+                joints = check_on_workers(client, shares(todo, addresses))
+                placed = shares(todo, addresses, joints)  # balanced by the runs' estimated cost
                 check_s += time.perf_counter() - tally.start - tally.start_s
             tally.start, main_cpu = time.perf_counter(), time.process_time()
             _gather(client, todo, store, save_series, progress, retries, tally, placed)
