@@ -498,7 +498,20 @@ def sweep_throughput_table(out: dict) -> list[str]:
         f"{grid['main_cpu_s']:.2f} s "
         f"in the calling process ({grid['main_runs_cpu_s']:.2f} s of it while the runs ran): "
         f"{100 * out['ratio_cpu']:.0f} %.",
+        *_per_worker_lines(grid.get("per_worker", [])),
     ]
+
+
+def _per_worker_lines(workers: list[dict]) -> list[str]:
+    """A table of each worker's check, runs, and idle time, where the measurement has them."""
+    if not workers:
+        return []
+    lines = ["", "| worker | check [s] | runs | busy in runs [s] | idle between runs [s] | idle at the end [s] |"]
+    lines.append("|---|---|---|---|---|---|")
+    for i, w in enumerate(workers, 1):
+        end = "" if w["idle_end_s"] is None else f"{w['idle_end_s']:.2f}"
+        lines.append(f"| {i} | {w['check_s']:.2f} | {w['runs']} | {w['runs_s']:.2f} | {w['between_s']:.2f} | {end} |")
+    return lines
 
 
 def _percent(x) -> str:

@@ -115,7 +115,16 @@ def test_report_times_its_phases(local_sweep):
     _, report, _ = local_sweep
     assert report.check_s > 0 and report.start_s > 0 and report.wall_s > 0 and report.worker_cpu_s > 0
     out = report.as_dict()
-    assert {"check_s", "start_s", "worker_cpu_s", "main_cpu_s"} <= set(out)
+    assert {"check_s", "start_s", "worker_cpu_s", "main_cpu_s", "timeline_per_worker"} <= set(out)
+
+
+def test_report_gives_each_workers_timeline(local_sweep):
+    """Each worker's timeline counts its runs (all of them between the two), its check's and its runs' wall time."""
+    grid, report, _ = local_sweep
+    timelines = list(report.timeline.values())
+    assert len(timelines) == 2 and sum(t["runs"] for t in timelines) == len(grid)
+    for t in timelines:
+        assert t["check_s"] > 0 and 0 < t["runs_s"] <= t["last_run"] - t["first_run"] + 1e-6
 
 
 def _builds(*configs) -> dict:

@@ -31,3 +31,6 @@ def test_sweep_throughput_times_both_ways_and_compares_rows():
     assert phases == pytest.approx(grid["wall_s"]) and grid["failed"] == grid["lost"] == 0
     assert out["ratio"] == pytest.approx(grid["sim_per_s"] / (2 * seq["sim_per_s"]))
     assert all(math.isfinite(out[k]) and out[k] > 0 for k in ("ratio", "ratio_runs", "ratio_cpu"))
+    workers = grid["per_worker"]
+    assert len(workers) == 2 and sum(w["runs"] for w in workers) == 8
+    assert min(w["idle_end_s"] for w in workers) == 0.0 and all(w["between_s"] >= 0 for w in workers)

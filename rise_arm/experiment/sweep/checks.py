@@ -22,7 +22,7 @@ from ..cache import BuildCache
 from ..config import merge_config
 from ..scenario import Scenario
 from .grid import Point
-from .worker import worker_cache
+from .worker import timed, worker_cache
 
 __all__ = ["check_on_workers", "check_points", "run_cost", "shares"]
 
@@ -126,7 +126,9 @@ def check_on_workers(client, placed: dict[str, list[Point]]) -> dict[str, int]:
         RiseArmError: A run's configuration is bad; the first share's error, naming the run.
     """
     futures = [
-        client.submit(_check_share, share, workers=[address], allow_other_workers=True, pure=False, retries=0)
+        client.submit(
+            timed, "check", _check_share, share, workers=[address], allow_other_workers=True, pure=False, retries=0
+        )
         for address, share in placed.items()
         if share
     ]

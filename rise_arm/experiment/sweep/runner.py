@@ -27,7 +27,7 @@ from .checks import check_on_workers, check_points, shares
 from .grid import Grid
 from .local import one_core_each
 from .store import ResultStore
-from .worker import run_point, worker_cache
+from .worker import clear_timeline, run_point, timed, worker_cache, worker_timeline
 
 __all__ = ["SweepReport", "check_points", "forks_workers", "run_sweep", "SCHEDULER_VARIABLE", "START_METHOD"]
 
@@ -75,6 +75,9 @@ class SweepReport:
         lost_messages: Why each lost run's task failed.
         builds: Per worker alive at the end, how many robots, regressors, trajectories and desired
             tables it built (see :class:`~rise_arm.experiment.cache.BuildCache`).
+        timeline: Per worker alive at the end, the wall time of its checks and of its runs, how many
+            runs it ran, and when its first began and its last ended
+            (:func:`~rise_arm.experiment.sweep.worker.worker_timeline`).
     """
 
     out: Path
@@ -94,6 +97,7 @@ class SweepReport:
     start_s: float = 0.0
     worker_cpu_s: float = 0.0
     main_cpu_s: float = 0.0
+    timeline: dict = field(default_factory=dict)
 
     @property
     def runs_per_s(self) -> float | None:
@@ -120,6 +124,7 @@ class SweepReport:
             "workers": self.workers,
             "scheduler": self.scheduler,
             "builds_per_worker": self.builds,
+            "timeline_per_worker": self.timeline,
         }
 
 
@@ -192,6 +197,12 @@ def _worker_cpu() -> float:
     return time.process_time()
 
 
+def _worker_start() -> float:
+    """The worker's CPU time, its timeline emptied: a worker of an existing cluster outlives each sweep."""
+    clear_timeline()
+    return time.process_time()
+
+
 def _cpu_spent(before: dict, after: dict) -> float:
     """The CPU time the workers present at both instants spent between them [s]."""
     return sum(after[a] - before[a] for a in after.keys() & before.keys() if isinstance(after[a], float))
@@ -261,7 +272,7 @@ def run_sweep(
         try:
             tally.workers = _check_workers(client)
             tally.start_s, placed = time.perf_counter() - tally.start, {}
-            cpu = client.run(_worker_cpu, on_error="return")
+            cpu = client.run(_worker_start, on_error="return")
             if check and forked:  # each worker checks the share it will run, all at once
                 addresses = sorted(client.scheduler_info()["workers"])
                 joints = check_on_workers(client, shares(todo, addresses))
@@ -279,6 +290,7 @@ def run_sweep(
             tally.main_cpu_s = time.process_time() - main_cpu
             tally.worker_cpu_s = _cpu_spent(cpu, client.run(_worker_cpu, on_error="return"))
         builds = {} if tally.interrupted else _own_builds(client.run(_worker_builds, on_error="ignore"), inherited)
+        timeline = {} if tally.interrupted else client.run(worker_timeline, on_error="ignore")
         address = client.scheduler.address
     report = replace(
         report,
@@ -290,6 +302,7 @@ def run_sweep(
         scheduler=address,
         lost_messages=tuple(tally.lost),
         builds=builds,
+        timeline=timeline,
         check_s=check_s,
         start_s=tally.start_s,
         worker_cpu_s=tally.worker_cpu_s,
@@ -324,7 +337,7 @@ def _gather(client, todo, store: ResultStore, save_series: bool, progress, retri
         key, address = f"rise-arm-run-{point.run_id}", where.get(point.run_id)
         # Another worker takes the run only if its own has died.
         at = {"workers": [address], "allow_other_workers": True} if address else {}
-        future = client.submit(run_point, point.config, save_series, key=key, retries=retries, **at)
+        future = client.submit(timed, "run", run_point, point.config, save_series, key=key, retries=retries, **at)
         tally.pending[future] = point
     flushed = time.perf_counter()
     for future in as_completed(list(tally.pending)):

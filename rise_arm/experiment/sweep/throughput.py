@@ -62,7 +62,9 @@ def sweep_throughput(config=None, workers: int | None = None) -> dict:
         :class:`~rise_arm.experiment.sweep.runner.SweepReport`), ``ratio`` (of the whole: check, cluster
         start, runs, merge), ``ratio_runs`` (of the runs alone, after each side's check),
         ``ratio_cpu`` (the baseline's CPU time over the grid's: the workers' over their checks and
-        the runs, and the calling process's over the whole call) and
+        the runs, and the calling process's over the whole call), the grid's ``per_worker`` (each
+        worker's ``check_s``, ``runs``, ``runs_s`` busy in them, ``between_s`` idle between its first
+        and its last, and ``idle_end_s`` from its last run's end to the last worker's [s]) and
         ``identical`` (every row of the grid equals the baseline's run, bit for bit).
 
     Raises:
@@ -130,12 +132,31 @@ def sweep_throughput(config=None, workers: int | None = None) -> dict:
             "runs_sim_per_s": grid_runs_rate,
             "failed": report.failed,
             "lost": report.lost,
+            "per_worker": _per_worker(report.timeline),
         },
         "ratio": grid_rate / (rate * workers),
         "ratio_runs": grid_runs_rate / (runs_rate * workers),
         "ratio_cpu": sequential_cpu / grid_cpu,
         "identical": bool(identical),
     }
+
+
+def _per_worker(timeline: dict) -> list[dict]:
+    """Each worker's check, busy time in runs, idle time between them and at the end, in address order [s]."""
+    ends = [t["last_run"] for t in timeline.values() if t["last_run"] is not None]
+    out = []
+    for _, t in sorted(timeline.items()):
+        ran = t["last_run"] is not None
+        out.append(
+            {
+                "check_s": t["check_s"],
+                "runs": t["runs"],
+                "runs_s": t["runs_s"],
+                "between_s": t["last_run"] - t["first_run"] - t["runs_s"] if ran else 0.0,
+                "idle_end_s": max(ends) - t["last_run"] if ran else None,
+            }
+        )
+    return out
 
 
 def _read(path):

@@ -13,7 +13,15 @@ from ..compare import run_metrics
 from ..metrics import summarise
 from ..scenario import Scenario
 
-__all__ = ["METRIC_COLUMNS", "fresh_worker_cache", "run_point", "worker_cache"]
+__all__ = [
+    "METRIC_COLUMNS",
+    "clear_timeline",
+    "fresh_worker_cache",
+    "run_point",
+    "timed",
+    "worker_cache",
+    "worker_timeline",
+]
 
 #: The columns of a row after the swept keys, in order.
 METRIC_COLUMNS = (
@@ -30,6 +38,8 @@ METRIC_COLUMNS = (
 )
 
 _CACHE = BuildCache()
+# The spans of this process's timed tasks: (kind, start, end) [s since the epoch].
+_SPANS: list[tuple[str, float, float]] = []
 
 
 def worker_cache() -> BuildCache:
@@ -41,7 +51,39 @@ def fresh_worker_cache() -> BuildCache:
     """Replace this process's cache by an empty one (what it held is dropped), and return it."""
     global _CACHE
     _CACHE = BuildCache()
+    clear_timeline()
     return _CACHE
+
+
+def clear_timeline() -> None:
+    """Forget the spans of this process's timed tasks."""
+    _SPANS.clear()
+
+
+def timed(kind: str, function, *args):
+    """``function(*args)``, its span kept in this process's timeline under ``kind`` ("check" or "run")."""
+    start = time.time()
+    try:
+        return function(*args)
+    finally:
+        _SPANS.append((kind, start, time.time()))
+
+
+def worker_timeline() -> dict:
+    """What this process spent on the tasks it ran through :func:`timed`.
+
+    Returns:
+        ``check_s`` and ``runs_s``, the wall time of its checks and of its runs [s]; ``runs``, how many;
+        ``first_run`` and ``last_run``, when the first began and the last ended [s since the epoch], or None.
+    """
+    runs = [(start, end) for kind, start, end in _SPANS if kind == "run"]
+    return {
+        "check_s": sum(end - start for kind, start, end in _SPANS if kind == "check"),
+        "runs": len(runs),
+        "runs_s": sum(end - start for start, end in runs),
+        "first_run": min((start for start, _ in runs), default=None),
+        "last_run": max((end for _, end in runs), default=None),
+    }
 
 
 def run_point(config: dict, save_series: bool = False, cache: BuildCache | None = None) -> tuple[dict, dict | None]:
