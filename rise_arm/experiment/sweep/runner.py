@@ -25,8 +25,9 @@ from ..._optional import require
 from ...errors import ConfigError
 from .checks import check_on_workers, check_points, shares
 from .grid import Grid
+from .local import one_core_each
 from .store import ResultStore
-from .worker import run_point, worker_cache
+from .worker import clear_timeline, run_point, timed, worker_cache, worker_timeline
 
 __all__ = ["SweepReport", "check_points", "forks_workers", "run_sweep", "SCHEDULER_VARIABLE", "START_METHOD"]
 
@@ -74,6 +75,9 @@ class SweepReport:
         lost_messages: Why each lost run's task failed.
         builds: Per worker alive at the end, how many robots, regressors, trajectories and desired
             tables it built (see :class:`~rise_arm.experiment.cache.BuildCache`).
+        timeline: Per worker alive at the end, the wall time of its checks and of its runs, how many
+            runs it ran, and when its first began and its last ended
+            (:func:`~rise_arm.experiment.sweep.worker.worker_timeline`).
     """
 
     out: Path
@@ -93,6 +97,7 @@ class SweepReport:
     start_s: float = 0.0
     worker_cpu_s: float = 0.0
     main_cpu_s: float = 0.0
+    timeline: dict = field(default_factory=dict)
 
     @property
     def runs_per_s(self) -> float | None:
@@ -119,6 +124,7 @@ class SweepReport:
             "workers": self.workers,
             "scheduler": self.scheduler,
             "builds_per_worker": self.builds,
+            "timeline_per_worker": self.timeline,
         }
 
 
@@ -135,6 +141,8 @@ def _client(scheduler: str | None, workers: int | None):
             except (OSError, TimeoutError, ValueError) as error:
                 raise ConfigError(f"cannot reach the Dask scheduler at {scheduler}: {error}") from None
         else:
+            workers = workers or os.cpu_count() or 1
+            plugin = one_core_each(workers)  # before the cluster starts: a missing package stops nothing half-started
             # Ctrl-C reaches every process of the terminal's group: the workers ignore it (an ignored
             # signal stays ignored in a spawned or forked process), and this process stops them in order.
             handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -145,7 +153,7 @@ def _client(scheduler: str | None, workers: int | None):
             try:
                 with dask.config.set(local):  # read as each worker process starts
                     cluster = LocalCluster(
-                        n_workers=workers or os.cpu_count() or 1,
+                        n_workers=workers,
                         threads_per_worker=1,
                         processes=True,
                         host="127.0.0.1",
@@ -158,6 +166,8 @@ def _client(scheduler: str | None, workers: int | None):
                 signal.signal(signal.SIGINT, handler)
             client = Client(cluster)
         try:
+            if cluster is not None:
+                client.register_plugin(plugin)
             yield client
         finally:
             client.close()
@@ -184,6 +194,12 @@ def _own_builds(builds: dict, inherited: dict) -> dict:
 
 
 def _worker_cpu() -> float:
+    return time.process_time()
+
+
+def _worker_start() -> float:
+    """The worker's CPU time, its timeline emptied: a worker of an existing cluster outlives each sweep."""
+    clear_timeline()
     return time.process_time()
 
 
@@ -256,10 +272,11 @@ def run_sweep(
         try:
             tally.workers = _check_workers(client)
             tally.start_s, placed = time.perf_counter() - tally.start, {}
-            cpu = client.run(_worker_cpu, on_error="return")
+            cpu = client.run(_worker_start, on_error="return")
             if check and forked:  # each worker checks the share it will run, all at once
-                placed = shares(todo, sorted(client.scheduler_info()["workers"]))
-                check_on_workers(client, placed)
+                addresses = sorted(client.scheduler_info()["workers"])
+                joints = check_on_workers(client, shares(todo, addresses))
+                placed = shares(todo, addresses, joints)  # balanced by the runs' estimated cost
                 check_s += time.perf_counter() - tally.start - tally.start_s
             tally.start, main_cpu = time.perf_counter(), time.process_time()
             _gather(client, todo, store, save_series, progress, retries, tally, placed)
@@ -273,6 +290,7 @@ def run_sweep(
             tally.main_cpu_s = time.process_time() - main_cpu
             tally.worker_cpu_s = _cpu_spent(cpu, client.run(_worker_cpu, on_error="return"))
         builds = {} if tally.interrupted else _own_builds(client.run(_worker_builds, on_error="ignore"), inherited)
+        timeline = {} if tally.interrupted else client.run(worker_timeline, on_error="ignore")
         address = client.scheduler.address
     report = replace(
         report,
@@ -284,6 +302,7 @@ def run_sweep(
         scheduler=address,
         lost_messages=tuple(tally.lost),
         builds=builds,
+        timeline=timeline,
         check_s=check_s,
         start_s=tally.start_s,
         worker_cpu_s=tally.worker_cpu_s,
@@ -318,7 +337,7 @@ def _gather(client, todo, store: ResultStore, save_series: bool, progress, retri
         key, address = f"rise-arm-run-{point.run_id}", where.get(point.run_id)
         # Another worker takes the run only if its own has died.
         at = {"workers": [address], "allow_other_workers": True} if address else {}
-        future = client.submit(run_point, point.config, save_series, key=key, retries=retries, **at)
+        future = client.submit(timed, "run", run_point, point.config, save_series, key=key, retries=retries, **at)
         tally.pending[future] = point
     flushed = time.perf_counter()
     for future in as_completed(list(tally.pending)):
