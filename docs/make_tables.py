@@ -7,7 +7,7 @@ Re-render every table from the JSON files already in ``docs/_generated/`` (one c
 Measure again, then render (each command's output, date and wall time are kept in its JSON file)::
 
     python docs/make_tables.py --measure paper compare-ur5 compare-panda bench
-    python docs/make_tables.py --measure paper_testbed excite identify payload saturation icl
+    python docs/make_tables.py --measure paper_testbed excite identify payload payload_gains saturation icl
     python docs/make_tables.py --measure sweep_throughput
 
 The commands are those of :data:`COMMANDS`; a JSON file may also hold a command's bare output
@@ -55,6 +55,7 @@ COMMANDS = {
         )
     ],
     "payload": "python examples/panda_payload.py --plot docs/payload_panda.png --json -",
+    "payload_gains": "python examples/panda_payload_gains.py --plot docs/payload_gains.png --json -",
     "saturation": "python examples/panda_saturation.py --json",
     # A script of the repository's, run from its root by the Python that runs this file.
     "icl": "python examples/icl_convergence.py --duration 30 --json",
@@ -64,7 +65,7 @@ COMMANDS = {
     "cold_start": "python benchmarks/cold_start.py --json",
 }
 #: Measurements run from the repository's root, whose figures they write into docs/.
-AT_ROOT = {"payload"}
+AT_ROOT = {"payload", "payload_gains"}
 
 
 def measure(name: str) -> Path:
@@ -411,6 +412,7 @@ def payload_tables(out: dict) -> list[str]:
                 f"| {c['back_after']:.3f} ({c['back_after_without_payload']:.3f}) | {c['settled_ratio']:.2f} "
                 f"| {c['back_to_bare_after']:.3f} |"
             )
+    lines += payload_like_for_like(out)
     for run in out["runs"]:
         if "parameters" not in run:
             continue
@@ -445,6 +447,59 @@ def payload_tables(out: dict) -> list[str]:
                 f"{run['batch_mass_error_before']:+.3f} kg from the bare arm's true value, the fit after it "
                 f"{run['batch_mass_error_after_3s']:+.3f} kg from the carrying arm's.",
             ]
+    return lines
+
+
+def payload_like_for_like(out: dict) -> list[str]:
+    """The payload table's peaks and returns read like for like: a peak against peaks, an RMS against the RMS."""
+    lines = [
+        "",
+        "The same changes read like for like. Peak / largest before: the peak over the largest ‖e₁‖ in the second "
+        "before the change; peak / bare peak: over the largest ‖e₁‖ of the run without the payload in the same 3 s; "
+        "payload's own error: ‖e₁ − e₁,bare‖ (the two runs are the same arm bit for bit before the attach), its "
+        "peak and when it is under twice the steady RMS to stay; RMS back: when the 0.1 s running RMS of ‖e₁‖ is "
+        "under twice the steady RMS to stay (for the 3 s).",
+        "",
+        "| controller | change | peak / steady RMS (the issue's) | peak / largest before | peak / bare peak | own "
+        "error's peak [rad] | own error back under 2× after [s] | RMS back under 2× after [s] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for run in out["runs"]:
+        for c, what in zip(run["changes"], ("attach", "release")):
+            if "own_peak" not in c:
+                return []  # measured before these figures existed
+            lines.append(
+                f"| {run['controller']} | {what} at {c['time']:g} s | {c['peak_ratio']:.2f} "
+                f"| {c['peak_over_steady_peak']:.2f} | {c['peak_over_bare_peak']:.2f} | {_sig(c['own_peak'])} "
+                f"| {c['own_back_after']:.3f} | {c['rms_back_after']:.3f} |"
+            )
+    return lines
+
+
+def payload_gains_table(out: dict) -> list[str]:
+    """RISE + adaptive's payload transient against the gain rule's bandwidth, with the linearised loop's prediction."""
+    lines = [
+        f"panda, {out['controller']}, picking up {out['mass']:g} kg at {out['attach']:g} s and putting it down at "
+        f"{out['release']:g} s ({out['duration']:g} s runs), `controller.bandwidth` swept, every other setting the "
+        "default. Ratios and times as in the payload table; predicted: the linearised loop's peak of ‖e₁‖ for the "
+        "payload's torque along the desired motion at the change, from RISE's equivalent PID gains "
+        "(`rise_arm.control.gains.linear`); ω: the joints' capped bandwidths, lowest to highest; noise: the RMS "
+        "period-to-period change of the commanded torque over √2, the worst joint's share of its effort limit.",
+        "",
+        "| ω asked [rad/s] | D | ω per joint [rad/s] | change | steady RMS [rad] | peak [rad] | predicted [rad] "
+        "| peak / steady (bare) | back under 2× [s] | RMS back [s] | RMS τ [N·m] | noise | saturated | bare final "
+        "error [rad] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for run in out["runs"]:
+        for c, what in zip(run["changes"], ("attach", "release")):
+            lines.append(
+                f"| {run['bandwidth']:g} | {run['joint_scale']} | {min(run['omega']):.0f}–{max(run['omega']):.0f} "
+                f"| {what} | {_sig(c['steady_rms'], 3)} | {_sig(c['peak'], 3)} | {_sig(c['predicted_peak'], 3)} "
+                f"| {c['peak_ratio']:.2f} ({c['peak_ratio_without_payload']:.2f}) | {c['back_after']:.3f} "
+                f"| {c['rms_back_after']:.3f} | {run['rms_torque_norm']:.2f} | {100 * run['torque_noise_ratio']:.1f} % "
+                f"| {100 * run['saturated_fraction_max']:.2f} % | {_sig(run['bare_final_error_norm'], 3)} |"
+            )
     return lines
 
 
@@ -610,6 +665,7 @@ RENDERERS = {
     "identify": identify_table,
     "excite": excite_table,
     "payload": payload_tables,
+    "payload_gains": payload_gains_table,
     "saturation": saturation_table,
     "icl": icl_tables,
     "sweep_throughput": sweep_throughput_table,

@@ -103,6 +103,28 @@ def back_to_bare(t, e_norm, bare_norm, change: float, end: float) -> float:
     return float(t[after][above[-1]] - change + (t[1] - t[0])) if above.size else 0.0
 
 
+def like_for_like(t, e_norm, bare_norm, own, change: float, end: float, row: dict) -> dict:
+    """The peak after ``change`` against peaks (not the RMS), and the return read as an RMS against the RMS.
+
+    The run and the bare one are the same arm bit for bit before the attach, so ``own`` = ‖e₁ − e₁,bare‖
+    is the payload's effect alone: its peak, and when it is under twice the steady RMS to stay (for the
+    watched window). ``rms_back_after``: when the running RMS of ‖e₁‖ over :data:`SMOOTH` is.
+    """
+    before = (t >= change - STEADY) & (t < change)
+    after = (t >= change) & (t < min(change + WATCH, end))
+    above = np.flatnonzero(own[after] > BACK_BOUND * row["steady_rms"])
+    smooth = running_rms(e_norm, max(1, int(round(SMOOTH / (t[1] - t[0])))))
+    above_rms = np.flatnonzero(smooth[after] > BACK_BOUND * row["steady_rms"])
+    return {
+        "steady_peak": float(np.max(e_norm[before])),
+        "peak_over_steady_peak": row["peak"] / float(np.max(e_norm[before])),
+        "peak_over_bare_peak": row["peak"] / float(np.max(bare_norm[after])),
+        "own_peak": float(np.max(own[after])),
+        "own_back_after": float(t[after][above[-1]] - change + (t[1] - t[0])) if above.size else 0.0,
+        "rms_back_after": float(t[after][above_rms[-1]] - change + (t[1] - t[0])) if above_rms.size else 0.0,
+    }
+
+
 def measure(kind: str, duration: float, attach: float, release: float) -> dict:
     # The kind in the file too: the batch fit forms its windows as the scenario's controller does.
     scenario = Scenario.from_config(config(duration, attach, release) | {"controller": {"kind": kind}})
@@ -115,6 +137,7 @@ def measure(kind: str, duration: float, attach: float, release: float) -> dict:
         quiet = change_figures(t, bare_norm, c, e)  # the same instants, no payload
         row["peak_ratio_without_payload"], row["back_after_without_payload"] = quiet["peak_ratio"], quiet["back_after"]
         row["back_to_bare_after"] = back_to_bare(t, e_norm, bare_norm, c, e)
+        row |= like_for_like(t, e_norm, bare_norm, np.linalg.norm(result.e_1 - bare.e_1, axis=1), c, e, row)
     figures = {"controller": kind, "changes": changes, "rms_error_norm": float(np.sqrt(np.mean(e_norm**2)))}
     if result.theta_hat is not None and result.theta_hat.size:
         indices = carrying_parameters(scenario)

@@ -20,6 +20,7 @@ ARGUMENTS = {
     "integrator_accuracy.py": ["--robots", "disc,so101", "--duration", "1", "--json"],
     "mujoco_own_loop.py": ["--duration", "0.3"],
     "panda_payload.py": ["--headless", "--plot", "{tmp}/out/payload.png", "--json", "{tmp}/out/payload.json"],
+    "panda_payload_gains.py": ["--headless", "--plot", "{tmp}/out/gains.png", "--json", "{tmp}/out/gains.json"],
     "panda_tracking.py": ["--headless"],
     "panda_saturation.py": ["--duration", "2.5"],
     "sweep_throughput.py": ["--duration", "0.25", "--workers", "2"],
@@ -137,6 +138,27 @@ def _check_payload(out, tmp_path):
     )
 
 
+def _check_payload_gains(out, tmp_path):
+    """Two bandwidths, two changes each: the printed figures are the JSON's; the prediction and the run agree."""
+    import json
+
+    record = json.loads((tmp_path / "out" / "gains.json").read_text())
+    assert [r["bandwidth"] for r in record["runs"]] == [150.0, 300.0] and record["controller"] == "rise-adaptive"
+    assert (tmp_path / "out" / "gains.png").stat().st_size > 10_000
+    printed = [line for line in out.splitlines() if " change at " in line]
+    changes = [c for run in record["runs"] for c in run["changes"]]
+    assert len(printed) == len(changes) == 4
+    for line, change in zip(printed, changes):
+        assert f"peak {change['peak']:.3e} rad ({change['peak_ratio']:.2f}×" in line
+        # The linearised loop predicts the payload's own error within a factor 2 (the sgn term and θ̂ left out).
+        assert 0.5 < change["own_peak"] / change["predicted_peak"] < 2.0, change
+    for run in record["runs"]:
+        assert run["success"] and run["saturated_fraction_max"] == 0.0 and 0.0 < run["torque_noise_ratio"] < 0.1
+        assert all(k > 0.0 for k in run["K_p"] + run["K_i"] + run["K_d"])
+    low, high = (r["changes"][0]["peak"] for r in record["runs"])
+    assert high < low / 2.0  # twice the bandwidth, a smaller peak
+
+
 def _check_icl_convergence(out, tmp_path):
     """The disc's runs only: four convergence rows (disturbance off, on; both controllers), two matrix rows."""
     import json
@@ -208,6 +230,7 @@ CHECKS = {
     "integrator_accuracy.py": _check_integrator_accuracy,
     "mujoco_own_loop.py": _check_mujoco_loop,
     "panda_payload.py": _check_payload,
+    "panda_payload_gains.py": _check_payload_gains,
     "panda_tracking.py": _check_panda,
     "panda_saturation.py": _check_saturation,
     "sweep_throughput.py": _check_sweep_throughput,
