@@ -7,7 +7,7 @@ Re-render every table from the JSON files already in ``docs/_generated/`` (one c
 Measure again, then render (each command's output, date and wall time are kept in its JSON file)::
 
     python docs/make_tables.py --measure paper compare-ur5 compare-panda bench
-    python docs/make_tables.py --measure paper_testbed excite identify payload payload_gains saturation icl
+    python docs/make_tables.py --measure paper_testbed excite identify payload payload_gains payload_icl saturation icl
     python docs/make_tables.py --measure sweep_throughput
 
 The commands are those of :data:`COMMANDS`; a JSON file may also hold a command's bare output
@@ -56,6 +56,7 @@ COMMANDS = {
     ],
     "payload": "python examples/panda_payload.py --plot docs/payload_panda.png --json -",
     "payload_gains": "python examples/panda_payload_gains.py --plot docs/payload_gains.png --json -",
+    "payload_icl": "python examples/panda_payload_icl.py --json -",
     "saturation": "python examples/panda_saturation.py --json",
     # A script of the repository's, run from its root by the Python that runs this file.
     "icl": "python examples/icl_convergence.py --duration 30 --json",
@@ -500,6 +501,56 @@ def payload_gains_table(out: dict) -> list[str]:
                 f"| {c['rms_back_after']:.3f} | {run['rms_torque_norm']:.2f} | {100 * run['torque_noise_ratio']:.1f} % "
                 f"| {100 * run['saturated_fraction_max']:.2f} % | {_sig(run['bare_final_error_norm'], 3)} |"
             )
+    lines += [
+        "",
+        "The same runs read like for like (as in the payload table's second table), with the joint scale's PID "
+        "gains of `panda_joint4` and `panda_joint6` (`equivalent_pid`'s diagonal: K_p [N·m/rad], K_i "
+        "[N·m/(rad·s)], K_d [N·m·s/rad]).",
+        "",
+        "| ω asked [rad/s] | change | peak / largest before | peak / bare peak | own error's peak [rad] | own error "
+        "back under 2× [s] | predicted back [s] | K_p, K_i, K_d of joint 4 | of joint 6 |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for run in out["runs"]:
+        gains = [f"{_sig(run[k][j], 3)}" for j in (3, 5) for k in ("K_p", "K_i", "K_d")]
+        for c, what in zip(run["changes"], ("attach", "release")):
+            lines.append(
+                f"| {run['bandwidth']:g} | {what} | {c['peak_over_steady_peak']:.2f} | {c['peak_over_bare_peak']:.2f} "
+                f"| {_sig(c['own_peak'], 3)} | {c['own_back_after']:.3f} | {c['predicted_back_after']:.3f} "
+                f"| {', '.join(gains[:3])} | {', '.join(gains[3:])} |"
+            )
+    return lines
+
+
+def payload_icl_table(out: dict) -> list[str]:
+    """rise-icl's estimate of the payload's mass after the attach, its purge and refill, and what the data determine."""
+    after = ", ".join(f"{a:g}" for a in out["after"])
+    lines = [
+        f"panda under {out['controller']}, picking up {out['mass']:g} kg at {out['attach']:g} s ({out['duration']:g} s "
+        "runs, defaults but the keys named). Purged, acting: when the stack was purged after the attach, and when "
+        "the term's k_CL was above 0 again (and that k_CL), after the attach. Estimate: the change of the payload's "
+        f"mass parameter since the attach, {after} s after it; within 5 %: from when it stays within 5 % of "
+        f"{out['mass']:g} kg while carried (never: not before the release). Batch: least squares on the windows "
+        "rise-icl formed after the attach up to those times (their count), less the fit on those before it; "
+        "before: that fit less the bare arm's true value.",
+        "",
+        f"| case | purged [s] | acting [s] | estimate at {after} s [kg] | within 5 % from [s] "
+        f"| batch at {after} s [kg] (windows) | batch before, off [kg] | RMS ‖e₁‖ [rad] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for run in out["runs"]:
+        estimates = ", ".join(f"{c:.3f}" for c in run["estimate_change"])
+        batch = ", ".join(
+            f"{f['change']:.3f} ({f['windows']})" if math.isfinite(f["change"]) else f"too few rows ({f['windows']})"
+            for f in run["batch"]
+        )
+        within = run["within_5pct_from"]
+        within = None if within is not None and within >= out["release"] - out["attach"] else within
+        acting = _seconds(run["acting_after"]) + (f" at {run['k_CL']:g} /s" if run["k_CL"] else "")
+        lines.append(
+            f"| {run['case']} | {_seconds(run['purged_after'])} | {acting} | {estimates} | {_seconds(within)} "
+            f"| {batch} | {run['batch_before_error']:+.3f} | {_sig(run['rms_error_norm'], 3)} |"
+        )
     return lines
 
 
@@ -666,6 +717,7 @@ RENDERERS = {
     "excite": excite_table,
     "payload": payload_tables,
     "payload_gains": payload_gains_table,
+    "payload_icl": payload_icl_table,
     "saturation": saturation_table,
     "icl": icl_tables,
     "sweep_throughput": sweep_throughput_table,

@@ -21,6 +21,7 @@ ARGUMENTS = {
     "mujoco_own_loop.py": ["--duration", "0.3"],
     "panda_payload.py": ["--headless", "--plot", "{tmp}/out/payload.png", "--json", "{tmp}/out/payload.json"],
     "panda_payload_gains.py": ["--headless", "--plot", "{tmp}/out/gains.png", "--json", "{tmp}/out/gains.json"],
+    "panda_payload_icl.py": ["--headless", "--json", "{tmp}/out/icl.json"],
     "panda_tracking.py": ["--headless"],
     "panda_saturation.py": ["--duration", "2.5"],
     "sweep_throughput.py": ["--duration", "0.25", "--workers", "2"],
@@ -159,6 +160,23 @@ def _check_payload_gains(out, tmp_path):
     assert high < low / 2.0  # twice the bandwidth, a smaller peak
 
 
+def _check_payload_icl(out, tmp_path):
+    """Two cases: the purge three windows after the attach, the term acting once ten windows refill the stack."""
+    import json
+
+    record = json.loads((tmp_path / "out" / "icl.json").read_text())
+    assert [r["case"] for r in record["runs"]] == ["defaults", "disturbance off"] and record["attach"] == 5.0
+    printed = [line for line in out.splitlines() if "purged" in line]
+    assert len(printed) == 2
+    for line, run in zip(printed, record["runs"]):
+        assert line.startswith(f"{run['case']}: purged {run['purged_after']} s after the attach")
+        assert run["success"] and run["true_change"] == pytest.approx(2.0, rel=1e-12)
+        assert run["purged_after"] == pytest.approx(0.31, abs=1e-9)  # three 0.1 s windows out of fit
+        assert run["acting_after"] == pytest.approx(1.01, abs=1e-9)  # then ten windows: 70 rows ≥ 69 parameters
+        assert run["k_CL"] == 1.0 and np.isfinite(run["batch_before_error"])
+        assert np.isnan(run["batch"][0]["change"]) and run["batch"][0]["windows"] == 9  # 63 rows: too few
+
+
 def _check_icl_convergence(out, tmp_path):
     """The disc's runs only: four convergence rows (disturbance off, on; both controllers), two matrix rows."""
     import json
@@ -231,6 +249,7 @@ CHECKS = {
     "mujoco_own_loop.py": _check_mujoco_loop,
     "panda_payload.py": _check_payload,
     "panda_payload_gains.py": _check_payload_gains,
+    "panda_payload_icl.py": _check_payload_icl,
     "panda_tracking.py": _check_panda,
     "panda_saturation.py": _check_saturation,
     "sweep_throughput.py": _check_sweep_throughput,
