@@ -519,6 +519,27 @@ def payload_gains_table(out: dict) -> list[str]:
                 f"| {_sig(c['own_peak'], 3)} | {c['own_back_after']:.3f} | {c['predicted_back_after']:.3f} "
                 f"| {', '.join(gains[:3])} | {', '.join(gains[3:])} |"
             )
+    checks = out.get("checks", [])
+    if checks:
+        at = checks[0]["bandwidth"]
+        lines += [
+            "",
+            f"Two checks at {at:g} rad/s beside the rule's own run: exact positions instead of the encoder (with the "
+            "encoder's dead band of sgn(e₂)), and β four times the rule's.",
+            "",
+            "| setting | change | steady RMS [rad] | peak [rad] | peak / steady (bare) | RMS back [s] | RMS τ [N·m] "
+            "| noise | bare final error [rad] |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        rule = [dict(run, check="the rule's") for run in out["runs"] if run["bandwidth"] == at]
+        for run in rule + checks:
+            for c, what in zip(run["changes"], ("attach", "release")):
+                lines.append(
+                    f"| {run['check']} | {what} | {_sig(c['steady_rms'], 3)} | {_sig(c['peak'], 3)} "
+                    f"| {c['peak_ratio']:.2f} ({c['peak_ratio_without_payload']:.2f}) | {c['rms_back_after']:.3f} "
+                    f"| {run['rms_torque_norm']:.2f} | {100 * run['torque_noise_ratio']:.1f} % "
+                    f"| {_sig(run['bare_final_error_norm'], 3)} |"
+                )
     return lines
 
 

@@ -6,7 +6,8 @@ examples/panda_payload.py (2 kg at panda_link7 from 5 s to 15 s), rise-adaptive 
 around each change (as panda_payload.py takes them), the payload's own error (the run less the same
 run without the payload, which is the same arm bit for bit before the attach), the linearised loop's
 prediction of it from RISE's equivalent PID gains (rise_arm.control.gains.linear), and what the
-gains cost: the RMS torque, the saturated share and the torque noise the encoder drives.
+gains cost: the RMS torque, the saturated share and the torque noise the encoder drives. Then two
+checks at 600 rad/s: exact positions instead of the encoder, and β four times the rule's.
 
     python examples/panda_payload_gains.py                                 # 100 ... 1500 rad/s, a table
     python examples/panda_payload_gains.py --plot docs/payload_gains.png --json -   # for make_tables
@@ -32,6 +33,7 @@ from rise_arm.sim.payload import carrying_model  # noqa: E402
 KIND = "rise-adaptive"
 BANDWIDTHS = (100.0, 150.0, 200.0, 300.0, 400.0, 600.0, 800.0, 1000.0, 1500.0)  # rad/s, controller.bandwidth
 BOUND = panda_payload.BACK_BOUND  # "back under 2×"
+CHECK_AT = 600.0  # rad/s: a bandwidth at which the period cap holds the peak, for the two checks below
 
 
 def payload_torque(scenario, time: float) -> tuple[np.ndarray, np.ndarray]:
@@ -120,6 +122,16 @@ def measure(bandwidth: float, duration: float, attach: float, release: float, ex
     }
 
 
+def check_settings(bandwidth: float, duration: float, attach: float, release: float) -> list[tuple[str, dict]]:
+    """Two settings beside the rule's at ``bandwidth``: exact positions (the encoder's dead band kept), and β × 4."""
+    rule = Scenario.from_config(configs(bandwidth, duration, attach, release, {})[0]).gains
+    exact = {"sensing": {"counts_per_rev": False}, "controller": {"dead_band": float(rule.dead_band)}}
+    return [
+        ("exact positions, the encoder's dead band", exact),
+        ("β four times the rule's", {"controller": {"beta": (4.0 * np.asarray(rule.beta)).tolist()}}),
+    ]
+
+
 def plot(runs: list[dict], path: str) -> None:
     import matplotlib
 
@@ -197,12 +209,22 @@ def main(argv=None) -> int:
             f"the limit; bare final-window error {run['bare_final_error_norm']:.3e} rad",
             file=lines,
         )
+    at = 300.0 if args.headless else CHECK_AT
+    checks = []
+    for label, extra in check_settings(at, duration, attach, release):
+        checks.append(measure(at, duration, attach, release, extra) | {"check": label})
+        c = checks[-1]["changes"][0]
+        print(
+            f"ω {at:5g} rad/s, {label}: steady {c['steady_rms']:.3e} rad, peak {c['peak']:.3e} rad "
+            f"({c['peak_ratio']:.2f}×); bare final-window error {checks[-1]['bare_final_error_norm']:.3e} rad",
+            file=lines,
+        )
     if args.plot:
         plot(runs, args.plot)
         print(f"wrote {args.plot}", file=lines)
     if args.json:
         record = {"mass": panda_payload.MASS, "attach": attach, "release": release, "duration": duration}
-        record |= {"controller": KIND, "runs": runs}
+        record |= {"controller": KIND, "runs": runs, "checks": checks}
         if args.json == "-":
             print(json.dumps(record, indent=1))
         else:

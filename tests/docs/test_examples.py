@@ -158,6 +158,10 @@ def _check_payload_gains(out, tmp_path):
         assert all(k > 0.0 for k in run["K_p"] + run["K_i"] + run["K_d"])
     low, high = (r["changes"][0]["peak"] for r in record["runs"])
     assert high < low / 2.0  # twice the bandwidth, a smaller peak
+    checks = record["checks"]
+    assert [c["check"] for c in checks] == ["exact positions, the encoder's dead band", "β four times the rule's"]
+    assert all(c["bandwidth"] == 300.0 and c["success"] for c in checks)
+    assert checks[0]["torque_noise_ratio"] < record["runs"][1]["torque_noise_ratio"]  # no encoder, less noise
 
 
 def _check_payload_icl(out, tmp_path):
