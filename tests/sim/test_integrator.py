@@ -216,3 +216,41 @@ def test_a_lagging_rippling_drive_runs_on_the_rosenbrock_plant():
     n = len(result.t) // 4
     assert (result.loop, result.integrator, result.substeps) == ("general", "rosenbrock", 1)
     assert result.success and np.max(np.sqrt(np.mean(result.e_1[-n:] ** 2, axis=0))) < 1e-3
+
+
+#: The stated tolerance of ``auto``'s closed loop against RK4's over 1 s, exact positions [rad]: thirty counts.
+CLOSED_LOOP_TOLERANCE = 3e-4
+#: The stated bound of ``auto``'s final-window error over 1 s with exact positions, relative to RK4's.
+FINAL_ERROR_BOUND = 0.05
+
+
+def final_window_error(result) -> float:
+    """The final-window (last 25 %) RMS error of the worst joint [rad], as the corpus table's."""
+    n = max(1, len(result.t) // 4)
+    return float(np.max(np.sqrt(np.mean(result.e_1[-n:] ** 2, axis=0))))
+
+
+@pytest.mark.parametrize("name", [*MATRIX_ROBOTS, "centauro"])
+def test_auto_holds_the_stated_bound_against_rk4_with_its_substeps(name):
+    """1 s, exact positions: ``auto`` is RK4 bit for bit where it keeps RK4; else within the stated bounds.
+
+    The bounds: the states within ``CLOSED_LOOP_TOLERANCE`` and the final-window error within
+    ``FINAL_ERROR_BOUND`` of RK4's; RK4 with twice its substeps (the floor) within 1e-4 of it.
+    """
+    config = {"robot": {"name": name}, "run": {"duration": 1.0}, "sensing": {"counts_per_rev": False}}
+    reference_scenario = Scenario.from_config(config | {"plant": {"integrator": "rk4"}})
+    reference = reference_scenario.run()
+    auto = Scenario.from_config(config).run()
+    assert reference.success and auto.success
+    if auto.integrator == "rk4":
+        assert auto.substeps == reference.substeps
+        for field in FIELDS:
+            np.testing.assert_array_equal(getattr(auto, field), getattr(reference, field), err_msg=field)
+        return
+    assert (auto.integrator, auto.substeps) == ("rosenbrock", 1) and reference.substeps > 1
+    assert np.max(np.abs(auto.q - reference.q)) < CLOSED_LOOP_TOLERANCE
+    e_ref = final_window_error(reference)
+    assert abs(final_window_error(auto) / e_ref - 1.0) < FINAL_ERROR_BOUND, final_window_error(auto) / e_ref
+    fine = replace(reference_scenario, substeps=2 * reference.substeps, _references={}).run()
+    assert (fine.integrator, fine.substeps) == ("rk4", 2 * reference.substeps)
+    assert abs(final_window_error(fine) / e_ref - 1.0) < 1e-4
