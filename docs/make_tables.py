@@ -59,7 +59,10 @@ COMMANDS = {
     # A script of the repository's, run from its root by the Python that runs this file.
     "icl": "python examples/icl_convergence.py --duration 30 --json",
     "sweep_throughput": "python examples/sweep_throughput.py --json",
-    "integrator": "python examples/integrator_accuracy.py --duration 10 --jobs 2 --json",
+    # The matrix robots and a spread of the models auto moves, from 2 to 66 RK4 substeps (without --robots: the
+    # whole corpus, many times longer: the RK4 runs of the stiffest models dominate).
+    "integrator": "python examples/integrator_accuracy.py --duration 10 --jobs 2 --json --robots "
+    "disc,double_pendulum,ur5,panda,kinova,talos_arm,z1,xarm7,so101,go1,talos,romeo,icub,b1_z1,tiago,hextilt",
     # pip install of this checkout into a fresh virtual environment, then the first and second paper.
     "cold_start": "python benchmarks/cold_start.py --json",
 }
@@ -541,35 +544,59 @@ def icl_tables(out: dict) -> list[str]:
     return lines
 
 
+def _spread(ratios: list[float]) -> str:
+    """How many ratios lie within 2 % of 1, and the median of ``|ratio - 1|``, as the integrator table says them."""
+    deviations = sorted(abs(r - 1.0) for r in ratios)
+    median = deviations[len(deviations) // 2] if deviations else math.nan
+    return f"{sum(d <= 0.02 for d in deviations)} within 2 % (median deviation {100 * median:.1f} %)"
+
+
 def integrator_table(out: dict) -> list[str]:
-    """The Rosenbrock integrator against RK4 per model: final errors and their ratio, state errors, speed."""
+    """``auto`` against RK4 with its substeps per model: the final-error ratios, their floor, state errors, speed."""
     rows = [r for r in out["rows"] if "refused" not in r]
-    within = [r for r in rows if abs(r["ratio"] - 1.0) <= 0.02]
-    chosen = [r for r in rows if r["auto"].startswith("rosenbrock")]
+    kept = [r for r in rows if "identical" in r]
+    moved = [r for r in rows if "identical" not in r]
+    differ = [r["robot"] for r in kept if not r["identical"]]
+    slowest = min(rows, key=lambda r: r["rt_cpu_auto"])
+    offset = f"{out['offset']:g} rad"
     lines = [
         f"Runs of {out['duration']:g} s, RISE + adaptive with the defaults. Final error: the final-window (last 25 %) "
-        "RMS error of the worst joint [rad, or m]; ratio: Rosenbrock's over RK4's. max Δq: the largest "
-        f"difference of the configurations over the first {out['window']:g} s, in closed loop and in an open-loop "
-        "replay of RK4's torques. × real time: simulated over CPU time, both runs in the same process.",
+        "RMS error of the worst joint [rad, or m]; the other columns of a group: each run's over RK4's (its ratio). "
+        "Encoder: the default sensing, as the corpus table. Exact: `sensing.counts_per_rev = false`. "
+        f"2× substeps: RK4 with twice the rule's substeps. Start off: RK4 from a start {offset} off on every joint. "
+        f"max Δq: the largest difference of the configurations over the first {out['window']:g} s, in closed loop "
+        "(exact positions; `auto`'s and the start off's) and in an open-loop replay of RK4's torques through `auto`'s "
+        "plant. × real time: "
+        "simulated over CPU time.",
         "",
-        f"{len(within)} of {len(rows)} models within 2 % of RK4's final error, "
-        f"{sum(abs(r['ratio'] - 1.0) <= 0.05 for r in rows)} within 5 %, median ratio "
-        f"{sorted(r['ratio'] for r in rows)[len(rows) // 2]:.4f}; `auto` takes Rosenbrock on "
-        f"{len(chosen)}, of which {sum(abs(r['ratio'] - 1.0) <= 0.02 for r in chosen)} within 2 %; the largest "
-        f"replay Δq is {max(r['replay_dq'] for r in rows):.1e}, the slowest run with `auto` "
-        f"{min(r['rt_cpu_rosenbrock'] if r in chosen else r['rt_cpu_rk4'] for r in rows):.1f}× real time.",
+        f"`auto` keeps RK4 on {len(kept)} models: "
+        + (f"identical bit for bit on all {len(kept)}." if not differ else f"not identical on {', '.join(differ)}.")
+        + f" It takes the Rosenbrock step on {len(moved)}. With the encoder: `auto` "
+        f"{_spread([r['ratio_auto'] for r in moved])}, RK4 with twice its substeps "
+        f"{_spread([r['ratio_fine'] for r in moved])}. With exact positions: `auto` "
+        f"{_spread([r['exact_ratio_auto'] for r in moved])}, twice the substeps "
+        f"{_spread([r['exact_ratio_fine'] for r in moved])}, the start {offset} off "
+        f"{_spread([r['exact_ratio_offset'] for r in moved])}. Largest closed-loop Δq with exact positions "
+        f"{max((r['exact_dq_auto'] for r in moved), default=0.0):.1e}, largest replay Δq "
+        f"{max((r['replay_dq'] for r in moved), default=0.0):.1e}; the slowest run with `auto`: "
+        f"{slowest['robot']}, {slowest['rt_cpu_auto']:.1f}× real time.",
         "",
-        "| model | nv | RK4 substeps | auto | final error, RK4 | Rosenbrock | ratio | closed-loop max Δq "
-        "| replay max Δq | × real time, RK4 | Rosenbrock |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| model | nv | RK4 substeps | encoder: final error, RK4 | auto | 2× substeps | exact: final error, RK4 "
+        "| auto | 2× substeps | start off | closed-loop max Δq, auto | start off | replay max Δq | × real time, RK4 "
+        "| auto |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
+    for r in moved:
         lines.append(
-            f"| {r['robot']}{'' if r['success'] else ' (failed)'} | {r['nv']} | {r['rk4_substeps']} | {r['auto']} "
-            f"| {r['final_error_rk4']:.3e} | {r['final_error_rosenbrock']:.3e} | {r['ratio']:.4f} "
-            f"| {r['closed_loop_dq']:.1e} | {r['replay_dq']:.1e} | {r['rt_cpu_rk4']:.1f} "
-            f"| {r['rt_cpu_rosenbrock']:.1f} |"
+            f"| {r['robot']}{'' if r['success'] else ' (failed)'} | {r['nv']} | {r['rk4_substeps']} "
+            f"| {r['final_error_rk4']:.3e} | {r['ratio_auto']:.4f} | {r['ratio_fine']:.4f} "
+            f"| {r['exact_final_error_rk4']:.3e} | {r['exact_ratio_auto']:.4f} | {r['exact_ratio_fine']:.4f} "
+            f"| {r['exact_ratio_offset']:.4f} | {r['exact_dq_auto']:.1e} | {r['exact_dq_offset']:.1e} "
+            f"| {r['replay_dq']:.1e} "
+            f"| {r['rt_cpu_rk4']:.1f} | {r['rt_cpu_auto']:.1f} |"
         )
+    kept_list = ", ".join(f"{r['robot']} ({r['rk4_substeps']}; {r['rt_cpu_auto']:.1f})" for r in kept)
+    lines += ["", f"Where `auto` keeps RK4 (its substeps; × real time of the run with `auto`): {kept_list}."]
     refused = [r for r in out["rows"] if "refused" in r]
     if refused:
         lines += ["", "Not simulated: " + "; ".join(f"{r['robot']} ({r['refused']})" for r in refused) + "."]

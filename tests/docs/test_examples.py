@@ -183,19 +183,22 @@ def _check_sweep_throughput(out, tmp_path):
 
 
 def _check_integrator_accuracy(out, tmp_path):
-    """Two rows: auto keeps RK4 on the disc and takes Rosenbrock on so101; both runs track; the replay within 1e-4."""
+    """auto keeps RK4 on the disc (identical runs) and takes Rosenbrock on so101; every run tracks; ratios as named."""
     import json
 
     rows = json.loads(out)["rows"]
     assert [(r["robot"], r["auto"]) for r in rows] == [("disc", "rk4 x1"), ("so101", "rosenbrock x1")]
+    disc, so101 = rows
+    assert disc["identical"] is True and disc["ratio_auto"] == 1.0 and "ratio_fine" not in disc
     for r in rows:
-        assert (
-            r["success"]
-            and 0.0 < r["final_error_rk4"] < ERROR_BOUND
-            and 0.0 < r["final_error_rosenbrock"] < ERROR_BOUND
-        )
-        assert r["ratio"] == pytest.approx(r["final_error_rosenbrock"] / r["final_error_rk4"])
-        assert 0.0 < r["replay_dq"] < 1e-4 and r["rt_cpu_rk4"] > 0.0 and r["rt_cpu_rosenbrock"] > 0.0
+        assert r["success"] and 0.0 < r["final_error_rk4"] < ERROR_BOUND
+        assert r["rt_cpu_rk4"] > 0.0 and r["rt_cpu_auto"] > 0.0
+    assert "identical" not in so101 and 0.0 < so101["exact_final_error_rk4"] < ERROR_BOUND
+    for key in ("ratio_auto", "ratio_fine", "exact_ratio_auto", "exact_ratio_fine", "exact_ratio_offset"):
+        assert 0.5 < so101[key] < 2.0, key
+    # The floor with exact positions: twice the substeps and a start 1e-8 rad off change the states by little.
+    assert so101["exact_dq_fine"] < 1e-6 and 1e-8 <= so101["exact_dq_offset"] < 1e-6
+    assert 0.0 < so101["exact_dq_auto"] < 1e-4 and 0.0 < so101["replay_dq"] < 1e-4
 
 
 CHECKS = {
