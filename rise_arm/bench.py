@@ -73,10 +73,12 @@ def floor_calls(plant) -> dict:
     """Pinocchio's calls in one control period of ``plant``'s integrator: ``{"aba": n, "crba": m}``.
 
     Runge-Kutta calls ``aba`` four times a substep; the Rosenbrock step calls ``crba`` once and
-    ``aba`` twice (:mod:`rise_arm.sim.integrator`).
+    ``aba`` twice (:mod:`rise_arm.sim.integrator`), ROS34PW2 ``crba`` once and ``aba`` four times.
     """
     if getattr(plant, "integrator", "rk4") == "rosenbrock":
         return {"aba": 2 * plant.substeps, "crba": plant.substeps}
+    if getattr(plant, "integrator", "rk4") == "ros34pw2":
+        return {"aba": 4 * plant.substeps, "crba": plant.substeps}
     return {"aba": 4 * plant.substeps, "crba": 0}
 
 

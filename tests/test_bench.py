@@ -63,16 +63,16 @@ def test_bench_floor_counts_the_aba_calls_of_a_plant_step(disc_bench, disc_scena
     assert (disc_bench["aba_per_step"], disc_bench["substeps"]) == (aba.call_count, plant.substeps)
 
 
-@pytest.mark.parametrize(("integrator", "substeps"), [("rk4", 3), ("rosenbrock", 2)])
+@pytest.mark.parametrize(("integrator", "substeps"), [("rk4", 3), ("rosenbrock", 2), ("ros34pw2", 2)])
 def test_floor_calls_are_those_of_a_plant_step(integrator, substeps):
-    """floor_calls gives the aba and crba calls one step of the plant makes, counted here, for both integrators."""
+    """floor_calls gives the aba and crba calls one step of the plant makes, counted here, for each integrator."""
     config = {"robot": {"name": "double_pendulum"}, "plant": {"integrator": integrator, "substeps": substeps}}
     scenario = Scenario.from_config(config)
     robot, plant = scenario.robot, scenario.plant()
     with mock.patch.object(pin, "aba", wraps=pin.aba) as aba, mock.patch.object(pin, "crba", wraps=pin.crba) as crba:
         plant.step(0.0, robot.q_home, np.full(robot.nv, 0.1), np.zeros(robot.nv), scenario.dt)
     assert floor_calls(plant) == {"aba": aba.call_count, "crba": crba.call_count}
-    assert plant.integrator == integrator and crba.call_count == (substeps if integrator == "rosenbrock" else 0)
+    assert plant.integrator == integrator and crba.call_count == (substeps if integrator != "rk4" else 0)
 
 
 def test_bench_figures_are_what_they_name(disc_bench, disc_scenario):

@@ -157,8 +157,9 @@ DESCRIPTIONS = {
         "substeps": ("", "integration steps per control period; unset: enough for the friction's stiffness"),
         "integrator": (
             "",
-            'Pinocchio\'s integrator: "rk4", "rosenbrock" (linearly implicit in the friction), or "auto": RK4 '
-            "where plant.substeps is set or RK4 needs one substep, else one Rosenbrock step a period",
+            'Pinocchio\'s integrator: "rk4", "rosenbrock" (linearly implicit in the friction), "ros34pw2" (its '
+            'third-order kin, four aba a step), or "auto": RK4 where plant.substeps is set or RK4 needs one '
+            "substep, else one Rosenbrock step a period",
         ),
         "engine": ("", 'the simulated arm\'s physics: "pinocchio" or "mujoco"'),
         "contacts": ("", 'contacts of the collision meshes in the simulated arm; true needs plant.engine = "mujoco"'),

@@ -140,9 +140,9 @@ def parse_plant(plant: dict) -> PlantSettings:
         raise ConfigError(f"plant.saturate = {plant['saturate']!r}; expected true or false", key="plant.saturate")
     integrator = plant.get("integrator", "auto")
     choose_integrator(integrator, 1, False)  # raises for an unknown one
-    if engine != "pinocchio" and integrator == "rosenbrock":
+    if engine != "pinocchio" and integrator in ("rosenbrock", "ros34pw2"):
         raise ConfigError(
-            f"plant.integrator = 'rosenbrock' needs plant.engine = 'pinocchio'; {engine}'s plant keeps its own",
+            f"plant.integrator = {integrator!r} needs plant.engine = 'pinocchio'; {engine}'s plant keeps its own",
             key="plant.integrator",
         )
     return PlantSettings(mismatch, substeps, engine, contacts, actuator, plant.get("saturate", True), integrator)

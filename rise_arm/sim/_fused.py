@@ -9,7 +9,8 @@ arrays), clips its τ to the plant's effort limits, logs the sample and prepares
 them and the ``aba`` calls for a whole block of steps, and nothing is allocated per step; without,
 the loop calls ``pin.aba`` from Python, with one compiled call between consecutive ``aba`` calls.
 With the Rosenbrock integrator (:mod:`rise_arm.sim.integrator`) :func:`implicit_stage` takes the place of
-:func:`stage`, and ``crba`` is called before each step's first ``aba``, into the workspace ``R``.
+:func:`stage`, with ROS34PW2 (:mod:`rise_arm.sim.w_method`) :func:`w_implicit_stage`, and ``crba`` is
+called before each step's first ``aba``, into the workspace ``R``.
 ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` come in blocks computed outside the steps
 (:meth:`DesiredRegressor.block_at`), the disturbance too; while :func:`run_block` runs a block
 without the GIL, a second thread computes the next (``RISE_ARM_BLOCKS_AHEAD=0``: the simulating
@@ -25,6 +26,7 @@ from .. import native
 from ..control.law import JointRow, ParameterRow, rise_law
 from .integrator import Integrator, rosenbrock_combine, rosenbrock_stage
 from .kernels import driven_torque, quantised, rk4_combine, rk4_stage, state_within
+from .w_method import w_stage
 
 
 class LoopRow(IntEnum):
@@ -175,6 +177,36 @@ def implicit_stage(X, R, a, index, h):
 
 
 @njit(cache=True)
+def _w_step(X, R, a, index, h):
+    """ROS34PW2's stage ``index % 4`` of substep ``index // 4`` after its ``aba``: the next stage, or the step."""
+    substep, i = index // 4, index % 4
+    held = X[_X.HELD + 2 * substep : _X.HELD + 2 * substep + 3]
+    G = X[_X.FRICTION : _X.FRICTION + 6]
+    if i == 3:
+        v = X[_X.V]  # read before written
+        w_stage(i, v, X[_X.VS], a, h, held, G, R, X[_X.DQ], v, X[_X.DRIVEN])
+        for j in range(X.shape[1]):
+            X[_X.Q, j] = X[_X.Q, j] + X[_X.DQ, j]
+        return
+    w_stage(i, X[_X.V], X[_X.VS], a, h, held, G, R, X[_X.DQ], X[_X.V2], X[_X.DRIVEN])
+    for j in range(X.shape[1]):
+        X[_X.QS, j] = X[_X.Q, j] + X[_X.DQ, j]
+        X[_X.VS, j] = X[_X.V2, j]
+
+
+@njit(cache=True)
+def w_implicit_stage(X, R, a, index, h):
+    """ROS34PW2's next stage into rows ``QS``, ``VS``, ``DRIVEN``, after ``aba`` of stage ``index`` (four a step).
+
+    ``R`` holds ``M`` at the step's start. After a step's last stage the step is combined and the next
+    begun; the control step's last stage is combined by the next :func:`control` call.
+    """
+    _w_step(X, R, a, index, h)
+    if index % 4 == 3:
+        _begin_substep(X, index // 4 + 1)
+
+
+@njit(cache=True)
 def control(k, a_4, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
     """Sample ``k``: combine the step that reached it, check it, sense, control, log, begin the next step.
 
@@ -207,8 +239,11 @@ def control(k, a_4, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
     nv = X.shape[1]
     i = k % int(C[_C.BLOCK_STEPS])
     dt = C[_C.DT]
-    if k > 0 and int(C[_C.INTEGRATOR]) == Integrator.ROSENBROCK:
+    integrator = int(C[_C.INTEGRATOR])
+    if k > 0 and integrator == Integrator.ROSENBROCK:
         _implicit_combine(X, R, a_4, C[_C.H])
+    elif k > 0 and integrator == Integrator.ROS34PW2:
+        _w_step(X, R, a_4, 4 * ((X.shape[0] - _X.HELD - 1) // 2) - 1, C[_C.H])
     elif k > 0:
         _combine(X, a_4, C[_C.H])
     if k > 0:
@@ -264,7 +299,7 @@ def run_block(start, end, steps, aba, crba, a, X, R, W, P, S, entries, C, d, q_d
         end: One past the last sample of the block.
         steps: Samples of the run.
         aba: ``aba`` bound to the plant's model and data (:meth:`rise_arm.native.Native.bind`).
-        crba: ``crba`` bound to them, called with the Rosenbrock integrator only.
+        crba: ``crba`` bound to them, called with the implicit integrators only.
         a: Buffer of ``nv`` for the accelerations.
         X: As :func:`control`'s.
         R: As :func:`control`'s.
@@ -283,19 +318,22 @@ def run_block(start, end, steps, aba, crba, a, X, R, W, P, S, entries, C, d, q_d
     Returns:
         ``(k, status)``: the last sample stepped, and :func:`control`'s status there.
     """
-    implicit = int(C[_C.INTEGRATOR]) == Integrator.ROSENBROCK
-    stages = (2 if implicit else 4) * ((X.shape[0] - _X.HELD - 1) // 2) - 1
+    integrator = int(C[_C.INTEGRATOR])
+    per_step = 2 if integrator == Integrator.ROSENBROCK else 4
+    stages = per_step * ((X.shape[0] - _X.HELD - 1) // 2) - 1
     M = R[: X.shape[1]]
     for k in range(start, end):
         status = control(k, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
         if status != 0 or k + 1 == steps:
             return k, status
         for s in range(stages):
-            if implicit and s % 2 == 0:
+            if integrator != Integrator.RK4 and s % per_step == 0:
                 native.pinocchio_call(crba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], M)  # M = crba(model, data, q_s)
             native.pinocchio_call(aba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], a)  # a = aba(model, data, q_s, v_s, driven)
-            if implicit:
+            if integrator == Integrator.ROSENBROCK:
                 implicit_stage(X, R, a, s, C[_C.H])
+            elif integrator == Integrator.ROS34PW2:
+                w_implicit_stage(X, R, a, s, C[_C.H])
             else:
                 stage(X, a, s, C[_C.H])
         native.pinocchio_call(aba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], a)

@@ -16,7 +16,7 @@ from .. import native
 from .._arrays import check_state
 from .._compiled import compiled_entry
 from . import _fused_mujoco
-from ._fused import LOGGED, Constant, LoopRow, Sensing, control, implicit_stage, run_block, stage
+from ._fused import LOGGED, Constant, LoopRow, Sensing, control, implicit_stage, run_block, stage, w_implicit_stage
 from .integrator import Integrator, rosenbrock_workspace
 from .plant import Plant
 from .sensors import Encoder
@@ -62,8 +62,9 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     X[_X.EFFORT] = plant.effort_limit if plant.saturate else np.inf  # as Plant.applied_torque
     C = np.zeros(len(Constant))
     C[_C.DT], C[_C.H], C[_C.LIMIT], C[_C.BLOCK_STEPS], C[_C.LOG_EVERY] = dt, h, limit, B, every
-    implicit = getattr(plant, "integrator", "rk4") == "rosenbrock"  # MuJoCo keeps its own
-    C[_C.INTEGRATOR] = Integrator.ROSENBROCK if implicit else Integrator.RK4
+    integrator = getattr(plant, "integrator", "rk4")  # MuJoCo keeps its own
+    implicit = integrator in ("rosenbrock", "ros34pw2")
+    C[_C.INTEGRATOR] = {"rosenbrock": Integrator.ROSENBROCK, "ros34pw2": Integrator.ROS34PW2}.get(integrator, 0)
     R = rosenbrock_workspace(nv)
     if encoder is not None:
         C[_C.SENSING] = Sensing.TRUE_VELOCITY if encoder.exact_velocity else Sensing.BACKWARD
@@ -72,7 +73,8 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     log, theta_hat = np.empty((rows, len(LOGGED), nv)), np.empty((rows, P.shape[1]))
     model, data, aba = plant.model, getattr(plant, "data", None), pin.aba  # MuJoCo's plant has its own
     q_s, v_s, driven = X[_X.QS], X[_X.VS], X[_X.DRIVEN]
-    stages = range((2 if implicit else 4) * substeps - 1)
+    per_step = 2 if integrator == "rosenbrock" else 4
+    stages = range(per_step * substeps - 1)
     a, last, status = np.zeros(nv), steps, 0  # a float array of nv, as aba returns
     built = None if mujoco else native.library()
     if mujoco:
@@ -80,7 +82,9 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     elif built is not None:
         kernel, bound = run_block, (built.bind("aba", model, data), built.bind("crba", model, data), a)
     elif implicit:
-        step_implicit = compiled_entry(implicit_stage, X, R, a, 0, h)
+        step_implicit = compiled_entry(
+            implicit_stage if integrator == "rosenbrock" else w_implicit_stage, X, R, a, 0, h
+        )
     else:
         step_stage = compiled_entry(stage, X, a, 0, h)
 
@@ -116,7 +120,7 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
                         break
                     for s in stages:
                         if implicit:
-                            if s % 2 == 0:
+                            if s % per_step == 0:
                                 R[:nv] = pin.crba(model, data, q_s)
                             step_implicit(X, R, aba(model, data, q_s, v_s, driven), s, h)
                         else:

@@ -16,9 +16,10 @@ dropping the rest of the Jacobian and the negative Stribeck slopes costs no orde
 Jacobian of a linear damper it is L-stable. ``W⁻¹`` applied to ``(r_q, r_v)`` is ``(r_q, r_v - γ h
 (M + γ h D)⁻¹ D r_v)``: one ``crba``, one Cholesky factorisation and two ``aba`` a step.
 
-The Rosenbrock workspace ``R`` is one table, ``(2 nv + 4, nv)``: rows ``0 .. nv-1`` hold ``M`` (its upper
+The Rosenbrock workspace ``R`` is one table, ``(2 nv + 12, nv)``: rows ``0 .. nv-1`` hold ``M`` (its upper
 triangle is read), rows ``nv .. 2 nv - 1`` the Cholesky factor ``L`` of ``M + γ h D`` (lower triangle),
-then ``D``, ``k_1``'s velocity part, ``k_2``'s, and a scratch row.
+then ``D``, ``k_1``'s velocity part, ``k_2``'s, a scratch row, and the eight rows of ROS34PW2's stages
+(:mod:`rise_arm.sim.w_method`).
 
 References:
     Patre et al., IEEE TCST 2008, eqs. (1), (2). J. G. Verwer, E. J. Spee, J. G. Blom, W. Hundsdorfer,
@@ -44,13 +45,16 @@ __all__ = [
     "Integrator",
     "choose_integrator",
     "rosenbrock_workspace",
+    "factor",
+    "apply_inverse",
     "rosenbrock_stage",
     "rosenbrock_combine",
     "rosenbrock_steps",
 ]
 
-#: The values of ``plant.integrator``: ``"auto"``, RK4, and the linearly implicit Rosenbrock step.
-INTEGRATORS = ("auto", "rk4", "rosenbrock")
+#: The values of ``plant.integrator``: ``"auto"``, RK4, the linearly implicit Rosenbrock step (ROS2) and the
+#: third-order W-method ROS34PW2 (:mod:`rise_arm.sim.w_method`).
+INTEGRATORS = ("auto", "rk4", "rosenbrock", "ros34pw2")
 #: ``"auto"`` keeps RK4 where its rule gives at most this many substeps a period.
 AUTO_RK4_SUBSTEPS = 1
 #: ROS2's γ: L-stable and second order.
@@ -62,6 +66,7 @@ class Integrator(IntEnum):
 
     RK4 = 0  #: Classical Runge-Kutta, four ``aba`` a substep.
     ROSENBROCK = 1  #: ROS2, one ``crba`` and two ``aba`` a substep.
+    ROS34PW2 = 2  #: ROS34PW2, one ``crba`` and four ``aba`` a substep.
 
 
 def choose_integrator(integrator: str, rule: int, given: bool) -> tuple[str, int]:
@@ -74,7 +79,8 @@ def choose_integrator(integrator: str, rule: int, given: bool) -> tuple[str, int
 
     Returns:
         ``("rk4", rule)`` for ``"rk4"``, and for ``"auto"`` where the substeps were given or the rule
-        gives at most :data:`AUTO_RK4_SUBSTEPS`; else ``("rosenbrock", rule if given else 1)``.
+        gives at most :data:`AUTO_RK4_SUBSTEPS`; ``("ros34pw2", rule if given else 1)`` for ``"ros34pw2"``;
+        else ``("rosenbrock", rule if given else 1)``.
 
     Raises:
         ConfigError: ``integrator`` is not one of :data:`INTEGRATORS`.
@@ -87,16 +93,16 @@ def choose_integrator(integrator: str, rule: int, given: bool) -> tuple[str, int
         )
     if integrator == "rk4" or (integrator == "auto" and (given or rule <= AUTO_RK4_SUBSTEPS)):
         return "rk4", rule
-    return "rosenbrock", rule if given else 1
+    return ("ros34pw2" if integrator == "ros34pw2" else "rosenbrock"), rule if given else 1
 
 
 def rosenbrock_workspace(nv: int) -> np.ndarray:
-    """A zeroed Rosenbrock workspace ``R`` for ``nv`` joints, ``(2 nv + 4, nv)`` (layout in the module's notes)."""
-    return np.zeros((2 * nv + 4, nv))
+    """A zeroed Rosenbrock workspace ``R`` for ``nv`` joints, ``(2 nv + 12, nv)`` (layout in the module's notes)."""
+    return np.zeros((2 * nv + 12, nv))
 
 
 @njit(cache=True)
-def _factor(R, v, G, c):
+def factor(R, v, G, c):
     """``R``'s ``D = max(f'(v), 0)`` and the Cholesky factor ``L`` of ``M + c D``, from ``R``'s ``M``."""
     n = R.shape[1]
     for i in range(n):
@@ -114,7 +120,7 @@ def _factor(R, v, G, c):
 
 
 @njit(cache=True)
-def _apply_inverse(R, r, c, out):
+def apply_inverse(R, r, c, out):
     """``out = r - c (M + c D)⁻¹ D r``: the velocity part of ``W⁻¹ r``, by ``R``'s factor; ``out`` may be ``r``."""
     n = R.shape[1]
     y = R[2 * n + 3]
@@ -149,8 +155,8 @@ def rosenbrock_stage(v, a, h, tau, G, R, dq, v_stage, driven):
     """
     n = v.shape[0]
     c = GAMMA * h
-    _factor(R, v, G, c)
-    _apply_inverse(R, a, c, R[2 * n + 1])
+    factor(R, v, G, c)
+    apply_inverse(R, a, c, R[2 * n + 1])
     for i in range(n):
         dq[i] = h * v[i]
         v_stage[i] = v[i] + h * R[2 * n + 1, i]
@@ -167,7 +173,7 @@ def rosenbrock_combine(v, v_stage, a, h, R, dq, v_next):
     n = v.shape[0]
     for i in range(n):
         R[2 * n + 2, i] = a[i] - 2.0 * R[2 * n + 1, i]
-    _apply_inverse(R, R[2 * n + 2], GAMMA * h, R[2 * n + 2])
+    apply_inverse(R, R[2 * n + 2], GAMMA * h, R[2 * n + 2])
     for i in range(n):
         dq[i] = 0.5 * h * (v[i] + v_stage[i])
         v_next[i] = v[i] + h * (1.5 * R[2 * n + 1, i] + 0.5 * R[2 * n + 2, i])

@@ -22,6 +22,7 @@ from .actuator import Actuator
 from .integrator import choose_integrator, rosenbrock_steps, rosenbrock_workspace
 from .kernels import driven_torque, rk4_combine, rk4_stage
 from .payload import PayloadSchedule
+from .w_method import w_steps
 
 __all__ = [
     "Plant",
@@ -203,8 +204,9 @@ class Plant:
             the ideal one when None. The attribute ``actuator`` may be replaced between runs.
         saturate: Apply τ clipped to each joint's effort limit (``robot.effort_limit``), as a drive
             does (:meth:`applied_torque`); False applies any τ. Also the attribute ``saturate``.
-        integrator: ``"rk4"``, ``"rosenbrock"`` or ``"auto"`` (:func:`~rise_arm.sim.integrator.choose_integrator`):
-            RK4 where ``substeps`` is given or the rule gives one, else one Rosenbrock step a period. The
+        integrator: ``"rk4"``, ``"rosenbrock"``, ``"ros34pw2"`` (:mod:`~rise_arm.sim.w_method`) or ``"auto"``
+            (:func:`~rise_arm.sim.integrator.choose_integrator`): RK4 where ``substeps`` is given or the rule
+            gives one, else one Rosenbrock step a period. The
             attributes ``integrator`` and ``substeps`` hold the choice.
 
     Raises:
@@ -346,6 +348,8 @@ class Plant:
         G = self._no_friction if self.friction is None else self.friction.table
         driven, v2, v3, v4 = self._buffers
         ripple = self._rippled if self.actuator.has_ripple else None  # at each stage's own configuration
+        if self.integrator == "ros34pw2":
+            return w_steps(model, data, integrate, q, v, held, tau, G, h, self.substeps, self._rosenbrock, ripple)
         if self.integrator == "rosenbrock":
             return rosenbrock_steps(
                 model, data, integrate, q, v, held, tau, G, h, self.substeps, self._rosenbrock, ripple

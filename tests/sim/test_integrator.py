@@ -117,6 +117,8 @@ def test_auto_keeps_rk4_where_one_substep_suffices_and_takes_rosenbrock_beyond()
     assert choose_integrator("rk4", 57, False) == ("rk4", 57)
     assert choose_integrator("rosenbrock", 1, False) == ("rosenbrock", 1)
     assert choose_integrator("rosenbrock", 4, True) == ("rosenbrock", 4)
+    assert choose_integrator("ros34pw2", 57, False) == ("ros34pw2", 1)
+    assert choose_integrator("ros34pw2", 3, True) == ("ros34pw2", 3)
 
 
 @pytest.mark.parametrize(
@@ -125,6 +127,7 @@ def test_auto_keeps_rk4_where_one_substep_suffices_and_takes_rosenbrock_beyond()
         ({"integrator": "euler"}, r"plant.integrator = 'euler'; expected one of auto, rk4, rosenbrock"),
         ({"integrator": 4}, r"plant.integrator = 4; expected one of auto, rk4, rosenbrock"),
         ({"integrator": "rosenbrock", "engine": "mujoco"}, r"plant.integrator = 'rosenbrock' needs plant.engine"),
+        ({"integrator": "ros34pw2", "engine": "mujoco"}, r"plant.integrator = 'ros34pw2' needs plant.engine"),
     ],
 )
 def test_a_bad_integrator_is_refused_in_one_line(config, match):
@@ -152,11 +155,12 @@ def rosenbrock_scenario(name: str, **plant) -> Scenario:
     return _SCENARIOS[key]
 
 
+@pytest.mark.parametrize("integrator", ["rosenbrock", "ros34pw2"])
 @pytest.mark.parametrize("name", ["disc", "panda", "z1"])
 @pytest.mark.parametrize("kind", ["rise", "rise-adaptive"])
-def test_the_fused_loop_equals_the_general_loop_bit_for_bit(name, kind):
-    """On the Rosenbrock integrator, every logged array of the fused loop equals the general loop's exactly."""
-    s = rosenbrock_scenario(name)
+def test_the_fused_loop_equals_the_general_loop_bit_for_bit(name, kind, integrator):
+    """On either implicit integrator, every logged array of the fused loop equals the general loop's exactly."""
+    s = rosenbrock_scenario(name, integrator=integrator)
     runs = []
     for wrap in (lambda p: p, StepOnly):
         plant = s.plant()
@@ -166,19 +170,21 @@ def test_the_fused_loop_equals_the_general_loop_bit_for_bit(name, kind):
         runs.append(result)
     fused, general = runs
     assert (fused.loop, general.loop) == ("fused", "general") and fused.success
-    assert (fused.integrator, fused.substeps) == ("rosenbrock", 1)
+    assert (fused.integrator, fused.substeps) == (integrator, 1)
     for field in FIELDS:
         np.testing.assert_array_equal(getattr(fused, field), getattr(general, field), err_msg=field)
 
 
 @pytest.mark.skipif(native.library() is None, reason=f"no native calls: {native.status()}")
-def test_the_fused_loop_gives_the_same_run_with_or_without_native_crba(monkeypatch):
-    """Two Rosenbrock substeps a period on panda, RISE + adaptive: the same arrays with and without native calls."""
+@pytest.mark.parametrize("integrator", ["rosenbrock", "ros34pw2"])
+def test_the_fused_loop_gives_the_same_run_with_or_without_native_crba(monkeypatch, integrator):
+    """Two implicit substeps a period on panda, RISE + adaptive: the same arrays with and without native calls."""
     runs = []
     for built in (native.library(), None):
         monkeypatch.setattr(native, "library", lambda built=built: built)
-        runs.append(replace(rosenbrock_scenario("panda", substeps=2), _references={}).run("rise-adaptive"))
-    assert runs[0].success and (runs[0].integrator, runs[0].substeps) == ("rosenbrock", 2)
+        s = rosenbrock_scenario("panda", substeps=2, integrator=integrator)
+        runs.append(replace(s, _references={}).run("rise-adaptive"))
+    assert runs[0].success and (runs[0].integrator, runs[0].substeps) == (integrator, 2)
     for field in FIELDS:
         np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field), err_msg=field)
 
