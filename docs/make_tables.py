@@ -576,7 +576,8 @@ def integrator_table(out: dict) -> list[str]:
         f"{_spread([r['ratio_fine'] for r in moved])}. With exact positions: `auto` "
         f"{_spread([r['exact_ratio_auto'] for r in moved])}, twice the substeps "
         f"{_spread([r['exact_ratio_fine'] for r in moved])}, the start {offset} off "
-        f"{_spread([r['exact_ratio_offset'] for r in moved])}. Largest closed-loop Δq with exact positions "
+        f"{_spread([r['exact_ratio_offset'] for r in moved])}, `ros34pw2` "
+        f"{_spread([r['exact_ratio_ros34pw2'] for r in moved])}. Largest closed-loop Δq with exact positions "
         f"{max((r['exact_dq_auto'] for r in moved), default=0.0):.1e}, largest replay Δq "
         f"{max((r['replay_dq'] for r in moved), default=0.0):.1e}; the slowest run with `auto`: "
         f"{slowest['robot']}, {slowest['rt_cpu_auto']:.1f}× real time.",
@@ -594,6 +595,22 @@ def integrator_table(out: dict) -> list[str]:
             f"| {r['exact_ratio_offset']:.4f} | {r['exact_dq_auto']:.1e} | {r['exact_dq_offset']:.1e} "
             f"| {r['replay_dq']:.1e} "
             f"| {r['rt_cpu_rk4']:.1f} | {r['rt_cpu_auto']:.1f} |"
+        )
+    lines += [
+        "",
+        'The third-order W-method, `plant.integrator = "ros34pw2"`, on the same runs (ratios over RK4\'s, Δq '
+        "against RK4's):",
+        "",
+        "| model | encoder: auto | ros34pw2 | exact: auto | ros34pw2 | closed-loop max Δq, auto | ros34pw2 "
+        "| replay max Δq, auto | ros34pw2 | × real time, auto | ros34pw2 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in moved:
+        lines.append(
+            f"| {r['robot']} | {r['ratio_auto']:.4f} | {r['ratio_ros34pw2']:.4f} | {r['exact_ratio_auto']:.4f} "
+            f"| {r['exact_ratio_ros34pw2']:.4f} | {r['exact_dq_auto']:.1e} | {r['exact_dq_ros34pw2']:.1e} "
+            f"| {r['replay_dq']:.1e} | {r['replay_dq_ros34pw2']:.1e} | {r['rt_cpu_auto']:.1f} "
+            f"| {r['rt_cpu_ros34pw2']:.1f} |"
         )
     kept_list = ", ".join(f"{r['robot']} ({r['rk4_substeps']}; {r['rt_cpu_auto']:.1f})" for r in kept)
     lines += ["", f"Where `auto` keeps RK4 (its substeps; × real time of the run with `auto`): {kept_list}."]
