@@ -612,6 +612,22 @@ def integrator_table(out: dict) -> list[str]:
             f"| {r['replay_dq']:.1e} | {r['replay_dq_ros34pw2']:.1e} | {r['rt_cpu_auto']:.1f} "
             f"| {r['rt_cpu_ros34pw2']:.1f} |"
         )
+    lines += [
+        "",
+        f"Without sgn's switching (exact positions, `controller.dead_band = {out['no_switching']:g}`: no $e_2$ "
+        "reaches it), RK4 from the start off and `auto` against RK4 (ratios of the final error; Δq over the first "
+        f"{out['window']:g} s). The start off {_spread([r['calm_ratio_offset'] for r in moved])}, its largest Δq "
+        f"{max((r['calm_dq_offset'] for r in moved), default=0.0):.1e}; `auto` "
+        f"{_spread([r['calm_ratio_auto'] for r in moved])}.",
+        "",
+        "| model | start off: ratio | Δq | auto: ratio | Δq |",
+        "|---|---|---|---|---|",
+    ]
+    for r in moved:
+        lines.append(
+            f"| {r['robot']} | {r['calm_ratio_offset']:.4f} | {r['calm_dq_offset']:.1e} "
+            f"| {r['calm_ratio_auto']:.4f} | {r['calm_dq_auto']:.1e} |"
+        )
     kept_list = ", ".join(f"{r['robot']} ({r['rk4_substeps']}; {r['rt_cpu_auto']:.1f})" for r in kept)
     lines += ["", f"Where `auto` keeps RK4 (its substeps; × real time of the run with `auto`): {kept_list}."]
     refused = [r for r in out["rows"] if "refused" in r]

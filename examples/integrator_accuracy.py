@@ -7,8 +7,9 @@ Where it takes the Rosenbrock step, the model also runs RK4 at twice its substep
 integration of the same run: the measure's own floor) and the third-order W-method ``"ros34pw2"``, opted
 into. These run twice: with the encoder (the default, as the corpus table) and with exact positions
 (``sensing.counts_per_rev = false``), where RK4 also runs from a start ``OFFSET`` rad off the reference's, on
-every joint. Printed per model: the final-window (last 25 %) RMS error of the worst joint of the reference,
-each other run's over it (its ratio); with exact positions, the largest ``|q - q_ref|`` over the first
+every joint, and again, with auto, with a dead band of sgn(e_2) that no run reaches (``NO_SWITCHING``: the
+law without its switching). Printed per model: the final-window (last 25 %) RMS error of the worst joint
+of the reference, each other run's over it (its ratio); with exact positions, the largest ``|q - q_ref|`` over the first
 second of the closed loop; the same of an open-loop replay (the reference's applied torques, stepped
 through ``auto``'s plant, and ``"ros34pw2"``'s, from the same start: the integrator's own drift, without
 the feedback that corrects it); and each run's simulated seconds per CPU second (the process's, both
@@ -41,6 +42,8 @@ REFUSED = ("hector", "iris", "cassie")
 WINDOW = 1.0
 #: The start offset of the floor's perturbed run [rad]: a thousandth of an encoder count of the default encoder.
 OFFSET = 1e-8
+#: A dead band of sgn(e_2) (eq. 12) that no e_2 reaches [rad/s]: the runs without its switching.
+NO_SWITCHING = 1e9
 
 
 def final_error(result) -> float:
@@ -119,7 +122,17 @@ def measure(name: str, duration: float) -> dict:
     for key in ("auto", "fine", "offset", "ros34pw2"):
         row[f"exact_ratio_{key}"] = final_error(results[key]) / e_exact
         row[f"exact_dq_{key}"] = state_error(results[key], results["rk4"], steps)
-    row["success"] = row["success"] and fine.success and third.success and all(r.success for r in results.values())
+    # The same without sgn's switching: a start OFFSET off, and auto.
+    calm = Scenario.from_config(
+        config | {"sensing": {"counts_per_rev": False}, "controller": {"dead_band": NO_SWITCHING}}
+    )
+    calm_runs = {key: s.run() for key, s in (("rk4", calm), ("offset", variant(calm, "rk4", None, OFFSET)),
+                                             ("auto", variant(calm, "auto")))}  # fmt: skip
+    for key in ("offset", "auto"):
+        row[f"calm_ratio_{key}"] = final_error(calm_runs[key]) / final_error(calm_runs["rk4"])
+        row[f"calm_dq_{key}"] = state_error(calm_runs[key], calm_runs["rk4"], steps)
+    runs_ok = all(r.success for r in [*results.values(), *calm_runs.values()])
+    row["success"] = row["success"] and fine.success and third.success and runs_ok
     print(f"measured {name}", file=sys.stderr, flush=True)
     return row
 
@@ -161,7 +174,8 @@ def main() -> None:
     with ProcessPoolExecutor(args.jobs, initializer=warm_up) as pool:
         rows = list(pool.map(measure, names, [args.duration] * len(names)))
     if args.json:
-        json.dump({"duration": args.duration, "window": WINDOW, "offset": OFFSET, "rows": rows}, sys.stdout, indent=1)
+        out = {"duration": args.duration, "window": WINDOW, "offset": OFFSET, "no_switching": NO_SWITCHING}
+        json.dump(out | {"rows": rows}, sys.stdout, indent=1)
         print()
         return
     for row in rows:
