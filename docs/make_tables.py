@@ -59,10 +59,7 @@ COMMANDS = {
     # A script of the repository's, run from its root by the Python that runs this file.
     "icl": "python examples/icl_convergence.py --duration 30 --json",
     "sweep_throughput": "python examples/sweep_throughput.py --json",
-    # The matrix robots and a spread of the models auto moves, from 2 to 66 RK4 substeps (without --robots: the
-    # whole corpus, many times longer: the RK4 runs of the stiffest models dominate).
-    "integrator": "python examples/integrator_accuracy.py --duration 10 --jobs 2 --json --robots "
-    "disc,double_pendulum,ur5,panda,kinova,talos_arm,z1,xarm7,so101,go1,talos,romeo,icub,b1_z1,tiago,hextilt",
+    "integrator": "python examples/integrator_accuracy.py --duration 10 --jobs 2 --json",
     # pip install of this checkout into a fresh virtual environment, then the first and second paper.
     "cold_start": "python benchmarks/cold_start.py --json",
 }
@@ -552,7 +549,7 @@ def _spread(ratios: list[float]) -> str:
 
 
 def integrator_table(out: dict) -> list[str]:
-    """``auto`` against RK4 with its substeps per model: the final-error ratios, their floor, state errors, speed."""
+    """``auto`` against RK4 with its substeps per model: final-error ratios, their floor, ROS2, state errors, speed."""
     rows = [r for r in out["rows"] if "refused" not in r]
     kept = [r for r in rows if "identical" in r]
     moved = [r for r in rows if "identical" not in r]
@@ -571,13 +568,13 @@ def integrator_table(out: dict) -> list[str]:
         "",
         f"`auto` keeps RK4 on {len(kept)} models: "
         + (f"identical bit for bit on all {len(kept)}." if not differ else f"not identical on {', '.join(differ)}.")
-        + f" It takes the Rosenbrock step on {len(moved)}. With the encoder: `auto` "
+        + f" It takes ROS34PW2 on {len(moved)}. With the encoder: `auto` "
         f"{_spread([r['ratio_auto'] for r in moved])}, RK4 with twice its substeps "
         f"{_spread([r['ratio_fine'] for r in moved])}. With exact positions: `auto` "
         f"{_spread([r['exact_ratio_auto'] for r in moved])}, twice the substeps "
         f"{_spread([r['exact_ratio_fine'] for r in moved])}, the start {offset} off "
-        f"{_spread([r['exact_ratio_offset'] for r in moved])}, `ros34pw2` "
-        f"{_spread([r['exact_ratio_ros34pw2'] for r in moved])}. Largest closed-loop Δq with exact positions "
+        f"{_spread([r['exact_ratio_offset'] for r in moved])}, ROS2 "
+        f"{_spread([r['exact_ratio_ros2'] for r in moved])}. Largest closed-loop Δq with exact positions "
         f"{max((r['exact_dq_auto'] for r in moved), default=0.0):.1e}, largest replay Δq "
         f"{max((r['replay_dq'] for r in moved), default=0.0):.1e}; the slowest run with `auto`: "
         f"{slowest['robot']}, {slowest['rt_cpu_auto']:.1f}× real time.",
@@ -598,19 +595,18 @@ def integrator_table(out: dict) -> list[str]:
         )
     lines += [
         "",
-        'The third-order W-method, `plant.integrator = "ros34pw2"`, on the same runs (ratios over RK4\'s, Δq '
-        "against RK4's):",
+        "ROS2, `plant.integrator = \"rosenbrock\"`, on the same runs (ratios over RK4's, Δq against RK4's):",
         "",
-        "| model | encoder: auto | ros34pw2 | exact: auto | ros34pw2 | closed-loop max Δq, auto | ros34pw2 "
-        "| replay max Δq, auto | ros34pw2 | × real time, auto | ros34pw2 |",
+        "| model | encoder: auto | ROS2 | exact: auto | ROS2 | closed-loop max Δq, auto | ROS2 "
+        "| replay max Δq, auto | ROS2 | × real time, auto | ROS2 |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in moved:
         lines.append(
-            f"| {r['robot']} | {r['ratio_auto']:.4f} | {r['ratio_ros34pw2']:.4f} | {r['exact_ratio_auto']:.4f} "
-            f"| {r['exact_ratio_ros34pw2']:.4f} | {r['exact_dq_auto']:.1e} | {r['exact_dq_ros34pw2']:.1e} "
-            f"| {r['replay_dq']:.1e} | {r['replay_dq_ros34pw2']:.1e} | {r['rt_cpu_auto']:.1f} "
-            f"| {r['rt_cpu_ros34pw2']:.1f} |"
+            f"| {r['robot']} | {r['ratio_auto']:.4f} | {r['ratio_ros2']:.4f} | {r['exact_ratio_auto']:.4f} "
+            f"| {r['exact_ratio_ros2']:.4f} | {r['exact_dq_auto']:.1e} | {r['exact_dq_ros2']:.1e} "
+            f"| {r['replay_dq']:.1e} | {r['replay_dq_ros2']:.1e} | {r['rt_cpu_auto']:.1f} "
+            f"| {r['rt_cpu_ros2']:.1f} |"
         )
     lines += [
         "",

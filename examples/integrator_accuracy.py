@@ -4,14 +4,14 @@ For each model, the default experiment (RISE + adaptive, 20 % mismatch, friction
 Pinocchio plant with RK4 and its substeps (the reference, ``"rk4"``) and with ``"auto"``. Where ``auto``
 keeps RK4, the two runs must be identical bit for bit (``identical``: every logged ``q`` and ``tau``).
 Where it takes the Rosenbrock step, the model also runs RK4 at twice its substeps (a more accurate
-integration of the same run: the measure's own floor) and the third-order W-method ``"ros34pw2"``, opted
+integration of the same run: the measure's own floor) and the second-order ROS2, ``"rosenbrock"``, opted
 into. These run twice: with the encoder (the default, as the corpus table) and with exact positions
 (``sensing.counts_per_rev = false``), where RK4 also runs from a start ``OFFSET`` rad off the reference's, on
 every joint, and again, with auto, with a dead band of sgn(e_2) that no run reaches (``NO_SWITCHING``: the
 law without its switching). Printed per model: the final-window (last 25 %) RMS error of the worst joint
 of the reference, each other run's over it (its ratio); with exact positions, the largest ``|q - q_ref|`` over the first
 second of the closed loop; the same of an open-loop replay (the reference's applied torques, stepped
-through ``auto``'s plant, and ``"ros34pw2"``'s, from the same start: the integrator's own drift, without
+through ``auto``'s plant, and ROS2's, from the same start: the integrator's own drift, without
 the feedback that corrects it); and each run's simulated seconds per CPU second (the process's, both
 threads). ``--json`` prints the rows as JSON (``docs/make_tables.py --measure integrator`` renders them into
 ``docs/_generated/integrator.md``). ``--jobs N`` measures N models at once, in N processes.
@@ -110,16 +110,16 @@ def measure(name: str, duration: float) -> dict:
     row["ratio_fine"] = final_error(fine) / row["final_error_rk4"]
     row["dq_auto"] = state_error(auto, reference, steps)
     row["replay_dq"] = replay_error(variant(reference_scenario, "auto"), reference, steps)
-    third, cpu_w = timed(variant(reference_scenario, "ros34pw2"))  # the third-order W-method, opted into
-    row["ratio_ros34pw2"], row["rt_cpu_ros34pw2"] = final_error(third) / row["final_error_rk4"], simulated / cpu_w
-    row["replay_dq_ros34pw2"] = replay_error(variant(reference_scenario, "ros34pw2"), reference, steps)
+    second, cpu_w = timed(variant(reference_scenario, "rosenbrock"))  # ROS2, opted into
+    row["ratio_ros2"], row["rt_cpu_ros2"] = final_error(second) / row["final_error_rk4"], simulated / cpu_w
+    row["replay_dq_ros2"] = replay_error(variant(reference_scenario, "rosenbrock"), reference, steps)
     exact = Scenario.from_config(config | {"sensing": {"counts_per_rev": False}})
     runs = {"rk4": exact, "auto": variant(exact, "auto"), "fine": variant(exact, "rk4", 2 * substeps),
-            "offset": variant(exact, "rk4", None, OFFSET), "ros34pw2": variant(exact, "ros34pw2")}  # fmt: skip
+            "offset": variant(exact, "rk4", None, OFFSET), "ros2": variant(exact, "rosenbrock")}  # fmt: skip
     results = {key: s.run() for key, s in runs.items()}
     e_exact = final_error(results["rk4"])
     row["exact_final_error_rk4"] = e_exact
-    for key in ("auto", "fine", "offset", "ros34pw2"):
+    for key in ("auto", "fine", "offset", "ros2"):
         row[f"exact_ratio_{key}"] = final_error(results[key]) / e_exact
         row[f"exact_dq_{key}"] = state_error(results[key], results["rk4"], steps)
     # The same without sgn's switching: a start OFFSET off, and auto.
@@ -132,7 +132,7 @@ def measure(name: str, duration: float) -> dict:
         row[f"calm_ratio_{key}"] = final_error(calm_runs[key]) / final_error(calm_runs["rk4"])
         row[f"calm_dq_{key}"] = state_error(calm_runs[key], calm_runs["rk4"], steps)
     runs_ok = all(r.success for r in [*results.values(), *calm_runs.values()])
-    row["success"] = row["success"] and fine.success and third.success and runs_ok
+    row["success"] = row["success"] and fine.success and second.success and runs_ok
     print(f"measured {name}", file=sys.stderr, flush=True)
     return row
 

@@ -159,7 +159,7 @@ DESCRIPTIONS = {
             "",
             'Pinocchio\'s integrator: "rk4", "rosenbrock" (linearly implicit in the friction), "ros34pw2" (its '
             'third-order kin, four aba a step), or "auto": RK4 where plant.substeps is set or RK4 needs one '
-            "substep, else one Rosenbrock step a period",
+            "substep, else one ros34pw2 step a period",
         ),
         "engine": ("", 'the simulated arm\'s physics: "pinocchio" or "mujoco"'),
         "contacts": ("", 'contacts of the collision meshes in the simulated arm; true needs plant.engine = "mujoco"'),

@@ -79,8 +79,9 @@ def choose_integrator(integrator: str, rule: int, given: bool) -> tuple[str, int
 
     Returns:
         ``("rk4", rule)`` for ``"rk4"``, and for ``"auto"`` where the substeps were given or the rule
-        gives at most :data:`AUTO_RK4_SUBSTEPS`; ``("ros34pw2", rule if given else 1)`` for ``"ros34pw2"``;
-        else ``("rosenbrock", rule if given else 1)``.
+        gives at most :data:`AUTO_RK4_SUBSTEPS`; ``("rosenbrock", rule if given else 1)`` for
+        ``"rosenbrock"``; else ``("ros34pw2", rule if given else 1)``: ``"auto"`` takes the third-order
+        W-method where RK4 would need substeps.
 
     Raises:
         ConfigError: ``integrator`` is not one of :data:`INTEGRATORS`.
@@ -93,7 +94,7 @@ def choose_integrator(integrator: str, rule: int, given: bool) -> tuple[str, int
         )
     if integrator == "rk4" or (integrator == "auto" and (given or rule <= AUTO_RK4_SUBSTEPS)):
         return "rk4", rule
-    return ("ros34pw2" if integrator == "ros34pw2" else "rosenbrock"), rule if given else 1
+    return ("rosenbrock" if integrator == "rosenbrock" else "ros34pw2"), rule if given else 1
 
 
 def rosenbrock_workspace(nv: int) -> np.ndarray:

@@ -206,7 +206,7 @@ class Plant:
             does (:meth:`applied_torque`); False applies any τ. Also the attribute ``saturate``.
         integrator: ``"rk4"``, ``"rosenbrock"``, ``"ros34pw2"`` (:mod:`~rise_arm.sim.w_method`) or ``"auto"``
             (:func:`~rise_arm.sim.integrator.choose_integrator`): RK4 where ``substeps`` is given or the rule
-            gives one, else one Rosenbrock step a period. The
+            gives one, else one ROS34PW2 step a period. The
             attributes ``integrator`` and ``substeps`` hold the choice.
 
     Raises:

@@ -68,8 +68,8 @@ class SimulationResult:
         tau_commanded: The controller's torque, shape ``(N, nv)`` [N·m]; ``tau`` where no limit was reached.
         plant_notices: What the plant changed of the truth it was given, one line each (the plant's
             ``notices``: MuJoCo's balanced inertias); empty where nothing was.
-        integrator: The plant's integrator (``"rk4"``, ``"rosenbrock"``: :mod:`~rise_arm.sim.integrator`);
-            ``""`` for a plant that names none.
+        integrator: The plant's integrator (``"rk4"``, ``"rosenbrock"``, ``"ros34pw2"``:
+            :mod:`~rise_arm.sim.integrator`); ``""`` for a plant that names none.
         substeps: Its steps per control period, or None for a plant that names none.
     """
 

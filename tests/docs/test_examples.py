@@ -187,7 +187,7 @@ def _check_integrator_accuracy(out, tmp_path):
     import json
 
     rows = json.loads(out)["rows"]
-    assert [(r["robot"], r["auto"]) for r in rows] == [("disc", "rk4 x1"), ("so101", "rosenbrock x1")]
+    assert [(r["robot"], r["auto"]) for r in rows] == [("disc", "rk4 x1"), ("so101", "ros34pw2 x1")]
     disc, so101 = rows
     assert disc["identical"] is True and disc["ratio_auto"] == 1.0 and "ratio_fine" not in disc
     for r in rows:
@@ -199,7 +199,7 @@ def _check_integrator_accuracy(out, tmp_path):
     # The floor with exact positions: twice the substeps and a start 1e-8 rad off change the states by little.
     assert so101["exact_dq_fine"] < 1e-6 and 1e-8 <= so101["exact_dq_offset"] < 1e-6
     assert 0.0 < so101["exact_dq_auto"] < 1e-4 and 0.0 < so101["replay_dq"] < 1e-4
-    assert 0.0 < so101["replay_dq_ros34pw2"] < so101["replay_dq"] and 0.5 < so101["exact_ratio_ros34pw2"] < 2.0
+    assert 0.0 < so101["replay_dq"] < so101["replay_dq_ros2"] and 0.5 < so101["exact_ratio_ros2"] < 2.0
     # Without sgn's switching the start off stays near its offset.
     assert 1e-8 <= so101["calm_dq_offset"] < 1e-7 and 0.5 < so101["calm_ratio_auto"] < 2.0
 

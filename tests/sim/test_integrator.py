@@ -110,9 +110,9 @@ def test_the_step_is_second_order_against_a_fine_rk4(robots):
 
 
 def test_auto_keeps_rk4_where_one_substep_suffices_and_takes_rosenbrock_beyond():
-    """The rule's one RK4 substep, given substeps and "rk4" keep RK4; else one Rosenbrock step a period."""
+    """The rule's one RK4 substep, given substeps and "rk4" keep RK4; else one ROS34PW2 step a period."""
     assert choose_integrator("auto", 1, False) == ("rk4", 1)
-    assert choose_integrator("auto", 57, False) == ("rosenbrock", 1)
+    assert choose_integrator("auto", 57, False) == ("ros34pw2", 1)
     assert choose_integrator("auto", 3, True) == ("rk4", 3)
     assert choose_integrator("rk4", 57, False) == ("rk4", 57)
     assert choose_integrator("rosenbrock", 1, False) == ("rosenbrock", 1)
@@ -227,7 +227,7 @@ def test_a_lagging_rippling_drive_runs_on_the_rosenbrock_plant():
 #: The stated tolerance of ``auto``'s closed loop against RK4's over 1 s, exact positions [rad]: thirty counts.
 CLOSED_LOOP_TOLERANCE = 3e-4
 #: The stated bound of ``auto``'s final-window error over 1 s with exact positions, relative to RK4's.
-FINAL_ERROR_BOUND = 0.05
+FINAL_ERROR_BOUND = 0.02
 
 
 def final_window_error(result) -> float:
@@ -238,7 +238,7 @@ def final_window_error(result) -> float:
 
 @pytest.mark.parametrize("name", [*MATRIX_ROBOTS, "centauro"])
 def test_auto_holds_the_stated_bound_against_rk4_with_its_substeps(name):
-    """1 s, exact positions: ``auto`` is RK4 bit for bit where it keeps RK4; else within the stated bounds.
+    """1 s, exact positions: ``auto`` is RK4 bit for bit where it keeps RK4; else (ROS34PW2) within the stated bounds.
 
     The bounds: the states within ``CLOSED_LOOP_TOLERANCE`` and the final-window error within
     ``FINAL_ERROR_BOUND`` of RK4's; RK4 with twice its substeps (the floor) within 1e-4 of it.
@@ -253,7 +253,7 @@ def test_auto_holds_the_stated_bound_against_rk4_with_its_substeps(name):
         for field in FIELDS:
             np.testing.assert_array_equal(getattr(auto, field), getattr(reference, field), err_msg=field)
         return
-    assert (auto.integrator, auto.substeps) == ("rosenbrock", 1) and reference.substeps > 1
+    assert (auto.integrator, auto.substeps) == ("ros34pw2", 1) and reference.substeps > 1
     assert np.max(np.abs(auto.q - reference.q)) < CLOSED_LOOP_TOLERANCE
     e_ref = final_window_error(reference)
     assert abs(final_window_error(auto) / e_ref - 1.0) < FINAL_ERROR_BOUND, final_window_error(auto) / e_ref
