@@ -110,13 +110,15 @@ def test_the_step_is_second_order_against_a_fine_rk4(robots):
 
 
 def test_auto_keeps_rk4_where_one_substep_suffices_and_takes_rosenbrock_beyond():
-    """The rule's one RK4 substep, given substeps and "rk4" keep RK4; else one Rosenbrock step a period."""
+    """The rule's one RK4 substep, given substeps and "rk4" keep RK4; else one ROS34PW2 step a period."""
     assert choose_integrator("auto", 1, False) == ("rk4", 1)
-    assert choose_integrator("auto", 57, False) == ("rosenbrock", 1)
+    assert choose_integrator("auto", 57, False) == ("ros34pw2", 1)
     assert choose_integrator("auto", 3, True) == ("rk4", 3)
     assert choose_integrator("rk4", 57, False) == ("rk4", 57)
     assert choose_integrator("rosenbrock", 1, False) == ("rosenbrock", 1)
     assert choose_integrator("rosenbrock", 4, True) == ("rosenbrock", 4)
+    assert choose_integrator("ros34pw2", 57, False) == ("ros34pw2", 1)
+    assert choose_integrator("ros34pw2", 3, True) == ("ros34pw2", 3)
 
 
 @pytest.mark.parametrize(
@@ -125,6 +127,7 @@ def test_auto_keeps_rk4_where_one_substep_suffices_and_takes_rosenbrock_beyond()
         ({"integrator": "euler"}, r"plant.integrator = 'euler'; expected one of auto, rk4, rosenbrock"),
         ({"integrator": 4}, r"plant.integrator = 4; expected one of auto, rk4, rosenbrock"),
         ({"integrator": "rosenbrock", "engine": "mujoco"}, r"plant.integrator = 'rosenbrock' needs plant.engine"),
+        ({"integrator": "ros34pw2", "engine": "mujoco"}, r"plant.integrator = 'ros34pw2' needs plant.engine"),
     ],
 )
 def test_a_bad_integrator_is_refused_in_one_line(config, match):
@@ -152,11 +155,12 @@ def rosenbrock_scenario(name: str, **plant) -> Scenario:
     return _SCENARIOS[key]
 
 
+@pytest.mark.parametrize("integrator", ["rosenbrock", "ros34pw2"])
 @pytest.mark.parametrize("name", ["disc", "panda", "z1"])
 @pytest.mark.parametrize("kind", ["rise", "rise-adaptive"])
-def test_the_fused_loop_equals_the_general_loop_bit_for_bit(name, kind):
-    """On the Rosenbrock integrator, every logged array of the fused loop equals the general loop's exactly."""
-    s = rosenbrock_scenario(name)
+def test_the_fused_loop_equals_the_general_loop_bit_for_bit(name, kind, integrator):
+    """On either implicit integrator, every logged array of the fused loop equals the general loop's exactly."""
+    s = rosenbrock_scenario(name, integrator=integrator)
     runs = []
     for wrap in (lambda p: p, StepOnly):
         plant = s.plant()
@@ -166,19 +170,21 @@ def test_the_fused_loop_equals_the_general_loop_bit_for_bit(name, kind):
         runs.append(result)
     fused, general = runs
     assert (fused.loop, general.loop) == ("fused", "general") and fused.success
-    assert (fused.integrator, fused.substeps) == ("rosenbrock", 1)
+    assert (fused.integrator, fused.substeps) == (integrator, 1)
     for field in FIELDS:
         np.testing.assert_array_equal(getattr(fused, field), getattr(general, field), err_msg=field)
 
 
 @pytest.mark.skipif(native.library() is None, reason=f"no native calls: {native.status()}")
-def test_the_fused_loop_gives_the_same_run_with_or_without_native_crba(monkeypatch):
-    """Two Rosenbrock substeps a period on panda, RISE + adaptive: the same arrays with and without native calls."""
+@pytest.mark.parametrize("integrator", ["rosenbrock", "ros34pw2"])
+def test_the_fused_loop_gives_the_same_run_with_or_without_native_crba(monkeypatch, integrator):
+    """Two implicit substeps a period on panda, RISE + adaptive: the same arrays with and without native calls."""
     runs = []
     for built in (native.library(), None):
         monkeypatch.setattr(native, "library", lambda built=built: built)
-        runs.append(replace(rosenbrock_scenario("panda", substeps=2), _references={}).run("rise-adaptive"))
-    assert runs[0].success and (runs[0].integrator, runs[0].substeps) == ("rosenbrock", 2)
+        s = rosenbrock_scenario("panda", substeps=2, integrator=integrator)
+        runs.append(replace(s, _references={}).run("rise-adaptive"))
+    assert runs[0].success and (runs[0].integrator, runs[0].substeps) == (integrator, 2)
     for field in FIELDS:
         np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field), err_msg=field)
 
@@ -216,3 +222,41 @@ def test_a_lagging_rippling_drive_runs_on_the_rosenbrock_plant():
     n = len(result.t) // 4
     assert (result.loop, result.integrator, result.substeps) == ("general", "rosenbrock", 1)
     assert result.success and np.max(np.sqrt(np.mean(result.e_1[-n:] ** 2, axis=0))) < 1e-3
+
+
+#: The stated tolerance of ``auto``'s closed loop against RK4's over 1 s, exact positions [rad]: thirty counts.
+CLOSED_LOOP_TOLERANCE = 3e-4
+#: The stated bound of ``auto``'s final-window error over 1 s with exact positions, relative to RK4's.
+FINAL_ERROR_BOUND = 0.02
+
+
+def final_window_error(result) -> float:
+    """The final-window (last 25 %) RMS error of the worst joint [rad], as the corpus table's."""
+    n = max(1, len(result.t) // 4)
+    return float(np.max(np.sqrt(np.mean(result.e_1[-n:] ** 2, axis=0))))
+
+
+@pytest.mark.parametrize("name", [*MATRIX_ROBOTS, "centauro"])
+def test_auto_holds_the_stated_bound_against_rk4_with_its_substeps(name):
+    """1 s, exact positions: ``auto`` is RK4 bit for bit where it keeps RK4; else (ROS34PW2) within the stated bounds.
+
+    The bounds: the states within ``CLOSED_LOOP_TOLERANCE`` and the final-window error within
+    ``FINAL_ERROR_BOUND`` of RK4's; RK4 with twice its substeps (the floor) within 1e-4 of it.
+    """
+    config = {"robot": {"name": name}, "run": {"duration": 1.0}, "sensing": {"counts_per_rev": False}}
+    reference_scenario = Scenario.from_config(config | {"plant": {"integrator": "rk4"}})
+    reference = reference_scenario.run()
+    auto = Scenario.from_config(config).run()
+    assert reference.success and auto.success
+    if auto.integrator == "rk4":
+        assert auto.substeps == reference.substeps
+        for field in FIELDS:
+            np.testing.assert_array_equal(getattr(auto, field), getattr(reference, field), err_msg=field)
+        return
+    assert (auto.integrator, auto.substeps) == ("ros34pw2", 1) and reference.substeps > 1
+    assert np.max(np.abs(auto.q - reference.q)) < CLOSED_LOOP_TOLERANCE
+    e_ref = final_window_error(reference)
+    assert abs(final_window_error(auto) / e_ref - 1.0) < FINAL_ERROR_BOUND, final_window_error(auto) / e_ref
+    fine = replace(reference_scenario, substeps=2 * reference.substeps, _references={}).run()
+    assert (fine.integrator, fine.substeps) == ("rk4", 2 * reference.substeps)
+    assert abs(final_window_error(fine) / e_ref - 1.0) < 1e-4
