@@ -227,6 +227,16 @@ def plot(runs: list[dict], attach: float, release: float, path: str) -> None:
     fig.savefig(path, dpi=110)
 
 
+def write_json(record: dict, target: str) -> None:
+    """Print ``record`` as JSON (``target`` is ``-``), or write it to the file ``target`` and say so."""
+    if target == "-":
+        print(json.dumps(record, indent=1))
+        return
+    Path(target).parent.mkdir(parents=True, exist_ok=True)
+    Path(target).write_text(json.dumps(record, indent=1), encoding="utf-8")
+    print(f"wrote {target}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--headless", action="store_true", help="a 1.2 s run, changes at 0.4 s and 0.8 s")
@@ -261,13 +271,7 @@ def main(argv=None) -> int:
     if args.json:
         record = {"mass": MASS, "attach": attach, "release": release, "duration": duration}
         record["runs"] = [{k: v for k, v in run.items() if not k.startswith("_")} for run in runs]
-        if args.json == "-":
-            print(json.dumps(record, indent=1))
-        else:
-            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-            with open(args.json, "w", encoding="utf-8") as file:
-                json.dump(record, file, indent=1)
-            print(f"wrote {args.json}")
+        write_json(record, args.json)
     return 0
 
 

@@ -15,7 +15,6 @@ checks at 600 rad/s: exact positions instead of the encoder, and β four times t
 """
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -225,12 +224,7 @@ def main(argv=None) -> int:
     if args.json:
         record = {"mass": panda_payload.MASS, "attach": attach, "release": release, "duration": duration}
         record |= {"controller": KIND, "runs": runs, "checks": checks}
-        if args.json == "-":
-            print(json.dumps(record, indent=1))
-        else:
-            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-            Path(args.json).write_text(json.dumps(record, indent=1), encoding="utf-8")
-            print(f"wrote {args.json}")
+        panda_payload.write_json(record, args.json)
     return 0
 
 

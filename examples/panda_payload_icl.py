@@ -13,7 +13,6 @@ windows rise-icl formed after the attach up to those times: what the data themse
 """
 
 import argparse
-import json
 import sys
 import tempfile
 from pathlib import Path
@@ -116,12 +115,7 @@ def main(argv=None) -> int:
     if args.json:
         record = {"mass": panda_payload.MASS, "attach": attach, "release": release, "duration": duration}
         record |= {"controller": KIND, "after": list(AFTER), "runs": runs}
-        if args.json == "-":
-            print(json.dumps(record, indent=1))
-        else:
-            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-            Path(args.json).write_text(json.dumps(record, indent=1), encoding="utf-8")
-            print(f"wrote {args.json}")
+        panda_payload.write_json(record, args.json)
     return 0
 
 
