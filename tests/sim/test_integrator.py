@@ -92,8 +92,9 @@ def test_without_friction_the_step_is_heuns(robots):
     np.testing.assert_allclose(v_2, v + 0.5 * DT * (a + a_1), rtol=0.0, atol=1e-13)
 
 
-def test_the_step_is_second_order_against_a_fine_rk4(robots):
-    """ur5 with stiff friction (disturbance, moving): the error against 64 RK4 substeps falls by about 4 per halving."""
+@pytest.mark.parametrize("integrator, order", [("rosenbrock", 2), ("ros34pw2", 3)])
+def test_the_step_has_its_order_against_a_fine_rk4(robots, integrator, order):
+    """ur5 with stiff friction and τ_d(t): the error against 64 RK4 substeps falls by about 2^order per halving."""
     fine = plant_for(robots, "ur5", substeps=64)
     robot = fine.robot
     rng = np.random.default_rng(8)
@@ -102,11 +103,12 @@ def test_the_step_is_second_order_against_a_fine_rk4(robots):
     q_ref, v_ref = fine.step(0.2, q, v, tau, DT)
     errors = []
     for substeps in (1, 2, 4):
-        plant = Plant(robot, fine.model, fine.friction, fine.disturbance, substeps, integrator="rosenbrock")
+        plant = Plant(robot, fine.model, fine.friction, fine.disturbance, substeps, integrator=integrator)
         q_1, v_1 = plant.step(0.2, q, v, tau, DT)
         errors.append(np.max(np.abs(v_1 - v_ref)))
-    # Measured: see the integrators page; second order means a ratio near 4 (or above, while h is not yet small).
-    assert errors[0] / errors[1] > 3.0 and errors[1] / errors[2] > 3.0, errors
+    # Order p means a ratio near 2^p per halving (or above, while h is not yet small).
+    floor = 0.75 * 2**order
+    assert errors[0] / errors[1] > floor and errors[1] / errors[2] > floor, errors
 
 
 def test_auto_keeps_rk4_where_one_substep_suffices_and_takes_rosenbrock_beyond():

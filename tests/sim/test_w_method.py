@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 from sim.test_integrator import DT, damper, damper_solution
-from sim.test_simulate import plant_for
 
 from rise_arm.sim.plant import Plant
 from rise_arm.sim.w_method import W_GAMMA, W_TABLE
@@ -66,22 +65,6 @@ def test_a_damper_converges_to_its_closed_form_at_third_order(robots):
         errors.append((abs(q[0] - q_ref), abs(v[0] - v_ref)))
     for coarse, fine in zip(errors, errors[1:]):
         assert 6.5 < coarse[0] / fine[0] < 9.5 and 6.5 < coarse[1] / fine[1] < 9.5, errors
-
-
-def test_the_step_is_third_order_against_a_fine_rk4_with_a_disturbance(robots):
-    """ur5 with stiff friction and τ_d(t) at the stage times: the error against 64 RK4 substeps falls by about 8."""
-    fine = plant_for(robots, "ur5", substeps=64)
-    robot = fine.robot
-    rng = np.random.default_rng(8)
-    q, v = robot.q_home + rng.uniform(-0.5, 0.5, robot.nv), rng.uniform(-1.0, 1.0, robot.nv)
-    tau = rng.uniform(-5.0, 5.0, robot.nv)
-    q_ref, v_ref = fine.step(0.2, q, v, tau, DT)
-    errors = []
-    for substeps in (1, 2, 4):
-        plant = Plant(robot, fine.model, fine.friction, fine.disturbance, substeps, integrator="ros34pw2")
-        q_1, v_1 = plant.step(0.2, q, v, tau, DT)
-        errors.append(np.max(np.abs(v_1 - v_ref)))
-    assert errors[0] / errors[1] > 6.0 and errors[1] / errors[2] > 6.0, errors
 
 
 def test_it_drifts_less_from_rk4_than_ros2_over_a_second_of_torques(robots):
