@@ -24,11 +24,12 @@ def _values_table(grid, points) -> str:
 
 def _where(args) -> str:
     from ..experiment.sweep import SCHEDULER_VARIABLE
+    from ..experiment.sweep.local import cores
 
     address = args.scheduler or os.environ.get(SCHEDULER_VARIABLE)
     if address:
         return f"the Dask scheduler at {address}"
-    return f"a local Dask cluster of {args.workers or os.cpu_count() or 1} worker processes"
+    return f"a local Dask cluster of {args.workers or cores()} worker processes"
 
 
 def _stamp(args, store, report) -> str:

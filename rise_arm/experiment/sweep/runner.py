@@ -25,7 +25,7 @@ from ..._optional import require
 from ...errors import ConfigError
 from .checks import check_on_workers, check_points, shares
 from .grid import Grid
-from .local import one_core_each
+from .local import cores, one_core_each
 from .store import ResultStore
 from .worker import clear_timeline, run_point, timed, worker_cache, worker_timeline
 
@@ -141,7 +141,7 @@ def _client(scheduler: str | None, workers: int | None):
             except (OSError, TimeoutError, ValueError) as error:
                 raise ConfigError(f"cannot reach the Dask scheduler at {scheduler}: {error}") from None
         else:
-            workers = workers or os.cpu_count() or 1
+            workers = workers or cores()
             plugin = one_core_each(workers)  # before the cluster starts: a missing package stops nothing half-started
             # Ctrl-C reaches every process of the terminal's group: the workers ignore it (an ignored
             # signal stays ignored in a spawned or forked process), and this process stops them in order.

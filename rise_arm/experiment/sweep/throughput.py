@@ -21,6 +21,7 @@ from ..cache import BuildCache
 from ..config import load_config, merge_config
 from .checks import check_points
 from .grid import Grid
+from .local import cores
 from .runner import run_sweep
 from .worker import METRIC_COLUMNS, fresh_worker_cache, run_point
 
@@ -76,7 +77,7 @@ def sweep_throughput(config=None, workers: int | None = None) -> dict:
         config = load_config(Path(config))
     grid = Grid.from_config(config)
     points = grid.points()
-    workers = workers or os.cpu_count() or 1
+    workers = workers or cores()
     if not points:
         raise ConfigError("the sweep has no runs; expected a [sweep] table of non-empty lists")
     simulated = sum(float(merge_config(p.config)["run"]["duration"]) for p in points)
