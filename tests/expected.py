@@ -12,5 +12,6 @@ TRACK_JSON_KEYS = (
     "rms_torque",
     "max_abs_torque",
     "effort_limit_exceeded",
+    "position_limit_exceeded",
     "success",
 )

@@ -100,6 +100,9 @@ def summarise(result: SimulationResult) -> dict:
     ``saturated_fraction`` is the share of logged samples at which the controller's torque
     (``tau_commanded``, or ``tau`` where the result has none) was beyond the joint's effort limit;
     ``max_abs_torque`` and ``effort_limit_exceeded`` are of the torque applied (``tau``).
+    ``position_limit_exceeded`` is whether the true configuration left a joint's position range
+    (``result.range_exit``). ``success`` is false for a divergence, an applied torque beyond a limit or a
+    position beyond a range; ``message`` names the first of these that holds.
     """
     N = len(result.t)
     final = result.e_1[int((1.0 - FINAL_WINDOW) * N) :]
@@ -127,9 +130,19 @@ def summarise(result: SimulationResult) -> dict:
         "effort_limit": [None if not np.isfinite(e) else float(e) for e in effort],
         "effort_limit_exceeded": exceeded,
         "saturated_fraction": saturated.tolist(),
-        "success": bool(result.success and not exceeded),
-        "message": "effort limit exceeded" if result.success and exceeded else result.message,
+        "position_limit_exceeded": bool(result.range_exit),
+        "success": bool(result.success and not exceeded and not result.range_exit),
+        "message": _verdict(result, exceeded),
     }
+
+
+def _verdict(result: SimulationResult, exceeded: bool) -> str:
+    """The run's ``message``: its own where it diverged, else the first limit it passed, else "completed"."""
+    if not result.success:
+        return result.message
+    if exceeded:
+        return "effort limit exceeded"
+    return result.range_exit or result.message
 
 
 def parameter_error(result: SimulationResult, column_kinds) -> dict[str, float | None]:

@@ -13,6 +13,7 @@ from . import _fused_run
 from .kernels import state_within
 from .log import LogSink, check_fits, check_log_every, check_log_file, log_rows
 from .plant import Plant
+from .position_range import range_exit
 from .refusal import fused_refusal
 from .sensors import Encoder
 
@@ -71,6 +72,8 @@ class SimulationResult:
         integrator: The plant's integrator (``"rk4"``, ``"rosenbrock"``, ``"ros34pw2"``:
             :mod:`~rise_arm.sim.integrator`); ``""`` for a plant that names none.
         substeps: Its steps per control period, or None for a plant that names none.
+        range_exit: The first logged sample at which the true configuration is beyond a joint's position
+            range, in one line (:func:`~rise_arm.sim.position_range.range_exit`); ``""`` if none.
     """
 
     t: np.ndarray
@@ -103,6 +106,7 @@ class SimulationResult:
     plant_notices: tuple[str, ...] = ()
     integrator: str = ""
     substeps: int | None = None
+    range_exit: str = ""
 
 
 def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | None = None):
@@ -251,6 +255,7 @@ def simulate(
         arrays = {key: read_only(value[:rows]) for key, value in log.items()}
     else:
         t, arrays = sink.close()
+    exit_message = range_exit(robot, t, arrays["q"])
     return SimulationResult(
         t=t,
         q=arrays["q"],
@@ -282,6 +287,7 @@ def simulate(
         plant_notices=tuple(getattr(plant, "notices", ())),
         integrator=getattr(plant, "integrator", ""),
         substeps=getattr(plant, "substeps", None),
+        range_exit=exit_message,
     )
 
 

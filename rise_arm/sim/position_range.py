@@ -1,0 +1,52 @@
+"""Whether a run kept its joints within their position ranges: the first logged sample beyond one, in one line.
+
+A simulated arm has no joint stops. A run whose true configuration leaves a joint's range
+``[lowerPositionLimit, upperPositionLimit]`` moved where the real arm cannot, whatever its
+tracking or its torques. Joints without a range (continuous, or a URDF without limits) are not checked.
+"""
+
+import numpy as np
+
+__all__ = ["range_exit"]
+
+
+def range_exit(robot, t: np.ndarray, q: np.ndarray) -> str:
+    """The first logged sample at which a joint is beyond its position range, in one line; ``""`` if none.
+
+    Args:
+        robot: The simulated robot (:class:`~rise_arm.model.robot.Robot`).
+        t: The logged instants, shape ``(N,)`` [s].
+        q: The true configurations logged, shape ``(N, nq)``.
+
+    Returns:
+        ``"joint 'NAME' left its position range [lower, upper] UNIT at t = T s, at Q UNIT"``, the
+        earliest such sample and, at it, the joint furthest beyond; ``""`` when every logged sample is
+        within every range (a bound reached exactly is within).
+    """
+    lower, upper = robot.lower_limit, robot.upper_limit
+    checked = np.flatnonzero(np.isfinite(lower) & np.isfinite(upper))
+    if checked.size == 0 or len(t) == 0:
+        return ""
+    columns = _configuration_columns(robot)[checked]
+    angles = np.asarray(q)[:, columns]
+    beyond = np.maximum(angles - upper[checked], lower[checked] - angles)
+    outside = np.flatnonzero(np.any(beyond > 0.0, axis=1))
+    if outside.size == 0:
+        return ""
+    k = int(outside[0])
+    i = int(np.argmax(beyond[k]))
+    j = int(checked[i])
+    unit = robot.units["position"][j]
+    return (
+        f"joint {robot.joint_names[j]!r} left its position range [{lower[j]:.4g}, {upper[j]:.4g}] {unit} "
+        f"at t = {t[k]:.3f} s, at {angles[k, i]:.4g} {unit}"
+    )
+
+
+def _configuration_columns(robot) -> np.ndarray:
+    """For each velocity coordinate of a joint with ``nq == nv``, its column of ``q``; -1 for the others."""
+    columns = np.full(robot.nv, -1)
+    for joint in robot.model.joints[1:]:
+        if joint.nq == joint.nv:
+            columns[joint.idx_v : joint.idx_v + joint.nv] = np.arange(joint.idx_q, joint.idx_q + joint.nq)
+    return columns
