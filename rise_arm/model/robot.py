@@ -42,7 +42,7 @@ __all__ = [
 DEFAULT_LOCK_PATTERNS = TOOL_PATTERNS
 
 
-@dataclass
+@dataclass(eq=False)
 class Robot:
     """A fixed-base arm ready for control and simulation.
 
@@ -51,7 +51,10 @@ class Robot:
         model: Pinocchio model with a fixed base and locked joints removed.
         visual_model: Visual geometry, for Meshcat (may be None). A robot from :func:`load_robot`
             reads it from its source on first use (see :mod:`rise_arm.model.sources`).
-        collision_model: Collision geometry (may be None); read with ``visual_model``.
+        collision_model: Collision geometry (may be None); read with ``visual_model``. Neither is part of the
+            robot's ``repr``, which therefore reads no geometry.
+
+    Two robots are equal only if they are the same object: a model's arrays have no one truth value.
         q_home: Home configuration, shape ``(nq,)``; trajectories move around it.
         locked_joints: Names of the joints fixed at their home value.
         notices: What was changed on the way from the source model, for the user to read.
@@ -65,8 +68,8 @@ class Robot:
 
     name: str
     model: pin.Model
-    visual_model: pin.GeometryModel | None
-    collision_model: pin.GeometryModel | None
+    visual_model: pin.GeometryModel | None = field(repr=False)
+    collision_model: pin.GeometryModel | None = field(repr=False)
     q_home: np.ndarray
     locked_joints: tuple[str, ...] = ()
     notices: tuple[str, ...] = ()

@@ -102,6 +102,14 @@ def test_a_build_reads_no_mesh(name, no_geometry_builder):
     assert robot.nv > 0 and not robot.geometry_loaded
 
 
+def test_repr_and_equality_read_no_geometry():
+    """A robot's repr and == leave its geometry unread; == is identity, as a model's arrays have no one truth."""
+    robot, again = load_robot("ur5"), load_robot("ur5")
+    assert "ur5" in repr(robot) and "visual_model" not in repr(robot)
+    assert robot == robot and robot != again and len({robot, again}) == 2
+    assert not robot.geometry_loaded and not again.geometry_loaded
+
+
 def test_a_urdf_whose_meshes_are_missing_loads_and_says_so_when_drawn(tmp_path):
     """No notice at load; the first read of the geometry gives None and the eager load's one-line notice."""
     path = tmp_path / "arm.urdf"
