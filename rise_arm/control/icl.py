@@ -289,7 +289,8 @@ class RiseIclController(RiseController):
         # The torque applied since the last call, paired with the backward-difference v of the same period.
         sample = None if self._tau is None else self._average.push(q, v, self._tau)
         # The averaged sample stands for an instant span/2 periods back: the same lag for every sample.
-        window = None if sample is None else self.windows.add(t, *sample)
+        add = getattr(self.windows, "_add", None) or self.windows.add  # the controller's own samples: unchecked
+        window = None if sample is None else add(t, *sample)
         if sample is not None:
             self._slowest = np.minimum(self._slowest, np.abs(sample[1]))
         if window is not None:

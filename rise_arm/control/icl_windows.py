@@ -78,16 +78,27 @@ class WeightedWindows(WindowAccumulator):
         Raises:
             DimensionError: A wrong shape, a non-finite entry, or ``t`` not after the previous sample.
         """
-        t = check_time(t)
+        return self._add(check_time(t), q, v, check_state(tau, self.integral_regressor.nv, "tau"))
+
+    def _add(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """:meth:`add` without the checks of ``t``, ``q``, ``v`` and ``tau``: a float and float vectors, finite.
+
+        The order of the times is still checked. The numbers are :meth:`add`'s.
+        """
         ir = self.integral_regressor
-        tau = np.array(check_state(tau, ir.nv, "tau"))
         if self._previous is not None and not t > self._previous[0]:
             raise DimensionError(f"t = {t} is not after the previous sample's t = {self._previous[0]}", t=t)
         if self._start is None:
             self._open(t)
         w, w_dot = weight(t - self._start, self.window)
         # Where w and ẇ vanish the regressors are not needed: at the window's ends.
-        row = w * ir.rest(q, v) - w_dot * ir.momentum(q, v) if w or w_dot else 0.0
+        if not (w or w_dot):
+            row = 0.0
+        elif hasattr(ir, "_rows_full"):  # both regressors at once, in full columns, then the base ones
+            rest, momentum = ir._rows_full(q, v)
+            row = (w * rest - w_dot * momentum)[:, ir._columns]
+        else:
+            row = w * ir.rest(q, v) - w_dot * ir.momentum(q, v)
         sample = (t, row, w * tau)
         if self._previous is not None:
             h = 0.5 * (t - self._previous[0])

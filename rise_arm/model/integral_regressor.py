@@ -39,11 +39,14 @@ References:
     Patre et al., IEEE TCST 2008, eqs. (1), (2), (8).
 """
 
+import math
+
 import numpy as np
 
-from .._arrays import check_state, check_time, float_array
+from .._arrays import check_state, check_time, float_array, read_only
 from ..errors import DimensionError
-from .regressor import Regressor, _block_diagonal, _joint_torque_regressor
+from .friction import friction_columns
+from .regressor import Regressor, _joint_torque_regressor
 
 __all__ = ["IntegralRegressor", "WindowAccumulator", "window_rows"]
 
@@ -65,9 +68,16 @@ class IntegralRegressor:
         self.regressor = regressor
         self._model = regressor.robot.model
         self._data = self._model.createData()
-        self.nv = regressor.robot.nv
+        self.nv = nv = regressor.robot.nv
         self._columns = np.asarray(regressor.independent)
         self._zero = np.zeros(self.nv)
+        # The layout of a full row and the friction kernel's fixed arguments, laid out once.
+        self._n_inertial, self._n_full = regressor.n_inertial, regressor.n_full
+        self._diagonal = (np.arange(nv), self._n_inertial + np.arange(nv))
+        self._friction_block = (np.repeat(np.arange(nv), 3), self._n_inertial + nv + np.arange(3 * nv))
+        self._slopes = regressor.guess.slopes(nv)
+        self._still = read_only(np.zeros((1, nv)))  # the columns' acceleration and jerk: their values alone
+        self._friction = np.empty((3, 1, nv, 3))
 
     @property
     def n_base(self) -> int:
@@ -80,8 +90,7 @@ class IntegralRegressor:
     def momentum_full(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Regressor of the momentum ``(M(q) + diag(I_a)) v`` in the full parameters, shape ``(nv, n_full)``."""
         q, v = self._state(q, v)
-        inertial = self._inertial(q, self._zero, v) - self._inertial(q, self._zero, self._zero)
-        return np.hstack([inertial, np.diag(v), np.zeros((self.nv, 3 * self.nv))])
+        return self._momentum_full(q, v, self._inertial(q, self._zero, self._zero))
 
     def rest_full(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Regressor of ``G(q) - C(q, v)ᵀ v + f(v)`` in the full parameters, shape ``(nv, n_full)``.
@@ -90,17 +99,46 @@ class IntegralRegressor:
         ``C(q, v)ᵀ v = ∂T/∂q`` (``T`` the kinetic energy).
         """
         q, v = self._state(q, v)
+        return self._rest_full(q, v, self._inertial(q, self._zero, self._zero))
+
+    def _rows_full(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`rest_full` and :meth:`momentum_full` at one state, unchecked: ``q`` and ``v`` float vectors.
+
+        The two share the gravity regressor ``Y(q, 0, 0)``; the numbers are the checked methods'.
+        """
         gravity = self._inertial(q, self._zero, self._zero)
-        coriolis_transposed = np.zeros_like(gravity)
+        return self._rest_full(q, v, gravity), self._momentum_full(q, v, gravity)
+
+    def _momentum_full(self, q, v, gravity) -> np.ndarray:
+        out = np.zeros((self.nv, self._n_full))
+        out[:, : self._n_inertial] = self._inertial(q, self._zero, v) - gravity
+        out[self._diagonal] = v  # the armature columns, diag(v)
+        return out
+
+    def _rest_full(self, q, v, gravity) -> np.ndarray:
+        out = np.zeros((self.nv, self._n_full))
         s = float(np.max(np.abs(v))) if self.nv else 0.0
         if s > 0.0:
+            coriolis_transposed = np.zeros_like(gravity)
             for j in range(self.nv):
                 step = np.zeros(self.nv)
                 step[j] = s
-                difference = self._inertial(q, v + step, self._zero) - self._inertial(q, v - step, self._zero)
+                difference = self._at_speed(q, v + step, gravity) - self._at_speed(q, v - step, gravity)
                 coriolis_transposed[j] = v @ difference / (4.0 * s)
-        friction = _block_diagonal(self.regressor.guess.columns(v))
-        return np.hstack([gravity - coriolis_transposed, np.zeros((self.nv, self.nv)), friction])
+            np.subtract(gravity, coriolis_transposed, out=out[:, : self._n_inertial])
+        else:
+            out[:, : self._n_inertial] = gravity  # gravity - 0, exactly
+        # Eq. (8)'s friction columns by the shared kernel, as FrictionGuess.columns(v) computes them.
+        speed = read_only(np.ascontiguousarray(v, dtype=float).reshape(1, self.nv))
+        friction_columns(speed, self._still, self._still, self._slopes, self._friction)
+        out[self._friction_block] = self._friction[0, 0].ravel()
+        return out
+
+    def _at_speed(self, q, w, gravity) -> np.ndarray:
+        """``Y(q, w, 0)``; ``gravity`` itself where every entry of ``w`` is +0.0 (one of the two for one joint)."""
+        if all(x == 0.0 and math.copysign(1.0, x) > 0.0 for x in w.tolist()):
+            return gravity
+        return self._inertial(q, w, self._zero)
 
     def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         r"""Momentum regressor :math:`Y_p(q, v)` in base columns, shape ``(nv, n_base)``.

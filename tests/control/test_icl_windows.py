@@ -128,3 +128,39 @@ def test_weighted_windows_refuse_bad_samples():
         windows.add(1e-3, np.zeros(1), np.zeros(1), np.zeros(2))
     with pytest.raises(DimensionError, match="window"):
         WeightedWindows(windows.integral_regressor, 0.0)
+
+
+class PublicOnly:
+    """An integral regressor seen through its public methods alone (no shared fast path)."""
+
+    def __init__(self, ir):
+        self.ir, self.nv, self.n_base = ir, ir.nv, ir.n_base
+
+    def rest(self, q, v):
+        return self.ir.rest(q, v)
+
+    def momentum(self, q, v):
+        return self.ir.momentum(q, v)
+
+
+@pytest.mark.parametrize("name", ["disc", "ur5", "kinova"])
+def test_unchecked_add_gives_the_checked_windows_bit_for_bit(name, regressors):
+    """_add (the controller's path), add, and add on the public methods alone close the same windows exactly."""
+    regressor = regressors(name)
+    robot = regressor.robot
+    fed = [WeightedWindows(IntegralRegressor(regressor), 0.01) for _ in range(2)]
+    fed.append(WeightedWindows(PublicOnly(IntegralRegressor(regressor)), 0.01))
+    closed = [[], [], []]
+    for k in range(25):
+        t = 1e-3 * k
+        q, v, _ = smooth_trajectory(robot, t)
+        tau = np.sin(np.arange(robot.nv) + t)
+        for rows, windows, add in zip(closed, fed, (fed[0]._add, fed[1].add, fed[2].add)):
+            window = add(t, q, v, tau)
+            if window is not None:
+                rows.append(window)
+    assert len(closed[0]) == 2
+    for rows in closed[1:]:
+        for (Y, U), (Y0, U0) in zip(rows, closed[0], strict=True):
+            np.testing.assert_array_equal(Y, Y0)
+            np.testing.assert_array_equal(U, U0)

@@ -205,3 +205,50 @@ def test_bad_inputs_are_refused(regressors):
         window_rows(ir, t, q, v[:4], tau, 0.1)
     with pytest.raises(DimensionError, match=r"t has shape \(5, 1\); expected \(N,\)"):
         window_rows(ir, t[:, None], q, v, tau, 0.1)
+
+
+def reference_rows(ir, q, v):
+    """Rest and momentum rows in full columns as first written: five-plus regressor calls, stacked."""
+    model, data, nv = ir.regressor.robot.model, ir.regressor.robot.model.createData(), ir.nv
+    zero = np.zeros(nv)
+
+    def inertial(w, a):
+        return pin.computeJointTorqueRegressor(model, data, q, w, a).reshape(nv, -1)
+
+    gravity = inertial(zero, zero)
+    coriolis_transposed = np.zeros_like(gravity)
+    s = float(np.max(np.abs(v)))
+    if s > 0.0:
+        for j in range(nv):
+            step = np.zeros(nv)
+            step[j] = s
+            coriolis_transposed[j] = v @ (inertial(v + step, zero) - inertial(v - step, zero)) / (4.0 * s)
+    friction = np.zeros((nv, 3 * nv))
+    for i, columns in enumerate(ir.regressor.guess.columns(v)):
+        friction[i, 3 * i : 3 * i + 3] = columns
+    rest = np.hstack([gravity - coriolis_transposed, np.zeros((nv, nv)), friction])
+    momentum = np.hstack([inertial(zero, v) - inertial(zero, zero), np.diag(v), np.zeros((nv, 3 * nv))])
+    return rest, momentum
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_unchecked_rows_are_the_checked_methods_bit_for_bit(name, regressors):
+    """_rows_full, rest_full and momentum_full equal the stacked reference exactly, at rest and one joint moving."""
+    regressor = regressors(name)
+    ir = IntegralRegressor(regressor)
+    robot = regressor.robot
+    rng = np.random.default_rng(11)
+    states = list(random_states(robot, rng, 3))
+    q = states[0][0]
+    one_joint = np.zeros(robot.nv)
+    one_joint[-1] = -1.7  # v ± s e_j is then exactly zero for j = nv - 1: gravity's call reused
+    states += [(q, np.zeros(robot.nv)), (q, one_joint), (q, -one_joint)]
+    for q, v in states:
+        rest, momentum = reference_rows(ir, q, v)
+        unchecked = ir._rows_full(q, v)
+        for got, expected in ((unchecked[0], rest), (unchecked[1], momentum)):
+            np.testing.assert_array_equal(got, expected)
+            assert np.array_equal(np.signbit(got), np.signbit(expected))  # even the zeros' signs
+        np.testing.assert_array_equal(ir.rest_full(q, v), rest)
+        np.testing.assert_array_equal(ir.momentum_full(q, v), momentum)
+        np.testing.assert_array_equal(ir.rest(q, v), rest[:, regressor.independent])
