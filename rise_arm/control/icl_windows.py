@@ -143,16 +143,31 @@ class SampleAverage:
     def reset(self) -> None:
         """Forget the samples."""
         self._samples = []
+        self._sums = None  # rows 1 ... span: the held (v, τ), oldest first, after a row of zeros
 
     def push(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Take sample ``(q_k, v_k, τ_{k-1})``; ``(q_{k-span/2}, mean v, mean τ)`` once ``span`` are held, else None."""
-        self._samples.append((np.array(q, dtype=float), np.array(v, dtype=float), np.array(tau, dtype=float)))
+        v, tau = np.array(v, dtype=float), np.array(tau, dtype=float)
+        self._samples.append((np.array(q, dtype=float), v, tau))
         if len(self._samples) > self.span:
             del self._samples[0]
-        if len(self._samples) < self.span:
-            return None
         if self.span == 1:
             return self._samples[0]
+        if v.ndim != 1 or tau.ndim != 1:  # the general sums, which the table below gives for vectors
+            return None if len(self._samples) < self.span else self._mean()
+        n = v.size
+        if self._sums is None or self._sums.shape[1] != n + tau.size:
+            self._sums = np.zeros((self.span + 1, n + tau.size))
+        table = self._sums
+        table[1:-1] = table[2:]
+        table[-1, :n], table[-1, n:] = v, tau
+        if len(self._samples) < self.span:
+            return None
+        # Summed in order from zero, one at a time: the numbers of sum() over the samples, as first written.
+        total = np.add.accumulate(table, axis=0)[-1]
+        return self._samples[self.span // 2 - 1][0], total[:n] / self.span, total[n:] / self.span
+
+    def _mean(self):
         v = sum(s[1] for s in self._samples) / self.span
         tau = sum(s[2] for s in self._samples) / self.span
         return self._samples[self.span // 2 - 1][0], v, tau

@@ -164,3 +164,22 @@ def test_unchecked_add_gives_the_checked_windows_bit_for_bit(name, regressors):
         for (Y, U), (Y0, U0) in zip(rows, closed[0], strict=True):
             np.testing.assert_array_equal(Y, Y0)
             np.testing.assert_array_equal(U, U0)
+
+
+def test_sample_average_sums_as_sum_does_bit_for_bit():
+    """The means are sum() over the held samples divided by span, exactly, negative zeros included."""
+    rng = np.random.default_rng(4)
+    average, held = SampleAverage(10), []
+    for k in range(40):
+        v, tau = rng.normal(size=3) * 10.0 ** rng.integers(-8, 8, 3), rng.normal(size=3)
+        if k < 12:
+            v[0], tau[1] = -0.0, -0.0  # a mean of negative zeros is +0.0, as sum() gives it
+        held = (held + [(np.array([float(k)]), v, tau)])[-10:]
+        out = average.push(held[-1][0], v, tau)
+        if k < 9:
+            assert out is None
+            continue
+        for got, expected in zip(out[1:], (sum(s[i] for s in held) / 10 for i in (1, 2))):
+            np.testing.assert_array_equal(got, expected)
+            assert np.array_equal(np.signbit(got), np.signbit(expected))
+        assert out[0][0] == k - 5
