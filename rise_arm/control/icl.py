@@ -264,6 +264,8 @@ class RiseIclController(RiseController):
         self._slowest = np.full(self.nv, np.inf)  # each joint's least speed in the window under way
         self._k_CL = 0.0 if self.icl_gain is None else self.icl_gain
         self._refilled = self._stack.size  # the windows the stack holds before the default k_CL is sized
+        self._signals = None  # the term's signals and what they were computed from
+        self._limits = (None, None)  # the effort limit as Python floats, and the limit they are of
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Control torque τ [N·m] at time ``t`` [s] from measured ``q`` and ``v`` [rad/s].
@@ -309,8 +311,12 @@ class RiseIclController(RiseController):
         return tau
 
     def _exceeds(self, tau: np.ndarray) -> bool:
-        """Whether a command exceeded an effort limit."""
-        return self.effort_limit is not None and bool(np.any(np.abs(tau) > self.effort_limit))
+        """Whether a command exceeded an effort limit, compared as Python floats (cheaper than NumPy here)."""
+        if self.effort_limit is None:
+            return False
+        if self._limits[0] is not self.effort_limit:
+            self._limits = self.effort_limit, np.broadcast_to(self.effort_limit, (self.nv,)).tolist()
+        return any(abs(x) > limit for x, limit in zip(tau.tolist(), self._limits[1]))
 
     def offer(self, Y, U, time: float = np.nan) -> int:
         """Offer a window ``(𝒴, 𝒰)`` to the stack (:meth:`HistoryStack.offer`) and the fit; the default k_CL follows.
@@ -381,12 +387,14 @@ class RiseIclController(RiseController):
         return "the concurrent-learning stack integrates the regressor between steps, outside the compiled law"
 
     def signals(self) -> dict[str, np.ndarray]:
-        """RISE + adaptive's signals; the stack's λ_min and condition (its rule's metric), windows, k_CL, purges."""
+        """RISE + adaptive's signals; the stack's λ_min and condition (its rule's metric), windows, k_CL, purges.
+
+        The term's five are read-only, kept until the stack's eigenvalues (a new array at each change) or counts change.
+        """
         stack = self._stack
-        return super().signals() | {
-            "icl_lambda_min": np.array([stack.lambda_min]),
-            "icl_condition": np.array([stack.condition]),
-            "icl_windows": np.array([float(stack.count)]),
-            "icl_gain": np.array([self._k_CL]),
-            "icl_purges": np.array([float(self._purge.purges)]),
-        }
+        key = stack._eigenvalues, stack.count, self._k_CL, self._purge.purges
+        if self._signals is None or self._signals[0][0] is not key[0] or self._signals[0][1:] != key[1:]:
+            values = stack.lambda_min, stack.condition, float(stack.count), self._k_CL, float(self._purge.purges)
+            names = ("icl_lambda_min", "icl_condition", "icl_windows", "icl_gain", "icl_purges")
+            self._signals = key, {name: read_only(np.array([value])) for name, value in zip(names, values)}
+        return super().signals() | self._signals[1]

@@ -385,6 +385,29 @@ def test_reset_forgets_the_stack_and_repeats_a_run():
     assert set(controller.signals()) >= {"icl_lambda_min", "icl_condition", "icl_windows", "icl_gain", "theta_hat"}
 
 
+def test_signals_follow_the_stack_and_the_gain():
+    """Every call's icl_* signals are the stack's λ_min, condition, count, k_CL and purges as they then are."""
+    rng = np.random.default_rng(5)
+    rows = [(rng.normal(size=(2, 3)), rng.normal(size=2)) for _ in range(4)]
+    controller = RiseIclController(
+        GAINS, StillReference(2, 3), nv=2, Gamma=1.0, n_params=3, windows=Recorder(rows), dt=1e-3, icl_stack=3
+    )
+    seen = set()
+    for k in range(300):
+        controller(k * 1e-3, np.full(2, 1e-4 * k), np.zeros(2))
+        if k == 150:
+            controller.offer(*rows[0], time=k * 1e-3)  # offered from outside the loop, too
+        stack, signals = controller.stack, controller.signals()
+        expected = (stack.lambda_min, stack.condition, stack.count, controller.k_CL, controller._purge.purges)
+        names = ("icl_lambda_min", "icl_condition", "icl_windows", "icl_gain", "icl_purges")
+        for name, value in zip(names, expected):
+            np.testing.assert_array_equal(signals[name], [value])
+        seen.add(stack.count)
+    assert seen == {0, 1, 2, 3}
+    with pytest.raises(ValueError, match="read-only"):
+        controller.signals()["icl_gain"][0] = 1.0
+
+
 def test_a_failed_call_leaves_the_state():
     controller = RiseIclController(
         GAINS, StillReference(2, 3), nv=2, Gamma=1.0, n_params=3, windows=NoWindows(), icl_gain=1.0
