@@ -49,7 +49,7 @@ def _paper(args) -> int:
         folder = Path(args.html)
         check_output_path(folder / "paper_rise.html" if folder.is_dir() else folder)
     start = time.perf_counter()
-    with progress(2 * args.runs, "paper", args.json) as bar:
+    with progress(2 * args.runs + 1, "paper", args.json) as bar:  # and the rise-icl run of Fig. 6
         report = run_paper(setup, runs=args.runs, seed=args.seed, jobs=args.jobs, progress=bar.update)
     elapsed = time.perf_counter() - start  # the runs alone
     paths = save_figures(paper_figures(report), args.out) if args.out else []

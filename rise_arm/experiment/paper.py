@@ -217,7 +217,10 @@ def run_disc(setup: PaperSetup, adaptive: bool, seed: int, icl: bool = False) ->
     )
 
 
-def _summary(setup: PaperSetup, adaptive: bool, seed: int, keep: bool):
+def _summary(setup: PaperSetup, adaptive: bool, seed: int, keep: bool, icl: bool = False):
+    """A run's RMS figures, and its log where ``keep``; ``icl``: the rise-icl run of Fig. 6, its log alone."""
+    if icl:
+        return run_disc(setup, True, seed, icl=True)
     result = run_disc(setup, adaptive, seed)
     figures = (float(np.rad2deg(rms(result.e_1[:, 0]))), float(rms(result.tau[:, 0])))
     return adaptive, seed, result.success, result.message, figures, (result if keep else None)
@@ -288,8 +291,9 @@ def run_paper(
         runs: Runs per experiment (the paper: 10).
         seed: Seed of the first run; run ``i`` uses ``seed + i``.
         jobs: Worker processes; all cores by default, 1 runs in this process.
-        progress: Called with no argument after each finished run.
-        icl: Also run the first seed under rise-icl, kept in ``examples["rise_icl"]`` for Fig. 6.
+        progress: Called with no argument after each finished run: ``2 * runs`` of them, one more where ``icl``.
+        icl: Also run the first seed under rise-icl, kept in ``examples["rise_icl"]`` for Fig. 6; it is the
+            first task of the fan-out, so that the others run beside it.
 
     Raises:
         ConfigError: ``runs`` below 2 (a t-test needs two runs per group).
@@ -301,13 +305,16 @@ def run_paper(
         raise ConfigError(f"seed = {seed}; expected a whole number >= 0")
     seeds = tuple(range(seed, seed + int(runs)))
     tasks = [(setup, adaptive, s, s == seed) for s in seeds for adaptive in (False, True)]
+    # Fig. 6's rise-icl run, the longest, first: it starts at once, and the others run beside it.
+    tasks = [(setup, True, seed, True, True)] * bool(icl) + tasks
     outcomes = fan_out(
         _summary,
         tasks,
         jobs=jobs,
         progress=progress,
-        label=lambda task: f"experiment {EXPERIMENTS[task[1]]} seed {task[2]}",
+        label=lambda task: f"experiment {'rise_icl' if task[4:] else EXPERIMENTS[task[1]]} seed {task[2]}",
     )
+    rise_icl = outcomes.pop(0) if icl else None
     for adaptive, s, success, message, _, _ in outcomes:
         if not success:
             raise SimulationError(f"experiment {EXPERIMENTS[adaptive]} seed {s} {message}; check the gains")
@@ -320,7 +327,7 @@ def run_paper(
         if result is not None:
             examples[EXPERIMENTS[adaptive]] = result
     if icl:  # Fig. 6 shows its estimates beside (14)'s; the tables are the paper's two experiments alone
-        examples["rise_icl"] = run_disc(setup, True, seed, icl=True)
+        examples["rise_icl"] = rise_icl
     return PaperReport(
         setup=setup,
         seeds=seeds,

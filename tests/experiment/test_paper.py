@@ -1,5 +1,7 @@
 """Section V in simulation: experiment 1 (RISE alone) against experiment 2 (RISE + adaptation)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -135,3 +137,31 @@ def test_default_reproduction_matches_the_papers_conclusions():
     assert 15.0 <= np.mean(report.rms_torque["rise"]) <= 40.0
     # "A few hundredths of a degree", like the paper's 3.2e-2 deg (DESIGN.md).
     assert 0.01 <= np.mean(report.rms_error_deg["rise"]) <= 0.1
+
+
+def assert_same_run(a, b):
+    """Two SimulationResults equal field by field, arrays exactly."""
+    for field in dataclasses.fields(a):
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        if isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=field.name)
+        else:
+            assert x == y, field.name
+
+
+def test_rise_icl_example_is_the_same_in_the_fan_out_or_alone():
+    """Fig. 6's rise-icl run, the fan-out's first task beside the others (jobs=2), is run_disc's in this process."""
+    from rise_arm.experiment.paper import run_disc
+
+    setup = PaperSetup(duration=0.5)
+    calls = []
+    report = run_paper(setup, runs=2, jobs=2, progress=lambda: calls.append(1))
+    assert len(calls) == 5  # the 2 × 2 runs and rise-icl's
+    assert report.examples["rise_icl"].controller == "rise_icl"
+    assert_same_run(report.examples["rise_icl"], run_disc(setup, True, 0, icl=True))
+    serial = run_paper(setup, runs=2, jobs=1)
+    assert serial.rms_error_deg == report.rms_error_deg and serial.rms_torque == report.rms_torque
+    assert serial.examples.keys() == report.examples.keys()
+    for name in serial.examples:
+        assert_same_run(serial.examples[name], report.examples[name])
+    assert "rise_icl" not in run_paper(setup, runs=2, jobs=2, icl=False).examples
