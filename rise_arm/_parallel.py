@@ -16,6 +16,7 @@ def fan_out(
     jobs: int | None = None,
     progress: Callable[[], None] | None = None,
     label: Callable[[tuple], str] = repr,
+    meanwhile: Callable[[], None] | None = None,
 ) -> list:
     """``function(*task)`` for every task, over ``jobs`` processes; the results in task order.
 
@@ -25,6 +26,9 @@ def fan_out(
         jobs: Worker processes; all cores by default; 1 runs in this process.
         progress: Called with no argument after each finished task.
         label: Names a task in an error message (``"seed 3"``).
+        meanwhile: Called once with no argument in this process while the workers run, once every task
+            is submitted (the workers are started then); with one job, before the tasks. What it raises
+            propagates, the workers' tasks cancelled or finished first.
 
     Raises:
         RiseArmError: A task raised: the tasks not yet started are cancelled, the running
@@ -34,6 +38,7 @@ def fan_out(
     jobs = min(jobs or os.cpu_count() or 1, len(tasks)) or 1
     results = [None] * len(tasks)
     if jobs == 1:
+        meanwhile and meanwhile()
         for i, task in enumerate(tasks):
             results[i] = _call(function, task, label)
             progress and progress()
@@ -44,6 +49,13 @@ def fan_out(
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         index = {pool.submit(function, *task): i for i, task in enumerate(tasks)}
         pending = set(index)
+        if meanwhile is not None:
+            try:
+                meanwhile()
+            except BaseException:
+                for future in pending:
+                    future.cancel()
+                raise
         while pending:
             done, pending = wait(pending, return_when=FIRST_EXCEPTION)
             for future in done:

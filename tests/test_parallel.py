@@ -80,3 +80,32 @@ def test_named_keeps_the_class_and_details():
     wrapped = named(KeyError("q"), "point 4")
     assert type(wrapped) is SimulationError and str(wrapped) == "point 4: KeyError: 'q'"
     assert isinstance(named(RiseArmError("x"), "a"), RiseArmError)
+
+
+def _span(delay):
+    """``(start, end, pid)`` of a sleep of ``delay`` [s]."""
+    start = time.time()
+    time.sleep(delay)
+    return start, time.time(), os.getpid()
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_meanwhile_runs_once_here_while_the_workers_run(jobs):
+    """meanwhile is called once in this process: during the tasks with workers, before them with one job."""
+    calls = []
+    results = fan_out(_span, [(0.5,), (0.5,)], jobs=jobs, meanwhile=lambda: calls.append((time.time(), os.getpid())))
+    assert len(calls) == 1 and calls[0][1] == os.getpid()
+    if jobs == 1:
+        assert calls[0][0] <= min(start for start, _, _ in results)
+    else:
+        assert calls[0][0] < min(end for _, end, _ in results) and os.getpid() not in {r[2] for r in results}
+
+
+def test_what_meanwhile_raises_propagates():
+    """An error of meanwhile reaches the caller as it is, after the running tasks."""
+
+    def fails():
+        raise ConfigError("meanwhile failed")
+
+    with pytest.raises(ConfigError, match="meanwhile failed"):
+        fan_out(_span, [(0.1,)] * 4, jobs=2, meanwhile=fails)
