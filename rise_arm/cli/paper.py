@@ -17,14 +17,18 @@ def _times(runs: float, command: float, count: int, jobs) -> str:
     )
 
 
+def _load_report() -> None:
+    """The tables' and the figures' modules (matplotlib), imported while the runs' worker processes run."""
+    from .. import plots  # noqa: F401
+    from ..experiment import paper_report  # noqa: F401
+
+
 def _paper(args) -> int:
     command_start = time.perf_counter()  # before the numerical stack is imported
     from dataclasses import replace
 
     from ..control import RiseGains
     from ..experiment.paper import EXPERIMENTS, PaperSetup, run_paper
-    from ..experiment.paper_report import format_report
-    from ..plots import paper_figures, save_figures
 
     setup = PaperSetup()
     gains = setup.gains
@@ -50,8 +54,13 @@ def _paper(args) -> int:
         check_output_path(folder / "paper_rise.html" if folder.is_dir() else folder)
     start = time.perf_counter()
     with progress(2 * args.runs + 1, "paper", args.json) as bar:  # and the rise-icl run of Fig. 6
-        report = run_paper(setup, runs=args.runs, seed=args.seed, jobs=args.jobs, progress=bar.update)
+        report = run_paper(
+            setup, runs=args.runs, seed=args.seed, jobs=args.jobs, progress=bar.update, meanwhile=_load_report
+        )
     elapsed = time.perf_counter() - start  # the runs alone
+    from ..experiment.paper_report import format_report
+    from ..plots import paper_figures, save_figures
+
     paths = save_figures(paper_figures(report), args.out) if args.out else []
     if args.html:
         from ..model.robot import load_robot

@@ -281,8 +281,22 @@ class PaperReport:
         }
 
 
+def _meanwhile(then) -> None:
+    """What the report needs, loaded while the runs go: the t-tests' scipy.stats; then the caller's ``then``."""
+    import scipy.stats  # noqa: F401
+
+    if then is not None:
+        then()
+
+
 def run_paper(
-    setup: PaperSetup | None = None, runs: int = 10, seed: int = 0, jobs: int | None = None, progress=None, icl=True
+    setup: PaperSetup | None = None,
+    runs: int = 10,
+    seed: int = 0,
+    jobs: int | None = None,
+    progress=None,
+    icl=True,
+    meanwhile=None,
 ) -> PaperReport:
     """Run both experiments ``runs`` times and compare them as the paper does.
 
@@ -294,6 +308,8 @@ def run_paper(
         progress: Called with no argument after each finished run: ``2 * runs`` of them, one more where ``icl``.
         icl: Also run the first seed under rise-icl, kept in ``examples["rise_icl"]`` for Fig. 6; it is the
             first task of the fan-out, so that the others run beside it.
+        meanwhile: Called with no argument in this process while the worker processes run
+            (:func:`~rise_arm._parallel.fan_out`'s ``meanwhile``): a caller's own preparation.
 
     Raises:
         ConfigError: ``runs`` below 2 (a t-test needs two runs per group).
@@ -313,6 +329,7 @@ def run_paper(
         jobs=jobs,
         progress=progress,
         label=lambda task: f"experiment {'rise_icl' if task[4:] else EXPERIMENTS[task[1]]} seed {task[2]}",
+        meanwhile=lambda: _meanwhile(meanwhile),
     )
     rise_icl = outcomes.pop(0) if icl else None
     for adaptive, s, success, message, _, _ in outcomes:
