@@ -57,7 +57,7 @@ from ..errors import GainError
 from .icl_fit import RunningFit, marquardt_gain
 from .icl_purge import DEFAULT_PURGE, ResidualTest
 from .icl_stack import HistoryStack, _excited
-from .icl_windows import SampleAverage
+from .icl_windows import SampleAverage, WeightedWindows
 from .law import ParameterRow
 from .rise import RiseController
 
@@ -291,7 +291,7 @@ class RiseIclController(RiseController):
         # The torque applied since the last call, paired with the backward-difference v of the same period.
         sample = None if self._tau is None else self._average.push(q, v, self._tau)
         # The averaged sample stands for an instant span/2 periods back: the same lag for every sample.
-        add = getattr(self.windows, "_add", None) or self.windows.add  # the controller's own samples: unchecked
+        add = self.windows._add if type(self.windows).add is WeightedWindows.add else self.windows.add  # unchecked
         window = None if sample is None else add(t, *sample)
         if sample is not None:
             self._slowest = np.minimum(self._slowest, np.abs(sample[1]))

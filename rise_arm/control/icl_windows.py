@@ -33,7 +33,7 @@ import numpy as np
 
 from .._arrays import check_state, check_time
 from ..errors import DimensionError, GainError
-from ..model.integral_regressor import WindowAccumulator
+from ..model.integral_regressor import IntegralRegressor, WindowAccumulator
 
 __all__ = ["WeightedWindows", "weight"]
 
@@ -94,7 +94,7 @@ class WeightedWindows(WindowAccumulator):
         # Where w and ẇ vanish the regressors are not needed: at the window's ends.
         if not (w or w_dot):
             row = 0.0
-        elif hasattr(ir, "_rows_full"):  # both regressors at once, in full columns, then the base ones
+        elif type(ir) is IntegralRegressor:  # both regressors at once, in full columns, then the base ones
             rest, momentum = ir._rows_full(q, v)
             row = (w * rest - w_dot * momentum)[:, ir._columns]
         else:
@@ -156,11 +156,14 @@ class SampleAverage:
         if v.ndim != 1 or tau.ndim != 1:  # the general sums, which the table below gives for vectors
             return None if len(self._samples) < self.span else self._mean()
         n = v.size
-        if self._sums is None or self._sums.shape[1] != n + tau.size:
-            self._sums = np.zeros((self.span + 1, n + tau.size))
         table = self._sums
-        table[1:-1] = table[2:]
-        table[-1, :n], table[-1, n:] = v, tau
+        if table is None or table.shape[1] != n + tau.size:  # laid out anew from the samples held
+            self._sums = table = np.zeros((self.span + 1, n + tau.size))
+            for row, (_, v_k, tau_k) in zip(table[self.span + 1 - len(self._samples) :], self._samples):
+                row[:n], row[n:] = v_k, tau_k
+        else:
+            table[1:-1] = table[2:]
+            table[-1, :n], table[-1, n:] = v, tau
         if len(self._samples) < self.span:
             return None
         # Summed in order from zero, one at a time: the numbers of sum() over the samples, as first written.

@@ -183,3 +183,14 @@ def test_sample_average_sums_as_sum_does_bit_for_bit():
             np.testing.assert_array_equal(got, expected)
             assert np.array_equal(np.signbit(got), np.signbit(expected))
         assert out[0][0] == k - 5
+
+
+def test_sample_average_lays_its_table_out_anew_when_the_widths_change():
+    """A sample of another width (a new layout) is averaged with the samples held, as sum() would."""
+    average = SampleAverage(2)
+    average.push(np.zeros(1), np.array([1.0]), np.array([2.0]))
+    q, v, tau = average.push(np.zeros(1), np.array([3.0]), np.array([4.0]))
+    assert (v[0], tau[0]) == (2.0, 3.0)
+    q, v, tau = average.push(np.zeros(1), np.array([1.0, 2.0]), np.array([1.0, 2.0]))
+    np.testing.assert_array_equal(v, (np.array([3.0]) + np.array([1.0, 2.0])) / 2)  # broadcast, as sum() does
+    np.testing.assert_array_equal(tau, (np.array([4.0]) + np.array([1.0, 2.0])) / 2)
