@@ -311,7 +311,7 @@ class RiseIclController(RiseController):
         return tau
 
     def _exceeds(self, tau: np.ndarray) -> bool:
-        """Whether a command exceeded an effort limit, compared as Python floats (cheaper than NumPy here)."""
+        """Whether a command exceeded an effort limit, compared as Python floats: no NumPy call a step."""
         if self.effort_limit is None:
             return False
         if self._limits[0] is not self.effort_limit:

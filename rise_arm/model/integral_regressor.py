@@ -117,7 +117,7 @@ class IntegralRegressor:
 
     def _rest_full(self, q, v, gravity) -> np.ndarray:
         out = np.zeros((self.nv, self._n_full))
-        s = max(map(abs, v.tolist()), default=0.0)  # np.max(np.abs(v)) of finite v, a tenth of its cost
+        s = max(map(abs, v.tolist()), default=0.0)  # np.max(np.abs(v)) of finite v, without a NumPy call
         if s > 0.0:
             coriolis_transposed = np.zeros(gravity.shape)
             for j in range(self.nv):
