@@ -33,7 +33,7 @@ import numpy as np
 
 from .._arrays import check_state, check_time
 from ..errors import DimensionError, GainError
-from ..model.integral_regressor import WindowAccumulator
+from ..model.integral_regressor import IntegralRegressor, WindowAccumulator
 
 __all__ = ["WeightedWindows", "weight"]
 
@@ -78,16 +78,27 @@ class WeightedWindows(WindowAccumulator):
         Raises:
             DimensionError: A wrong shape, a non-finite entry, or ``t`` not after the previous sample.
         """
-        t = check_time(t)
+        return self._add(check_time(t), q, v, check_state(tau, self.integral_regressor.nv, "tau"))
+
+    def _add(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """:meth:`add` without the checks of ``t``, ``q``, ``v`` and ``tau``: a float and float vectors, finite.
+
+        The order of the times is still checked. The numbers are :meth:`add`'s.
+        """
         ir = self.integral_regressor
-        tau = np.array(check_state(tau, ir.nv, "tau"))
         if self._previous is not None and not t > self._previous[0]:
             raise DimensionError(f"t = {t} is not after the previous sample's t = {self._previous[0]}", t=t)
         if self._start is None:
             self._open(t)
         w, w_dot = weight(t - self._start, self.window)
         # Where w and ẇ vanish the regressors are not needed: at the window's ends.
-        row = w * ir.rest(q, v) - w_dot * ir.momentum(q, v) if w or w_dot else 0.0
+        if not (w or w_dot):
+            row = 0.0
+        elif type(ir) is IntegralRegressor:  # both regressors at once, in full columns, then the base ones
+            rest, momentum = ir._rows_full(q, v)
+            row = (w * rest - w_dot * momentum)[:, ir._columns]
+        else:
+            row = w * ir.rest(q, v) - w_dot * ir.momentum(q, v)
         sample = (t, row, w * tau)
         if self._previous is not None:
             h = 0.5 * (t - self._previous[0])
@@ -132,16 +143,34 @@ class SampleAverage:
     def reset(self) -> None:
         """Forget the samples."""
         self._samples = []
+        self._sums = None  # rows 1 ... span: the held (v, τ), oldest first, after a row of zeros
 
     def push(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Take sample ``(q_k, v_k, τ_{k-1})``; ``(q_{k-span/2}, mean v, mean τ)`` once ``span`` are held, else None."""
-        self._samples.append((np.array(q, dtype=float), np.array(v, dtype=float), np.array(tau, dtype=float)))
+        v, tau = np.array(v, dtype=float), np.array(tau, dtype=float)
+        self._samples.append((np.array(q, dtype=float), v, tau))
         if len(self._samples) > self.span:
             del self._samples[0]
-        if len(self._samples) < self.span:
-            return None
         if self.span == 1:
             return self._samples[0]
+        if v.ndim != 1 or tau.ndim != 1:  # the general sums, which the table below gives for vectors
+            return None if len(self._samples) < self.span else self._mean()
+        n = v.size
+        table = self._sums
+        if table is None or table.shape[1] != n + tau.size:  # laid out anew from the samples held
+            self._sums = table = np.zeros((self.span + 1, n + tau.size))
+            for row, (_, v_k, tau_k) in zip(table[self.span + 1 - len(self._samples) :], self._samples):
+                row[:n], row[n:] = v_k, tau_k
+        else:
+            table[1:-1] = table[2:]
+            table[-1, :n], table[-1, n:] = v, tau
+        if len(self._samples) < self.span:
+            return None
+        # Summed in order from zero, one at a time: the numbers of sum() over the samples, as first written.
+        total = np.add.accumulate(table, axis=0)[-1]
+        return self._samples[self.span // 2 - 1][0], total[:n] / self.span, total[n:] / self.span
+
+    def _mean(self):
         v = sum(s[1] for s in self._samples) / self.span
         tau = sum(s[2] for s in self._samples) / self.span
         return self._samples[self.span // 2 - 1][0], v, tau

@@ -128,3 +128,69 @@ def test_weighted_windows_refuse_bad_samples():
         windows.add(1e-3, np.zeros(1), np.zeros(1), np.zeros(2))
     with pytest.raises(DimensionError, match="window"):
         WeightedWindows(windows.integral_regressor, 0.0)
+
+
+class PublicOnly:
+    """An integral regressor seen through its public methods alone (no shared fast path)."""
+
+    def __init__(self, ir):
+        self.ir, self.nv, self.n_base = ir, ir.nv, ir.n_base
+
+    def rest(self, q, v):
+        return self.ir.rest(q, v)
+
+    def momentum(self, q, v):
+        return self.ir.momentum(q, v)
+
+
+@pytest.mark.parametrize("name", ["disc", "ur5", "kinova"])
+def test_unchecked_add_gives_the_checked_windows_bit_for_bit(name, regressors):
+    """_add (the controller's path), add, and add on the public methods alone close the same windows exactly."""
+    regressor = regressors(name)
+    robot = regressor.robot
+    fed = [WeightedWindows(IntegralRegressor(regressor), 0.01) for _ in range(2)]
+    fed.append(WeightedWindows(PublicOnly(IntegralRegressor(regressor)), 0.01))
+    closed = [[], [], []]
+    for k in range(25):
+        t = 1e-3 * k
+        q, v, _ = smooth_trajectory(robot, t)
+        tau = np.sin(np.arange(robot.nv) + t)
+        for rows, windows, add in zip(closed, fed, (fed[0]._add, fed[1].add, fed[2].add)):
+            window = add(t, q, v, tau)
+            if window is not None:
+                rows.append(window)
+    assert len(closed[0]) == 2
+    for rows in closed[1:]:
+        for (Y, U), (Y0, U0) in zip(rows, closed[0], strict=True):
+            np.testing.assert_array_equal(Y, Y0)
+            np.testing.assert_array_equal(U, U0)
+
+
+def test_sample_average_sums_as_sum_does_bit_for_bit():
+    """The means are sum() over the held samples divided by span, exactly, negative zeros included."""
+    rng = np.random.default_rng(4)
+    average, held = SampleAverage(10), []
+    for k in range(40):
+        v, tau = rng.normal(size=3) * 10.0 ** rng.integers(-8, 8, 3), rng.normal(size=3)
+        if k < 12:
+            v[0], tau[1] = -0.0, -0.0  # a mean of negative zeros is +0.0, as sum() gives it
+        held = (held + [(np.array([float(k)]), v, tau)])[-10:]
+        out = average.push(held[-1][0], v, tau)
+        if k < 9:
+            assert out is None
+            continue
+        for got, expected in zip(out[1:], (sum(s[i] for s in held) / 10 for i in (1, 2))):
+            np.testing.assert_array_equal(got, expected)
+            assert np.array_equal(np.signbit(got), np.signbit(expected))
+        assert out[0][0] == k - 5
+
+
+def test_sample_average_lays_its_table_out_anew_when_the_widths_change():
+    """A sample of another width (a new layout) is averaged with the samples held, as sum() would."""
+    average = SampleAverage(2)
+    average.push(np.zeros(1), np.array([1.0]), np.array([2.0]))
+    q, v, tau = average.push(np.zeros(1), np.array([3.0]), np.array([4.0]))
+    assert (v[0], tau[0]) == (2.0, 3.0)
+    q, v, tau = average.push(np.zeros(1), np.array([1.0, 2.0]), np.array([1.0, 2.0]))
+    np.testing.assert_array_equal(v, (np.array([3.0]) + np.array([1.0, 2.0])) / 2)  # broadcast, as sum() does
+    np.testing.assert_array_equal(tau, (np.array([4.0]) + np.array([1.0, 2.0])) / 2)
