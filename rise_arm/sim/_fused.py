@@ -26,40 +26,50 @@ from .. import native
 from ..control.law import JointRow, ParameterRow, rise_law
 from .integrator import Integrator, rosenbrock_combine, rosenbrock_stage
 from .kernels import driven_torque, quantised, rk4_combine, rk4_stage, state_within
+from .lie_kernels import lie_difference, lie_integrate, lie_sense
 from .w_method import w_stage
 
 
 class LoopRow(IntEnum):
-    """The rows of the fused loop's per-joint workspace ``X``, one column a joint.
+    """The rows of the fused loop's per-joint workspace ``X``, one column a velocity coordinate (``nv``).
 
     ``FRICTION`` is the first of six rows (γ1 ... γ6 of eq. 2), ``HELD`` the first of
     ``2 substeps + 1``: the held torque less τ_d at each stage time of a control step.
     """
 
-    Q = 0  #: True configuration [rad].
-    V = 1  #: True velocity [rad/s].
-    QS = 2  #: A stage's configuration [rad].
-    VS = 3  #: A stage's velocity [rad/s].
-    DRIVEN = 4  #: A stage's accelerating torque ``τ - τ_d - f(v)`` [N·m].
-    V2 = 5  #: Velocity of stage 2 [rad/s].
-    V3 = 6  #: Velocity of stage 3 [rad/s].
-    V4 = 7  #: Velocity of stage 4 [rad/s].
-    A1 = 8  #: Acceleration of stage 1 [rad/s²].
-    A2 = 9  #: Acceleration of stage 2 [rad/s²].
-    A3 = 10  #: Acceleration of stage 3 [rad/s²].
-    DQ = 11  #: A tangent step [rad].
-    Q_PREVIOUS = 12  #: The encoder's last position [rad].
-    Q_M = 13  #: Measured configuration [rad].
-    V_M = 14  #: Measured velocity [rad/s].
-    E_1 = 15  #: ``q_d - q_m`` (eq. 4), the law's input [rad].
-    ORIGIN = 16  #: The encoder's origin [rad].
-    FRICTION = 17  #: γ1 of the true friction; γ2 ... γ6 follow.
-    EFFORT = 23  #: The plant's effort limit, the torque applied at most [N·m]; inf where it does not saturate.
-    APPLIED = 24  #: The torque applied: the law's τ clipped to ``EFFORT`` [N·m].
-    HELD = 25  #: The held torque less τ_d at the step's first stage time; the others follow.
+    V = 0  #: True velocity [rad/s].
+    VS = 1  #: A stage's velocity [rad/s].
+    DRIVEN = 2  #: A stage's accelerating torque ``τ - τ_d - f(v)`` [N·m].
+    V2 = 3  #: Velocity of stage 2 [rad/s].
+    V3 = 4  #: Velocity of stage 3 [rad/s].
+    V4 = 5  #: Velocity of stage 4 [rad/s].
+    A1 = 6  #: Acceleration of stage 1 [rad/s²].
+    A2 = 7  #: Acceleration of stage 2 [rad/s²].
+    A3 = 8  #: Acceleration of stage 3 [rad/s²].
+    DQ = 9  #: A tangent step [rad].
+    V_M = 10  #: Measured velocity [rad/s].
+    E_1 = 11  #: ``q_d ⊖ q_m`` (eq. 4), the law's input [rad].
+    FRICTION = 12  #: γ1 of the true friction; γ2 ... γ6 follow.
+    EFFORT = 18  #: The plant's effort limit, the torque applied at most [N·m]; inf where it does not saturate.
+    APPLIED = 19  #: The torque applied: the law's τ clipped to ``EFFORT`` [N·m].
+    HELD = 20  #: The held torque less τ_d at the step's first stage time; the others follow.
 
 
-_X, _J = LoopRow, JointRow
+class ConfigRow(IntEnum):
+    """The rows of the fused loop's configuration workspace ``Z``, one column a configuration coordinate (``nq``).
+
+    With the workspace goes the robot's joint map ``J`` (:func:`~rise_arm.sim.lie_kernels.joint_map`):
+    empty when every joint is Euclidean, and then ``Z``'s columns are ``X``'s.
+    """
+
+    Q = 0  #: True configuration.
+    QS = 1  #: A stage's configuration.
+    ORIGIN = 2  #: The encoder's origin, the neutral configuration.
+    Q_PREVIOUS = 3  #: The encoder's last position.
+    Q_M = 4  #: Measured configuration.
+
+
+_X, _Z, _J = LoopRow, ConfigRow, JointRow
 
 
 class Constant(IntEnum):
@@ -85,8 +95,10 @@ class Sensing(IntEnum):
 
 
 _C = Constant
-# Rows of a logged sample, shape (steps, 9, nv): "tau" the torque applied, "tau_commanded" the law's.
-LOGGED = ("q", "v", "q_d", "v_d", "e_1", "tau", "mu", "feedforward", "tau_commanded")
+# Rows of a logged sample, shape (steps, 7, nv): "tau" the torque applied, "tau_commanded" the law's.
+LOGGED = ("v", "v_d", "e_1", "tau", "mu", "feedforward", "tau_commanded")
+# Rows of a logged sample's configurations, shape (steps, 2, nq).
+CONFIGURATIONS = ("q", "q_d")
 
 
 @njit(cache=True)
@@ -104,34 +116,43 @@ def _driven(X, held, v):
 
 
 @njit(cache=True)
-def _combine(X, a_4, h):
-    """The state after a Runge-Kutta step, by the plant's own weights, then ``q ⊕ dq`` (Euclidean)."""
+def _advance(X, Z, J, row):
+    """``Z[row] = Z[Q] ⊕ X[DQ]``: plain sums when every joint is Euclidean (``J`` empty), else by the joint map."""
+    if J.shape[0] == 0:
+        for i in range(X.shape[1]):
+            Z[row, i] = Z[_Z.Q, i] + X[_X.DQ, i]
+    else:
+        lie_integrate(Z[_Z.Q], X[_X.DQ], Z[row], J)
+
+
+@njit(cache=True)
+def _combine(X, Z, J, a_4, h):
+    """The state after a Runge-Kutta step, by the plant's own weights, then ``q ⊕ dq``."""
     v = X[_X.V]  # read before written
     rk4_combine(v, X[_X.V2], X[_X.V3], X[_X.V4], X[_X.A1], X[_X.A2], X[_X.A3], a_4, h, X[_X.DQ], v)
-    for i in range(X.shape[1]):
-        X[_X.Q, i] = X[_X.Q, i] + X[_X.DQ, i]
+    _advance(X, Z, J, _Z.Q)
 
 
 @njit(cache=True)
-def _implicit_combine(X, R, a_2, h):
-    """The state after a Rosenbrock step, by the plant's own kernel, then ``q ⊕ dq`` (Euclidean)."""
+def _implicit_combine(X, Z, J, R, a_2, h):
+    """The state after a Rosenbrock step, by the plant's own kernel, then ``q ⊕ dq``."""
     v = X[_X.V]  # read before written
     rosenbrock_combine(v, X[_X.V2], a_2, h, R, X[_X.DQ], v)
-    for i in range(X.shape[1]):
-        X[_X.Q, i] = X[_X.Q, i] + X[_X.DQ, i]
+    _advance(X, Z, J, _Z.Q)
 
 
 @njit(cache=True)
-def _begin_substep(X, substep):
+def _begin_substep(X, Z, substep):
     """Stage 1 of a substep: the state itself, driven by the held torque at the substep's start."""
+    for i in range(Z.shape[1]):
+        Z[_Z.QS, i] = Z[_Z.Q, i]
     for i in range(X.shape[1]):
-        X[_X.QS, i] = X[_X.Q, i]
         X[_X.VS, i] = X[_X.V, i]
     _driven(X, _X.HELD + 2 * substep, X[_X.V])
 
 
 @njit(cache=True)
-def stage(X, a, index, h):
+def stage(X, Z, J, a, index, h):
     """The next Runge-Kutta stage's input into rows ``QS``, ``VS``, ``DRIVEN``, after ``aba`` of stage ``index``.
 
     ``index`` counts the stages of a control step, four per substep of length ``h`` [s]. After a
@@ -140,8 +161,8 @@ def stage(X, a, index, h):
     """
     substep, s = index // 4, index % 4
     if s == 3:
-        _combine(X, a, h)
-        _begin_substep(X, substep + 1)
+        _combine(X, Z, J, a, h)
+        _begin_substep(X, Z, substep + 1)
         return
     step = h if s == 2 else 0.5 * h
     previous = _X.V2 + s - 1 if s > 0 else _X.V + 0
@@ -151,13 +172,13 @@ def stage(X, a, index, h):
         X[_X.A1 + s, i] = a[i]
     rk4_stage(X[_X.V], X[previous], a, step, X[held], X[_X.FRICTION : _X.FRICTION + 6], X[_X.DQ], X[velocity],
               X[_X.DRIVEN])  # fmt: skip
+    _advance(X, Z, J, _Z.QS)
     for i in range(X.shape[1]):
-        X[_X.QS, i] = X[_X.Q, i] + X[_X.DQ, i]
         X[_X.VS, i] = X[velocity, i]
 
 
 @njit(cache=True)
-def implicit_stage(X, R, a, index, h):
+def implicit_stage(X, Z, J, R, a, index, h):
     """The Rosenbrock step's next stage into rows ``QS``, ``VS``, ``DRIVEN``, after ``aba`` of stage ``index``.
 
     ``index`` counts the stages of a control step, two per step of length ``h`` [s]; ``R`` holds ``M`` at
@@ -166,18 +187,18 @@ def implicit_stage(X, R, a, index, h):
     """
     substep = index // 2
     if index % 2 == 1:
-        _implicit_combine(X, R, a, h)
-        _begin_substep(X, substep + 1)
+        _implicit_combine(X, Z, J, R, a, h)
+        _begin_substep(X, Z, substep + 1)
         return
     held = _X.HELD + 2 * substep + 2
     rosenbrock_stage(X[_X.V], a, h, X[held], X[_X.FRICTION : _X.FRICTION + 6], R, X[_X.DQ], X[_X.V2], X[_X.DRIVEN])
+    _advance(X, Z, J, _Z.QS)
     for i in range(X.shape[1]):
-        X[_X.QS, i] = X[_X.Q, i] + X[_X.DQ, i]
         X[_X.VS, i] = X[_X.V2, i]
 
 
 @njit(cache=True)
-def _w_step(X, R, a, index, h):
+def _w_step(X, Z, J, R, a, index, h):
     """ROS34PW2's stage ``index % 4`` of substep ``index // 4`` after its ``aba``: the next stage, or the step."""
     substep, i = index // 4, index % 4
     held = X[_X.HELD + 2 * substep : _X.HELD + 2 * substep + 3]
@@ -185,29 +206,47 @@ def _w_step(X, R, a, index, h):
     if i == 3:
         v = X[_X.V]  # read before written
         w_stage(i, v, X[_X.VS], a, h, held, G, R, X[_X.DQ], v, X[_X.DRIVEN])
-        for j in range(X.shape[1]):
-            X[_X.Q, j] = X[_X.Q, j] + X[_X.DQ, j]
+        _advance(X, Z, J, _Z.Q)
         return
     w_stage(i, X[_X.V], X[_X.VS], a, h, held, G, R, X[_X.DQ], X[_X.V2], X[_X.DRIVEN])
+    _advance(X, Z, J, _Z.QS)
     for j in range(X.shape[1]):
-        X[_X.QS, j] = X[_X.Q, j] + X[_X.DQ, j]
         X[_X.VS, j] = X[_X.V2, j]
 
 
 @njit(cache=True)
-def w_implicit_stage(X, R, a, index, h):
+def w_implicit_stage(X, Z, J, R, a, index, h):
     """ROS34PW2's next stage into rows ``QS``, ``VS``, ``DRIVEN``, after ``aba`` of stage ``index`` (four a step).
 
     ``R`` holds ``M`` at the step's start. After a step's last stage the step is combined and the next
     begun; the control step's last stage is combined by the next :func:`control` call.
     """
-    _w_step(X, R, a, index, h)
+    _w_step(X, Z, J, R, a, index, h)
     if index % 4 == 3:
-        _begin_substep(X, index // 4 + 1)
+        _begin_substep(X, Z, index // 4 + 1)
 
 
 @njit(cache=True)
-def control(k, a_4, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
+def _sense(k, X, Z, q_d, C):
+    """:meth:`Encoder.measure` at sample ``k``, e_1 = q_d - q_m (eq. 4): ``Q_M``, ``V_M``, ``E_1``, Euclidean joints."""
+    resolution, dt = C[_C.RESOLUTION], C[_C.DT]
+    for j in range(X.shape[1]):
+        if resolution > 0.0:
+            Z[_Z.Q_M, j] = Z[_Z.ORIGIN, j] + quantised(Z[_Z.Q, j] - Z[_Z.ORIGIN, j], resolution)
+        else:
+            Z[_Z.Q_M, j] = Z[_Z.Q, j]
+        if int(C[_C.SENSING]) != Sensing.BACKWARD:
+            X[_X.V_M, j] = X[_X.V, j]
+        elif k == 0:
+            X[_X.V_M, j] = 0.0
+        else:
+            X[_X.V_M, j] = (Z[_Z.Q_M, j] - Z[_Z.Q_PREVIOUS, j]) / dt
+        Z[_Z.Q_PREVIOUS, j] = Z[_Z.Q_M, j]
+        X[_X.E_1, j] = q_d[j] - Z[_Z.Q_M, j]  # eq. (4)
+
+
+@njit(cache=True)
+def control(k, a_4, X, Z, J, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_q, log_theta):
     """Sample ``k``: combine the step that reached it, check it, sense, control, log, begin the next step.
 
     Args:
@@ -215,6 +254,9 @@ def control(k, a_4, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
             ``B = C[BLOCK_STEPS]`` (the last block of a run may be shorter).
         a_4: Acceleration of the last stage of the previous step (unused at ``k = 0``).
         X: The loop's workspace, rows :class:`LoopRow`, ``(HELD + 2 substeps + 1, nv)``.
+        Z: The loop's configurations, rows :class:`ConfigRow`, ``(5, nq)``.
+        J: The robot's joint map (:func:`~rise_arm.sim.lie_kernels.joint_map`), ``(0, 3)`` when every
+            joint is Euclidean.
         R: The Rosenbrock workspace (:func:`~rise_arm.sim.integrator.rosenbrock_workspace`), read with
             that integrator only.
         W: The law's per-joint array (:class:`~rise_arm.control.law.JointRow`), the controller's own.
@@ -228,8 +270,9 @@ def control(k, a_4, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
         Y: Its ``Y_d``, ``Ẏ_d``, ``Ÿ_d`` at ``entries``, ``(B, 3, E)``.
         tau_d: Disturbance at the block's stage times, ``(2 substeps B + 1, nv)``
             (:meth:`~rise_arm.sim.plant.Plant.disturbance_block`).
-        log: The log buffer, ``(rows, 9, nv)`` in the order of ``LOGGED``: sample ``k``, when a
+        log: The log buffer, ``(rows, 7, nv)`` in the order of ``LOGGED``: sample ``k``, when a
             multiple of ``K = C[LOG_EVERY]``, goes to row ``k // K - C[LOG_ROW]``.
+        log_q: The configurations' log buffer, ``(rows, 2, nq)`` in the order of ``CONFIGURATIONS``.
         log_theta: The θ̂ buffer, ``(rows, p)``, rows as ``log``'s.
 
     Returns:
@@ -241,28 +284,20 @@ def control(k, a_4, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
     dt = C[_C.DT]
     integrator = int(C[_C.INTEGRATOR])
     if k > 0 and integrator == Integrator.ROSENBROCK:
-        _implicit_combine(X, R, a_4, C[_C.H])
+        _implicit_combine(X, Z, J, R, a_4, C[_C.H])
     elif k > 0 and integrator == Integrator.ROS34PW2:
-        _w_step(X, R, a_4, 4 * ((X.shape[0] - _X.HELD - 1) // 2) - 1, C[_C.H])
+        _w_step(X, Z, J, R, a_4, 4 * ((X.shape[0] - _X.HELD - 1) // 2) - 1, C[_C.H])
     elif k > 0:
-        _combine(X, a_4, C[_C.H])
+        _combine(X, Z, J, a_4, C[_C.H])
     if k > 0:
-        if not state_within(X[_X.Q], X[_X.V], C[_C.LIMIT]):
+        if not state_within(Z[_Z.Q], X[_X.V], C[_C.LIMIT]):
             return 1
-    resolution = C[_C.RESOLUTION]
-    for j in range(nv):  # as Encoder.measure
-        if resolution > 0.0:
-            X[_X.Q_M, j] = X[_X.ORIGIN, j] + quantised(X[_X.Q, j] - X[_X.ORIGIN, j], resolution)
-        else:
-            X[_X.Q_M, j] = X[_X.Q, j]
-        if int(C[_C.SENSING]) != Sensing.BACKWARD:
-            X[_X.V_M, j] = X[_X.V, j]
-        elif k == 0:
-            X[_X.V_M, j] = 0.0
-        else:
-            X[_X.V_M, j] = (X[_X.Q_M, j] - X[_X.Q_PREVIOUS, j]) / dt
-        X[_X.Q_PREVIOUS, j] = X[_X.Q_M, j]
-        X[_X.E_1, j] = q_d[i, j] - X[_X.Q_M, j]  # eq. (4)
+    if J.shape[0] == 0:
+        _sense(k, X, Z, q_d[i], C)
+    else:
+        configurations = Z[_Z.Q], Z[_Z.ORIGIN], Z[_Z.Q_PREVIOUS], Z[_Z.Q_M]
+        backward = int(C[_C.SENSING]) == Sensing.BACKWARD
+        lie_sense(k, J, *configurations, X[_X.V], X[_X.V_M], X[_X.E_1], q_d[i], C[_C.RESOLUTION], dt, backward)
     half_dt = 0.0 if k == 0 else 0.5 * (k * dt - (k - 1) * dt)  # as the controller's 0.5 (t_k - t_k-1)
     if not rise_law(W, P, S, X[_X.E_1], d[i, 1], X[_X.V_M], Y[i], entries, half_dt, k == 0):
         return 2
@@ -270,28 +305,34 @@ def control(k, a_4, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
     every = int(C[_C.LOG_EVERY])
     if k % every == 0:
         r = k // every - int(C[_C.LOG_ROW])
+        for j in range(Z.shape[1]):
+            log_q[r, 0, j] = Z[_Z.Q, j]
+            log_q[r, 1, j] = q_d[i, j]
         for j in range(nv):
-            log[r, 0, j] = X[_X.Q, j]
-            log[r, 1, j] = X[_X.V, j]
-            log[r, 2, j] = q_d[i, j]
-            log[r, 3, j] = d[i, 1, j]
-            log[r, 4, j] = q_d[i, j] - X[_X.Q, j]
-            log[r, 5, j] = X[_X.APPLIED, j]
-            log[r, 6, j] = W[_J.MU, j]
-            log[r, 7, j] = W[_J.FEEDFORWARD, j]
-            log[r, 8, j] = W[_J.TAU, j]
+            log[r, 0, j] = X[_X.V, j]
+            log[r, 1, j] = d[i, 1, j]
+            log[r, 3, j] = X[_X.APPLIED, j]
+            log[r, 4, j] = W[_J.MU, j]
+            log[r, 5, j] = W[_J.FEEDFORWARD, j]
+            log[r, 6, j] = W[_J.TAU, j]
+        if J.shape[0] == 0:
+            for j in range(nv):
+                log[r, 2, j] = q_d[i, j] - Z[_Z.Q, j]
+        else:
+            lie_difference(Z[_Z.Q], q_d[i], log[r, 2], J)
         for j in range(P.shape[1]):
             log_theta[r, j] = P[ParameterRow.THETA, j]
     stages = X.shape[0] - _X.HELD - 1
     for s in range(stages + 1):
         for j in range(nv):
             X[_X.HELD + s, j] = X[_X.APPLIED, j] - tau_d[i * stages + s, j]
-    _begin_substep(X, 0)
+    _begin_substep(X, Z, 0)
     return 0
 
 
 @njit(cache=True, nogil=True)
-def run_block(start, end, steps, aba, crba, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
+def run_block(start, end, steps, aba, crba, a, X, Z, J, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_q,
+              log_theta):  # fmt: skip
     """Samples ``start`` to ``end - 1`` of the loop, ``aba`` called natively: the loop of ``_fused_run.run``, compiled.
 
     Args:
@@ -302,6 +343,8 @@ def run_block(start, end, steps, aba, crba, a, X, R, W, P, S, entries, C, d, q_d
         crba: ``crba`` bound to them, called with the implicit integrators only.
         a: Buffer of ``nv`` for the accelerations.
         X: As :func:`control`'s.
+        Z: As :func:`control`'s.
+        J: As :func:`control`'s.
         R: As :func:`control`'s.
         W: As :func:`control`'s.
         P: As :func:`control`'s.
@@ -313,6 +356,7 @@ def run_block(start, end, steps, aba, crba, a, X, R, W, P, S, entries, C, d, q_d
         Y: As :func:`control`'s.
         tau_d: As :func:`control`'s.
         log: As :func:`control`'s.
+        log_q: As :func:`control`'s.
         log_theta: As :func:`control`'s.
 
     Returns:
@@ -322,19 +366,20 @@ def run_block(start, end, steps, aba, crba, a, X, R, W, P, S, entries, C, d, q_d
     per_step = 2 if integrator == Integrator.ROSENBROCK else 4
     stages = per_step * ((X.shape[0] - _X.HELD - 1) // 2) - 1
     M = R[: X.shape[1]]
+    q_s = Z[_Z.QS]
     for k in range(start, end):
-        status = control(k, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
+        status = control(k, a, X, Z, J, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_q, log_theta)
         if status != 0 or k + 1 == steps:
             return k, status
         for s in range(stages):
             if integrator != Integrator.RK4 and s % per_step == 0:
-                native.pinocchio_call(crba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], M)  # M = crba(model, data, q_s)
-            native.pinocchio_call(aba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], a)  # a = aba(model, data, q_s, v_s, driven)
+                native.pinocchio_call(crba, q_s, X[_X.VS], X[_X.DRIVEN], M)  # M = crba(model, data, q_s)
+            native.pinocchio_call(aba, q_s, X[_X.VS], X[_X.DRIVEN], a)  # a = aba(model, data, q_s, v_s, driven)
             if integrator == Integrator.ROSENBROCK:
-                implicit_stage(X, R, a, s, C[_C.H])
+                implicit_stage(X, Z, J, R, a, s, C[_C.H])
             elif integrator == Integrator.ROS34PW2:
-                w_implicit_stage(X, R, a, s, C[_C.H])
+                w_implicit_stage(X, Z, J, R, a, s, C[_C.H])
             else:
-                stage(X, a, s, C[_C.H])
-        native.pinocchio_call(aba, X[_X.QS], X[_X.VS], X[_X.DRIVEN], a)
+                stage(X, Z, J, a, s, C[_C.H])
+        native.pinocchio_call(aba, q_s, X[_X.VS], X[_X.DRIVEN], a)
     return end - 1, 0

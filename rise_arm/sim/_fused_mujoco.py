@@ -24,12 +24,12 @@ import numpy as np
 from numba import njit
 
 from . import mujoco_calls
-from ._fused import Constant, LoopRow, control
+from ._fused import ConfigRow, Constant, LoopRow, control
 from .kernels import driven_torque
 
 __all__ = ["bind", "refusal", "run_block"]
 
-_X = LoopRow
+_X, _Z = LoopRow, ConfigRow
 
 
 def refusal(plant) -> str | None:
@@ -66,35 +66,35 @@ def bind(plant, dt: float, C: np.ndarray) -> tuple:
 
 
 @njit(cache=True)
-def _step(binding, state, X) -> None:
-    """The MuJoCo plant's control step from ``X[Q], X[V]``, torques in rows ``HELD``; the state reached into them.
+def _step(binding, state, X, Z) -> None:
+    """The MuJoCo plant's control step from ``Z[Q], X[V]``, torques in rows ``HELD``; the state reached into them.
 
     NaN there if a substep's torque is not finite (MuJoCo is then not stepped, as the plant does not).
     """
     qpos, qvel, qfrc, position, dof = state
     nv = X.shape[1]
     for i in range(position.shape[0]):
-        qpos[position[i]] = X[_X.Q, i]
+        qpos[position[i]] = Z[_Z.Q, i]
     for i in range(nv):
         qvel[dof[i]] = X[_X.V, i]
     for s in range(X.shape[0] - _X.HELD - 1):
         for i in range(nv):
             X[_X.VS, i] = qvel[dof[i]]
         if not driven_torque(X[_X.HELD + s], X[_X.VS], X[_X.FRICTION : _X.FRICTION + 6], X[_X.DRIVEN]):
-            for i in range(nv):
-                X[_X.Q, i], X[_X.V, i] = math.nan, math.nan
+            Z[_Z.Q], X[_X.V] = math.nan, math.nan
             return
         for i in range(nv):
             qfrc[dof[i]] = X[_X.DRIVEN, i]
         mujoco_calls.mujoco_step(binding)
     for i in range(position.shape[0]):
-        X[_X.Q, i] = qpos[position[i]]
+        Z[_Z.Q, i] = qpos[position[i]]
     for i in range(nv):
         X[_X.V, i] = qvel[dof[i]]
 
 
 @njit(cache=True, nogil=True)
-def run_block(start, end, steps, binding, state, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta):
+def run_block(start, end, steps, binding, state, X, Z, J, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_q,
+              log_theta):  # fmt: skip
     """Samples ``start`` to ``end - 1`` of the loop on MuJoCo, in the order of :func:`~rise_arm.sim._fused.run_block`.
 
     The arguments are :func:`~rise_arm.sim._fused.run_block`'s, with ``binding`` and ``state``
@@ -107,8 +107,8 @@ def run_block(start, end, steps, binding, state, X, R, W, P, S, entries, C, d, q
     """
     zero = X[_X.A1]  # a stage row MuJoCo's loop never writes: the combination's last acceleration, 0
     for k in range(start, end):
-        status = control(k, zero, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_theta)
+        status = control(k, zero, X, Z, J, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_q, log_theta)
         if status != 0 or k + 1 == steps:
             return k, status
-        _step(binding, state, X)
+        _step(binding, state, X, Z)
     return end - 1, 0

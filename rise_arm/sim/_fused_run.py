@@ -16,20 +16,34 @@ from .. import native
 from .._arrays import check_state
 from .._compiled import compiled_entry
 from . import _fused_mujoco
-from ._fused import LOGGED, Constant, LoopRow, Sensing, control, implicit_stage, run_block, stage, w_implicit_stage
+from ._fused import (
+    CONFIGURATIONS,
+    LOGGED,
+    ConfigRow,
+    Constant,
+    LoopRow,
+    Sensing,
+    control,
+    implicit_stage,
+    run_block,
+    stage,
+    w_implicit_stage,
+)
 from .integrator import Integrator, rosenbrock_workspace
+from .lie_kernels import joint_map
 from .plant import Plant
 from .sensors import Encoder
 
 __all__ = ["named", "run"]
 
-_X, _C = LoopRow, Constant
+_X, _Z, _C = LoopRow, ConfigRow, Constant
 
 
 def named(buffers, names) -> dict:
-    """The log buffers ``(log, theta_hat)`` of :func:`run` as arrays by name, those of ``names`` in order."""
-    log, theta = buffers
+    """The log buffers ``(log, theta_hat, configurations)`` of :func:`run` as arrays by name, those of ``names``."""
+    log, theta, configurations = buffers
     arrays = {name: log[:, i] for i, name in enumerate(LOGGED)} | {"theta_hat": theta}
+    arrays |= {name: configurations[:, i] for i, name in enumerate(CONFIGURATIONS)}
     return {name: arrays[name] for name in names}
 
 
@@ -38,27 +52,29 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
     """The loop of :func:`rise_arm.sim.simulate.simulate` for a combination ``fused_refusal`` accepts.
 
     Samples ``0, every, 2 every, ...`` are logged. With a ``sink``, the buffers hold one block's
-    rows and ``sink(log, theta_hat, rows)`` takes them after each block.
+    rows and ``sink(buffers, rows)`` takes them after each block.
 
     Returns:
-        ``(buffers, last, v)``: the log ``(log, theta_hat)``, ``(rows, 9, nv)`` in the order of
-        ``LOGGED`` and ``(rows, p)`` (None with a sink), the number of samples logged (fewer than
-        ``steps`` if the state reached at sample ``last`` diverged) and the velocity reached last [rad/s].
+        ``(buffers, last, v)``: the log ``(log, theta_hat, configurations)``, ``(rows, 7, nv)`` in the
+        order of ``LOGGED``, ``(rows, p)`` and ``(rows, 2, nq)`` in the order of ``CONFIGURATIONS``
+        (None with a sink), the number of samples logged (fewer than ``steps`` if the state reached
+        at sample ``last`` diverged) and the velocity reached last [rad/s].
 
     Raises:
         DimensionError: The start holds NaN or infinite values.
     """
-    nv, substeps = plant.robot.nv, plant.substeps
+    nv, nq, substeps = plant.robot.nv, plant.robot.nq, plant.substeps
     h = dt / substeps
     desired = controller.reference
     B = desired.block_steps
     W, P, S, entries = controller.law_state()
     mujoco = plant.engine == "mujoco"  # MuJoCo steps the plant itself: its torques a substep, not a stage
     X = np.zeros((_X.HELD + (substeps if mujoco else 2 * substeps) + 1, nv))
-    X[_X.ORIGIN] = pin.neutral(plant.robot.model)
+    Z, J = np.zeros((len(ConfigRow), nq)), joint_map(plant.robot.model)
+    Z[_Z.ORIGIN] = pin.neutral(plant.robot.model)
     if plant.friction is not None:
         X[_X.FRICTION : _X.FRICTION + 6] = plant.friction.table
-    X[_X.Q] = q_0
+    Z[_Z.Q] = q_0
     X[_X.EFFORT] = plant.effort_limit if plant.saturate else np.inf  # as Plant.applied_torque
     C = np.zeros(len(Constant))
     C[_C.DT], C[_C.H], C[_C.LIMIT], C[_C.BLOCK_STEPS], C[_C.LOG_EVERY] = dt, h, limit, B, every
@@ -71,8 +87,10 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         C[_C.RESOLUTION] = encoder.resolution or 0.0
     rows = (steps - 1) // every + 1 if sink is None else B // every + 1
     log, theta_hat = np.empty((rows, len(LOGGED), nv)), np.empty((rows, P.shape[1]))
+    log_q = np.empty((rows, len(CONFIGURATIONS), nq))
+    buffers = log, theta_hat, log_q
     model, data, aba = plant.model, getattr(plant, "data", None), pin.aba  # MuJoCo's plant has its own
-    q_s, v_s, driven = X[_X.QS], X[_X.VS], X[_X.DRIVEN]
+    q_s, v_s, driven = Z[_Z.QS], X[_X.VS], X[_X.DRIVEN]
     per_step = 2 if integrator == "rosenbrock" else 4
     stages = range(per_step * substeps - 1)
     a, last, status = np.zeros(nv), steps, 0  # a float array of nv, as aba returns
@@ -83,10 +101,10 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
         kernel, bound = run_block, (built.bind("aba", model, data), built.bind("crba", model, data), a)
     elif implicit:
         step_implicit = compiled_entry(
-            implicit_stage if integrator == "rosenbrock" else w_implicit_stage, X, R, a, 0, h
+            implicit_stage if integrator == "rosenbrock" else w_implicit_stage, X, Z, J, R, a, 0, h
         )
     else:
-        step_stage = compiled_entry(stage, X, a, 0, h)
+        step_stage = compiled_entry(stage, X, Z, J, a, 0, h)
 
     def block(start: int):
         """The reference and the disturbance of the block from sample ``start``."""
@@ -109,39 +127,39 @@ def run(plant: Plant, controller, q_0, steps: int, dt: float, encoder: Encoder |
                 (d, q_d, Y), tau_d = block(start)
             if compiled:
                 k, status = kernel(
-                    start, end, steps, *bound, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
+                    start, end, steps, *bound, X, Z, J, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_q, theta_hat
                 )
             else:
-                args = a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat
-                step_control = compiled_entry(control, start, *args)
+                args = X, Z, J, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, log_q, theta_hat
+                step_control = compiled_entry(control, start, a, *args)
                 for k in range(start, end):
-                    status = step_control(k, a, X, R, W, P, S, entries, C, d, q_d, Y, tau_d, log, theta_hat)
+                    status = step_control(k, a, *args)
                     if status or k + 1 == steps:
                         break
                     for s in stages:
                         if implicit:
                             if s % per_step == 0:
                                 R[:nv] = pin.crba(model, data, q_s)
-                            step_implicit(X, R, aba(model, data, q_s, v_s, driven), s, h)
+                            step_implicit(X, Z, J, R, aba(model, data, q_s, v_s, driven), s, h)
                         else:
-                            step_stage(X, aba(model, data, q_s, v_s, driven), s, h)
+                            step_stage(X, Z, J, aba(model, data, q_s, v_s, driven), s, h)
                     a = aba(model, data, q_s, v_s, driven)
             if status:
                 last = k
                 break
             if sink is not None:
                 logged = (end - 1) // every + 1 - int(C[_C.LOG_ROW])
-                sink(log, theta_hat, logged)
+                sink(buffers, logged)
                 C[_C.LOG_ROW] += logged
             if progress is not None:
                 progress(end - start)
         if sink is not None and status:
-            sink(log, theta_hat, (last - 1) // every + 1 - int(C[_C.LOG_ROW]))
+            sink(buffers, (last - 1) // every + 1 - int(C[_C.LOG_ROW]))
     finally:
         if ahead:
             ahead.shutdown(cancel_futures=True)
     if status == 2:
-        check_state(X[_X.Q_M], nv, "q")
+        check_state(Z[_Z.Q_M], nq, "q")
         check_state(X[_X.V_M], nv, "v")
     controller.mark_called((last - 1) * dt)
-    return (None if sink is not None else (log, theta_hat)), last, X[_X.V].copy()
+    return (None if sink is not None else buffers), last, X[_X.V].copy()

@@ -190,9 +190,9 @@ class LogSink:
         self.file.write(np.hstack([t, *columns]))
         self.row += rows
 
-    def fused(self, log: np.ndarray, theta: np.ndarray, rows: int) -> None:
-        """Append the first ``rows`` rows of the fused loop's buffers."""
-        self(named((log, theta), self.groups), rows)
+    def fused(self, buffers: tuple, rows: int) -> None:
+        """Append the first ``rows`` rows of the fused loop's buffers (:func:`~rise_arm.sim._fused_run.named`'s)."""
+        self(named(buffers, self.groups), rows)
 
     def close(self):
         """``(t, arrays)``: the finished file's columns, read-only maps."""

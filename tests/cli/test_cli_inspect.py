@@ -67,10 +67,12 @@ def test_inspect_shows_the_desired_trajectory_per_joint(capsys):
 
 
 def test_inspect_says_which_loop_a_run_takes_and_why(capsys):
-    """The fused loop on a Euclidean arm; on continuous joints the general one, with the condition that fails."""
+    """The fused loop on a Euclidean arm and on continuous joints; on MuJoCo's continuous joints the general one."""
     code, out, _ = run(capsys, "inspect", "--robot", "disc")
     assert code == 0 and "simulation loop of rise-adaptive: fused (one compiled call a block of steps)" in out
     code, out, _ = run(capsys, "inspect", "--robot", "kinova", "--json")
+    assert (json.loads(out)["loop"], json.loads(out)["loop_reason"]) == ("fused", "")
+    code, out, _ = run(capsys, "inspect", "--robot", "kinova", "--plant", "mujoco", "--json")
     data = json.loads(out)
     assert (data["loop"], data["loop_reason"]) == (
         "general",

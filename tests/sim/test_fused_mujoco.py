@@ -179,16 +179,16 @@ def test_a_plant_built_outside_a_scenario_runs_fused(robots):
 def test_a_torque_that_is_not_finite_leaves_mujoco_unstepped(tmp_path, monkeypatch):
     """As the plant's step: a NaN torque gives a NaN state, MuJoCo is not stepped and writes no MUJOCO_LOG.TXT."""
     from rise_arm.sim import _fused_mujoco
-    from rise_arm.sim._fused import Constant, LoopRow
+    from rise_arm.sim._fused import ConfigRow, Constant, LoopRow
 
     monkeypatch.chdir(tmp_path)
     s = scenario("disc")
     plant, C = s.plant(0), np.zeros(len(Constant))
     binding, state = _fused_mujoco.bind(plant, s.dt, C)
-    X = np.zeros((LoopRow.HELD + plant.substeps + 1, s.robot.nv))
-    X[LoopRow.Q], X[LoopRow.HELD + plant.substeps - 1] = s.robot.q_home, np.nan
-    _fused_mujoco._step(binding, state, X)
-    assert np.isnan(X[LoopRow.Q]).all() and np.isnan(X[LoopRow.V]).all()
+    X, Z = np.zeros((LoopRow.HELD + plant.substeps + 1, s.robot.nv)), np.zeros((len(ConfigRow), s.robot.nq))
+    Z[ConfigRow.Q], X[LoopRow.HELD + plant.substeps - 1] = s.robot.q_home, np.nan
+    _fused_mujoco._step(binding, state, X, Z)
+    assert np.isnan(Z[ConfigRow.Q]).all() and np.isnan(X[LoopRow.V]).all()
     assert plant.mj_data.time == pytest.approx((plant.substeps - 1) * s.dt / plant.substeps, rel=1e-12, abs=0.0)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 

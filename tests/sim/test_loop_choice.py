@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from sim.test_fused import scenario
+from sim.test_fused_continuous import spherical_robot
 
 from rise_arm import ConfigError
 from rise_arm.model.trajectory import SoftStartSinusoid
@@ -43,7 +44,6 @@ def _cases():
     """``(plant, controller, trajectory, dt, encoder, reason)`` for each condition of the fused loop, in order."""
     s = scenario("disc")
     plant, controller, encoder = s.plant(0), s.controller("rise-adaptive"), Encoder(s.robot, s.dt)
-    kinova = scenario("kinova")
     other = SoftStartSinusoid(np.array([0.1]), np.array([1.0]))
     return [
         (
@@ -55,12 +55,12 @@ def _cases():
             "the plant is StepOnly, not the Pinocchio Plant or the MujocoPlant",
         ),
         (
-            Plant(kinova.robot),
-            kinova.controller("rise-adaptive"),
-            kinova.trajectory,
-            kinova.dt,
+            Plant(spherical_robot()),
+            controller,
+            s.trajectory,
+            s.dt,
             None,
-            "the robot has joints with nq > nv (continuous or spherical)",
+            "the robot has joints with nq > nv that are not revolute-unbounded: shoulder (JointModelSpherical)",
         ),
         (
             plant,
