@@ -5,9 +5,11 @@ a Runge-Kutta step. Here :func:`control` combines the last Runge-Kutta step, che
 the law (:func:`rise_arm.control.law.rise_law`, the controller's own, on the controller's own
 arrays), clips its τ to the plant's effort limits, logs the sample and prepares the first stage;
 :func:`stage` prepares each next stage. The loop's own state is a workspace ``X`` of rows
-:class:`LoopRow`. With Pinocchio called natively (:mod:`rise_arm.native`), :func:`run_block` runs
-them and the ``aba`` calls for a whole block of steps, and nothing is allocated per step; without,
-the loop calls ``pin.aba`` from Python, with one compiled call between consecutive ``aba`` calls.
+:class:`LoopRow` and, ``nq`` wide, its configurations ``Z`` of rows :class:`ConfigRow`, whose
+continuous joints move by :mod:`rise_arm.sim.lie_kernels`. With Pinocchio called natively
+(:mod:`rise_arm.native`), :func:`run_block` runs them and the ``aba`` calls for a whole block of
+steps, and nothing is allocated per step; without, the loop calls ``pin.aba`` from Python, with one
+compiled call between consecutive ``aba`` calls.
 With the Rosenbrock integrator (:mod:`rise_arm.sim.integrator`) :func:`implicit_stage` takes the place of
 :func:`stage`, with ROS34PW2 (:mod:`rise_arm.sim.w_method`) :func:`w_implicit_stage`, and ``crba`` is
 called before each step's first ``aba``, into the workspace ``R``.
