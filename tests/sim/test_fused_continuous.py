@@ -212,3 +212,32 @@ def test_a_controller_with_another_difference_is_refused():
     controller.difference = lambda q, q_d: s.robot.difference(q, q_d)
     reason = loop_refusal.fused_refusal(s.plant(0), controller, s.trajectory, s.dt, None)
     assert reason == "the controller has a difference of its own"
+
+
+def test_a_streamed_and_decimated_log_keeps_every_kth_configuration(tmp_path):
+    """log_every 7 and a log file: rows 0, 7, 14 ... of the in-memory run, the nq-wide q and q_d included."""
+    s = scenario("tiago", "rk4")
+    full = s.run("rise-adaptive")
+    run = s.config["run"] | {"log_every": 7, "log_file": str(tmp_path / "run.npy")}
+    streamed = Scenario.from_config(s.config | {"run": run}).run("rise-adaptive")
+    assert full.loop == streamed.loop == "fused" and streamed.q.shape == (len(full.t[::7]), s.robot.nq)
+    for field in FIELDS:
+        if getattr(full, field) is not None:
+            np.testing.assert_array_equal(getattr(full, field)[::7], getattr(streamed, field), err_msg=field)
+
+
+def test_a_divergence_stops_where_the_general_loop_does():
+    """Absurd gains on pr2, no clip: both loops stop at the same sample, same message, the same samples before."""
+    s = Scenario.from_config(
+        {
+            "robot": {"name": "pr2"},
+            "run": {"duration": 0.5},
+            "controller": {"k_s": 1e7, "beta": 1e7, "anti_windup": "off"},
+            "plant": {"saturate": False, "integrator": "rk4"},
+        }
+    )
+    (fused, _), (general, _) = both(s, "rise")
+    assert not fused.success and fused.message == general.message and "diverged at t = " in fused.message
+    for field in FIELDS:
+        if getattr(general, field) is not None:
+            np.testing.assert_array_equal(getattr(fused, field), getattr(general, field), err_msg=field)
