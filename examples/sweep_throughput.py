@@ -1,4 +1,4 @@
-"""The 64-run grid of examples/sweeps/ on a local cluster against the same runs one after another in one process.
+"""The 64-run grid of examples/sweeps/ on local workers against the same runs one after another in one process.
 
 Provenance: the throughput table of docs/sweeps.md (``python docs/make_tables.py --measure sweep_throughput``).
 Prints the sequential throughput (simulated seconds per second of wall time), the grid's, and their ratio
@@ -36,7 +36,7 @@ def main() -> None:
           f"load average {out['load_average']:.1f} at the start")  # fmt: skip
     print(f"one after another: {seq['wall_s']:.2f} s (check {seq['check_s']:.2f}, runs {seq['runs_s']:.2f}), "
           f"{seq['sim_per_s']:.1f} simulated s/s")  # fmt: skip
-    print(f"grid: {grid['wall_s']:.2f} s (check {grid['check_s']:.2f}, cluster {grid['start_s']:.2f}, "
+    print(f"grid: {grid['wall_s']:.2f} s (check {grid['check_s']:.2f}, workers' start {grid['start_s']:.2f}, "
           f"runs {grid['runs_s']:.2f}, merge {grid['merge_s']:.2f}), "
           f"{grid['sim_per_s']:.1f} simulated s/s")  # fmt: skip
     print(f"ratio: {out['ratio']:.0%} of {out['workers']} x one process; over the runs alone {out['ratio_runs']:.0%}; "

@@ -1,4 +1,4 @@
-"""``rise-arm sweep``: a grid of experiments on Dask, from this machine's cores to a cluster."""
+"""``rise-arm sweep``: a grid of experiments on this machine's cores, or on a Dask cluster."""
 
 import json
 import os
@@ -23,12 +23,14 @@ def _values_table(grid, points) -> str:
 
 
 def _where(args) -> str:
-    from ..experiment.sweep import SCHEDULER_VARIABLE
+    from ..experiment.sweep import SCHEDULER_VARIABLE, forks_workers
     from ..experiment.sweep.local import cores
 
     address = args.scheduler or os.environ.get(SCHEDULER_VARIABLE)
     if address:
         return f"the Dask scheduler at {address}"
+    if forks_workers():
+        return f"{args.workers or cores()} worker processes forked from this one"
     return f"a local Dask cluster of {args.workers or cores()} worker processes"
 
 
@@ -49,7 +51,7 @@ def _sweep(args) -> int:
     grid = Grid.from_config(load_config(args.config))
     store = ResultStore(args.out, grid)
     missing = store.missing()
-    # A local cluster's forked workers check their own shares of the runs, all at once; elsewhere, here.
+    # On forked local workers run_sweep checks the runs itself, building the pieces they inherit; elsewhere, here.
     checked = args.dry_run or not forks_workers(args.scheduler)
     if checked:
         check_points(missing)
@@ -103,7 +105,7 @@ def _sweep(args) -> int:
         return 130
     if report.lost:
         raise SimulationError(
-            f"{report.lost} runs were lost to failing Dask workers (first: {report.lost_messages[0]}); "
+            f"{report.lost} runs were lost to failing workers (first: {report.lost_messages[0]}); "
             "run the same command again to retry them"
         )
     return 0
@@ -113,10 +115,10 @@ def add_parser(commands) -> None:
     """Add the sub-command to ``commands``."""
     sweep = commands.add_parser(
         "sweep",
-        help="run a grid of experiments on Dask and gather one table",
+        help="run a grid of experiments on this machine's cores or on Dask, and gather one table",
         description="Run the Cartesian product of the [sweep] table of an experiment file (dotted keys "
         'and lists, e.g. "controller.bandwidth" = [100.0, 150.0]), or the union of the products of several '
-        "[[sweep]] tables, on a local Dask cluster, or on an existing one with --scheduler or "
+        "[[sweep]] tables, on this machine's cores, or on an existing Dask cluster with --scheduler or "
         "DASK_SCHEDULER_ADDRESS. Rows are written to DIR/results.parquet as runs finish; running again on "
         "the same DIR runs only what is missing.",
     )
@@ -128,11 +130,9 @@ def add_parser(commands) -> None:
         "--scheduler",
         metavar="ADDRESS",
         default=None,
-        help="an existing Dask scheduler, tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS, else a local cluster)",
+        help="an existing Dask scheduler, tcp://host:8786 (default: $DASK_SCHEDULER_ADDRESS, else local workers)",
     )
-    sweep.add_argument(
-        "--workers", type=positive_int, default=None, help="worker processes of the local cluster (default: all cores)"
-    )
+    sweep.add_argument("--workers", type=positive_int, default=None, help="local worker processes (default: all cores)")
     sweep.add_argument("--json", action="store_true", help="print one JSON object")
     sweep.add_argument("--dry-run", action="store_true", help="check every run and print the count and first rows")
     sweep.add_argument("--save-series", action="store_true", help="also store each run's time series as Parquet")

@@ -22,7 +22,7 @@ def test_sweep_throughput_times_both_ways_and_compares_rows():
     before = worker_cache()
     before.get("robot", "held from before", lambda: None)
     out = sweep_throughput(SMALL, workers=2)
-    # Emptied before the grid, whose workers built every piece themselves: nothing was built here since.
+    # Emptied before the grid, whose check builds into the sweep's own cache: nothing was built here since.
     assert worker_cache() is not before and worker_cache().builds == {}
     assert out["runs"] == 8 and out["simulated_s"] == 8.0 and out["workers"] == 2 and out["identical"]
     seq, grid = out["sequential"], out["grid"]

@@ -1,14 +1,16 @@
-"""Running a sweep's missing runs on Dask: a local cluster by default, or an existing one.
+"""Running a sweep's missing runs: on processes forked from this one by default, or on Dask.
 
-The runs go to the workers as Dask tasks; rows come back as each finishes and are written in
-batches, so an interrupted or crashed sweep keeps what finished, and the next one runs only
-what is missing. The local cluster's workers are forked, where the platform can, from the
-calling process, so they start with its imports; each then checks the share of the runs it will
-run, all at once, building the robots, regressors, trajectories and desired tables its runs use
-(:mod:`~rise_arm.experiment.sweep.checks`).
-A worker that dies takes its runs with it: the scheduler gives them to
-another worker (up to ``distributed.scheduler.allowed-failures`` times per run), and a task
-that raised is resubmitted up to ``retries`` times.
+Rows come back as each run finishes and are written in batches, so an interrupted or crashed
+sweep keeps what finished, and the next one runs only what is missing.
+
+- Locally, where the platform can fork (Linux), this process checks the runs, building every
+  piece once, then forks one worker per core, which inherit the pieces and take the runs one at
+  a time (:mod:`~rise_arm.experiment.sweep.pool`). Dask is not imported.
+- With a scheduler's address (or ``$DASK_SCHEDULER_ADDRESS``), and locally where the platform
+  cannot fork, the runs go to Dask workers as tasks: this process checks them, and each worker
+  builds each piece once, at its first run that needs it. A worker that dies takes its runs with
+  it: the scheduler gives them to another worker (up to ``distributed.scheduler.allowed-failures``
+  times per run), and a task that raised is resubmitted up to ``retries`` times.
 """
 
 import logging
@@ -23,9 +25,10 @@ from pathlib import Path
 
 from ..._optional import require
 from ...errors import ConfigError
-from .checks import check_on_workers, check_points, shares
+from .checks import check_points
 from .grid import Grid
 from .local import cores, one_core_each
+from .pool import run_local
 from .store import ResultStore
 from .worker import clear_timeline, run_point, timed, worker_cache, worker_timeline
 
@@ -61,20 +64,21 @@ class SweepReport:
         skipped: Runs already stored before this call, not run again.
         computed: Runs finished by this call.
         failed: Runs stored with ``success`` False (diverged, limit exceeded or raised), all calls.
-        lost: Runs whose task failed on the cluster (workers kept dying); run again to retry them.
+        lost: Runs whose worker kept dying or raising; run again to retry them.
         interrupted: The call was stopped by Ctrl-C; what finished is stored.
-        wall_s: Wall time of the runs, from submitting the first to storing the last [s].
+        wall_s: Wall time of the runs, from the workers' start to storing the last row [s].
         check_s: Wall time of checking the runs in the calling process (:func:`check_points`) [s].
-        start_s: Wall time of starting (or reaching) the cluster and checking its workers [s].
-        worker_cpu_s: CPU time the workers spent checking their shares (on a forked local cluster) and
-            running the runs, summed over them [s].
-        main_cpu_s: CPU time of the calling process meanwhile (with a local cluster, its scheduler's) [s].
-        workers: Dask workers when the runs started.
-        scheduler: Address of the Dask scheduler used.
+        start_s: Wall time of forking the local workers, or of starting (or reaching) a Dask cluster
+            and checking its workers [s].
+        worker_cpu_s: CPU time the workers spent running the runs, summed over them [s].
+        main_cpu_s: CPU time of the calling process meanwhile (with Dask's local cluster, its scheduler's) [s].
+        workers: Worker processes when the runs started.
+        scheduler: Address of the Dask scheduler used; None on the forked local workers.
         results: The merged table, ``DIR/results.parquet``.
         lost_messages: Why each lost run's task failed.
         builds: Per worker alive at the end, how many robots, regressors, trajectories and desired
-            tables it built (see :class:`~rise_arm.experiment.cache.BuildCache`).
+            tables it built itself (see :class:`~rise_arm.experiment.cache.BuildCache`); forked local
+            workers inherit what the check built.
         timeline: Per worker alive at the end, the wall time of its checks and of its runs, how many
             runs it ran, and when its first began and its last ended
             (:func:`~rise_arm.experiment.sweep.worker.worker_timeline`).
@@ -185,14 +189,6 @@ def _worker_builds() -> dict:
     return dict(worker_cache().builds)
 
 
-def _own_builds(builds: dict, inherited: dict) -> dict:
-    """Each worker's builds less those it inherited from the calling process when it was forked."""
-    own = {}
-    for address, counts in builds.items():
-        own[address] = {k: n - inherited.get(k, 0) for k, n in counts.items() if n > inherited.get(k, 0)}
-    return own
-
-
 def _worker_cpu() -> float:
     return time.process_time()
 
@@ -242,14 +238,14 @@ def run_sweep(
         grid: The sweep.
         out: Its folder (see :class:`~rise_arm.experiment.sweep.store.ResultStore`).
         scheduler: Address of an existing Dask scheduler (``tcp://host:8786``); by default
-            ``$DASK_SCHEDULER_ADDRESS``, else a local cluster.
-        workers: Worker processes of the local cluster; one per core by default.
+            ``$DASK_SCHEDULER_ADDRESS``, else this machine's cores.
+        workers: Local worker processes; one per core (:func:`~rise_arm.experiment.sweep.local.cores`)
+            by default.
         save_series: Also store each run's time series.
         progress: Called with no argument after each finished run.
-        retries: Resubmissions of a task that raised on a worker.
-        check: Check the missing runs first; False when the caller has (:func:`check_points`). On a
-            forked local cluster each worker checks the share of the runs it will run
-            (:mod:`~rise_arm.experiment.sweep.checks`), all at once; elsewhere this process checks them.
+        retries: Runs again of a run whose worker raised outside the run (a failing run is a row).
+        check: Check the missing runs first; False when the caller has (:func:`check_points`, into
+            this process's :func:`~rise_arm.experiment.sweep.worker.worker_cache`).
 
     Raises:
         ConfigError: A run's configuration is bad (checked before any run), ``out`` holds
@@ -260,26 +256,26 @@ def run_sweep(
     report = SweepReport(out=store.out, runs=len(grid), skipped=len(grid) - len(todo), computed=0, failed=0)
     if not todo:
         return _finish(store, report)
-    begun = time.perf_counter()
     scheduler = scheduler or os.environ.get(SCHEDULER_VARIABLE) or None
-    forked = forks_workers(scheduler)
-    if check and not forked:
+    if forks_workers(scheduler):
+        local = run_local(todo, store, workers or cores(), save_series, progress, retries, check, _FLUSH_PERIOD)
+        phases = {k: getattr(local, k) for k in ("check_s", "start_s", "wall_s", "worker_cpu_s", "main_cpu_s")}
+        report = replace(report, computed=local.computed, lost=len(local.lost), interrupted=local.interrupted,
+                         workers=local.workers, lost_messages=tuple(local.lost), builds=local.builds,
+                         timeline=local.timeline, **phases)  # fmt: skip
+        return _finish(store, report)
+    begun = time.perf_counter()
+    if check:
         check_points(todo)
-    inherited = dict(worker_cache().builds) if forked else {}
     tally = _Tally()
     check_s = tally.start - begun
     with _client(scheduler, workers) as client:
         try:
             tally.workers = _check_workers(client)
-            tally.start_s, placed = time.perf_counter() - tally.start, {}
+            tally.start_s = time.perf_counter() - tally.start
             cpu = client.run(_worker_start, on_error="return")
-            if check and forked:  # each worker checks the share it will run, all at once
-                addresses = sorted(client.scheduler_info()["workers"])
-                joints = check_on_workers(client, shares(todo, addresses))
-                placed = shares(todo, addresses, joints)  # balanced by the runs' estimated cost
-                check_s += time.perf_counter() - tally.start - tally.start_s
             tally.start, main_cpu = time.perf_counter(), time.process_time()
-            _gather(client, todo, store, save_series, progress, retries, tally, placed)
+            _gather(client, todo, store, save_series, progress, retries, tally)
         except KeyboardInterrupt:
             tally.interrupted = True
             client.cancel(list(tally.pending))
@@ -289,7 +285,7 @@ def run_sweep(
         if not tally.interrupted:
             tally.main_cpu_s = time.process_time() - main_cpu
             tally.worker_cpu_s = _cpu_spent(cpu, client.run(_worker_cpu, on_error="return"))
-        builds = {} if tally.interrupted else _own_builds(client.run(_worker_builds, on_error="ignore"), inherited)
+        builds = {} if tally.interrupted else client.run(_worker_builds, on_error="ignore")
         timeline = {} if tally.interrupted else client.run(worker_timeline, on_error="ignore")
         address = client.scheduler.address
     report = replace(
@@ -328,16 +324,13 @@ class _Tally:
     main_cpu_s: float = 0.0
 
 
-def _gather(client, todo, store: ResultStore, save_series: bool, progress, retries: int, tally, placed) -> None:
-    """Submit the runs (each to the worker of its share in ``placed``, if any) and store rows as runs finish."""
+def _gather(client, todo, store: ResultStore, save_series: bool, progress, retries: int, tally) -> None:
+    """Submit the runs and store rows as runs finish."""
     as_completed = require("distributed", extra="sweep").as_completed
 
-    where = {p.run_id: address for address, share in placed.items() for p in share}
     for point in todo:
-        key, address = f"rise-arm-run-{point.run_id}", where.get(point.run_id)
-        # Another worker takes the run only if its own has died.
-        at = {"workers": [address], "allow_other_workers": True} if address else {}
-        future = client.submit(timed, "run", run_point, point.config, save_series, key=key, retries=retries, **at)
+        key = f"rise-arm-run-{point.run_id}"
+        future = client.submit(timed, "run", run_point, point.config, save_series, key=key, retries=retries)
         tally.pending[future] = point
     flushed = time.perf_counter()
     for future in as_completed(list(tally.pending)):

@@ -4,7 +4,7 @@
 checks the runs as a sweep does (:func:`~rise_arm.experiment.sweep.checks.check_points`, which
 builds every robot, regressor, trajectory and desired table once), then runs them in grid order,
 all with one fresh :class:`~rise_arm.experiment.cache.BuildCache`. The grid is
-:func:`~rise_arm.experiment.sweep.runner.run_sweep` on a local cluster of one worker per core.
+:func:`~rise_arm.experiment.sweep.runner.run_sweep` on local workers, one per core.
 Throughput is simulated seconds per second of wall time; a ratio is the grid's over the
 baseline's times the workers, so that 1 means every core runs as fast as one process alone.
 """
@@ -44,24 +44,24 @@ _COMPARED = tuple(c for c in METRIC_COLUMNS if c != "wall_s")
 
 
 def sweep_throughput(config=None, workers: int | None = None) -> dict:
-    """Time the grid of ``config`` one run after another in this process, then on a local cluster.
+    """Time the grid of ``config`` one run after another in this process, then on local workers.
 
     Before either is timed, the grid's first run is simulated for 0.1 s with a cache of its own,
     so that the compiled kernels are loaded in this process (and in the workers it forks). The
     process cache (:func:`~rise_arm.experiment.sweep.worker.worker_cache`) is emptied before the
-    grid, so that its check builds every piece again, as one after another did.
+    grid, so that nothing the baseline built is reused: the grid's check builds every piece again.
 
     Args:
         config: An experiment file with a ``[sweep]`` table (a path), or its dictionary; by default
             :data:`EXAMPLE_SWEEP`.
-        workers: Worker processes of the local cluster; one per core by default.
+        workers: Local worker processes; one per core by default.
 
     Returns:
         Plain JSON-ready data: ``runs``, ``simulated_s`` (the runs' simulated time [s]), ``workers``,
         ``sequential`` and ``grid`` (each with ``wall_s``, ``check_s`` and ``runs_s`` [s], ``sim_per_s`` and
         ``runs_sim_per_s``; the grid's also with the other phases of
-        :class:`~rise_arm.experiment.sweep.runner.SweepReport`), ``ratio`` (of the whole: check, cluster
-        start, runs, merge), ``ratio_runs`` (of the runs alone, after each side's check),
+        :class:`~rise_arm.experiment.sweep.runner.SweepReport`), ``ratio`` (of the whole: check, the
+        workers' start, runs, merge), ``ratio_runs`` (of the runs alone, after each side's check),
         ``ratio_cpu`` (the baseline's CPU time over the grid's: the workers' over their checks and
         the runs, and the calling process's over the whole call), the grid's ``per_worker`` (each
         worker's ``check_s``, ``runs``, ``runs_s`` busy in them, ``between_s`` idle between its first
