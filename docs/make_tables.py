@@ -609,23 +609,23 @@ def saturation_table(out: dict) -> list[str]:
 
 
 def sweep_throughput_table(out: dict) -> list[str]:
-    """The grid one run after another in one process, and on the local cluster, phase by phase."""
+    """The grid one run after another in one process, and on the local workers, phase by phase."""
     seq, grid, n = out["sequential"], out["grid"], out["workers"]
     return [
         f"{out['runs']} runs, {out['simulated_s']:g} simulated s, {n} worker processes on {n} cores; "
         f"load average {out['load_average']:.1f} when the measurement began. Rows identical both ways: "
         f"{'yes' if out['identical'] else 'no'}.",
         "",
-        "| | check and build [s] | cluster start [s] | runs [s] | merge [s] | whole [s] | simulated s / s |",
+        "| | check and build [s] | workers' start [s] | runs [s] | merge [s] | whole [s] | simulated s / s |",
         "|---|---|---|---|---|---|---|",
         f"| one after another | {seq['check_s']:.2f} | | {seq['runs_s']:.2f} | | {seq['wall_s']:.2f} "
         f"| {seq['sim_per_s']:.1f} |",
-        f"| local cluster | {grid['check_s']:.2f} | {grid['start_s']:.2f} | {grid['runs_s']:.2f} "
+        f"| local workers | {grid['check_s']:.2f} | {grid['start_s']:.2f} | {grid['runs_s']:.2f} "
         f"| {grid['merge_s']:.2f} | {grid['wall_s']:.2f} | {grid['sim_per_s']:.1f} |",
         "",
-        f"The cluster's throughput is **{100 * out['ratio']:.0f} %** of one process's times {n} over the whole "
+        f"The workers' throughput is **{100 * out['ratio']:.0f} %** of one process's times {n} over the whole "
         f"call, {100 * out['ratio_runs']:.0f} % over the runs alone. In CPU time, the one process spent "
-        f"{seq['cpu_s']:.2f} s; the cluster {grid['worker_cpu_s']:.2f} s in its workers (checks and runs) and "
+        f"{seq['cpu_s']:.2f} s; the sweep {grid['worker_cpu_s']:.2f} s in its workers and "
         f"{grid['main_cpu_s']:.2f} s "
         f"in the calling process ({grid['main_runs_cpu_s']:.2f} s of it while the runs ran): "
         f"{100 * out['ratio_cpu']:.0f} %.",
@@ -634,14 +634,14 @@ def sweep_throughput_table(out: dict) -> list[str]:
 
 
 def _per_worker_lines(workers: list[dict]) -> list[str]:
-    """A table of each worker's check, runs, and idle time, where the measurement has them."""
+    """A table of each worker's runs and idle time, where the measurement has them."""
     if not workers:
         return []
-    lines = ["", "| worker | check [s] | runs | busy in runs [s] | idle between runs [s] | idle at the end [s] |"]
-    lines.append("|---|---|---|---|---|---|")
+    lines = ["", "| worker | runs | busy in runs [s] | between runs [s] | idle at the end [s] |"]
+    lines.append("|---|---|---|---|---|")
     for i, w in enumerate(workers, 1):
         end = "" if w["idle_end_s"] is None else f"{w['idle_end_s']:.2f}"
-        lines.append(f"| {i} | {w['check_s']:.2f} | {w['runs']} | {w['runs_s']:.2f} | {w['between_s']:.2f} | {end} |")
+        lines.append(f"| {i} | {w['runs']} | {w['runs_s']:.2f} | {w['between_s']:.2f} | {end} |")
     return lines
 
 
