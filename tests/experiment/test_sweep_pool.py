@@ -11,6 +11,7 @@ import pytest
 from helpers import SMALL_SWEEP as SMALL
 
 from rise_arm.cli import main
+from rise_arm.errors import ConfigError
 from rise_arm.experiment.cache import BuildCache
 from rise_arm.experiment.sweep import METRIC_COLUMNS, START_METHOD, Grid, check_points, forks_workers, run_sweep
 from rise_arm.experiment.sweep import pool as pool_module
@@ -168,3 +169,30 @@ def test_the_dask_local_cluster_still_runs_a_sweep(tmp_path, monkeypatch):
     assert report.scheduler.startswith("tcp://127.0.0.1:") and report.workers == 2
     assert _rows(pd.read_parquet(report.results)) == _rows(forked)
     assert np.isfinite(report.main_cpu_s)
+
+
+def _where(config, save_series=False, cache=None):
+    """A row whose message names the process that ran it and the run's robot."""
+    row = dict.fromkeys(METRIC_COLUMNS, 0.0) | {"success": True, "nv": 1}
+    return row | {"message": f"{os.getpid()} {config['robot']['name']}"}, None
+
+
+def test_the_first_worker_runs_the_costliest_group_checked_first_the_last_any(tmp_path, monkeypatch):
+    """Groups are checked costliest first; the first worker, forked after that group's check, runs only its runs."""
+    monkeypatch.setattr(pool_module, "run_point", _where)
+    grid = Grid.from_config(SMALL | {"sweep": {"robot.name": ["disc", "double_pendulum"], "run.seed": [0, 1, 2]}})
+    report = run_sweep(grid, tmp_path / "out", workers=2)
+    ran = [m.split() for m in pd.read_parquet(report.results)["message"]]
+    # double_pendulum's two joints cost more than the disc's one: the disc's runs wait for the last worker.
+    assert len({pid for pid, robot in ran}) == 2 and len({pid for pid, robot in ran if robot == "disc"}) == 1
+
+
+def test_a_bad_value_checked_after_a_worker_started_stops_it_and_stores_nothing(tmp_path):
+    """A bad run in a group checked while the first worker runs: one line naming it, no row, no worker left."""
+    import multiprocessing
+
+    products = [{"robot.name": ["double_pendulum"]}, {"robot.name": ["disc"], "controller.bandwidth": [1.0]}]
+    grid = Grid.from_config(SMALL | {"sweep": products})
+    with pytest.raises(ConfigError, match=r"^run robot\.name = 'disc', controller\.bandwidth = 1\.0: controller\."):
+        run_sweep(grid, tmp_path / "out", workers=2)
+    assert not (tmp_path / "out").exists() and multiprocessing.active_children() == []

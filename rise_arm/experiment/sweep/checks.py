@@ -17,7 +17,7 @@ from ..scenario import Scenario
 from .grid import Point
 from .worker import worker_cache
 
-__all__ = ["check_points", "run_cost"]
+__all__ = ["check_points", "check_steps", "run_cost"]
 
 
 def check_points(points: list[Point], cache: BuildCache | None = None, tables: bool = False) -> dict[str, int]:
@@ -37,12 +37,28 @@ def check_points(points: list[Point], cache: BuildCache | None = None, tables: b
     Raises:
         RiseArmError: A run's configuration is bad; the message names the run's swept values.
     """
+    return {key: nv for _, key, nv in check_steps(points, cache, tables) if nv is not None}
+
+
+def check_steps(points: list[Point], cache: BuildCache | None = None, tables: bool = False):
+    """:func:`check_points` one run at a time, in order: yields after each, so that work can begin meanwhile.
+
+    Yields:
+        ``(index, pieces, joints)`` for every run: its place in ``points``, the configuration its
+        pieces depend on (runs of equal ``pieces`` share them) and its robot's joints. A run that
+        differs from runs checked before only in ``run.seed``, with a seed checked before, is not
+        built again: its joints are None.
+
+    Raises:
+        RiseArmError: As :func:`check_points`.
+    """
     cache = worker_cache() if cache is None else cache
-    checked, seeds, joints = set(), set(), {}
-    for point in points:
+    checked, seeds = set(), set()
+    for index, point in enumerate(points):
         values = json.dumps({k: v for k, v in point.values.items() if k != "run.seed"}, sort_keys=True)
         seed = json.dumps(point.values.get("run.seed"))
         if values in checked and seed in seeds:
+            yield index, _pieces(point), None
             continue
         checked.add(values)
         seeds.add(seed)
@@ -52,8 +68,7 @@ def check_points(points: list[Point], cache: BuildCache | None = None, tables: b
         except RiseArmError as error:
             shown = ", ".join(f"{k} = {v!r}" for k, v in point.values.items())
             raise named(error, f"run {shown}") from None
-        joints[_pieces(point)] = scenario.robot.nv
-    return joints
+        yield index, _pieces(point), scenario.robot.nv
 
 
 def _pieces(point: Point) -> str:

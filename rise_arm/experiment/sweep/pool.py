@@ -1,14 +1,19 @@
-"""A local sweep on worker processes forked from the calling process once it has checked the runs.
+"""A local sweep on worker processes forked from the calling process as it checks the runs.
 
-The calling process checks every run (:func:`~rise_arm.experiment.sweep.checks.check_points`),
-building each robot, regressor, trajectory and desired table once into one cache. It then forks
-one worker per core (:func:`~rise_arm.experiment.sweep.local.cores`). Each worker starts with
-every piece built (the pages are shared until written), one BLAS thread, and, with a worker on
-every core, the reference blocks computed on its simulating thread
-(:mod:`~rise_arm.experiment.sweep.local`). The workers take the runs one at a time from one
-shared counter over the runs, costliest first (:func:`~rise_arm.experiment.sweep.checks.run_cost`),
-so that no core waits while runs remain, and no scheduler runs beside them. Each sends its rows
-back through its own pipe; the calling process writes them in batches.
+The calling process checks every run (:func:`~rise_arm.experiment.sweep.checks.check_steps`),
+building each robot, regressor, trajectory and desired table once into one cache, and forks one
+worker per core (:func:`~rise_arm.experiment.sweep.local.cores`) as it goes. The runs are grouped
+by the pieces they share, and the groups checked costliest first
+(:func:`~rise_arm.experiment.sweep.checks.run_cost`, summed). A worker is forked once the groups
+checked hold its share of the cost, and runs only those groups' runs; so the first workers run
+beside the rest of the check, and the last starts when it ends. Each worker starts with the
+pieces built before its fork (the pages are shared until written), one BLAS thread, and, with a
+worker on every core, the reference blocks computed on its simulating thread
+(:mod:`~rise_arm.experiment.sweep.local`). The workers take the runs one at a time from counters
+they share, each preferring the groups the fewest workers hold, so that no core waits while its
+runs remain and no scheduler runs beside them. Each sends its rows back through its own pipe;
+the calling process reads them once the check is done, and writes them in batches. If a run is
+bad, the check raises before any row is stored, and the workers are stopped.
 
 A worker that dies (killed, out of memory) takes only its current run with it: a new worker is
 forked in its place and runs it again, up to :data:`ALLOWED_FAILURES` times, after which the run is
@@ -25,8 +30,11 @@ import time
 from dataclasses import dataclass, field
 
 from ..._optional import require
+from ...errors import RiseArmError
 from ..cache import BuildCache
-from .checks import _pieces, check_points, run_cost
+from ..config import merge_config
+from ..settings import robot_from_config
+from .checks import _pieces, check_steps, run_cost
 from .grid import Point
 from .local import BLOCKS_AHEAD_VARIABLE, cores
 from .store import ResultStore
@@ -47,9 +55,9 @@ class LocalRuns:
         lost: Why each lost run was lost.
         interrupted: Stopped by Ctrl-C.
         workers: Worker processes forked at the start.
-        check_s: Wall time of the check in this process [s].
-        start_s: Wall time of forking the workers [s].
-        wall_s: Wall time from the workers' start to the last row stored [s].
+        check_s: Wall time of the check in this process until the first worker starts [s].
+        start_s: Wall time of forking the first workers [s].
+        wall_s: Wall time from their start to the last row stored: the rest of the check, the runs [s].
         worker_cpu_s: CPU time of the workers that finished, summed [s].
         main_cpu_s: CPU time of this process while the runs ran [s].
         builds: Per worker, the pieces it built itself (none when the check built them all).
@@ -69,17 +77,18 @@ class LocalRuns:
     timeline: dict = field(default_factory=dict)
 
 
-def _claim(counter, count: int) -> int | None:
-    """The next run's place in the shared order, or None when every run is taken."""
-    with counter.get_lock():
-        taken = counter.value
-        if taken >= count:
-            return None
-        counter.value = taken + 1
-        return taken
+def _claim(counters, groups: list[list[int]], warm: int) -> int | None:
+    """The next run of the first ``warm`` groups, the last checked first (the fewest workers hold it); or None."""
+    with counters.get_lock():
+        for group in range(warm - 1, -1, -1):
+            taken = counters[group]
+            if taken < len(groups[group]):
+                counters[group] = taken + 1
+                return groups[group][taken]
+    return None
 
 
-def _serve(conn, todo: list[Point], order: list[int], counter, first: list[int], cache, save_series, blocks_ahead):
+def _serve(conn, todo: list[Point], groups, counters, warm: int, first: list[int], cache, save_series, blocks_ahead):
     """A worker: run ``first``, then the runs it claims, sending each row; at the end its CPU, builds and timeline."""
     limits = require("threadpoolctl", extra="sweep").threadpool_limits(1)  # noqa: F841 - held for the process's life
     if not blocks_ahead:
@@ -87,13 +96,7 @@ def _serve(conn, todo: list[Point], order: list[int], counter, first: list[int],
     inherited = dict(cache.builds)
     clear_timeline()
     queue = list(first)
-    while True:
-        if queue:
-            run = queue.pop(0)
-        elif (taken := _claim(counter, len(order))) is not None:
-            run = order[taken]
-        else:
-            break
+    while (run := queue.pop(0) if queue else _claim(counters, groups, warm)) is not None:
         conn.send(("start", run))
         try:
             row, series = timed("run", run_point, todo[run].config, save_series, cache)
@@ -109,21 +112,22 @@ def _serve(conn, todo: list[Point], order: list[int], counter, first: list[int],
 class _Workers:
     """The forked workers: each one's process, pipe and current run."""
 
-    def __init__(self, todo, order, cache, save_series, blocks_ahead):
+    def __init__(self, todo, groups, cache, save_series, blocks_ahead):
         self.context = multiprocessing.get_context("fork")
-        self.counter = self.context.Value("q", 0)  # created before any fork, so that every worker shares it
-        self.args = (todo, order, self.counter, cache, save_series, blocks_ahead)
-        self.count = len(order)
+        # Created before any fork, so that every worker shares them: the runs taken of each group.
+        self.counters = self.context.Array("q", len(groups))
+        self.args = (todo, groups, self.counters, cache, save_series, blocks_ahead)
         self.alive: dict = {}  # pipe -> [name, process, current run or None]
         self.forked = 0
 
-    def fork(self, first: list[int] = ()) -> None:
-        todo, order, counter, cache, save_series, blocks_ahead = self.args
+    def fork(self, warm: int, first: list[int] = ()) -> None:
+        """Start a worker that runs ``first``, then the runs of the first ``warm`` groups (checked: pieces built)."""
+        todo, groups, counters, cache, save_series, blocks_ahead = self.args
         reader, writer = self.context.Pipe(duplex=False)
         self.forked += 1
         process = self.context.Process(
             target=_serve,
-            args=(writer, todo, order, counter, list(first), cache, save_series, blocks_ahead),
+            args=(writer, todo, groups, counters, warm, list(first), cache, save_series, blocks_ahead),
             name=f"rise-arm-sweep-{self.forked}",
             daemon=True,
         )
@@ -138,7 +142,8 @@ class _Workers:
         self.alive[reader] = [f"worker-{self.forked}", process, None]
 
     def all_taken(self) -> bool:
-        return self.counter.value >= self.count
+        groups = self.args[1]
+        return all(self.counters[g] >= len(runs) for g, runs in enumerate(groups))
 
     def stop(self) -> None:
         """End every worker still running, and wait for each."""
@@ -165,7 +170,7 @@ def run_local(
     check: bool,
     flush_period: float,
 ) -> LocalRuns:
-    """Check ``todo`` here, then run it on ``workers`` forked processes, storing rows in ``store`` as they come.
+    """Check ``todo`` here, forking ``workers`` processes as it goes that run it; store the rows as they come.
 
     Args:
         todo: The runs, none stored yet.
@@ -179,7 +184,7 @@ def run_local(
         flush_period: See ``store``.
 
     Raises:
-        RiseArmError: A run's configuration is bad (before any worker starts; nothing is written).
+        RiseArmError: A run's configuration is bad: no row is stored, and the workers already started are stopped.
     """
     threadpoolctl = require("threadpoolctl", extra="sweep")  # a missing package stops the sweep before it starts
     out, batch = LocalRuns(), []
@@ -188,47 +193,31 @@ def run_local(
     try:
         cache = BuildCache() if check else worker_cache()
         with threadpoolctl.threadpool_limits(1):  # the pieces built as a worker of one BLAS thread builds them
-            joints = check_points(todo, cache, tables=True) if check else None
-        out.check_s = time.perf_counter() - begun
-        costs = [run_cost(p, joints[_pieces(p)]) if joints else _steps(p) for p in todo]
-        order = sorted(range(len(todo)), key=lambda i: -costs[i])  # costliest first; stable within a cost
-        started = time.perf_counter()
-        pool = _Workers(todo, order, cache, save_series, blocks_ahead=workers < cores())
-        for _ in range(min(workers, len(todo))):
-            pool.fork()
+            groups = _groups(todo, cache)
+            pool = _Workers(todo, groups, cache, save_series, blocks_ahead=workers < cores())
+            forks = _fork_points(groups, todo, cache, min(workers, len(todo)))
+            ordered = [run for group in groups for run in group]
+            ends = {group[-1]: g + 1 for g, group in enumerate(groups)}  # a group's last run -> the groups checked
+            steps = check_steps([todo[run] for run in ordered], cache, tables=True) if check else [(len(ordered) - 1,)]
+            for step in steps:
+                checked = ends.get(ordered[step[0]], 0) if check else len(groups)
+                if pool.forked < len(forks) and forks[pool.forked] <= checked and running is None:
+                    out.check_s, started = time.perf_counter() - begun, time.perf_counter()
+                while pool.forked < len(forks) and forks[pool.forked] <= checked:
+                    pool.fork(forks[pool.forked])
+                if running is None and pool.forked:
+                    out.start_s = time.perf_counter() - started
+                    running, main_cpu = time.perf_counter(), time.process_time()
         out.workers = pool.forked
-        out.start_s = time.perf_counter() - started
-        running, main_cpu = time.perf_counter(), time.process_time()
         # The rows' writes need pandas: imported now, while the workers run, rather than after the last run.
         require("pandas", extra="sweep")
         flushed, failures, again = time.perf_counter(), {}, []
         while pool.alive:
             for reader in multiprocessing.connection.wait(list(pool.alive)):
-                state = pool.alive[reader]
-                try:
-                    message = reader.recv()
-                except (EOFError, OSError, pickle.UnpicklingError):
-                    message = ("died", state[1])
-                kind = message[0]
-                if kind == "start":
-                    state[2] = message[1]
-                elif kind == "row":
-                    _, run, row, series = message
-                    if series is not None:
-                        store.write_series(todo[run], series)
-                    batch.append((todo[run], row))
-                    out.computed += 1
-                    state[2] = None
-                    progress and progress()
-                elif kind == "raised":
-                    _, run, why = message
-                    failures[run] = failures.get(run, 0) + 1
-                    _again_or_lost(todo[run], run, why, failures[run] <= retries, again, out)
-                    state[2] = None
-                else:  # the worker ended: it said so, or its pipe closed under it
-                    _end(pool, reader, message, failures, again, out)
+                kind = _receive(pool, reader, todo, store, batch, failures, retries, again, out, progress)
+                if kind in ("done", "died"):
                     if again or (kind == "died" and not pool.all_taken()):
-                        pool.fork(again)
+                        pool.fork(len(groups), again)
                         again.clear()
             if batch and time.perf_counter() - flushed > flush_period:
                 store.write(batch)
@@ -236,6 +225,9 @@ def run_local(
         out.main_cpu_s = time.process_time() - main_cpu
     except KeyboardInterrupt:
         out.interrupted = True
+        for reader in list(pool.alive) if pool is not None else []:  # the rows already sent are kept
+            while reader.poll() and _receive(pool, reader, todo, store, batch, {}, 0, [], out, None) == "row":
+                pass
     finally:
         if pool is not None:
             pool.stop()
@@ -243,6 +235,72 @@ def run_local(
         if running is not None:
             out.wall_s = time.perf_counter() - running
     return out
+
+
+def _receive(pool, reader, todo, store, batch, failures, retries, again, out, progress) -> str:
+    """Read one message of a worker and act on it; its kind ("died" when its pipe closed under it)."""
+    state = pool.alive[reader]
+    try:
+        message = reader.recv()
+    except (EOFError, OSError, pickle.UnpicklingError):
+        message = ("died", state[1])
+    kind = message[0]
+    if kind == "start":
+        state[2] = message[1]
+    elif kind == "row":
+        _, run, row, series = message
+        if series is not None:
+            store.write_series(todo[run], series)
+        batch.append((todo[run], row))
+        out.computed += 1
+        state[2] = None
+        progress and progress()
+    elif kind == "raised":
+        _, run, why = message
+        failures[run] = failures.get(run, 0) + 1
+        _again_or_lost(todo[run], run, why, failures[run] <= retries, again, out)
+        state[2] = None
+    else:  # the worker ended: it said so, or its pipe closed under it
+        _end(pool, reader, message, failures, again, out)
+    return kind
+
+
+def _groups(todo: list[Point], cache: BuildCache) -> list[list[int]]:
+    """The runs (places in ``todo``) grouped by the pieces they share, the costliest group first.
+
+    Each group's robot is built first (into ``cache``, as the check would) for its joints; a robot
+    that cannot be built costs as one joint, and the check then names its run.
+    """
+    by_pieces: dict[str, list[int]] = {}
+    for run, point in enumerate(todo):
+        by_pieces.setdefault(_pieces(point), []).append(run)
+    return sorted(by_pieces.values(), key=lambda group: _cost(group, todo, cache), reverse=True)
+
+
+def _cost(group: list[int], todo: list[Point], cache: BuildCache) -> float:
+    """The summed :func:`~rise_arm.experiment.sweep.checks.run_cost` of a group of runs."""
+    section = merge_config(todo[group[0]].config)["robot"]
+    try:
+        joints = cache.get("robot", section, lambda: robot_from_config(section)).nv
+    except RiseArmError:
+        joints = 1
+    return sum(run_cost(todo[run], joints) for run in group)
+
+
+def _fork_points(groups: list[list[int]], todo: list[Point], cache: BuildCache, workers: int) -> list[int]:
+    """For each worker, the groups checked when it is forked: the fewest that hold its share of the cost.
+
+    The last worker waits for every group. So the first runs begin beside the rest of the check, and
+    each early worker holds pieces enough for its share.
+    """
+    costs = [_cost(group, todo, cache) for group in groups]
+    total, points = sum(costs), []
+    for worker in range(1, workers):
+        held, count = 0.0, 0
+        while count < len(groups) and held < worker / workers * total:
+            held, count = held + costs[count], count + 1
+        points.append(max(count, 1))
+    return points + [len(groups)]
 
 
 def _again_or_lost(point: Point, run: int, why: str, again_ok: bool, again: list, out: LocalRuns) -> None:

@@ -4,8 +4,8 @@ Rows come back as each run finishes and are written in batches, so an interrupte
 sweep keeps what finished, and the next one runs only what is missing.
 
 - Locally, where the platform can fork (Linux), this process checks the runs, building every
-  piece once, then forks one worker per core, which inherit the pieces and take the runs one at
-  a time (:mod:`~rise_arm.experiment.sweep.pool`). Dask is not imported.
+  piece once, and forks one worker per core as it goes; the workers inherit the pieces and take
+  the runs one at a time (:mod:`~rise_arm.experiment.sweep.pool`). Dask is not imported.
 - With a scheduler's address (or ``$DASK_SCHEDULER_ADDRESS``), and locally where the platform
   cannot fork, the runs go to Dask workers as tasks: this process checks them, and each worker
   builds each piece once, at its first run that needs it. A worker that dies takes its runs with
@@ -67,9 +67,10 @@ class SweepReport:
         lost: Runs whose worker kept dying or raising; run again to retry them.
         interrupted: The call was stopped by Ctrl-C; what finished is stored.
         wall_s: Wall time of the runs, from the workers' start to storing the last row [s].
-        check_s: Wall time of checking the runs in the calling process (:func:`check_points`) [s].
-        start_s: Wall time of forking the local workers, or of starting (or reaching) a Dask cluster
-            and checking its workers [s].
+        check_s: Wall time of checking the runs in the calling process (:func:`check_points`); on the
+            forked local workers, until the first starts (the rest of the check runs beside it) [s].
+        start_s: Wall time of forking the first local workers, or of starting (or reaching) a Dask
+            cluster and checking its workers [s].
         worker_cpu_s: CPU time the workers spent running the runs, summed over them [s].
         main_cpu_s: CPU time of the calling process meanwhile (with Dask's local cluster, its scheduler's) [s].
         workers: Worker processes when the runs started.
