@@ -196,3 +196,18 @@ def test_a_bad_value_checked_after_a_worker_started_stops_it_and_stores_nothing(
     with pytest.raises(ConfigError, match=r"^run robot\.name = 'disc', controller\.bandwidth = 1\.0: controller\."):
         run_sweep(grid, tmp_path / "out", workers=2)
     assert not (tmp_path / "out").exists() and multiprocessing.active_children() == []
+
+
+@pytest.mark.parametrize(
+    ("costs", "workers", "points"),
+    [
+        ([7.0, 6.0], 2, [1, 2]),  # the costlier group holds half: the first worker starts after it
+        ([6.0, 7.0], 2, [2, 2]),  # it does not: both wait for the whole check
+        ([5.0], 2, [1, 1]),
+        ([1.0, 1.0, 1.0, 1.0], 4, [1, 2, 3, 4]),
+        ([1.0, 1.0], 1, [2]),
+    ],
+)
+def test_a_worker_is_forked_once_the_groups_checked_hold_its_share_of_the_cost(costs, workers, points):
+    """Worker j of n is forked after the fewest groups holding j/n of the cost; the last after every group."""
+    assert pool_module._fork_points(costs, workers) == points

@@ -193,9 +193,9 @@ def run_local(
     try:
         cache = BuildCache() if check else worker_cache()
         with threadpoolctl.threadpool_limits(1):  # the pieces built as a worker of one BLAS thread builds them
-            groups = _groups(todo, cache)
+            groups, costs = _groups(todo, cache)
             pool = _Workers(todo, groups, cache, save_series, blocks_ahead=workers < cores())
-            forks = _fork_points(groups, todo, cache, min(workers, len(todo)))
+            forks = _fork_points(costs, min(workers, len(todo)))
             ordered = [run for group in groups for run in group]
             ends = {group[-1]: g + 1 for g, group in enumerate(groups)}  # a group's last run -> the groups checked
             steps = check_steps([todo[run] for run in ordered], cache, tables=True) if check else [(len(ordered) - 1,)]
@@ -265,8 +265,8 @@ def _receive(pool, reader, todo, store, batch, failures, retries, again, out, pr
     return kind
 
 
-def _groups(todo: list[Point], cache: BuildCache) -> list[list[int]]:
-    """The runs (places in ``todo``) grouped by the pieces they share, the costliest group first.
+def _groups(todo: list[Point], cache: BuildCache) -> tuple[list[list[int]], list[float]]:
+    """The runs (places in ``todo``) grouped by the pieces they share, the costliest group first, and their costs.
 
     Each group's robot is built first (into ``cache``, as the check would) for its joints; a robot
     that cannot be built costs as one joint, and the check then names its run.
@@ -274,7 +274,8 @@ def _groups(todo: list[Point], cache: BuildCache) -> list[list[int]]:
     by_pieces: dict[str, list[int]] = {}
     for run, point in enumerate(todo):
         by_pieces.setdefault(_pieces(point), []).append(run)
-    return sorted(by_pieces.values(), key=lambda group: _cost(group, todo, cache), reverse=True)
+    costed = sorted(((_cost(g, todo, cache), g) for g in by_pieces.values()), key=lambda c: c[0], reverse=True)
+    return [g for _, g in costed], [c for c, _ in costed]
 
 
 def _cost(group: list[int], todo: list[Point], cache: BuildCache) -> float:
@@ -287,20 +288,19 @@ def _cost(group: list[int], todo: list[Point], cache: BuildCache) -> float:
     return sum(run_cost(todo[run], joints) for run in group)
 
 
-def _fork_points(groups: list[list[int]], todo: list[Point], cache: BuildCache, workers: int) -> list[int]:
-    """For each worker, the groups checked when it is forked: the fewest that hold its share of the cost.
+def _fork_points(costs: list[float], workers: int) -> list[int]:
+    """For each worker, how many groups (of ``costs``, in check order) are checked when it is forked.
 
-    The last worker waits for every group. So the first runs begin beside the rest of the check, and
-    each early worker holds pieces enough for its share.
+    An early worker waits for the fewest groups that hold its share of the cost, so that it has runs
+    enough; the last waits for every group.
     """
-    costs = [_cost(group, todo, cache) for group in groups]
     total, points = sum(costs), []
     for worker in range(1, workers):
         held, count = 0.0, 0
-        while count < len(groups) and held < worker / workers * total:
+        while count < len(costs) and held < worker / workers * total:
             held, count = held + costs[count], count + 1
         points.append(max(count, 1))
-    return points + [len(groups)]
+    return points + [len(costs)]
 
 
 def _again_or_lost(point: Point, run: int, why: str, again_ok: bool, again: list, out: LocalRuns) -> None:
@@ -326,8 +326,3 @@ def _end(pool: _Workers, reader, message, failures: dict, again: list, out: Loca
         failures[("died", running)] = deaths
         why = f"its worker process died (exit code {process.exitcode}) {deaths} times running it"
         _again_or_lost(pool.args[0][running], running, why, deaths < ALLOWED_FAILURES, again, out)
-
-
-def _steps(point: Point) -> float:
-    """A run's control steps, as a cost where its robot's joints are not known."""
-    return run_cost(point, 1)
