@@ -172,19 +172,20 @@ def test_the_dask_local_cluster_still_runs_a_sweep(tmp_path, monkeypatch):
 
 
 def _where(config, save_series=False, cache=None):
-    """A row whose message names the process that ran it and the run's robot."""
+    """A row whose message names the process that ran it, the run's robot and when it began [s]."""
+    import time
+
     row = dict.fromkeys(METRIC_COLUMNS, 0.0) | {"success": True, "nv": 1}
-    return row | {"message": f"{os.getpid()} {config['robot']['name']}"}, None
+    return row | {"message": f"{os.getpid()} {config['robot']['name']} {time.time()!r}"}, None
 
 
-def test_the_first_worker_runs_the_costliest_group_checked_first_the_last_any(tmp_path, monkeypatch):
-    """Groups are checked costliest first; the first worker, forked after that group's check, runs only its runs."""
+def test_the_first_run_is_of_the_costliest_group_begun_before_the_rest_is_checked(tmp_path, monkeypatch):
+    """Groups are checked costliest first; the first worker, forked once its pieces are built, runs it first."""
     monkeypatch.setattr(pool_module, "run_point", _where)
     grid = Grid.from_config(SMALL | {"sweep": {"robot.name": ["disc", "double_pendulum"], "run.seed": [0, 1, 2]}})
-    report = run_sweep(grid, tmp_path / "out", workers=2)
-    ran = [m.split() for m in pd.read_parquet(report.results)["message"]]
-    # double_pendulum's two joints cost more than the disc's one: the disc's runs wait for the last worker.
-    assert len({pid for pid, robot in ran}) == 2 and len({pid for pid, robot in ran if robot == "disc"}) == 1
+    ran = [m.split() for m in pd.read_parquet(run_sweep(grid, tmp_path / "out", workers=2).results)["message"]]
+    # double_pendulum's two joints cost more than the disc's one, though the grid lists the disc first.
+    assert min(ran, key=lambda r: float(r[2]))[1] == "double_pendulum"
 
 
 def test_a_bad_value_checked_after_a_worker_started_stops_it_and_stores_nothing(tmp_path):
@@ -211,3 +212,21 @@ def test_a_bad_value_checked_after_a_worker_started_stops_it_and_stores_nothing(
 def test_a_worker_is_forked_once_the_groups_checked_hold_its_share_of_the_cost(costs, workers, points):
     """Worker j of n is forked after the fewest groups holding j/n of the cost; the last after every group."""
     assert pool_module._fork_points(costs, workers) == points
+
+
+def _slow_disc(config, save_series=False, cache=None):
+    """As _where, the disc's runs taking 0.2 s each and the others none."""
+    import time
+
+    if config["robot"]["name"] == "disc":
+        time.sleep(0.2)
+    return _where(config, save_series, cache)
+
+
+def test_a_worker_whose_groups_are_done_takes_another_groups_runs_while_enough_are_left(tmp_path, monkeypatch):
+    """The first worker, holding only double_pendulum's pieces, runs the disc's runs too once its own are done."""
+    monkeypatch.setattr(pool_module, "run_point", _slow_disc)
+    grid = Grid.from_config(SMALL | {"sweep": {"robot.name": ["disc", "double_pendulum"], "run.seed": list(range(6))}})
+    ran = [m.split() for m in pd.read_parquet(run_sweep(grid, tmp_path / "out", workers=2).results)["message"]]
+    assert len({pid for pid, robot, _ in ran if robot == "disc"}) == 2
+    assert pool_module.COLD_RUNS > 1  # a group's last runs wait for its workers rather than for a new build

@@ -4,14 +4,17 @@ The calling process checks every run (:func:`~rise_arm.experiment.sweep.checks.c
 building each robot, regressor, trajectory and desired table once into one cache, and forks one
 worker per core (:func:`~rise_arm.experiment.sweep.local.cores`) as it goes. The runs are grouped
 by the pieces they share, and the groups checked costliest first
-(:func:`~rise_arm.experiment.sweep.checks.run_cost`, summed). A worker is forked once the groups
-checked hold its share of the cost, and runs only those groups' runs; so the first workers run
-beside the rest of the check, and the last starts when it ends. Each worker starts with the
+(:func:`~rise_arm.experiment.sweep.checks.run_cost`, summed), each from the first run of each of
+its controllers, which build every piece the group's runs share. A worker is forked once the
+groups whose pieces are built hold its share of the cost; so the first workers run beside the
+rest of the check, and the last starts once every piece is built. Each worker starts with the
 pieces built before its fork (the pages are shared until written), one BLAS thread, and, with a
 worker on every core, the reference blocks computed on its simulating thread
 (:mod:`~rise_arm.experiment.sweep.local`). The workers take the runs one at a time from counters
-they share, each preferring the groups the fewest workers hold, so that no core waits while its
-runs remain and no scheduler runs beside them. Each sends its rows back through its own pipe;
+they share, each from the groups it holds, those the fewest workers hold first; a worker whose
+groups are done takes a group it does not hold, building its pieces itself, only while that group
+has :data:`COLD_RUNS` runs left. So no core waits while runs remain, and no scheduler runs beside
+them. Each sends its rows back through its own pipe;
 the calling process reads them once the check is done, and writes them in batches. If a run is
 bad, the check raises before any row is stored, and the workers are stopped.
 
@@ -40,10 +43,13 @@ from .local import BLOCKS_AHEAD_VARIABLE, cores
 from .store import ResultStore
 from .worker import clear_timeline, run_point, timed, worker_cache, worker_timeline
 
-__all__ = ["ALLOWED_FAILURES", "LocalRuns", "run_local"]
+__all__ = ["ALLOWED_FAILURES", "COLD_RUNS", "LocalRuns", "run_local"]
 
 #: Deaths of a worker while running one run after which that run is lost (Dask's ``allowed-failures``).
 ALLOWED_FAILURES = 3
+
+#: Runs a group must have left for a worker that does not hold its pieces to take one and build them.
+COLD_RUNS = 3
 
 
 @dataclass
@@ -77,15 +83,24 @@ class LocalRuns:
     timeline: dict = field(default_factory=dict)
 
 
-def _claim(counters, groups: list[list[int]], warm: int) -> int | None:
-    """The next run of the first ``warm`` groups, the last checked first (the fewest workers hold it); or None."""
+def _claim(counters, groups: list[list[int]], held: set[int]) -> int | None:
+    """The next run of the groups ``held`` (checked before the fork, or built since), the last checked first.
+
+    When none is left, the next run of the group with the most left, if :data:`COLD_RUNS` or more,
+    whose group is then held; else None.
+    """
     with counters.get_lock():
-        for group in range(warm - 1, -1, -1):
+        for group in sorted(held, reverse=True):  # the last checked: the fewest workers hold it
             taken = counters[group]
             if taken < len(groups[group]):
                 counters[group] = taken + 1
                 return groups[group][taken]
-    return None
+        left, group = max((len(runs) - counters[g], g) for g, runs in enumerate(groups))
+        if left < COLD_RUNS:
+            return None
+        held.add(group)
+        counters[group] += 1
+        return groups[group][len(groups[group]) - left]
 
 
 def _serve(conn, todo: list[Point], groups, counters, warm: int, first: list[int], cache, save_series, blocks_ahead):
@@ -95,8 +110,8 @@ def _serve(conn, todo: list[Point], groups, counters, warm: int, first: list[int
         os.environ.setdefault(BLOCKS_AHEAD_VARIABLE, "0")
     inherited = dict(cache.builds)
     clear_timeline()
-    queue = list(first)
-    while (run := queue.pop(0) if queue else _claim(counters, groups, warm)) is not None:
+    queue, held = list(first), set(range(warm))
+    while (run := queue.pop(0) if queue else _claim(counters, groups, held)) is not None:
         conn.send(("start", run))
         try:
             row, series = timed("run", run_point, todo[run].config, save_series, cache)
@@ -196,11 +211,12 @@ def run_local(
             groups, costs = _groups(todo, cache)
             pool = _Workers(todo, groups, cache, save_series, blocks_ahead=workers < cores())
             forks = _fork_points(costs, min(workers, len(todo)))
-            ordered = [run for group in groups for run in group]
-            ends = {group[-1]: g + 1 for g, group in enumerate(groups)}  # a group's last run -> the groups checked
+            leads = [_lead(group, todo) for group in groups]
+            ordered = [run for lead, group in zip(leads, groups) for run in lead + [r for r in group if r not in lead]]
+            ready = {lead[-1]: g + 1 for g, lead in enumerate(leads)}  # a group's last lead -> the groups built
             steps = check_steps([todo[run] for run in ordered], cache, tables=True) if check else [(len(ordered) - 1,)]
             for step in steps:
-                checked = ends.get(ordered[step[0]], 0) if check else len(groups)
+                checked = ready.get(ordered[step[0]], 0) if check else len(groups)
                 if pool.forked < len(forks) and forks[pool.forked] <= checked and running is None:
                     out.check_s, started = time.perf_counter() - begun, time.perf_counter()
                 while pool.forked < len(forks) and forks[pool.forked] <= checked:
@@ -276,6 +292,17 @@ def _groups(todo: list[Point], cache: BuildCache) -> tuple[list[list[int]], list
         by_pieces.setdefault(_pieces(point), []).append(run)
     costed = sorted(((_cost(g, todo, cache), g) for g in by_pieces.values()), key=lambda c: c[0], reverse=True)
     return [g for _, g in costed], [c for c, _ in costed]
+
+
+def _lead(group: list[int], todo: list[Point]) -> list[int]:
+    """The first run of each controller of a group: once they are checked, every piece the group's runs share is built.
+
+    The rest of the group's check builds no piece (gains, seeds): it goes on while the group's runs do.
+    """
+    kinds = {}
+    for run in group:
+        kinds.setdefault(merge_config(todo[run].config)["controller"]["kind"], run)
+    return list(kinds.values())
 
 
 def _cost(group: list[int], todo: list[Point], cache: BuildCache) -> float:
