@@ -242,8 +242,8 @@ def run_local(
     except KeyboardInterrupt:
         out.interrupted = True
         for reader in list(pool.alive) if pool is not None else []:  # the rows already sent are kept
-            while reader.poll() and _receive(pool, reader, todo, store, batch, {}, 0, [], out, None) == "row":
-                pass
+            while reader in pool.alive and reader.poll():
+                _receive(pool, reader, todo, store, batch, {}, 0, [], out, None)
     finally:
         if pool is not None:
             pool.stop()
