@@ -61,9 +61,10 @@ def sweep_throughput(config=None, workers: int | None = None) -> dict:
         ``sequential`` and ``grid`` (each with ``wall_s``, ``check_s`` and ``runs_s`` [s], ``sim_per_s`` and
         ``runs_sim_per_s``; the grid's also with the other phases of
         :class:`~rise_arm.experiment.sweep.runner.SweepReport`), ``ratio`` (of the whole: check, the
-        workers' start, runs, merge), ``ratio_runs`` (of the runs alone, after each side's check),
-        ``ratio_cpu`` (the baseline's CPU time over the grid's: the workers' over their checks and
-        the runs, and the calling process's over the whole call), the grid's ``per_worker`` (each
+        workers' start, runs, merge), ``ratio_runs`` (of the runs alone, after each side's check;
+        on local workers, from the first one's start, the rest of the check beside it),
+        ``ratio_cpu`` (the baseline's CPU time over the grid's: the workers', and the calling
+        process's over the whole call), the grid's ``per_worker`` (each
         worker's ``check_s``, ``runs``, ``runs_s`` busy in them, ``between_s`` idle between its first
         and its last, and ``idle_end_s`` from its last run's end to the last worker's [s]) and
         ``identical`` (every row of the grid equals the baseline's run, bit for bit).
