@@ -1,8 +1,8 @@
-"""Sweeps: the Cartesian product of an experiment's swept keys, run on Dask, results as one table.
+"""Sweeps: the Cartesian product of an experiment's swept keys, run on local cores or Dask, results as one table.
 
 :class:`Grid` reads the ``[sweep]`` table of an experiment file (or the union of the products of
-several ``[[sweep]]`` tables), :func:`run_sweep` runs the runs a folder lacks on a local or an
-existing Dask cluster, :class:`ResultStore` holds the rows, :func:`sweep_figures` plots them and
+several ``[[sweep]]`` tables), :func:`run_sweep` runs the runs a folder lacks on processes forked
+from this one, or on a Dask cluster, :class:`ResultStore` holds the rows, :func:`sweep_figures` plots them and
 :mod:`~rise_arm.experiment.sweep.summary` sums them up.
 """
 

@@ -1,4 +1,4 @@
-"""The local cluster's worker processes: one core each, so that nothing in a worker competes for another core.
+"""A local sweep's worker processes: one core each, so that nothing in a worker competes for another core.
 
 A local sweep starts one single-threaded worker per core. Two things in a worker would still start
 threads of their own:
@@ -13,8 +13,9 @@ threads of their own:
   blocks on their simulating thread (``RISE_ARM_BLOCKS_AHEAD=0``), unless the environment sets
   that variable already. The numbers are the same either way.
 
-:func:`one_core_each` gives the Dask worker plugin that does both as each worker starts, a worker
-restarted after a crash included.
+The forked workers of :mod:`~rise_arm.experiment.sweep.pool` do both as each starts. Where the
+local sweep runs on Dask's local cluster instead (no fork), :func:`one_core_each` gives the Dask
+worker plugin that does both as each worker starts, a worker restarted after a crash included.
 """
 
 import os
