@@ -485,12 +485,14 @@ def test_sweep_row_equals_track_alone(cluster_sweep, capsys, tmp_path):
 
 def test_local_cluster_interrupted_then_resumed(tmp_path):
     """Ctrl-C on a local sweep exits 130 with finished rows and series saved; the same command runs only the rest."""
-    # Runs long enough that the first rows are flushed (every 2 s) while others still run.
+    # Rows flushed every 0.2 s instead of 2 s, so that the first are saved while most runs still run:
+    # the twelve 60 s runs take a second or two on two cores.
     config = write(tmp_path, SMALL.replace("duration = 3.0", "duration = 60.0"))
     command = [
         sys.executable,
         "-c",
-        "import sys; from rise_arm.cli import main; sys.exit(main(sys.argv[1:]))",
+        "import sys; from rise_arm.experiment.sweep import runner; runner._FLUSH_PERIOD = 0.2; "
+        "from rise_arm.cli import main; sys.exit(main(sys.argv[1:]))",
         "sweep",
         "--config",
         str(config),
