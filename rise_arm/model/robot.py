@@ -46,6 +46,8 @@ DEFAULT_LOCK_PATTERNS = TOOL_PATTERNS
 class Robot:
     """A fixed-base arm ready for control and simulation.
 
+    Two robots are equal only if they are the same object: a model's arrays have no one truth value.
+
     Attributes:
         name: Short name, used in titles and file names.
         model: Pinocchio model with a fixed base and locked joints removed.
@@ -53,8 +55,6 @@ class Robot:
             reads it from its source on first use (see :mod:`rise_arm.model.sources`).
         collision_model: Collision geometry (may be None); read with ``visual_model``. Neither is part of the
             robot's ``repr``, which therefore reads no geometry.
-
-    Two robots are equal only if they are the same object: a model's arrays have no one truth value.
         q_home: Home configuration, shape ``(nq,)``; trajectories move around it.
         locked_joints: Names of the joints fixed at their home value.
         notices: What was changed on the way from the source model, for the user to read.
