@@ -53,6 +53,25 @@ def test_the_workers_are_one_per_core_and_never_more_than_the_runs(tmp_path, mon
     assert run_sweep(two, tmp_path / "two", workers=4).workers == 2
 
 
+def test_a_sweep_runs_from_a_thread_other_than_the_main_one(tmp_path):
+    """The workers' SIGINT is blocked over the fork, not handled: a sweep started from any thread runs."""
+    import threading
+
+    grid = Grid.from_config(SMALL | {"sweep": {"run.seed": [0, 1]}})
+    reports, errors = [], []
+
+    def sweep():
+        try:
+            reports.append(run_sweep(grid, tmp_path / "out", workers=2))
+        except BaseException as error:  # noqa: BLE001 - handed to the test's thread
+            errors.append(error)
+
+    thread = threading.Thread(target=sweep)
+    thread.start()
+    thread.join(300)
+    assert not errors and reports[0].computed == 2 and reports[0].workers == 2
+
+
 def test_the_local_path_imports_no_dask(tmp_path):
     """A local sweep in a fresh process runs without importing distributed or dask."""
     code = (

@@ -104,7 +104,21 @@ def _claim(counters, groups: list[list[int]], held: set[int]) -> int | None:
 
 
 def _serve(conn, todo: list[Point], groups, counters, warm: int, first: list[int], cache, save_series, blocks_ahead):
-    """A worker: run ``first``, then the runs it claims, sending each row; at the end its CPU, builds and timeline."""
+    """A worker: run ``first``, then the runs it claims, sending each row; at the end its CPU, builds and timeline.
+
+    It starts with SIGINT blocked (:meth:`_Workers.fork`), ignores it, then unblocks it. If the calling
+    process is gone (its pipe broken), the worker ends quietly.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    try:
+        _serve_runs(conn, todo, groups, counters, warm, first, cache, save_series, blocks_ahead)
+    except BrokenPipeError:
+        pass
+
+
+def _serve_runs(conn, todo, groups, counters, warm: int, first: list[int], cache, save_series, blocks_ahead):
+    """The body of :func:`_serve`."""
     limits = require("threadpoolctl", extra="sweep").threadpool_limits(1)  # noqa: F841 - held for the process's life
     if not blocks_ahead:
         os.environ.setdefault(BLOCKS_AHEAD_VARIABLE, "0")
@@ -146,15 +160,16 @@ class _Workers:
             name=f"rise-arm-sweep-{self.forked}",
             daemon=True,
         )
-        # Ctrl-C reaches every process of the terminal's group: the workers ignore it (an ignored signal
-        # stays ignored in a forked process), and this process stops them.
-        handler = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # Ctrl-C reaches every process of the terminal's group: the workers ignore it, and this process
+        # stops them. SIGINT is blocked over the fork (from any thread, where signal.signal needs the main
+        # one), so the worker inherits it blocked and ignores it before unblocking it (_serve).
+        self.alive[reader] = [f"worker-{self.forked}", process, None]  # stopped by stop() from here on
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
             process.start()
         finally:
-            signal.signal(signal.SIGINT, handler)
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         writer.close()  # this process's copy: the pipe ends when the worker does
-        self.alive[reader] = [f"worker-{self.forked}", process, None]
 
     def all_taken(self) -> bool:
         groups = self.args[1]
@@ -166,6 +181,8 @@ class _Workers:
             if process.is_alive():
                 process.terminate()
         for _, process, _ in self.alive.values():
+            if process.pid is None:  # its fork failed
+                continue
             process.join(5)
             if process.is_alive():
                 process.kill()
@@ -229,7 +246,7 @@ def run_local(
         require("pandas", extra="sweep")
         flushed, failures, again = time.perf_counter(), {}, []
         while pool.alive:
-            for reader in multiprocessing.connection.wait(list(pool.alive)):
+            for reader in multiprocessing.connection.wait(list(pool.alive), timeout=flush_period):
                 kind = _receive(pool, reader, todo, store, batch, failures, retries, again, out, progress)
                 if kind in ("done", "died"):
                     if again or (kind == "died" and not pool.all_taken()):
