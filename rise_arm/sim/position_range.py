@@ -9,6 +9,9 @@ import numpy as np
 
 __all__ = ["range_exit"]
 
+#: Logged samples read at a time: a streamed log (a map of its file) is scanned without a copy of it whole.
+_CHUNK = 1 << 16
+
 
 def range_exit(robot, t: np.ndarray, q: np.ndarray) -> str:
     """The first logged sample at which a joint is beyond its position range, in one line; ``""`` if none.
@@ -28,19 +31,20 @@ def range_exit(robot, t: np.ndarray, q: np.ndarray) -> str:
     if checked.size == 0 or len(t) == 0:
         return ""
     columns = _configuration_columns(robot)[checked]
-    angles = np.asarray(q)[:, columns]
-    beyond = np.maximum(angles - upper[checked], lower[checked] - angles)
-    outside = np.flatnonzero(np.any(beyond > 0.0, axis=1))
-    if outside.size == 0:
-        return ""
-    k = int(outside[0])
-    i = int(np.argmax(beyond[k]))
-    j = int(checked[i])
-    unit = robot.units["position"][j]
-    return (
-        f"joint {robot.joint_names[j]!r} left its position range [{lower[j]:.4g}, {upper[j]:.4g}] {unit} "
-        f"at t = {t[k]:.3f} s, at {angles[k, i]:.4g} {unit}"
-    )
+    for start in range(0, len(t), _CHUNK):
+        angles = np.asarray(q[start : start + _CHUNK])[:, columns]
+        beyond = np.maximum(angles - upper[checked], lower[checked] - angles)
+        outside = np.flatnonzero(np.any(beyond > 0.0, axis=1))
+        if outside.size:
+            k = int(outside[0])
+            i = int(np.argmax(beyond[k]))
+            j = int(checked[i])
+            unit = robot.units["position"][j]
+            return (
+                f"joint {robot.joint_names[j]!r} left its position range [{lower[j]:.4g}, {upper[j]:.4g}] {unit} "
+                f"at t = {t[start + k]:.3f} s, at {angles[k, i]:.4g} {unit}"
+            )
+    return ""
 
 
 def _configuration_columns(robot) -> np.ndarray:

@@ -42,6 +42,19 @@ def test_first_sample_beyond_a_range_named(name):
     assert "at t = 0.017 s" in message
 
 
+def test_a_long_log_is_read_in_chunks(monkeypatch):
+    """Chunks of 7 samples: the same first sample beyond, found in a later chunk."""
+    from rise_arm.sim import position_range
+
+    robot = load_robot("ur5")
+    t = np.arange(40) * 1e-3
+    q = np.tile(robot.q_home, (40, 1))
+    q[23:, 2] = robot.lower_limit[2] - 1e-6
+    whole = range_exit(robot, t, q)
+    monkeypatch.setattr(position_range, "_CHUNK", 7)
+    assert range_exit(robot, t, q) == whole and "at t = 0.023 s" in whole
+
+
 def test_an_initial_offset_beyond_the_range_fails_the_summary():
     """A start past a bound: the result says where, and the summary's success is false with that message."""
     robot = load_robot("ur5")
