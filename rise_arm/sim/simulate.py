@@ -108,6 +108,13 @@ class SimulationResult:
     substeps: int | None = None
     range_exit: str = ""
 
+    def __setstate__(self, state: dict) -> None:
+        """Unpickled (from a worker process), its arrays are read-only again: NumPy's pickles drop the flag."""
+        for value in state.values():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+        self.__dict__.update(state)
+
 
 def initial_state(robot, trajectory: Trajectory, initial_offset: np.ndarray | None = None):
     """The state a run starts from: at rest on the trajectory's start, moved back by ``initial_offset``.

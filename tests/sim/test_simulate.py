@@ -104,6 +104,18 @@ def test_result_layout():
     np.testing.assert_array_equal(result.tau, result.mu + result.feedforward)
 
 
+def test_a_result_unpickled_keeps_its_arrays_read_only():
+    """As from a worker process: the same numbers, every array read-only again."""
+    import pickle
+
+    result = run_disc(PaperSetup(duration=0.1), True, seed=0)
+    again = pickle.loads(pickle.dumps(result))
+    for name in (*FIELDS, "tau_commanded", "effort_limit"):
+        array = getattr(again, name)
+        np.testing.assert_array_equal(array, getattr(result, name))
+        assert not array.flags.writeable, name
+
+
 # --- the plant's Runge-Kutta step -------------------------------------------------------------------
 
 DT = 1e-3
