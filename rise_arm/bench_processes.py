@@ -83,13 +83,13 @@ def bench_cold_start() -> dict:
 
 
 def bench_sweep() -> dict:
-    """The 64-run example grid on a local cluster against the same runs one after another in this process.
+    """The 64-run example grid on local worker processes against the same runs one after another in this process.
 
     Returns:
         :func:`rise_arm.experiment.sweep.throughput.sweep_throughput`'s figures.
 
     Raises:
-        MissingExtraError: The ``sweep`` extra (Dask) is not installed.
+        MissingExtraError: The ``sweep`` extra (threadpoolctl, pandas) is not installed.
     """
     from .experiment.sweep.throughput import sweep_throughput
 

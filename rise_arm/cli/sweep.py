@@ -47,7 +47,9 @@ def _sweep(args) -> int:
     from ..plots import save_figures
 
     if args.workers is not None and args.scheduler:
-        raise ConfigError("--workers sizes the local cluster; with --scheduler the cluster's own workers run the sweep")
+        raise ConfigError(
+            "--workers sets the local worker processes; with --scheduler the cluster's own workers run the sweep"
+        )
     grid = Grid.from_config(load_config(args.config))
     store = ResultStore(args.out, grid)
     missing = store.missing()

@@ -291,7 +291,7 @@ class RiseIclController(RiseController):
         # The torque applied since the last call, paired with the backward-difference v of the same period.
         sample = None if self._tau is None else self._average.push(q, v, self._tau)
         # The averaged sample stands for an instant span/2 periods back: the same lag for every sample.
-        add = self.windows._add if type(self.windows).add is WeightedWindows.add else self.windows.add  # unchecked
+        add = self.windows._add if type(self.windows).add is WeightedWindows.add else self.windows.add  # q, v checked
         window = None if sample is None else add(t, *sample)
         if sample is not None:
             self._slowest = np.minimum(self._slowest, np.abs(sample[1]))

@@ -31,7 +31,7 @@ def joints_refusal(plant) -> str | None:
     if plant.robot.euclidean:
         return None
     if type(plant) is MujocoPlant:
-        return "the robot has joints with nq > nv (continuous or spherical)"
+        return "the robot has joints with nq > nv: the MuJoCo plant's compiled step takes Euclidean joints only"
     others = unsupported_joints(plant.robot.model)
     if not others:
         return None

@@ -76,5 +76,5 @@ def test_inspect_says_which_loop_a_run_takes_and_why(capsys):
     data = json.loads(out)
     assert (data["loop"], data["loop_reason"]) == (
         "general",
-        "the robot has joints with nq > nv (continuous or spherical)",
+        "the robot has joints with nq > nv: the MuJoCo plant's compiled step takes Euclidean joints only",
     )

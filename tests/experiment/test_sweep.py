@@ -325,7 +325,7 @@ def test_dry_run_checks_and_prints_without_writing(capsys, tmp_path):
             [],
             r"run controller\.kind = 'rise', controller\.bandwidth = 0\.5",
         ),
-        (SMALL, ["--scheduler", "tcp://127.0.0.1:9", "--workers", "2"], r"--workers sizes the local cluster"),
+        (SMALL, ["--scheduler", "tcp://127.0.0.1:9", "--workers", "2"], r"--workers sets the local worker processes"),
         (SMALL, [], r"cannot reach the Dask scheduler at tcp://127\.0\.0\.1:9"),
     ],
 )

@@ -139,7 +139,10 @@ def test_what_the_mujoco_fused_loop_refuses_it_names(monkeypatch):
     monkeypatch.undo()
     kinova = scenario("kinova", run={"duration": 0.05})
     result = kinova.run("rise")
-    assert result.loop_reason == "the robot has joints with nq > nv (continuous or spherical)"
+    assert (
+        result.loop_reason
+        == "the robot has joints with nq > nv: the MuJoCo plant's compiled step takes Euclidean joints only"
+    )
 
 
 def test_the_library_is_the_bindings_own():

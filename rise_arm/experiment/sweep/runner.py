@@ -49,8 +49,9 @@ _QUIET = {
     "distributed.admin.system-monitor.interval": "5s",
 }
 
-#: How the local cluster starts its worker processes: forked from the checked process on Linux; "" elsewhere,
-#: Dask's own setting (``distributed.worker.multiprocessing-method``, spawn by default).
+#: How local sweeps start their worker processes: forked from the checking process on Linux
+#: (:mod:`~rise_arm.experiment.sweep.pool`); "" elsewhere, where a local Dask cluster runs them with Dask's
+#: own setting (``distributed.worker.multiprocessing-method``, spawn by default).
 START_METHOD = "fork" if sys.platform.startswith("linux") and "fork" in multiprocessing.get_all_start_methods() else ""
 
 
