@@ -28,7 +28,7 @@ from ...errors import ConfigError
 from .checks import check_points
 from .grid import Grid
 from .local import cores, one_core_each
-from .pool import run_local
+from .pool import LocalRuns, run_local
 from .store import ResultStore
 from .worker import clear_timeline, run_point, timed, worker_cache, worker_timeline
 
@@ -310,20 +310,16 @@ def run_sweep(
 
 
 @dataclass
-class _Tally:
-    """What a sweep has gathered so far, kept when it is interrupted."""
+class _Tally(LocalRuns):
+    """What a sweep on a Dask cluster has gathered so far, kept when it is interrupted.
+
+    :class:`~rise_arm.experiment.sweep.pool.LocalRuns`'s figures, the futures still pending and the rows
+    not yet written.
+    """
 
     start: float = field(default_factory=time.perf_counter)
     pending: dict = field(default_factory=dict)
     batch: list = field(default_factory=list)
-    computed: int = 0
-    lost: list = field(default_factory=list)
-    interrupted: bool = False
-    workers: int = 0
-    wall_s: float = 0.0
-    start_s: float = 0.0
-    worker_cpu_s: float = 0.0
-    main_cpu_s: float = 0.0
 
 
 def _gather(client, todo, store: ResultStore, save_series: bool, progress, retries: int, tally) -> None:
