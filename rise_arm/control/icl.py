@@ -389,11 +389,11 @@ class RiseIclController(RiseController):
     def signals(self) -> dict[str, np.ndarray]:
         """RISE + adaptive's signals; the stack's λ_min and condition (its rule's metric), windows, k_CL, purges.
 
-        The term's five are read-only, kept until the stack's eigenvalues (a new array at each change) or counts change.
+        The term's five are read-only, kept until the stack (:attr:`HistoryStack.changes`), k_CL or the purges change.
         """
         stack = self._stack
-        key = stack._eigenvalues, stack.count, self._k_CL, self._purge.purges
-        if self._signals is None or self._signals[0][0] is not key[0] or self._signals[0][1:] != key[1:]:
+        key = stack.changes, self._k_CL, self._purge.purges
+        if self._signals is None or self._signals[0] != key:
             values = stack.lambda_min, stack.condition, float(stack.count), self._k_CL, float(self._purge.purges)
             names = ("icl_lambda_min", "icl_condition", "icl_windows", "icl_gain", "icl_purges")
             self._signals = key, {name: read_only(np.array([value])) for name, value in zip(names, values)}

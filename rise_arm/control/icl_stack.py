@@ -67,6 +67,7 @@ class HistoryStack:
             raise GainError(f"the history stack's scale must be {n_params} positive finite numbers; got {s}")
         self.scale = read_only(s.copy())
         self._Y = self._U = None  # (size, m, p) and (size, m), laid out at the first window
+        self.changes = 0  #: Counts the changes of the windows held (a reset, a window kept): what readers cache by.
         self.reset()
 
     def reset(self) -> None:
@@ -78,6 +79,7 @@ class HistoryStack:
         self._A = np.zeros((self.n_params, self.n_params))
         self._b = np.zeros(self.n_params)
         self._eigenvalues = np.zeros(self.n_params)
+        self.changes += 1
 
     def offer(self, Y, U, time: float = np.nan) -> int:
         r"""Offer a window; keep it where the rule says.
@@ -158,6 +160,7 @@ class HistoryStack:
         self._b = np.einsum("nmp,nm->p", Y, U)
         s = self.scale
         self._eigenvalues = np.linalg.eigvalsh(self._metric(s[:, None] * self._A * s))
+        self.changes += 1
 
     @property
     def normaliser(self) -> np.ndarray:

@@ -95,6 +95,22 @@ def test_stack_fills_then_keeps_only_what_raises_lambda_min(scale):
     assert stack.times[slot] == 59.0 or slot == -1
 
 
+def test_stack_changes_count_what_changes_its_windows():
+    """``changes`` moves with every window kept and every reset, and not with a window refused."""
+    rng = np.random.default_rng(3)
+    stack = HistoryStack(5, 4)
+    refused = 0
+    for k, Y in enumerate(random_windows(rng, 40)):
+        before = stack.changes
+        slot = stack.offer(Y, rng.normal(size=2), time=float(k))
+        assert stack.changes == before + (1 if slot >= 0 else 0)
+        refused += slot < 0
+    assert refused > 0  # both cases were met
+    kept = stack.changes
+    stack.reset()
+    assert stack.changes == kept + 1 and stack.count == 0
+
+
 def test_stack_sums():
     """A = Σ𝒴ᵢᵀ𝒴ᵢ and b = Σ𝒴ᵢᵀ𝒰ᵢ of the windows held."""
     rng = np.random.default_rng(1)
