@@ -143,18 +143,20 @@ class Robot:
     @property
     def bounded(self) -> np.ndarray:
         """True for each velocity coordinate whose joint stores its angle directly (nq = nv)."""
-        mask = np.zeros(self.nv, dtype=bool)
+        return self.configuration_columns >= 0
+
+    @property
+    def configuration_columns(self) -> np.ndarray:
+        """For each velocity coordinate, its column of ``q`` where its joint has nq = nv; -1 elsewhere, ``(nv,)``."""
+        columns = np.full(self.nv, -1)
         for joint in self.model.joints[1:]:
             if joint.nq == joint.nv:
-                mask[joint.idx_v : joint.idx_v + joint.nv] = True
-        return mask
+                columns[joint.idx_v : joint.idx_v + joint.nv] = np.arange(joint.idx_q, joint.idx_q + joint.nq)
+        return columns
 
     def _per_velocity(self, values: np.ndarray, fill: float) -> np.ndarray:
-        out = np.full(self.nv, fill)
-        for joint in self.model.joints[1:]:
-            if joint.nq == joint.nv:
-                out[joint.idx_v : joint.idx_v + joint.nv] = values[joint.idx_q : joint.idx_q + joint.nq]
-        return out
+        columns = self.configuration_columns
+        return np.where(columns >= 0, np.asarray(values, dtype=float)[np.maximum(columns, 0)], fill)
 
     @property
     def prismatic(self) -> np.ndarray:

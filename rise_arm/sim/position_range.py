@@ -30,7 +30,7 @@ def range_exit(robot, t: np.ndarray, q: np.ndarray) -> str:
     checked = np.flatnonzero(np.isfinite(lower) & np.isfinite(upper))
     if checked.size == 0 or len(t) == 0:
         return ""
-    columns = _configuration_columns(robot)[checked]
+    columns = robot.configuration_columns[checked]
     for start in range(0, len(t), _CHUNK):
         angles = np.asarray(q[start : start + _CHUNK])[:, columns]
         beyond = np.maximum(angles - upper[checked], lower[checked] - angles)
@@ -45,12 +45,3 @@ def range_exit(robot, t: np.ndarray, q: np.ndarray) -> str:
                 f"at t = {t[start + k]:.3f} s, at {angles[k, i]:.4g} {unit}"
             )
     return ""
-
-
-def _configuration_columns(robot) -> np.ndarray:
-    """For each velocity coordinate of a joint with ``nq == nv``, its column of ``q``; -1 for the others."""
-    columns = np.full(robot.nv, -1)
-    for joint in robot.model.joints[1:]:
-        if joint.nq == joint.nv:
-            columns[joint.idx_v : joint.idx_v + joint.nv] = np.arange(joint.idx_q, joint.idx_q + joint.nq)
-    return columns
